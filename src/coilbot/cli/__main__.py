@@ -1,0 +1,5 @@
+import sys
+
+from coilbot.cli import main
+
+sys.exit(main())

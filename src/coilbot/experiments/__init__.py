@@ -1,0 +1,17 @@
+"""Experiments: each module reproduces one part of the seeds and writes ``results/``.
+
+``coilbot reproduce`` runs the modules named in :data:`REPRODUCE_STEPS` in
+order.  Each such module defines::
+
+    def reproduce(out: pathlib.Path, *, quick: bool, full: bool) -> list[pathlib.Path]
+
+which writes its tables (markdown + JSON) and figures under ``out`` and
+returns the paths it wrote.  ``quick`` trims seeds and rollouts for a fast
+look; ``full`` also retrains what is otherwise loaded from shipped files.
+Experiments are the only modules below the CLI that write files or plot.
+"""
+
+#: Module names under :mod:`coilbot.experiments`, in the order they run.
+REPRODUCE_STEPS: tuple[str, ...] = (
+    "lecture",
+)
