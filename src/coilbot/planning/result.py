@@ -1,0 +1,172 @@
+"""Results of the planning algorithms and the helpers they share."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from coilbot.errors import BadInput
+from coilbot.mdp.model import TabularMDP
+
+#: Two action values closer than this (relative to their size) are a tie.
+TIE_TOL = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class PlanningResult:
+    """What every infinite-horizon planner returns.
+
+    Attributes
+    ----------
+    method : str
+        Which algorithm produced it.
+    V : ndarray, shape (S,)
+        State values (0 at terminal states).
+    Q : ndarray, shape (S, A)
+        Action values ``R + γ P V`` of the final ``V`` (0 at terminal states).
+    policy : ndarray of int, shape (S,)
+        Greedy action index per state, the first action in label order on a
+        tie; 0 at terminal states.  For policy evaluation it is the evaluated
+        policy (its most probable action).
+    ties : ndarray of bool, shape (S, A)
+        Every action whose value ties the best one (all False at terminals).
+    iterations : int
+        Sweeps (or improvement steps, for policy iteration) performed.
+    deltas : ndarray, shape (iterations,)
+        Max-norm change of the value function in each sweep.
+    converged : bool
+        Whether the stopping rule was met (False when ``max_iter`` cut it).
+    trace : ndarray or None
+        With ``trace=True``: values before the first and after every sweep,
+        shape (iterations + 1, S), or (iterations + 1, S, A) for Q iteration.
+    """
+
+    method: str
+    V: np.ndarray
+    Q: np.ndarray
+    policy: np.ndarray
+    ties: np.ndarray
+    iterations: int
+    deltas: np.ndarray
+    converged: bool
+    trace: np.ndarray | None = None
+
+    def tied_actions(self, s: int) -> tuple[int, ...]:
+        """Indices of every action tied for best at state ``s``."""
+        return tuple(int(a) for a in np.flatnonzero(self.ties[s]))
+
+
+def q_from_v(mdp: TabularMDP, V: np.ndarray) -> np.ndarray:
+    """Action values ``Q = R + γ P V``, shape (S, A), 0 at terminal states."""
+    Q = mdp.R + mdp.gamma * (mdp.transitions @ V).reshape(mdp.n_states, mdp.n_actions)
+    Q[mdp.terminal] = 0.0
+    return Q
+
+
+def greedy_from_q(Q: np.ndarray, terminal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Greedy policy (first action on ties) and the tie mask of an action-value table."""
+    best = Q.max(axis=1, keepdims=True)
+    ties = Q >= best - TIE_TOL * np.maximum(1.0, np.abs(best))
+    ties[terminal] = False
+    policy = np.argmax(ties, axis=1)
+    policy[terminal] = 0
+    return policy, ties
+
+
+def as_policy_matrix(mdp: TabularMDP, policy) -> np.ndarray:
+    """A policy as an (S, A) matrix of action probabilities.
+
+    Parameters
+    ----------
+    policy : array_like
+        Action indices, shape (S,), or probabilities, shape (S, A), whose
+        rows sum to 1 at non-terminal states.
+    """
+    S, A = mdp.n_states, mdp.n_actions
+    pol = np.asarray(policy)
+    if pol.shape == (S,):
+        idx = pol.astype(np.int64)
+        if np.any(idx != pol) or np.any((idx < 0) | (idx >= A)):
+            raise BadInput(f"a deterministic policy must give an action index in 0..{A - 1} per state")
+        pi = np.zeros((S, A))
+        pi[np.arange(S), idx] = 1.0
+        return pi
+    if pol.shape == (S, A):
+        pi = pol.astype(np.float64)
+        if np.any(pi < 0) or not np.all(np.isfinite(pi)):
+            raise BadInput("policy probabilities must be finite and non-negative")
+        sums = pi.sum(axis=1)
+        bad = np.flatnonzero((np.abs(sums - 1) > 1e-9) & ~mdp.terminal)
+        if bad.size:
+            raise BadInput(
+                f"policy probabilities at state {mdp.states[bad[0]]!r} sum to {sums[bad[0]]:.12g}, expected 1"
+            )
+        return pi
+    raise BadInput(f"policy must have shape (S,) = ({S},) or (S, A) = ({S}, {A}), got {pol.shape}")
+
+
+def states_not_terminating(mdp: TabularMDP, pi: np.ndarray | None = None) -> np.ndarray:
+    """Non-terminal states from which no terminal state can be reached.
+
+    Under policy ``pi`` (S, A) if given, else under any choice of actions.
+    A finite chain ends with probability 1 exactly when this is empty.
+    """
+    S, A = mdp.n_states, mdp.n_actions
+    T = mdp.transitions.tocoo()
+    s_from = T.row // A
+    if pi is not None:
+        keep = pi[s_from, T.row % A] > 0
+        s_from, s_to = s_from[keep], T.col[keep]
+    else:
+        s_to = T.col
+    reach = mdp.terminal.copy()
+    # Backward reachability: repeatedly mark states with an edge into the set.
+    while True:
+        new = reach.copy()
+        new[s_from[reach[s_to]]] = True
+        if np.array_equal(new, reach):
+            break
+        reach = new
+    return np.flatnonzero(~reach)
+
+
+def check_terminates(mdp: TabularMDP, pi: np.ndarray | None, what: str) -> None:
+    """With γ = 1, refuse an unbounded computation that would never converge."""
+    stuck = states_not_terminating(mdp, pi)
+    if stuck.size:
+        raise BadInput(
+            f"gamma = 1 but {what} never reaches a terminal state from state {mdp.states[stuck[0]]!r} "
+            f"({stuck.size} such state(s)); use gamma < 1 or bound the sweeps with max_iter"
+        )
+
+
+def check_sweep(sweep: str) -> str:
+    if sweep not in ("sync", "in-place"):
+        raise BadInput(f"sweep must be 'sync' or 'in-place', got {sweep!r}")
+    return sweep
+
+
+def check_theta(theta: float) -> float:
+    theta = float(theta)
+    if not theta > 0:
+        raise BadInput(f"threshold theta must be positive, got {theta!r}")
+    return theta
+
+
+def check_max_iter(max_iter: int | None) -> int | None:
+    if max_iter is None:
+        return None
+    if isinstance(max_iter, bool) or int(max_iter) != max_iter or max_iter < 0:
+        raise BadInput(f"max_iter must be a non-negative integer, got {max_iter!r}")
+    return int(max_iter)
+
+
+def initial_values(mdp: TabularMDP, V0) -> np.ndarray:
+    if V0 is None:
+        return np.zeros(mdp.n_states)
+    V = np.array(V0, dtype=np.float64).reshape(-1)
+    if V.shape != (mdp.n_states,):
+        raise BadInput(f"initial values must have one entry per state ({mdp.n_states}), got {V.shape[0]}")
+    V[mdp.terminal] = 0.0
+    return V
