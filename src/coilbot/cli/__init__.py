@@ -27,31 +27,53 @@ app = typer.Typer(
 )
 
 
+def _print_version(value: bool) -> None:
+    if value:
+        from coilbot import __version__
+
+        typer.echo(f"coilbot {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(
+        False, "--version", help="Print the version and exit.", is_eager=True, callback=_print_version
+    ),
+) -> None:
+    """Steer magnetic microrobots across a planar coil array."""
+
+
 def _load_commands() -> None:
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
         if not info.name.startswith("_"):
             importlib.import_module(f"{__name__}.{info.name}")
 
 
-def fail(message: str) -> None:
-    """Print one error line on stderr and exit with status 2."""
-    typer.echo(f"coilbot: error: {message}", err=True)
-    raise SystemExit(2)
+def _error_line(message: str) -> int:
+    """Print one error line on stderr; return exit status 2."""
+    first = " ".join(message.split())
+    typer.echo(f"coilbot: error: {first}", err=True)
+    return 2
 
 
 def main(argv: list[str] | None = None) -> int:
     """Console-script entry point."""
     _load_commands()
     try:
-        app(args=argv, standalone_mode=True)
+        rc = typer.main.get_command(app).main(args=argv, prog_name="coilbot", standalone_mode=False)
     except CoilbotError as exc:
-        fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
-    except SystemExit as exc:
-        return int(exc.code or 0) if not isinstance(exc.code, str) else 2
-    except KeyboardInterrupt:
+        return _error_line(str(exc) or type(exc).__name__)
+    except typer.TyperException as exc:  # usage errors: unknown option, bad value, ...
+        if not exc.format_message():  # e.g. bare `coilbot`: the help was printed
+            return exc.exit_code
+        ctx = getattr(exc, "ctx", None)
+        hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+        return _error_line(exc.format_message() + hint)
+    except (typer.Abort, KeyboardInterrupt):
         typer.echo("coilbot: interrupted", err=True)
         return 130
-    return 0
+    return rc if isinstance(rc, int) else 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -117,8 +117,7 @@ class TabularMDP:
                 f"negative probability {P.data[bad[0]]:g} for state {states[s]!r}, action {actions[a]!r} "
                 f"-> {states[P.indices[bad[0]]]!r}"
             )
-        sums = np.add.reduceat(P.data, P.indptr[:-1]) if P.nnz else np.zeros(n_sa)
-        sums[np.diff(P.indptr) == 0] = 0.0
+        sums = _row_sums(P, P.data)
         off = np.flatnonzero(np.abs(sums - 1.0) > ROW_SUM_TOL)
         # Terminal rows are never used; fill missing ones with self-loops.
         term_rows = np.repeat(terminal, A)
@@ -156,11 +155,7 @@ class TabularMDP:
     def R(self) -> np.ndarray:
         """Expected reward ``R(s, a) = Σ_s' P(s'|s,a) r(s,a,s')``, shape (S, A)."""
         P = self.transitions
-        w = P.data * self.rewards
-        out = np.zeros(P.shape[0])
-        nz = np.diff(P.indptr) > 0
-        out[nz] = np.add.reduceat(w, P.indptr[:-1][nz])
-        out = out.reshape(self.n_states, self.n_actions)
+        out = _row_sums(P, P.data * self.rewards).reshape(self.n_states, self.n_actions)
         out[self.terminal] = 0.0
         return _frozen(out)
 
@@ -370,6 +365,12 @@ class TabularMDP:
                 nxt, p, r = self.successors(s, a)
                 out[s][a] = [(float(pp), int(n), float(rr), bool(self.terminal[n])) for n, pp, rr in zip(nxt, p, r)]
         return out
+
+
+def _row_sums(P: sp.csr_array, values: np.ndarray) -> np.ndarray:
+    """Sum of ``values`` (aligned with ``P.data``) over each row of ``P``."""
+    rows = np.repeat(np.arange(P.shape[0]), np.diff(P.indptr))
+    return np.bincount(rows, weights=values, minlength=P.shape[0])
 
 
 def _terminal_mask(terminal, S: int) -> np.ndarray:

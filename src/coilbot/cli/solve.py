@@ -1,0 +1,126 @@
+"""``coilbot solve FILE``: exact planning on an MDP file."""
+
+from __future__ import annotations
+
+import json
+from enum import Enum
+from pathlib import Path
+
+import typer
+
+from coilbot.cli import app
+from coilbot.errors import BadInput
+
+
+class Method(str, Enum):
+    evaluate = "evaluate"
+    policy_iteration = "policy-iteration"
+    value_iteration = "value-iteration"
+    q_iteration = "q-iteration"
+    modified_policy_iteration = "modified-policy-iteration"
+
+
+class Sweep(str, Enum):
+    sync = "sync"
+    in_place = "in-place"
+
+
+def _key(label) -> str:
+    return label if isinstance(label, str) else json.dumps(label)
+
+
+def solve_file(
+    path: Path,
+    method: str,
+    *,
+    sweep: str = "sync",
+    tol: float = 1e-10,
+    max_iter: int | None = None,
+    gamma: float | None = None,
+    trace: bool = False,
+) -> dict:
+    """Solve an MDP file; return the JSON-ready result object of ``coilbot solve --json``."""
+    from coilbot.mdp.io import mdp_from_json, policy_from_json, read_json_file, read_mdp
+    from coilbot import planning
+
+    if path.suffix.lower() == ".npz":
+        mdp, pi = read_mdp(path), None
+    else:
+        obj = read_json_file(path)
+        mdp = mdp_from_json(obj, source=str(path))
+        pi = policy_from_json(obj, mdp, source=str(path))
+    if gamma is not None:
+        mdp = mdp.with_gamma(gamma)
+    if trace and method in ("policy-iteration", "modified-policy-iteration"):
+        raise BadInput(f"--trace is available for evaluate, value-iteration and q-iteration, not {method}")
+    if method == "evaluate":
+        if pi is None:
+            raise BadInput(f"{path}: --method evaluate needs a 'policy' field in the file")
+        res = planning.policy_evaluation(mdp, pi, theta=tol, sweep=sweep, max_iter=max_iter, trace=trace)
+    elif method == "value-iteration":
+        res = planning.value_iteration(mdp, theta=tol, sweep=sweep, max_iter=max_iter, trace=trace)
+    elif method == "q-iteration":
+        res = planning.q_value_iteration(mdp, theta=tol, sweep=sweep, max_iter=max_iter, trace=trace)
+    elif method == "policy-iteration":
+        res = planning.policy_iteration(mdp, theta=tol, max_iter=max_iter)
+    elif method == "modified-policy-iteration":
+        res = planning.modified_policy_iteration(mdp, theta=tol, max_iter=max_iter)
+    else:
+        raise BadInput(f"unknown method {method!r}; choose one of {', '.join(m.value for m in Method)}")
+
+    states, actions = mdp.states, mdp.actions
+    out = {
+        "method": method,
+        "V": {_key(s): float(v) for s, v in zip(states, res.V)},
+        "Q": {_key(s): {_key(a): float(q) for a, q in zip(actions, row)} for s, row in zip(states, res.Q)},
+        "policy": {
+            _key(s): (None if mdp.terminal[k] else actions[int(res.policy[k])]) for k, s in enumerate(states)
+        },
+        "iterations": int(res.iterations),
+        "deltas": [float(d) for d in res.deltas],
+        "converged": bool(res.converged),
+    }
+    if trace:
+        # Q iteration traces Q tables; report V = max_a Q (0 at terminals).
+        tr = res.trace if res.trace.ndim == 2 else res.trace.max(axis=2)
+        out["trace"] = [{_key(s): float(v) for s, v in zip(states, row)} for row in tr]
+    return out
+
+
+def _print_table(result: dict) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"{result['method']}: {result['iterations']} iteration(s)"
+                  + ("" if result["converged"] else " (stopped by --max-iter)"))
+    table.add_column("state")
+    table.add_column("V", justify="right")
+    table.add_column("policy")
+    for s, v in result["V"].items():
+        act = result["policy"][s]
+        table.add_row(s, f"{v:.6g}", "-" if act is None else str(act))
+    Console().print(table)
+
+
+@app.command()
+def solve(
+    file: Path = typer.Argument(..., help="MDP file (.json as in the README, or .npz)."),
+    method: Method = typer.Option(Method.value_iteration, "--method", help="Planning algorithm."),
+    sweep: Sweep = typer.Option(Sweep.sync, "--sweep", help="Synchronous or in-place (Gauss-Seidel) sweeps."),
+    tol: float = typer.Option(1e-10, "--tol", help="Stop when a sweep changes no value by this much (Δ < θ)."),
+    max_iter: int = typer.Option(None, "--max-iter", help="Stop after at most this many sweeps."),
+    gamma: float = typer.Option(None, "--gamma", help="Discount factor, overriding the file's."),
+    trace: bool = typer.Option(False, "--trace", help="Include V after every sweep."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
+) -> None:
+    """Solve an MDP file exactly: evaluate its policy, or find an optimal one."""
+    result = solve_file(
+        file, method.value, sweep=sweep.value, tol=tol, max_iter=max_iter, gamma=gamma, trace=trace
+    )
+    if as_json:
+        typer.echo(json.dumps(result, allow_nan=False))
+    else:
+        _print_table(result)
+        if trace:
+            for k, row in enumerate(result["trace"]):
+                typer.echo(f"sweep {k}: " + " ".join(f"{v:.6g}" for v in row.values()))
