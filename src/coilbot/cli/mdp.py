@@ -1,0 +1,117 @@
+"""``coilbot mdp``: write a board MDP in the file format ``coilbot solve`` reads."""
+
+from __future__ import annotations
+
+from enum import Enum
+from pathlib import Path
+
+import typer
+
+from coilbot.cli import app
+from coilbot.errors import BadInput
+
+
+class Kind(str, Enum):
+    waypoint = "waypoint"
+    lattice = "lattice"
+    physics = "physics"
+
+
+class Case(str, Enum):
+    deterministic = "deterministic"
+    stochastic = "stochastic"
+
+
+def build_mdp(
+    kind: str,
+    board: int,
+    *,
+    case: str | None = None,
+    step_reward: float | None = None,
+    gamma: float = 0.9,
+    rollouts: int | None = None,
+    seed: int | None = None,
+    obstacles: list[str] = (),
+):
+    """Build the MDP that ``coilbot mdp`` writes; a TabularMDP.
+
+    ``None`` means "the builder's default" for ``case`` and ``step_reward``;
+    ``rollouts`` and ``seed`` apply to the physics MDP only.
+    """
+    from coilbot.mdp import builders
+
+    if kind in ("waypoint", "lattice"):
+        if rollouts is not None or seed is not None:
+            raise BadInput(f"--rollouts and --seed apply to the physics MDP only, not to the {kind} MDP")
+        kw = {} if step_reward is None else {"step_reward": step_reward}
+        if kind == "waypoint":
+            obs = []
+            for o in obstacles:
+                try:
+                    obs.append(int(o))
+                except ValueError:
+                    raise BadInput(f"waypoint obstacles are paper state numbers, got {o!r}") from None
+            return builders.waypoint_mdp(board, case or "deterministic", gamma=gamma, obstacles=obs, **kw)
+        return builders.lattice_mdp(board, case or "deterministic", gamma=gamma, obstacles=list(obstacles), **kw)
+    if kind != "physics":
+        raise BadInput(f"unknown MDP kind {kind!r}; choose waypoint, lattice or physics")
+    if case is not None:
+        raise BadInput("--case does not apply to the physics MDP: its transitions are estimated from simulated rollouts")
+    if obstacles:
+        raise BadInput("--obstacle is not supported for the physics MDP")
+    try:
+        from coilbot.physics.estimate import physics_mdp
+    except ImportError as exc:
+        raise BadInput(
+            f"the physics MDP is unavailable in this installation ({exc}); use 'waypoint' or 'lattice'"
+        ) from None
+    kw = {} if step_reward is None else {"step_reward": step_reward}
+    return physics_mdp(
+        board, rollouts=200 if rollouts is None else rollouts, seed=0 if seed is None else seed, gamma=gamma, **kw
+    ).mdp
+
+
+def write_board_mdp(mdp, out: Path) -> Path:
+    """Write ``mdp`` as JSON (or NPZ for ``.npz``) for ``coilbot solve``.
+
+    Terminal states keep explicit reward-free self-loops in the JSON: the
+    board MDPs end with the terminal ``"off"`` state, and a file whose last
+    state has no transitions at all is refused by the reader.
+    """
+    from coilbot.files import write_json
+    from coilbot.mdp.io import mdp_to_json, write_mdp
+
+    out = Path(out)
+    if out.suffix.lower() == ".npz":
+        return write_mdp(mdp, out)
+    obj = mdp_to_json(mdp)
+    present = {t[0] for t in obj["transitions"]}
+    for lab in obj["terminal"]:
+        if lab not in present:
+            obj["transitions"].extend([lab, act, lab, 1.0, 0.0] for act in obj["actions"])
+    return write_json(out, obj, indent=None)
+
+
+@app.command("mdp")
+def mdp_command(
+    kind: Kind = typer.Argument(..., help="waypoint (paper states 1..W + 'off'), lattice ('r,c' + 'off'), or physics."),
+    board: int = typer.Option(11, "--board", help="Coils per side."),
+    case: Case = typer.Option(None, "--case", help="deterministic (default) or stochastic (slip 0.8/0.1/0.05/0.05)."),
+    step_reward: float = typer.Option(
+        None, "--step-reward", help="Reward per ordinary move (default -5 waypoint, -0.01 lattice; paper case 2: -15)."
+    ),
+    gamma: float = typer.Option(0.9, "--gamma", help="Discount factor."),
+    rollouts: int = typer.Option(None, "--rollouts", help="Physics MDP: simulated rollouts per (state, action) (default 200)."),
+    seed: int = typer.Option(None, "--seed", help="Physics MDP: random seed (default 0)."),
+    obstacle: list[str] = typer.Option(
+        None, "--obstacle", help="Blocked state: a paper number (waypoint) or 'r,c' (lattice); repeat for more."
+    ),
+    out: Path = typer.Option(..., "--out", help="Output file: .json (labels kept) or .npz."),
+) -> None:
+    """Write a waypoint, lattice or physics-estimated MDP for ``coilbot solve``."""
+    mdp = build_mdp(
+        kind.value, board, case=None if case is None else case.value, step_reward=step_reward, gamma=gamma,
+        rollouts=rollouts, seed=seed, obstacles=list(obstacle or []),
+    )
+    write_board_mdp(mdp, out)
+    typer.echo(f"wrote {out}: {mdp.name}, {mdp.n_states} states, {mdp.n_actions} actions, gamma {mdp.gamma:g}")
