@@ -1,0 +1,72 @@
+"""The lattice numbering of DESIGN.md, checked against hand counts."""
+
+import numpy as np
+import pytest
+
+from coilbot.errors import BadInput
+from coilbot.layout import LATTICE_ACTIONS, STEPS, WAYPOINT_ACTIONS, Lattice
+
+
+def test_paper_board_has_265_waypoints_numbered_row_by_row():
+    lat = Lattice(11)
+    assert lat.size == 23 and lat.n_waypoints == 265 == len(lat.waypoints)
+    # Row 0 holds states 1..12 (the 12 corners), row 1 states 13..23 (11 centres).
+    assert [lat.waypoint_number(0, c) for c in (0, 2, 22)] == [1, 2, 12]
+    assert lat.waypoint_number(1, 1) == 13 and lat.waypoint_number(1, 21) == 23
+    assert lat.waypoint_point(265) == (22, 22)
+
+
+def test_paper_example_states_138_and_85():
+    # 23 waypoints per pair of rows: state 138 = 6 * 23 closes row 11 (a centre row),
+    # so it is its last centre, coil (6, 11); state 85 is the 4th centre of row 7, coil (4, 4).
+    lat = Lattice(11)
+    assert lat.waypoint_point(138) == lat.coil_centre(6, 11) == (11, 21)
+    assert lat.waypoint_point(85) == lat.coil_centre(4, 4) == (7, 7)
+
+
+def test_four_by_four_board_has_41_waypoints():
+    assert Lattice(4).n_waypoints == 41 == len(Lattice(4).waypoints)
+
+
+def test_round_trips_and_kinds():
+    lat = Lattice(4)
+    for k in range(1, lat.n_waypoints + 1):
+        r, c = lat.waypoint_point(k)
+        assert lat.waypoint_number(r, c) == k
+        assert lat.is_centre(r, c) != lat.is_corner(r, c)
+    for k in range(lat.n_points):
+        assert lat.point_index(*lat.index_point(k)) == k
+
+
+def test_coordinates_centre_origin_y_up():
+    lat = Lattice(11)
+    np.testing.assert_allclose(lat.position(11, 11), [0.0, 0.0])
+    # Coil (1, 1) centre is 5 pitches left and 5 pitches up of the middle coil.
+    np.testing.assert_allclose(lat.position(1, 1), [-5 * 5.04e-3, 5 * 5.04e-3])
+    rc = lat.lattice_coords(lat.position(3.25, 7.5))
+    np.testing.assert_allclose(rc, [3.25, 7.5])
+    assert lat.nearest_waypoint(lat.position(3.4, 7.45)) == (3, 7)
+    assert lat.nearest_waypoint(lat.position(3.6, 7.6)) == (4, 8)
+
+
+def test_action_sets_and_steps():
+    assert WAYPOINT_ACTIONS == ("NE", "SE", "SW", "NW", "STAY")
+    assert len(LATTICE_ACTIONS) == 9 and set(LATTICE_ACTIONS) == set(STEPS)
+    lat = Lattice(3)
+    assert lat.step(3, 3, "NE") == (2, 4)  # north is up: row decreases
+    with pytest.raises(BadInput, match="unknown move"):
+        lat.step(0, 0, "UP")
+
+
+@pytest.mark.parametrize("bad", [0, -1, 2.5, True])
+def test_bad_board_size(bad):
+    with pytest.raises(BadInput, match="positive integer"):
+        Lattice(bad)
+
+
+def test_bad_points():
+    lat = Lattice(2)
+    with pytest.raises(BadInput, match="edge midpoint"):
+        lat.waypoint_number(0, 1)
+    with pytest.raises(BadInput, match="1..13"):
+        lat.waypoint_point(14)
