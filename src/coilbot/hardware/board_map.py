@@ -1,0 +1,247 @@
+"""Board maps: which chip drives which coil.
+
+A control unit (paper, section II) drives 16 coils: a PCA9685 sets each
+coil's current magnitude by PWM into a DRV8838, an SX1509 pin sets its
+direction (the DRV8838 PHASE input).  The Arduino reaches the units over
+I2C.  The SX1509 has only four addresses (0x3E, 0x3F, 0x70, 0x71), so a
+bus segment holds at most four units; eight units sit behind a TCA9548A
+multiplexer, four per channel.
+
+Two address facts constrain a map and are checked here:
+
+- A PCA9685 answers the LED All-Call address 0x70 after power-on until the
+  firmware clears MODE1.ALLCALL, so no PCA9685 may use 0x70 (and the
+  firmware initialises every PCA9685 before it touches an SX1509).
+- Devices behind the mux share the wire with the root bus while their
+  channel is selected, so the mux address and every root-bus address must
+  differ from every address on every channel, and addresses are unique
+  within a channel.
+
+Maps are TOML (read with the standard library's ``tomllib``)::
+
+    name = "coilbot 8x8"
+    n = 8                       # coils per side
+    full_scale_current = 1.0    # A through a coil at duty 4095
+    max_coil_current = 1.0      # A, DRV8838 limit
+    max_total_current = 60.0    # A, supply limit
+    [mux]                       # optional
+    address = 0x74
+    [[units]]
+    id = 0
+    mux_channel = 0             # only with [mux]
+    pca9685 = 0x40
+    sx1509 = 0x3E
+    coils = [[1, 1], [1, 2]]    # (row, col), 1-based; entry k on PCA channel k
+    sx_pins = [0, 1, ...]       # optional, default identity: PHASE of channel k
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from coilbot.errors import BadInput
+from coilbot.hardware.protocol import CHANNELS_PER_UNIT, MAX_UNITS, NO_MUX
+
+SX1509_ADDRESSES = (0x3E, 0x3F, 0x70, 0x71)
+TCA9548A_ADDRESSES = tuple(range(0x70, 0x78))
+PCA9685_ALLCALL = 0x70
+
+
+@dataclass(frozen=True)
+class Unit:
+    """One control unit: a PCA9685, an SX1509 and 16 DRV8838 drivers."""
+
+    id: int
+    pca9685: int
+    sx1509: int
+    coils: tuple[tuple[int, int], ...]
+    sx_pins: tuple[int, ...] = tuple(range(CHANNELS_PER_UNIT))
+    mux_channel: int | None = None
+
+
+@dataclass(frozen=True)
+class Coil:
+    """Where one coil is wired."""
+
+    row: int
+    col: int
+    unit: int
+    channel: int
+    sx_pin: int
+    pca9685: int
+    sx1509: int
+    mux_channel: int | None
+
+
+@dataclass(frozen=True)
+class BoardMap:
+    """A validated board map; see the module docstring for the TOML format."""
+
+    name: str
+    n: int
+    units: tuple[Unit, ...]
+    mux_address: int | None = None
+    full_scale_current: float = 1.0
+    max_coil_current: float = 1.0
+    max_total_current: float = 60.0
+
+    def __post_init__(self) -> None:
+        _validate(self)
+
+    @property
+    def coils(self) -> dict[tuple[int, int], Coil]:
+        """Every coil by its 1-based ``(row, col)``."""
+        out = {}
+        for u in self.units:
+            for ch, (row, col) in enumerate(u.coils):
+                out[(row, col)] = Coil(row, col, u.id, ch, u.sx_pins[ch], u.pca9685, u.sx1509, u.mux_channel)
+        return out
+
+    def coil(self, row: int, col: int) -> Coil:
+        """Wiring of coil ``(row, col)`` (1-based)."""
+        try:
+            return self.coils[(row, col)]
+        except KeyError:
+            raise BadInput(f"coil ({row}, {col}) is not on the {self.n}x{self.n} board {self.name!r}") from None
+
+    def unit(self, uid: int) -> Unit:
+        for u in self.units:
+            if u.id == uid:
+                return u
+        raise BadInput(f"board {self.name!r} has no control unit {uid}; units are {[u.id for u in self.units]}")
+
+    def config_fields(self, u: Unit) -> tuple[int, int, int, int, tuple[int, ...]]:
+        """``(mux_address, mux_channel, pca9685, sx1509, sx_pins)`` as sent by CONFIG_UNIT."""
+        if u.mux_channel is None:
+            return NO_MUX, 0, u.pca9685, u.sx1509, u.sx_pins
+        return self.mux_address, u.mux_channel, u.pca9685, u.sx1509, u.sx_pins
+
+
+def _hex(a: int) -> str:
+    return f"{a:#04x}"
+
+
+def _validate(m: BoardMap) -> None:
+    where = f"board map {m.name!r}"
+    if not isinstance(m.n, int) or isinstance(m.n, bool) or m.n < 1:
+        raise BadInput(f"{where}: n must be a positive integer, got {m.n!r}")
+    for key in ("full_scale_current", "max_coil_current", "max_total_current"):
+        value = getattr(m, key)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+            raise BadInput(f"{where}: {key} must be a positive number of amperes, got {value!r}")
+    if not m.units:
+        raise BadInput(f"{where}: no [[units]]; add one per control unit")
+    if len(m.units) > MAX_UNITS:
+        raise BadInput(f"{where}: the firmware drives at most {MAX_UNITS} units, the map has {len(m.units)}")
+    if m.mux_address is not None and (m.mux_address not in TCA9548A_ADDRESSES or m.mux_address == PCA9685_ALLCALL):
+        # 0x70 is also the PCA9685 All-Call address the firmware writes to while initialising.
+        raise BadInput(f"{where}: TCA9548A address must be 0x71..0x77 (0x70 is the PCA9685 All-Call), got {m.mux_address!r}")
+    ids = [u.id for u in m.units]
+    if len(set(ids)) != len(ids) or not all(isinstance(i, int) and 0 <= i < MAX_UNITS for i in ids):
+        raise BadInput(f"{where}: unit ids must be distinct integers 0..{MAX_UNITS - 1}, got {ids}")
+    seen: dict[tuple[int, int], int] = {}
+    segments: dict[int | None, list[tuple[int, str]]] = {}
+    for u in m.units:
+        uw = f"{where}, unit {u.id}"
+        if u.mux_channel is not None:
+            if m.mux_address is None:
+                raise BadInput(f"{uw}: mux_channel given but the map has no [mux] section")
+            if not isinstance(u.mux_channel, int) or not 0 <= u.mux_channel < 8:
+                raise BadInput(f"{uw}: mux_channel must be 0..7, got {u.mux_channel!r}")
+        if not isinstance(u.pca9685, int) or not 0x40 <= u.pca9685 <= 0x7F or u.pca9685 == PCA9685_ALLCALL:
+            raise BadInput(f"{uw}: PCA9685 address must be 0x40..0x7F except the All-Call address 0x70, got {u.pca9685!r}")
+        if u.sx1509 not in SX1509_ADDRESSES:
+            raise BadInput(f"{uw}: SX1509 address must be one of 0x3E, 0x3F, 0x70, 0x71, got {u.sx1509!r}")
+        if len(u.sx_pins) != CHANNELS_PER_UNIT or sorted(u.sx_pins) != list(range(CHANNELS_PER_UNIT)):
+            raise BadInput(f"{uw}: sx_pins must list each SX1509 pin 0..15 once, got {list(u.sx_pins)}")
+        if not 1 <= len(u.coils) <= CHANNELS_PER_UNIT:
+            raise BadInput(f"{uw}: a unit drives 1..16 coils, got {len(u.coils)}")
+        for ch, rc in enumerate(u.coils):
+            if len(rc) != 2 or not all(isinstance(v, int) and 1 <= v <= m.n for v in rc):
+                raise BadInput(f"{uw}, channel {ch}: coil must be [row, col] with 1 <= row, col <= {m.n}, got {list(rc)}")
+            if rc in seen:
+                raise BadInput(f"{uw}, channel {ch}: coil {tuple(rc)} is already wired to unit {seen[rc]}")
+            seen[rc] = u.id
+        segments.setdefault(u.mux_channel, []).extend([(u.pca9685, f"unit {u.id} PCA9685"), (u.sx1509, f"unit {u.id} SX1509")])
+    missing = [(r, c) for r in range(1, m.n + 1) for c in range(1, m.n + 1) if (r, c) not in seen]
+    if missing:
+        raise BadInput(f"{where}: {len(missing)} coils are not wired, first {missing[0]}; every coil needs a unit channel")
+    root = segments.get(None, []) + ([(m.mux_address, "TCA9548A mux")] if m.mux_address is not None else [])
+    # A channel's devices share the wire with the root bus while it is selected.
+    checks = [("root bus", root)] + [(f"mux channel {ch}", devs + root) for ch, devs in segments.items() if ch is not None]
+    for seg, on_wire in checks:
+        addresses: dict[int, str] = {}
+        for addr, name in on_wire:
+            if addr in addresses:
+                raise BadInput(f"{where}: I2C address {_hex(addr)} used twice on the {seg} ({addresses[addr]} and {name})")
+            addresses[addr] = name
+
+
+def _unit_from_toml(d: dict, where: str) -> Unit:
+    try:
+        return Unit(
+            id=d["id"],
+            pca9685=d["pca9685"],
+            sx1509=d["sx1509"],
+            coils=tuple(tuple(rc) for rc in d["coils"]),
+            sx_pins=tuple(d.get("sx_pins", range(CHANNELS_PER_UNIT))),
+            mux_channel=d.get("mux_channel"),
+        )
+    except KeyError as exc:
+        raise BadInput(f"{where}: a [[units]] entry lacks the key {exc.args[0]!r} (needs id, pca9685, sx1509, coils)") from None
+    except TypeError as exc:
+        raise BadInput(f"{where}: malformed [[units]] entry ({exc})") from None
+
+
+def board_map_from_dict(d: dict, *, source: str = "<dict>") -> BoardMap:
+    """Build a validated :class:`BoardMap` from parsed TOML."""
+    where = f"board map {source}"
+    unknown = set(d) - {"name", "n", "full_scale_current", "max_coil_current", "max_total_current", "mux", "units"}
+    if unknown:
+        raise BadInput(f"{where}: unknown keys {sorted(unknown)}")
+    if "n" not in d or "units" not in d:
+        raise BadInput(f"{where}: needs 'n' (coils per side) and [[units]]")
+    mux = d.get("mux")
+    if mux is not None and (not isinstance(mux, dict) or "address" not in mux):
+        raise BadInput(f"{where}: [mux] needs an 'address' (TCA9548A, 0x71..0x77)")
+    units = d["units"]
+    if not isinstance(units, list):
+        raise BadInput(f"{where}: 'units' must be an array of tables [[units]]")
+    return BoardMap(
+        name=str(d.get("name", source)),
+        n=d["n"],
+        units=tuple(_unit_from_toml(u, where) for u in units),
+        mux_address=None if mux is None else mux["address"],
+        full_scale_current=d.get("full_scale_current", 1.0),
+        max_coil_current=d.get("max_coil_current", 1.0),
+        max_total_current=d.get("max_total_current", 60.0),
+    )
+
+
+def load_board_map(path_or_name: str | Path) -> BoardMap:
+    """Load a board map from a TOML file, or a shipped one by name (``"8x8"``, ``"11x11"``)."""
+    p = Path(path_or_name)
+    if p.suffix != ".toml":
+        shipped = resources.files("coilbot").joinpath("data", "boards", f"{p.name}.toml")
+        if not shipped.is_file():
+            raise BadInput(f"no shipped board map {str(path_or_name)!r}; use '8x8', '11x11' or a .toml path")
+        text, source = shipped.read_text(encoding="utf-8"), f"{p.name}.toml"
+    else:
+        if not p.is_file():
+            raise BadInput(f"board map file {str(p)!r} does not exist")
+        text, source = p.read_text(encoding="utf-8"), str(p)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise BadInput(f"board map {source} is not valid TOML: {exc}") from None
+    return board_map_from_dict(data, source=source)
+
+
+def default_board_map(n: int) -> BoardMap:
+    """Shipped map for an ``n``×``n`` board (8 or 11)."""
+    if n not in (8, 11):
+        raise BadInput(f"shipped board maps exist for 8x8 and 11x11 boards, got n={n}; write a TOML map")
+    return load_board_map(f"{n}x{n}")

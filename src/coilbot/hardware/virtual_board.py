@@ -1,0 +1,233 @@
+"""A virtual coil controller: the firmware and its chips, served like a port.
+
+:class:`VirtualBoard` wires :class:`~coilbot.hardware.firmware_model.FirmwareCore`
+to register models of every PCA9685, SX1509 and the TCA9548A of a board
+map, and reads the coil currents back from the chip registers, so what it
+reports is what the electronics would drive.  :class:`VirtualBoardServer`
+serves it on a pseudo-terminal (pyserial opens the slave path like a USB
+port) or on TCP at 127.0.0.1 (``socket://127.0.0.1:PORT``), and runs the
+watchdog in real time.
+
+Coupling to a simulator is one injected callable, ``on_change(currents)``,
+called with the (n, n) array of coil currents (A) whenever they change.
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import socket
+import threading
+import time
+import tty
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from coilbot.errors import BadInput, HardwareError
+from coilbot.hardware.board_map import BoardMap
+from coilbot.hardware.chips import PCA9685, SX1509, TCA9548A, I2CBus
+from coilbot.hardware.firmware_model import FirmwareCore
+
+
+def build_bus(board: BoardMap) -> tuple[I2CBus, dict[int, tuple[PCA9685, SX1509]]]:
+    """Chip models for every unit of ``board`` on a bus (with the mux if any)."""
+    root, channels, chips = [], {}, {}
+    for u in board.units:
+        pair = (PCA9685(u.pca9685), SX1509(u.sx1509))
+        chips[u.id] = pair
+        (root if u.mux_channel is None else channels.setdefault(u.mux_channel, [])).extend(pair)
+    mux = TCA9548A(board.mux_address) if board.mux_address is not None else None
+    return I2CBus(root, mux, channels), chips
+
+
+class VirtualBoard:
+    """Firmware + chips of one board map, driven by bytes and a clock.
+
+    Parameters
+    ----------
+    board : BoardMap
+    on_change : callable, optional
+        ``on_change(currents)`` with currents shape (n, n), amperes, row
+        ``i-1`` and column ``j-1`` for coil ``(i, j)``; called after any
+        change of the driven currents.
+    """
+
+    def __init__(self, board: BoardMap, on_change: Callable[[np.ndarray], None] | None = None):
+        self.board = board
+        self.bus, self.chips = build_bus(board)
+        self.core = FirmwareCore(self.bus)
+        self.on_change = on_change
+        self._lock = threading.RLock()
+        self._last = self.currents()
+
+    def currents(self) -> np.ndarray:
+        """Coil currents read from the chip registers, shape (n, n), amperes."""
+        with self._lock:
+            out = np.zeros((self.board.n, self.board.n))
+            for (row, col), coil in self.board.coils.items():
+                pca, sx = self.chips[coil.unit]
+                sign = 1.0 if sx.level(coil.sx_pin) else -1.0
+                out[row - 1, col - 1] = sign * pca.duty(coil.channel) * self.board.full_scale_current
+            return out
+
+    def _changed(self) -> None:
+        now = self.currents()
+        if not np.array_equal(now, self._last):
+            self._last = now
+            if self.on_change is not None:
+                self.on_change(now.copy())
+
+    def receive(self, data: bytes, now_ms: int) -> bytes:
+        """Feed host bytes at time ``now_ms``; return the reply bytes."""
+        with self._lock:
+            out = self.core.receive(data, now_ms)
+            self._changed()
+            return out
+
+    def tick(self, now_ms: int) -> None:
+        """Advance the firmware clock (watchdog)."""
+        with self._lock:
+            self.core.tick(now_ms)
+            self._changed()
+
+
+class VirtualBoardServer:
+    """Serve a :class:`VirtualBoard` on a pty or TCP in a background thread.
+
+    The firmware clock is ``time.monotonic()`` in milliseconds; the watchdog
+    is checked every ``poll_s`` seconds.  Use as a context manager or call
+    :meth:`stop`.
+    """
+
+    def __init__(self, board: VirtualBoard, *, poll_s: float = 0.005):
+        self.board = board
+        self.poll_s = poll_s
+        self._stop = threading.Event()
+        self._threads: list[threading.Thread] = []
+        self._fds: list[int] = []
+        self._sockets: list[socket.socket] = []
+        self._link: Path | None = None
+        self.off_events: list[float] = []  # monotonic times at which currents went to zero
+        self._t0 = time.monotonic()
+
+    @staticmethod
+    def now_ms() -> int:
+        return int(time.monotonic() * 1000) & 0xFFFFFFFF
+
+    # -- pseudo-terminal ----------------------------------------------------------
+
+    def serve_pty(self, link: str | os.PathLike | None = None) -> str:
+        """Open a pty; return the slave path (and symlink ``link`` to it)."""
+        master, slave = os.openpty()
+        tty.setraw(slave)  # no echo, no line editing: bytes pass through untouched
+        path = os.ttyname(slave)
+        # Keep the slave open so the master never sees a hang-up between clients.
+        self._fds += [master, slave]
+        if link is not None:
+            link = Path(link)
+            if link.is_symlink() or link.exists():
+                if not link.is_symlink():
+                    raise BadInput(f"--link {link} exists and is not a symlink; choose another path")
+                link.unlink()
+            link.symlink_to(path)
+            self._link = link
+        self._spawn(self._pty_loop, master)
+        return path
+
+    def _pty_loop(self, master: int) -> None:
+        while not self._stop.is_set():
+            ready, _, _ = select.select([master], [], [], self.poll_s)
+            if ready:
+                try:
+                    data = os.read(master, 4096)
+                except OSError:
+                    data = b""
+                if data:
+                    reply = self.board.receive(data, self.now_ms())
+                    if reply:
+                        os.write(master, reply)
+            self._tick()
+
+    # -- TCP --------------------------------------------------------------------------
+
+    def serve_tcp(self, port: int = 0) -> int:
+        """Listen on 127.0.0.1:``port`` (0: any free port); return the port."""
+        srv = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        srv.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            srv.bind(("127.0.0.1", port))
+        except OSError as exc:
+            srv.close()
+            raise HardwareError(f"cannot listen on 127.0.0.1:{port}: {exc.strerror}; pick another --port") from None
+        srv.listen(1)
+        srv.setblocking(False)
+        self._sockets.append(srv)
+        self._spawn(self._tcp_loop, srv)
+        return srv.getsockname()[1]
+
+    def _tcp_loop(self, srv: socket.socket) -> None:
+        client: socket.socket | None = None
+        while not self._stop.is_set():
+            watch = [srv] + ([client] if client else [])
+            ready, _, _ = select.select(watch, [], [], self.poll_s)
+            if srv in ready:
+                conn, _ = srv.accept()
+                if client is not None:
+                    client.close()  # one host at a time: the newest wins
+                client = conn
+                client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            elif client is not None and client in ready:
+                try:
+                    data = client.recv(4096)
+                except OSError:
+                    data = b""
+                if not data:
+                    client.close()
+                    client = None
+                else:
+                    reply = self.board.receive(data, self.now_ms())
+                    if reply:
+                        try:
+                            client.sendall(reply)
+                        except OSError:
+                            client.close()
+                            client = None
+            self._tick()
+        if client is not None:
+            client.close()
+
+    # -- common -------------------------------------------------------------------------
+
+    def _tick(self) -> None:
+        before = bool(np.any(self.board._last))
+        self.board.tick(self.now_ms())
+        if before and not np.any(self.board._last):
+            self.off_events.append(time.monotonic())
+
+    def _spawn(self, target, arg) -> None:
+        t = threading.Thread(target=target, args=(arg,), daemon=True, name="coilbot-virtual-board")
+        t.start()
+        self._threads.append(t)
+
+    def stop(self) -> None:
+        self._stop.set()
+        for t in self._threads:
+            t.join(timeout=2)
+        for fd in self._fds:
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        for s in self._sockets:
+            s.close()
+        if self._link is not None and self._link.is_symlink():
+            self._link.unlink()
+        self._threads, self._fds, self._sockets = [], [], []
+
+    def __enter__(self) -> VirtualBoardServer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
