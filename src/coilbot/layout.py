@@ -226,3 +226,89 @@ class Lattice:
         except KeyError:
             raise BadInput(f"unknown move {action!r}; expected one of {', '.join(STEPS)}") from None
         return r + dr, c + dc
+
+
+# -- coil array geometry (appended for the physics layer) --------------------
+
+
+@dataclass(frozen=True)
+class CoilArray:
+    """An ``n``×``n`` array of identical square planar spiral coils.
+
+    Each coil is modelled as ``turns`` concentric square turns of a trace
+    ``trace_width`` wide, ``trace_width + trace_gap`` apart, the outermost
+    turn's outer edge on the coil's square of side ``coil_size``.  The
+    copper lies in the plane ``z = 0``.  Coil ``(i, j)`` (1-based from the
+    top-left) is centred at lattice point ``(2i-1, 2j-1)``; board
+    coordinates are those of :class:`Lattice`.
+
+    Parameters
+    ----------
+    n : int
+        Coils per side.
+    pitch : float
+        Centre-to-centre coil spacing, m.
+    coil_size : float
+        Outer side of one coil, m (equal to the pitch on the paper's PCB).
+    turns : int
+        Number of turns.
+    trace_width, trace_gap : float
+        Copper trace width and the gap between neighbouring turns, m.
+    max_current : float
+        Largest current a coil driver delivers, A.
+    """
+
+    n: int
+    pitch: float = PITCH
+    coil_size: float = 5.04e-3
+    turns: int = 5
+    trace_width: float = 0.36e-3
+    trace_gap: float = 0.10e-3
+    max_current: float = 1.0
+
+    def __post_init__(self) -> None:
+        Lattice(self.n, self.pitch)  # validates n and pitch
+        if not isinstance(self.turns, (int, np.integer)) or isinstance(self.turns, bool) or self.turns < 1:
+            raise BadInput(f"coil turns must be a positive integer, got {self.turns!r}")
+        if not (self.trace_width > 0 and self.trace_gap >= 0 and self.coil_size > 0 and self.max_current > 0):
+            raise BadInput(
+                "coil_size, trace_width and max_current must be positive and trace_gap non-negative, got "
+                f"{self.coil_size!r}, {self.trace_width!r}, {self.max_current!r}, {self.trace_gap!r}"
+            )
+        if self.coil_size > self.pitch * (1 + 1e-9):
+            raise BadInput(f"coil_size {self.coil_size!r} m exceeds the pitch {self.pitch!r} m: coils would overlap")
+        if self.turn_half_sides[-1] <= self.trace_width / 2:
+            raise BadInput(
+                f"{self.turns} turns of {self.trace_width} m trace at {self.trace_width + self.trace_gap} m pitch "
+                f"do not fit a {self.coil_size} m coil; use fewer turns or a narrower trace"
+            )
+
+    @property
+    def lattice(self) -> Lattice:
+        """The waypoint lattice of this board."""
+        return Lattice(self.n, self.pitch)
+
+    @property
+    def n_coils(self) -> int:
+        """Number of coils, ``n**2``."""
+        return self.n * self.n
+
+    @property
+    def turn_half_sides(self) -> np.ndarray:
+        """Half side of each turn's trace centre line, outermost first, shape (turns,), m."""
+        outer = self.coil_size / 2 - self.trace_width / 2
+        return outer - np.arange(self.turns) * (self.trace_width + self.trace_gap)
+
+    def coil_index(self, i: int, j: int) -> int:
+        """Flat index ``(i-1)*n + (j-1)`` of coil ``(i, j)`` (1-based)."""
+        if not (1 <= i <= self.n and 1 <= j <= self.n):
+            raise BadInput(f"coil (i, j) must have 1 <= i, j <= {self.n}, got ({i}, {j})")
+        return (i - 1) * self.n + (j - 1)
+
+    @cached_property
+    def coil_centres(self) -> np.ndarray:
+        """Board coordinates of every coil centre, shape (n*n, 2), m, in flat-index order."""
+        i, j = np.divmod(np.arange(self.n_coils), self.n)
+        out = self.lattice.position(2 * i + 1, 2 * j + 1)
+        out.setflags(write=False)
+        return out
