@@ -91,8 +91,9 @@ def _print_table(result: dict) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"{result['method']}: {result['iterations']} iteration(s)"
-                  + ("" if result["converged"] else " (stopped by --max-iter)"))
+    typer.echo(f"{result['method']}: {result['iterations']} iteration(s)"
+               + ("" if result["converged"] else " (stopped by --max-iter)"))
+    table = Table()
     table.add_column("state")
     table.add_column("V", justify="right")
     table.add_column("policy")
