@@ -1,0 +1,342 @@
+"""What every tabular learner shares: the problem, the samplers, the result.
+
+A learner takes a :class:`~coilbot.mdp.model.TabularMDP` or a Gymnasium
+environment id (or instance) with discrete spaces.  An environment whose
+``unwrapped`` has toy-text's transition table ``P`` is turned into a
+TabularMDP and learned on by the compiled kernels; any other is stepped
+through its own ``step`` by the reference loops.
+
+Episodes start from a start rule: a fixed state (by label), a distribution
+over states (S,), or by default the environment's ``initial_state_distrib``
+when it has one, else uniformly over the non-terminal states.  An episode
+ends on entering a terminal state or after ``max_steps`` steps (default
+:data:`DEFAULT_MAX_STEPS`), whichever comes first.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from coilbot.errors import BadInput
+from coilbot.mdp.model import TabularMDP
+from coilbot.tabular.rng import stream_key
+
+#: Step cap of one episode unless the caller gives ``max_steps``.
+DEFAULT_MAX_STEPS = 10_000
+
+
+@dataclass(frozen=True, eq=False)
+class LearnResult:
+    """Outcome of one learning run (one seed).
+
+    Attributes
+    ----------
+    algo : str
+        Learner name.
+    Q : ndarray, shape (S, A), or None
+        Action values (None for state-value prediction).
+    V : ndarray, shape (S,)
+        State values: ``max_a Q`` for control, the estimate for prediction.
+    policy : ndarray of int, shape (S,)
+        Greedy action index per state (ties -> first action; terminal -> 0).
+    returns : ndarray, shape (E,)
+        Undiscounted sum of rewards of each episode (the online return).
+    lengths : ndarray of int, shape (E,)
+        Steps of each episode.
+    seed : int or None
+        Seed of the run.
+    states, actions : tuple
+        Labels of the MDP (indices for a stepped environment).
+    snapshots : dict
+        Episode count -> Q (S, A) after that many episodes, when asked for.
+    """
+
+    algo: str
+    Q: np.ndarray | None
+    V: np.ndarray
+    policy: np.ndarray
+    returns: np.ndarray
+    lengths: np.ndarray
+    seed: int | None
+    states: tuple
+    actions: tuple
+    snapshots: dict = field(default_factory=dict)
+
+    @property
+    def total_steps(self) -> int:
+        """Time steps over all episodes."""
+        return int(self.lengths.sum())
+
+    def policy_labels(self) -> dict:
+        """``{state label: action label}`` of the greedy policy."""
+        return {s: self.actions[int(a)] for s, a in zip(self.states, self.policy)}
+
+
+def greedy_from_q(Q: np.ndarray, terminal: np.ndarray | None = None) -> np.ndarray:
+    """Greedy action per state (first action on ties; 0 in terminal states)."""
+    pol = np.argmax(Q, axis=1).astype(np.int64)
+    if terminal is not None:
+        pol[terminal] = 0
+    return pol
+
+
+def make_result(algo, Q, V, returns, lengths, seed, problem, snapshots=None) -> LearnResult:
+    """Freeze the arrays of one run into a :class:`LearnResult`."""
+    terminal = problem.terminal
+    if Q is not None:
+        Q = np.array(Q, dtype=np.float64)
+        V = Q.max(axis=1)
+        V[terminal] = 0.0
+        policy = greedy_from_q(Q, terminal)
+    else:
+        V = np.array(V, dtype=np.float64)
+        policy = np.zeros(problem.n_states, dtype=np.int64)
+    arrays = [a for a in (Q, V, policy) if a is not None]
+    returns = np.asarray(returns, dtype=np.float64)
+    lengths = np.asarray(lengths, dtype=np.int64)
+    snaps = {int(k): np.array(v) for k, v in (snapshots or {}).items()}
+    for a in arrays + [returns, lengths] + list(snaps.values()):
+        a.setflags(write=False)
+    return LearnResult(algo, Q, V, policy, returns, lengths, seed, problem.states, problem.actions, snaps)
+
+
+# -- problems -------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A learning problem: a TabularMDP (compiled path) or a stepped env.
+
+    Attributes
+    ----------
+    mdp : TabularMDP or None
+        The model, when there is one.
+    env : gymnasium.Env or None
+        The environment to step, when there is no model.
+    start_p : ndarray, shape (S,)
+        Start-state distribution.
+    gamma : float
+        Discount factor.
+    """
+
+    mdp: TabularMDP | None
+    env: object | None
+    start_p: np.ndarray
+    gamma: float
+    n_states: int
+    n_actions: int
+    terminal: np.ndarray
+    states: tuple
+    actions: tuple
+
+    @property
+    def start_cum(self) -> np.ndarray:
+        """Cumulative start distribution (S,) for one-uniform sampling."""
+        return np.cumsum(self.start_p)
+
+
+def resolve(problem, *, gamma: float | None = None, start=None) -> Problem:
+    """Turn a TabularMDP, a Gymnasium id or an env into a :class:`Problem`.
+
+    Parameters
+    ----------
+    problem : TabularMDP, str or gymnasium.Env
+        What to learn on.
+    gamma : float, optional
+        Discount; default the MDP's own, or 1.0 for a Gymnasium environment.
+    start : state label, array_like (S,), or None
+        Start rule (see the module docstring).
+    """
+    if isinstance(problem, Problem):
+        return problem
+    env = None
+    init = None
+    if isinstance(problem, TabularMDP):
+        mdp = problem if gamma is None else problem.with_gamma(gamma)
+    else:
+        import gymnasium
+
+        if isinstance(problem, str):
+            try:
+                env = gymnasium.make(problem)
+            except gymnasium.error.Error as exc:
+                raise BadInput(f"cannot make Gymnasium environment {problem!r}: {exc}") from None
+        elif isinstance(problem, gymnasium.Env):
+            env = problem
+        else:
+            raise BadInput(f"expected a TabularMDP, a Gymnasium id or a Gymnasium env, got {type(problem).__name__}")
+        spaces = gymnasium.spaces
+        if not isinstance(env.observation_space, spaces.Discrete) or not isinstance(env.action_space, spaces.Discrete):
+            raise BadInput(f"tabular learners need Discrete observation and action spaces, got {env.observation_space} and {env.action_space}")
+        g = 1.0 if gamma is None else gamma
+        P = getattr(env.unwrapped, "P", None)
+        init = getattr(env.unwrapped, "initial_state_distrib", None)
+        if isinstance(P, dict) and P:
+            mdp = TabularMDP.from_gymnasium(P, gamma=g, name=str(getattr(env.spec, "id", "gymnasium")))
+            env = None
+        else:
+            S, A = int(env.observation_space.n), int(env.action_space.n)
+            if start is not None:
+                raise BadInput("this environment has no transition table P, so its own reset picks the start; drop start")
+            # The env's reset decides the start; start_p is only a placeholder.
+            return Problem(None, env, np.full(S, 1.0 / S), float(g), S, A, np.zeros(S, dtype=bool),
+                           tuple(range(S)), tuple(range(A)))
+    S, A = mdp.n_states, mdp.n_actions
+    return Problem(mdp, None, _start_p(start, mdp, S, init), mdp.gamma, S, A, mdp.terminal, mdp.states, mdp.actions)
+
+
+def _start_p(start, mdp, S, init) -> np.ndarray:
+    terminal = mdp.terminal if mdp is not None else np.zeros(S, dtype=bool)
+    if start is None:
+        if init is not None and np.shape(init) == (S,):
+            p = np.asarray(init, dtype=np.float64)
+        else:
+            if terminal.all():
+                raise BadInput("every state is terminal: there is nowhere to start an episode")
+            p = (~terminal).astype(np.float64)
+            p /= p.sum()
+        return p
+    arr = np.asarray(start)
+    if arr.ndim == 1 and arr.dtype.kind == "f":
+        if arr.shape != (S,) or np.any(arr < 0) or not np.isclose(arr.sum(), 1.0):
+            raise BadInput(f"a start distribution must be {S} non-negative probabilities summing to 1, got shape {arr.shape}")
+        return arr.astype(np.float64)
+    k = mdp.state_index(start) if mdp is not None else int(start)
+    if not 0 <= k < S:
+        raise BadInput(f"start state must be in 0..{S - 1}, got {start!r}")
+    p = np.zeros(S)
+    p[k] = 1.0
+    return p
+
+
+def row_cumsum(mdp: TabularMDP) -> np.ndarray:
+    """Cumulative probabilities within each CSR row of ``mdp.transitions`` (nnz,)."""
+    P = mdp.transitions
+    out = np.empty(P.nnz)
+    ptr = P.indptr
+    data = P.data
+    for row in np.flatnonzero(np.diff(ptr) > 1):
+        out[ptr[row]:ptr[row + 1]] = np.cumsum(data[ptr[row]:ptr[row + 1]])
+    single = np.diff(ptr) == 1
+    out[ptr[:-1][single]] = data[ptr[:-1][single]]
+    return out
+
+
+def pick(cum: np.ndarray, lo: int, hi: int, u: float) -> int:
+    """First index ``j`` in ``lo..hi-1`` with ``u < cum[j]`` (``hi-1`` if none)."""
+    j = lo
+    while j < hi - 1 and u >= cum[j]:
+        j += 1
+    return j
+
+
+class MDPModel:
+    """Samples a TabularMDP one step at a time from uniforms (the reference's world)."""
+
+    def __init__(self, problem: Problem) -> None:
+        self.mdp = problem.mdp
+        self.cum = row_cumsum(problem.mdp)
+        self.start_cum = problem.start_cum
+        self.A = problem.n_actions
+
+    def reset(self, u: float) -> int:
+        """Start state from one uniform."""
+        return pick(self.start_cum, 0, len(self.start_cum), u)
+
+    def step(self, s: int, a: int, u: float) -> tuple[int, float, bool, bool]:
+        """``(s', r, terminated, truncated)`` of action ``a`` in ``s`` from one uniform."""
+        P = self.mdp.transitions
+        row = s * self.A + a
+        j = pick(self.cum, P.indptr[row], P.indptr[row + 1], u)
+        s2 = int(P.indices[j])
+        return s2, float(self.mdp.rewards[j]), bool(self.mdp.terminal[s2]), False
+
+
+class EnvModel:
+    """Steps a Gymnasium environment; the uniforms are drawn but unused.
+
+    The environment's own randomness is seeded once, on the first reset,
+    from ``seed``.
+    """
+
+    def __init__(self, problem: Problem, seed: int) -> None:
+        self.env = problem.env
+        self.seed = int(seed) % 2**32
+        self.fresh = True
+
+    def reset(self, u: float) -> int:
+        obs, _ = self.env.reset(seed=self.seed if self.fresh else None)
+        self.fresh = False
+        return int(obs)
+
+    def step(self, s: int, a: int, u: float) -> tuple[int, float, bool, bool]:
+        obs, r, terminated, truncated, _ = self.env.step(int(a))
+        return int(obs), float(r), bool(terminated), bool(truncated)
+
+
+def seed_keys(seed, seeds) -> tuple[list, np.ndarray]:
+    """Seeds of the runs and their stream keys (uint64 array)."""
+    if seeds is None:
+        seeds = [seed]
+    seeds = list(seeds)
+    if not seeds:
+        raise BadInput("seeds must name at least one seed")
+    keys = [stream_key(s) for s in seeds]
+    plain = [int(s) if not isinstance(s, np.random.Generator) else None for s in seeds]
+    return plain, np.array(keys, dtype=np.uint64)
+
+
+def check_count(value, what: str, minimum: int = 1) -> int:
+    """A positive integer count from user input."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or int(value) < minimum:
+        raise BadInput(f"{what} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def check_engine(engine: str, problem: Problem) -> str:
+    """``"compiled"`` or ``"reference"``; a stepped environment always uses the reference."""
+    if engine not in ("auto", "compiled", "reference"):
+        raise BadInput(f"engine must be 'auto', 'compiled' or 'reference', got {engine!r}")
+    if problem.mdp is None:
+        if engine == "compiled":
+            raise BadInput("this environment has no transition table P; use engine='reference' (it steps the env)")
+        return "reference"
+    return "reference" if engine == "reference" else "compiled"
+
+
+def policy_matrix(policy, problem: Problem) -> np.ndarray:
+    """A policy as probabilities (S, A).
+
+    Accepts an (S, A) probability array, an (S,) array of action indices,
+    or a dict ``{state label: action label | {action label: probability}}``.
+    """
+    S, A = problem.n_states, problem.n_actions
+    if isinstance(policy, dict):
+        if problem.mdp is None:
+            raise BadInput("a policy given as a dict needs an MDP with labels")
+        pi = np.zeros((S, A))
+        pi[:, 0] = 1.0
+        for lab, act in policy.items():
+            s = problem.mdp.state_index(lab)
+            pi[s] = 0.0
+            if isinstance(act, dict):
+                for al, p in act.items():
+                    pi[s, problem.mdp.action_index(al)] = float(p)
+            else:
+                pi[s, problem.mdp.action_index(act)] = 1.0
+        policy = pi
+    arr = np.asarray(policy)
+    if arr.shape == (S,) and arr.dtype.kind in "iu":
+        if np.any((arr < 0) | (arr >= A)):
+            raise BadInput(f"policy actions must be indices in 0..{A - 1}")
+        pi = np.zeros((S, A))
+        pi[np.arange(S), arr] = 1.0
+        arr = pi
+    if arr.shape != (S, A):
+        raise BadInput(f"policy must be (S, A) = {(S, A)} probabilities, (S,) action indices or a dict, got shape {arr.shape}")
+    arr = np.asarray(arr, dtype=np.float64)
+    if np.any(arr < 0) or not np.allclose(arr.sum(axis=1), 1.0):
+        raise BadInput("policy rows must be non-negative probabilities summing to 1")
+    return arr
