@@ -1,0 +1,539 @@
+"""DQN in PyTorch: the paper's algorithm and the improvements that make it learn.
+
+The training loop (:func:`train`) reads top to bottom, CleanRL-style: one
+config dataclass, one seeding block, then act → store → learn → sync target
+→ evaluate → checkpoint.  Networks come from :mod:`coilbot.deep.networks`,
+the buffer from :mod:`coilbot.deep.replay`.
+
+Variants (:data:`VARIANTS`, the CLI's ``--variant``):
+
+* ``paper``: Mnih et al. 2013 as the paper used it: 1-step targets
+  ``r + γ max_a' Q_target(s', a')``, squared error, RMSProp;
+* ``double``: Double DQN targets (online argmax, target network value), Adam, Huber;
+* ``dueling``: ``double`` with a dueling head;
+* ``nstep``: ``double`` with 3-step returns;
+* ``coilbot``: Double + dueling + 3-step returns (the default; what the
+  shipped checkpoint used).
+
+Checkpoints are a directory: ``model.safetensors`` (online network),
+``config.json`` (the config and run metadata), and for ``--resume``
+``train_state.pt`` (target network, optimizer, counters; loaded with
+``weights_only=True``).  Logs: ``train.csv`` (one row per episode),
+``eval.csv`` (one row per evaluation), TensorBoard when installed.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from coilbot.deep.replay import NStep, ReplayBuffer
+from coilbot.errors import BadInput
+from coilbot.files import atomic_path, write_json, write_text
+
+#: Named hyper-parameter sets layered over :class:`DQNConfig`'s defaults.
+VARIANTS: dict[str, dict] = {
+    "paper": {"double": False, "dueling": False, "n_step": 1, "optimizer": "rmsprop", "loss": "mse", "lr": 2.5e-4},
+    "double": {"double": True, "dueling": False, "n_step": 1},
+    "dueling": {"double": True, "dueling": True, "n_step": 1},
+    "nstep": {"double": True, "dueling": False, "n_step": 3},
+    "coilbot": {"double": True, "dueling": True, "n_step": 3},
+}
+
+
+@dataclass
+class DQNConfig:
+    """Everything a DQN run depends on (saved as ``config.json``).
+
+    Attributes
+    ----------
+    env_id : str
+        A registered Gymnasium id (``coilbot/Pixels-v0`` ...).
+    env_kwargs : dict
+        Constructor arguments of the env (JSON values).
+    total_steps : int
+        Environment steps of training.
+    seed : int
+    variant : str
+        Name of the :data:`VARIANTS` entry the run started from (informative).
+    double, dueling : bool
+        Double-DQN targets; dueling head.
+    n_step : int
+        Length of the return before bootstrapping.
+    gamma : float
+        Discount of the learner.  0.99 rather than the MDP's 0.9: with 0.9
+        the values of the 1st and 2nd best actions 20 steps from the goal
+        differ by ~1e-2, below the network's approximation noise.
+    lr, optimizer, loss, max_grad_norm
+        ``optimizer`` in {"adam", "rmsprop"}; ``loss`` in {"huber", "mse"}.
+    batch_size, buffer_size, learning_starts, train_freq, gradient_steps
+        Updates happen every ``train_freq`` env steps after
+        ``learning_starts``, ``gradient_steps`` minibatches each.
+    target_update : int
+        Env steps between hard copies of the online network into the target.
+    eps_start, eps_end, eps_steps
+        Linear ε-greedy schedule over the first ``eps_steps`` env steps.
+    hidden : list of int
+        MLP widths for vector/discrete states.
+    eval_every, eval_episodes : int
+        Greedy evaluation cadence and size during training.
+    stop_success : float or None
+        Stop early once a greedy evaluation reaches this success rate.
+    checkpoint_every : int
+        Env steps between checkpoints (and at the end).
+    threads : int
+        ``torch.set_num_threads`` (1 on a shared CPU).
+    """
+
+    env_id: str = "coilbot/Pixels-v0"
+    env_kwargs: dict = field(default_factory=dict)
+    total_steps: int = 300_000
+    seed: int = 0
+    variant: str = "coilbot"
+    double: bool = True
+    dueling: bool = True
+    n_step: int = 3
+    gamma: float = 0.99
+    lr: float = 5e-4
+    optimizer: str = "adam"
+    loss: str = "huber"
+    max_grad_norm: float = 10.0
+    batch_size: int = 32
+    buffer_size: int = 30_000
+    learning_starts: int = 2_000
+    train_freq: int = 4
+    gradient_steps: int = 1
+    target_update: int = 1_000
+    eps_start: float = 1.0
+    eps_end: float = 0.05
+    eps_steps: int = 30_000
+    hidden: list = field(default_factory=lambda: [64, 64])
+    eval_every: int = 10_000
+    eval_episodes: int = 100
+    stop_success: float | None = None
+    checkpoint_every: int = 50_000
+    threads: int = 1
+
+    def __post_init__(self) -> None:
+        positive = ("total_steps", "n_step", "batch_size", "buffer_size", "train_freq", "gradient_steps",
+                    "target_update", "eval_every", "eval_episodes", "checkpoint_every", "threads")
+        for name in positive:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise BadInput(f"DQN config {name} must be a positive integer, got {v!r}")
+        if self.optimizer not in ("adam", "rmsprop"):
+            raise BadInput(f"optimizer must be 'adam' or 'rmsprop', got {self.optimizer!r}")
+        if self.loss not in ("huber", "mse"):
+            raise BadInput(f"loss must be 'huber' or 'mse', got {self.loss!r}")
+        if not 0.0 <= self.gamma <= 1.0:
+            raise BadInput(f"gamma must be in [0, 1], got {self.gamma!r}")
+        if not (0.0 <= self.eps_end <= self.eps_start <= 1.0):
+            raise BadInput(f"need 0 <= eps_end <= eps_start <= 1, got {self.eps_end!r}, {self.eps_start!r}")
+
+    @classmethod
+    def from_variant(cls, variant: str, **overrides) -> "DQNConfig":
+        """Defaults, then the named variant, then ``overrides``."""
+        if variant not in VARIANTS:
+            raise BadInput(f"unknown DQN variant {variant!r}; expected one of {', '.join(VARIANTS)} (or 'lecture')")
+        return cls(**{**VARIANTS[variant], "variant": variant, **overrides})
+
+    def to_json(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, d: dict) -> "DQNConfig":
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise BadInput(f"unknown DQN config keys {sorted(unknown)}; expected a subset of {sorted(names)}")
+        return cls(**d)
+
+
+def epsilon(step: int, cfg: DQNConfig) -> float:
+    """Linear ε schedule from ``eps_start`` to ``eps_end`` over ``eps_steps`` steps."""
+    frac = min(1.0, step / cfg.eps_steps)
+    return cfg.eps_start + frac * (cfg.eps_end - cfg.eps_start)
+
+
+def make_env(cfg: DQNConfig):
+    """The (unwrapped) env of a config."""
+    import gymnasium as gym
+
+    import coilbot.envs  # noqa: F401  (registers the ids)
+
+    try:
+        return gym.make(cfg.env_id, **cfg.env_kwargs).unwrapped
+    except gym.error.Error as exc:
+        raise BadInput(f"cannot make env {cfg.env_id!r} with {cfg.env_kwargs}: {exc}") from None
+
+
+def build_network(cfg: DQNConfig, env):
+    """The online Q-network for ``env``'s spaces."""
+    from coilbot.deep.networks import QNetwork, observation_kind
+
+    kind, shape = observation_kind(env.observation_space)
+    return QNetwork(kind, shape, int(env.action_space.n), dueling=cfg.dueling, hidden=tuple(cfg.hidden))
+
+
+def td_targets(q_target_next, q_online_next, reward, done, discount, *, double: bool):
+    """Bootstrapped targets ``G + discount * (1 - done) * Q_target(s', a*)``.
+
+    ``a* = argmax Q_online(s')`` (Double DQN) or ``argmax Q_target(s')``.
+    All inputs are torch tensors, ``q_*`` of shape (B, A), the rest (B,).
+    """
+    if double:
+        a_star = q_online_next.argmax(dim=1, keepdim=True)
+        v_next = q_target_next.gather(1, a_star).squeeze(1)
+    else:
+        v_next = q_target_next.max(dim=1).values
+    return reward + discount * (1.0 - done) * v_next
+
+
+# -- evaluation ----------------------------------------------------------------
+
+
+def evaluate_policy(act, env, episodes: int, seed: int, batch: int = 50) -> dict:
+    """Greedy roll-outs of ``act`` (batch of observations -> actions).
+
+    Episode ``i`` is reset with seed ``seed + i``, so results do not depend
+    on the batching.  Copies of ``env`` are stepped in lockstep and their
+    observations stacked for one network call per step.
+
+    Returns
+    -------
+    dict
+        ``episodes``, ``success_rate``, ``mean_steps``, ``mean_return``
+        (over all episodes).
+    """
+    if episodes < 1:
+        raise BadInput(f"episodes must be a positive integer, got {episodes!r}")
+    envs = [copy.deepcopy(env) for _ in range(min(batch, episodes))]
+    next_ep = 0
+    live: dict[int, tuple[int, float, int]] = {}  # env slot -> (episode, return, steps)
+    obs = [None] * len(envs)
+    results = []
+    for k, e in enumerate(envs):
+        obs[k], _ = e.reset(seed=seed + next_ep)
+        live[k] = (next_ep, 0.0, 0)
+        next_ep += 1
+    while live:
+        slots = sorted(live)
+        actions = act(np.stack([obs[k] for k in slots]))
+        for k, a in zip(slots, actions):
+            o, r, term, trunc, info = envs[k].step(int(a))
+            ep, ret, n = live[k]
+            ret, n = ret + float(r), n + 1
+            obs[k] = o
+            if term or trunc:
+                results.append((ep, bool(info.get("is_success", False)), n, ret))
+                if next_ep < episodes:
+                    obs[k], _ = envs[k].reset(seed=seed + next_ep)
+                    live[k] = (next_ep, 0.0, 0)
+                    next_ep += 1
+                else:
+                    del live[k]
+            else:
+                live[k] = (ep, ret, n)
+    results.sort()
+    succ = np.array([r[1] for r in results])
+    return {
+        "episodes": len(results),
+        "success_rate": float(succ.mean()),
+        "mean_steps": float(np.mean([r[2] for r in results])),
+        "mean_return": float(np.mean([r[3] for r in results])),
+    }
+
+
+def greedy_actor(q):
+    """Batch of raw observations -> greedy actions, for :func:`evaluate_policy`."""
+    import torch
+
+    def act(obs_batch: np.ndarray) -> np.ndarray:
+        with torch.inference_mode():
+            return q(torch.as_tensor(obs_batch)).argmax(dim=1).numpy()
+
+    return act
+
+
+# -- checkpoints -----------------------------------------------------------------
+
+
+def save_checkpoint(out: Path, cfg: DQNConfig, q, *, meta: dict, train_state: dict | None = None) -> None:
+    """Write ``model.safetensors`` + ``config.json`` (+ ``train_state.pt``) atomically."""
+    import torch
+    from safetensors.torch import save_file
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    with atomic_path(out / "model.safetensors") as tmp:
+        save_file({k: v.detach().contiguous() for k, v in q.state_dict().items()}, str(tmp))
+    if train_state is not None:
+        with atomic_path(out / "train_state.pt") as tmp:
+            torch.save(train_state, tmp)
+    write_json(out / "config.json", {"config": cfg.to_json(), "meta": meta})
+
+
+def load_checkpoint(path) -> tuple[DQNConfig, object, dict]:
+    """Config, online network (eval mode) and metadata of a checkpoint directory."""
+    from safetensors.torch import load_file
+
+    path = Path(path)
+    if path.is_file():
+        path = path.parent
+    cfg_file, model_file = path / "config.json", path / "model.safetensors"
+    if not cfg_file.is_file() or not model_file.is_file():
+        raise BadInput(f"{path} is not a DQN checkpoint (expected config.json and model.safetensors in it)")
+    doc = json.loads(cfg_file.read_text(encoding="utf-8"))
+    cfg = DQNConfig.from_json(doc["config"])
+    env = make_env(cfg)
+    q = build_network(cfg, env)
+    q.load_state_dict(load_file(str(model_file)))
+    q.eval()
+    return cfg, q, doc.get("meta", {})
+
+
+def evaluate_checkpoint(path, *, episodes: int = 500, seed: int = 10_000, threads: int = 1) -> dict:
+    """Greedy success rate, mean steps and return of a checkpoint on its own env."""
+    import torch
+
+    torch.set_num_threads(threads)
+    cfg, q, _ = load_checkpoint(path)
+    return evaluate_policy(greedy_actor(q), make_env(cfg), episodes, seed)
+
+
+# -- training ------------------------------------------------------------------------
+
+
+def _write_csv(path: Path, header: list[str], rows: list[list]) -> None:
+    lines = [",".join(header)] + [",".join(f"{v:.6g}" if isinstance(v, float) else str(v) for v in r) for r in rows]
+    write_text(path, "\n".join(lines) + "\n")
+
+
+def _read_csv(path: Path) -> list[list]:
+    if not path.is_file():
+        return []
+    out = []
+    for line in path.read_text(encoding="utf-8").splitlines()[1:]:
+        out.append([float(x) if ("." in x or "e" in x) else int(x) for x in line.split(",")])
+    return out
+
+
+TRAIN_HEADER = ["step", "episode", "return", "length", "success"]
+EVAL_HEADER = ["step", "episodes", "success_rate", "mean_steps", "mean_return", "wall_s"]
+
+
+def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -> dict:
+    """Train a DQN; write checkpoints and logs under ``out``.
+
+    Parameters
+    ----------
+    cfg : DQNConfig
+    out : path
+        Run directory.
+    resume : bool
+        Continue from ``out/train_state.pt`` (network, target, optimizer,
+        step and episode counters, RNG state).  The replay buffer is not
+        saved; it refills for ``learning_starts`` steps before updates resume.
+    progress : bool
+        Show a rich progress bar with the rolling success rate.
+
+    Returns
+    -------
+    dict
+        ``steps``, ``episodes``, ``wall_s``, ``steps_per_s``, ``final_eval``
+        (the last greedy evaluation) and ``first_step_at_target`` (first
+        evaluation step reaching ``stop_success``, or None).
+    """
+    import torch
+
+    out = Path(out)
+    # -- seeding block ------------------------------------------------------
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(cfg.threads)
+    rng = np.random.default_rng(cfg.seed)
+    env = make_env(cfg)
+    eval_env = make_env(cfg)
+    env.action_space.seed(cfg.seed)
+
+    q = build_network(cfg, env)
+    target = copy.deepcopy(q)
+    for p in target.parameters():
+        p.requires_grad_(False)
+    if cfg.optimizer == "adam":
+        opt = torch.optim.Adam(q.parameters(), lr=cfg.lr, eps=1.5e-4)
+    else:
+        opt = torch.optim.RMSprop(q.parameters(), lr=cfg.lr, alpha=0.95, eps=0.01)
+    loss_fn = torch.nn.functional.smooth_l1_loss if cfg.loss == "huber" else torch.nn.functional.mse_loss
+
+    step, episode, wall0 = 0, 0, 0.0
+    train_rows: list[list] = []
+    eval_rows: list[list] = []
+    if resume:
+        state_file = out / "train_state.pt"
+        if not state_file.is_file():
+            raise BadInput(f"--resume needs {state_file}; train without --resume first")
+        st = torch.load(state_file, weights_only=True)
+        q.load_state_dict(st["q"])
+        target.load_state_dict(st["target"])
+        opt.load_state_dict(st["optimizer"])
+        step, episode, wall0 = int(st["step"]), int(st["episode"]), float(st["wall_s"])
+        rng.bit_generator.state = json.loads(st["rng"])
+        train_rows, eval_rows = _read_csv(out / "train.csv"), _read_csv(out / "eval.csv")
+    obs_space = env.observation_space
+    obs_shape = () if obs_space.shape is None or obs_space.shape == () else obs_space.shape
+    obs_dtype = np.int64 if not obs_shape else obs_space.dtype
+    buffer = ReplayBuffer(cfg.buffer_size, obs_shape, obs_dtype)
+    nstep = NStep(cfg.n_step, cfg.gamma)
+    A = int(env.action_space.n)
+
+    writer = None
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+
+        writer = SummaryWriter(str(out / "tb"))
+    except Exception:  # TensorBoard is optional: CSV logs are always written
+        writer = None
+
+    def checkpoint(final_eval=None):
+        meta = {"step": step, "episode": episode, "wall_s": wall0 + time.perf_counter() - t0, "final_eval": final_eval}
+        state = {
+            "q": q.state_dict(), "target": target.state_dict(), "optimizer": opt.state_dict(),
+            "step": step, "episode": episode, "wall_s": meta["wall_s"],
+            "rng": json.dumps(rng.bit_generator.state),
+        }
+        save_checkpoint(out, cfg, q, meta=meta, train_state=state)
+        _write_csv(out / "train.csv", TRAIN_HEADER, train_rows)
+        _write_csv(out / "eval.csv", EVAL_HEADER, eval_rows)
+
+    obs, _ = env.reset(seed=cfg.seed + episode)
+    ep_ret, ep_len = 0.0, 0
+    recent: list[int] = []
+    first_at_target = None
+    last_eval = None
+    start_step = step
+    t0 = time.perf_counter()
+    bar = _Progress(cfg.total_steps, step, enabled=progress)
+    try:
+        while step < cfg.total_steps:
+            # -- act ----------------------------------------------------------
+            if rng.random() < epsilon(step, cfg):
+                action = int(rng.integers(A))
+            else:
+                with torch.inference_mode():
+                    action = int(q(torch.as_tensor(np.asarray(obs)[None])).argmax(dim=1)[0])
+            next_obs, reward, terminated, truncated, info = env.step(action)
+            step += 1
+            ep_ret += float(reward)
+            ep_len += 1
+            # -- store --------------------------------------------------------
+            for tr in nstep.push(obs, action, float(reward), next_obs, terminated, truncated):
+                buffer.add(*tr)
+            obs = next_obs
+            if terminated or truncated:
+                episode += 1
+                success = int(bool(info.get("is_success", False)))
+                train_rows.append([step, episode, ep_ret, ep_len, success])
+                recent = (recent + [success])[-100:]
+                if writer is not None:
+                    writer.add_scalar("train/return", ep_ret, step)
+                    writer.add_scalar("train/success", success, step)
+                obs, _ = env.reset(seed=cfg.seed + episode)
+                ep_ret, ep_len = 0.0, 0
+            # -- learn --------------------------------------------------------
+            if step >= start_step + cfg.learning_starts and step % cfg.train_freq == 0:
+                for _ in range(cfg.gradient_steps):
+                    b = buffer.sample(cfg.batch_size, rng)
+                    B = cfg.batch_size
+                    with torch.no_grad():
+                        next_t = torch.as_tensor(b["next_obs"])
+                        q_t_target = target(next_t)
+                    if cfg.double:
+                        # One online pass over [o_tm1; o_t]: the o_t half picks a*, the o_tm1 half is trained.
+                        both = q(torch.cat([torch.as_tensor(b["obs"]), next_t]))
+                        q_tm1, q_t_online = both[:B], both[B:].detach()
+                    else:
+                        q_tm1, q_t_online = q(torch.as_tensor(b["obs"])), None
+                    y = td_targets(
+                        q_t_target, q_t_online, torch.as_tensor(b["reward"]), torch.as_tensor(b["done"]),
+                        torch.as_tensor(b["discount"]), double=cfg.double,
+                    )
+                    q_a = q_tm1.gather(1, torch.as_tensor(b["action"])[:, None]).squeeze(1)
+                    loss = loss_fn(q_a, y)
+                    opt.zero_grad(set_to_none=True)
+                    loss.backward()
+                    torch.nn.utils.clip_grad_norm_(q.parameters(), cfg.max_grad_norm)
+                    opt.step()
+                if writer is not None and step % 1000 == 0:
+                    writer.add_scalar("train/loss", float(loss), step)
+            # -- sync target --------------------------------------------------
+            if step % cfg.target_update == 0:
+                target.load_state_dict(q.state_dict())
+            # -- evaluate / checkpoint ---------------------------------------------
+            if step % cfg.eval_every == 0 or step == cfg.total_steps:
+                q.eval()
+                last_eval = evaluate_policy(greedy_actor(q), eval_env, cfg.eval_episodes, seed=1_000_000 + step)
+                q.train()
+                wall = wall0 + time.perf_counter() - t0
+                eval_rows.append([step, last_eval["episodes"], last_eval["success_rate"], last_eval["mean_steps"],
+                                  last_eval["mean_return"], wall])
+                if writer is not None:
+                    writer.add_scalar("eval/success_rate", last_eval["success_rate"], step)
+                bar.note(f"eval {last_eval['success_rate']:.0%}")
+                if cfg.stop_success is not None and last_eval["success_rate"] >= cfg.stop_success:
+                    first_at_target = step if first_at_target is None else first_at_target
+                    break
+            if step % cfg.checkpoint_every == 0:
+                checkpoint(last_eval)
+            bar.update(step, np.mean(recent) if recent else 0.0)
+    finally:
+        bar.close()
+        if writer is not None:
+            writer.close()
+    checkpoint(last_eval)
+    wall = time.perf_counter() - t0
+    return {
+        "steps": step,
+        "episodes": episode,
+        "wall_s": wall0 + wall,
+        "steps_per_s": (step - start_step) / wall if wall > 0 else 0.0,
+        "final_eval": last_eval,
+        "first_step_at_target": first_at_target,
+    }
+
+
+class _Progress:
+    """A rich progress bar showing the rolling training success rate (or nothing)."""
+
+    def __init__(self, total: int, done: int, *, enabled: bool):
+        self.p = None
+        if not enabled:
+            return
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+        self.p = Progress(
+            TextColumn("DQN"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+            TextColumn("success {task.fields[success]:.0%} {task.fields[note]}"),
+        )
+        self.p.start()
+        self.task = self.p.add_task("train", total=total, completed=done, success=0.0, note="")
+        self._last = done
+
+    def update(self, step: int, success: float) -> None:
+        if self.p is not None and step - self._last >= 500:
+            self.p.update(self.task, completed=step, success=success)
+            self._last = step
+
+    def note(self, text: str) -> None:
+        if self.p is not None:
+            self.p.update(self.task, note=text)
+
+    def close(self) -> None:
+        if self.p is not None:
+            self.p.stop()
+

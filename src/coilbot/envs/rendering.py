@@ -1,0 +1,233 @@
+"""Fast top-down frames of the coil board: coils, the robot and the goal.
+
+The pixel simulator of the paper (section V.C) shows the agent an image of
+the board "almost similar to the camera image": the coil array, the robot,
+and an extra colour mark at the goal.  Rendering is on the hot path of DQN
+training (one frame per environment step), so the static board is drawn
+once into a background and every frame is a copy of it with a few sprites
+stamped in by NumPy slicing (about 10 array operations, no Python loop over
+pixels).
+
+Geometry.  A board of ``n`` coils has a ``(2n+1)``-point lattice per side.
+The lattice coordinate ``u`` in ``[-0.5, 2n + 0.5]`` maps linearly onto the
+image, so lattice point ``r`` has its pixel centre at ``(r + 0.5) * scale``
+with ``scale = pixels / (2n + 1)``; coil ``i`` (1-based) spans lattice
+``2i - 2 .. 2i`` (corner to corner).
+
+Colours were picked for contrast, also in grayscale (ITU-R 601 luma):
+background 0, coil face 40, coil rim 90, energised coil about 80 (blue),
+goal about 150 (green) and robot 255 (white).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from coilbot.errors import BadInput
+
+#: RGB colours of the frame elements (uint8).
+COLOURS: dict[str, tuple[int, int, int]] = {
+    "background": (0, 0, 0),
+    "coil": (40, 40, 40),
+    "rim": (90, 90, 90),
+    "active": (40, 60, 230),
+    "repel": (200, 40, 40),
+    "goal": (0, 230, 40),
+    "robot": (255, 255, 255),
+}
+
+_LUMA = np.array([0.299, 0.587, 0.114])
+
+
+def _colour(name: str, grayscale: bool) -> np.ndarray:
+    rgb = np.array(COLOURS[name], dtype=float)
+    if grayscale:
+        return np.array([round(float(_LUMA @ rgb))], dtype=np.uint8)
+    return rgb.astype(np.uint8)
+
+
+def coils_under(n: int, r: int, c: int) -> list[tuple[int, int]]:
+    """Coils (1-based ``(i, j)``) whose square contains lattice point ``(r, c)``.
+
+    One coil for a centre, two for an edge midpoint, up to four for a corner
+    (fewer on the rim of the board).  These are the coils that hold the robot
+    at that point, so the pixel simulator shows them energised.
+    """
+    rows = sorted({(r + 1) // 2, r // 2 + 1} & set(range(1, n + 1)))
+    cols = sorted({(c + 1) // 2, c // 2 + 1} & set(range(1, n + 1)))
+    return [(i, j) for i in rows for j in cols]
+
+
+@dataclass(frozen=True, eq=False)
+class BoardRenderer:
+    """Renders ``(pixels, pixels, 3)`` (or ``(pixels, pixels, 1)``) uint8 frames.
+
+    Parameters
+    ----------
+    n : int
+        Coils per side.
+    pixels : int
+        Image side length in pixels (112 as in the paper).
+    grayscale : bool
+        One luma channel instead of RGB.
+    robot_size : float
+        Side of the robot and goal sprites in lattice steps (1.0 = one
+        half-pitch; neighbouring positions then touch but do not overlap).
+    """
+
+    n: int
+    pixels: int = 112
+    grayscale: bool = False
+    robot_size: float = 1.0
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.n, (int, np.integer)) or self.n < 1:
+            raise BadInput(f"board size must be a positive integer, got {self.n!r}")
+        if not isinstance(self.pixels, (int, np.integer)) or self.pixels < 2 * self.n + 1:
+            raise BadInput(
+                f"image side must be an integer >= 2n+1 = {2 * self.n + 1} pixels for a {self.n}x{self.n} board, got {self.pixels!r}"
+            )
+        if not 0 < self.robot_size <= 4:
+            raise BadInput(f"robot_size must be in (0, 4] lattice steps, got {self.robot_size!r}")
+
+    # -- geometry -----------------------------------------------------------
+
+    @property
+    def size(self) -> int:
+        """Lattice points per side, ``2n + 1``."""
+        return 2 * self.n + 1
+
+    @property
+    def scale(self) -> float:
+        """Pixels per lattice step."""
+        return self.pixels / self.size
+
+    @property
+    def channels(self) -> int:
+        """Colour channels of a frame (1 or 3)."""
+        return 1 if self.grayscale else 3
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """Frame shape ``(H, W, C)``."""
+        return (self.pixels, self.pixels, self.channels)
+
+    def _span(self, lo: float, hi: float) -> tuple[int, int]:
+        # Lattice interval [lo, hi] -> half-open pixel range, clipped.
+        a = int(np.clip(np.floor((lo + 0.5) * self.scale + 0.5), 0, self.pixels))
+        b = int(np.clip(np.floor((hi + 0.5) * self.scale + 0.5), 0, self.pixels))
+        if a >= self.pixels:
+            return self.pixels - 1, self.pixels
+        return a, max(b, a + 1)
+
+    def coil_box(self, i: int, j: int, inset: float = 0.0) -> tuple[slice, slice]:
+        """Pixel slices (rows, cols) of coil ``(i, j)``, shrunk by ``inset`` lattice steps."""
+        r0, r1 = self._span(2 * i - 2 + inset, 2 * i - inset)
+        c0, c1 = self._span(2 * j - 2 + inset, 2 * j - inset)
+        return slice(r0, r1), slice(c0, c1)
+
+    def sprite_box(self, r: float, c: float) -> tuple[slice, slice]:
+        """Pixel slices of the robot/goal sprite centred on lattice ``(r, c)`` (may be fractional)."""
+        h = self.robot_size / 2
+        r0, r1 = self._span(r - h, r + h)
+        c0, c1 = self._span(c - h, c + h)
+        return slice(r0, r1), slice(c0, c1)
+
+    # -- precomputed layers ------------------------------------------------
+
+    @cached_property
+    def background(self) -> np.ndarray:
+        """The static board (coil faces and rims), shape :attr:`shape`, read-only."""
+        img = np.empty(self.shape, dtype=np.uint8)
+        img[...] = _colour("background", self.grayscale)
+        rim, face = _colour("rim", self.grayscale), _colour("coil", self.grayscale)
+        for i in range(1, self.n + 1):
+            for j in range(1, self.n + 1):
+                img[self.coil_box(i, j, inset=0.1)] = rim
+                img[self.coil_box(i, j, inset=0.35)] = face
+        img.setflags(write=False)
+        return img
+
+    @cached_property
+    def _palette(self) -> dict[str, np.ndarray]:
+        return {k: _colour(k, self.grayscale) for k in COLOURS}
+
+    @cached_property
+    def _faces(self) -> list[list[tuple[slice, slice]]]:
+        return [[self.coil_box(i, j, inset=0.35) for j in range(1, self.n + 1)] for i in range(1, self.n + 1)]
+
+    @cached_property
+    def _point_coils(self) -> list[list[tuple[slice, slice]]]:
+        # Per lattice point (row-major) the coil faces energised under the robot.
+        out = []
+        for r in range(self.size):
+            for c in range(self.size):
+                out.append([self._faces[i - 1][j - 1] for i, j in coils_under(self.n, r, c)])
+        return out
+
+    @cached_property
+    def _sprites(self) -> list[tuple[slice, slice]]:
+        return [self.sprite_box(r, c) for r in range(self.size) for c in range(self.size)]
+
+    # -- frames ---------------------------------------------------------------
+
+    def frame(self, robot, goal=None, coils=None, out: np.ndarray | None = None) -> np.ndarray:
+        """Render one frame.
+
+        Parameters
+        ----------
+        robot : (r, c)
+            Robot lattice point; integers take the precomputed fast path,
+            floats (continuous positions) are rounded to the pixel grid.
+        goal : (r, c) or None
+            Goal lattice point, drawn in the goal colour under the robot.
+        coils : None, "auto" or ndarray of shape (n, n)
+            Coil shading.  ``None`` or ``"auto"``: the coils holding the robot
+            at its lattice point are shown energised.  An array gives each
+            coil's current level in [-1, 1]: positive (attracting) shades
+            blue, negative (repelling) red, in proportion to the magnitude.
+        out : ndarray, optional
+            Frame buffer of :attr:`shape` to draw into (avoids an allocation).
+
+        Returns
+        -------
+        ndarray of uint8, shape (pixels, pixels, C)
+        """
+        if out is None:
+            img = self.background.copy()
+        else:
+            img = out
+            np.copyto(img, self.background)
+        pal = self._palette
+        size = self.size
+        rr, cc = robot
+        on_grid = float(rr).is_integer() and float(cc).is_integer() and 0 <= rr < size and 0 <= cc < size
+        if coils is None or (isinstance(coils, str) and coils == "auto"):
+            if on_grid:
+                for box in self._point_coils[int(rr) * size + int(cc)]:
+                    img[box] = pal["active"]
+            else:
+                ri, ci = int(np.clip(round(float(rr)), 0, size - 1)), int(np.clip(round(float(cc)), 0, size - 1))
+                for box in self._point_coils[ri * size + ci]:
+                    img[box] = pal["active"]
+        else:
+            levels = np.asarray(coils, dtype=float)
+            if levels.shape != (self.n, self.n):
+                raise BadInput(f"coil levels must have shape ({self.n}, {self.n}), got {levels.shape}")
+            for i, j in zip(*np.nonzero(levels)):
+                lvl = float(np.clip(levels[i, j], -1.0, 1.0))
+                base = pal["active"] if lvl > 0 else pal["repel"]
+                face = pal["coil"].astype(float)
+                img[self._faces[i][j]] = np.round(face + abs(lvl) * (base.astype(float) - face)).astype(np.uint8)
+        if goal is not None:
+            gr, gc = int(goal[0]), int(goal[1])
+            img[self._sprites[gr * size + gc]] = pal["goal"]
+        if on_grid:
+            img[self._sprites[int(rr) * size + int(cc)]] = pal["robot"]
+        else:
+            img[self.sprite_box(float(rr), float(cc))] = pal["robot"]
+        return img

@@ -1,0 +1,86 @@
+"""``coilbot/Waypoint-v0``: the paper's waypoint MDP as a Gymnasium env."""
+
+from __future__ import annotations
+
+from coilbot.envs.discrete import TabularEnv
+from coilbot.errors import BadInput
+from coilbot.layout import Lattice
+from coilbot.mdp.builders import PAPER_SLIP, paper_start, waypoint_mdp
+
+
+class WaypointEnv(TabularEnv):
+    """Move the robot between coil centres and corners to the goal waypoint.
+
+    Description
+        The robot sits on a waypoint (a coil centre or a coil corner) of an
+        ``n``×``n`` coil board.  Each action energises the coils for one
+        diagonal lattice step (centre ↔ corner) or holds the robot.  The
+        dynamics are the paper's waypoint MDP
+        (:func:`coilbot.mdp.builders.waypoint_mdp`): deterministic moves or
+        the slip model (intended 0.8, no motion 0.1, each neighbouring
+        diagonal 0.05).
+
+    Action Space
+        ``Discrete(5)``: ``WAYPOINT_ACTIONS`` = NE, SE, SW, NW, STAY.
+
+    Observation Space
+        ``Discrete(W + 1)``: the waypoint index (paper state number − 1,
+        ``W = (n+1)**2 + n**2``), and ``W`` for "off the board".
+
+    Rewards
+        ``goal_reward`` (+500) on entering the goal, ``edge_reward`` (−500)
+        on leaving the board, ``step_reward`` (−5, case 1; −15, case 2) for
+        every other step.
+
+    Episode End
+        Terminated on reaching the goal (``info["is_success"]``) or leaving
+        the board; truncated after ``max_steps`` steps.
+
+    Parameters
+    ----------
+    n : int
+        Coils per side (11 for the paper, 4 for the small cases).
+    case : {"deterministic", "stochastic"}
+    step_reward, goal_reward, edge_reward : float
+    slip : (float, float, float)
+        Slip model of the stochastic case.
+    goal : int or (int, int), optional
+        Paper state number or lattice point; default the centre of coil (1, 1).
+    start : int, (int, int) or "random"
+        Start as a paper state number, a lattice point, or a uniform draw over
+        non-terminal waypoints; default the centre of coil (n, n).
+    max_steps : int
+    render_mode : {"rgb_array", None}
+    """
+
+    def __init__(
+        self,
+        n: int = 11,
+        case: str = "deterministic",
+        *,
+        step_reward: float = -5.0,
+        goal_reward: float = 500.0,
+        edge_reward: float = -500.0,
+        slip=PAPER_SLIP,
+        goal=None,
+        start=None,
+        max_steps: int = 200,
+        render_mode=None,
+    ):
+        lat = Lattice(n)
+        mdp = waypoint_mdp(
+            n, case, step_reward=step_reward, goal_reward=goal_reward, edge_reward=edge_reward, goal=goal, slip=slip
+        )
+        g = lat.coil_centre(1, 1) if goal is None else goal
+        goal_index = lat.waypoint_number(*g) - 1 if isinstance(g, tuple) else int(g) - 1
+        if start is None:
+            start = paper_start(n)
+        if isinstance(start, str):
+            if start != "random":
+                raise BadInput(f"start must be a paper state number, a lattice point (r, c) or 'random', got {start!r}")
+            s0 = start
+        elif isinstance(start, (tuple, list)):
+            s0 = lat.waypoint_number(int(start[0]), int(start[1])) - 1
+        else:
+            s0 = int(start) - 1
+        super().__init__(mdp, lat.waypoints, n, start=s0, success=[goal_index], max_steps=max_steps, render_mode=render_mode)
