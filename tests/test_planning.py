@@ -175,3 +175,20 @@ def test_backward_induction_by_hand():
 def test_bad_arguments(bad):
     with pytest.raises(BadInput):
         value_iteration(random_mdp(0), **bad)
+
+
+def test_undiscounted_policy_iteration_starts_from_a_proper_policy():
+    # Greedy on immediate reward would pick "stay" nowhere here, so build a case where it would:
+    # staying costs 0 (improper, infinite loop), moving costs -1.
+    m = TabularMDP.from_transitions(3, 2, [0, 0, 1, 1], [0, 1, 0, 1], [0, 1, 1, 2], [1, 1, 1, 1],
+                                    [0, -1, 0, -1], gamma=1.0, terminal=[2], actions=["stay", "go"])
+    from coilbot.planning.result import proper_policy
+
+    assert proper_policy(m).tolist() == [1, 1, 0]
+    with pytest.raises(BadInput, match="never reaches"):
+        evaluate_exact(m, [0, 0, 0])
+    res = policy_iteration(m)
+    # The proper start is evaluated (-2, -1); improvement keeps it: staying forever is worth 0,
+    # but from the evaluated values Q(0, stay) = 0 + V(0) = -2 ties Q(0, go) = -1 + V(1) = -2.
+    np.testing.assert_allclose(res.V, [-2, -1, 0])
+    assert res.policy.tolist() == [1, 1, 0]

@@ -33,6 +33,7 @@ from coilbot.planning.result import (
     check_theta,
     greedy_from_q,
     initial_values,
+    proper_policy,
     q_from_v,
 )
 
@@ -201,8 +202,10 @@ def policy_iteration(
     Parameters
     ----------
     policy0 : array_like of int, shape (S,), optional
-        Initial policy (default: greedy with respect to ``V = 0``, i.e. the
-        best immediate reward, as MDPtoolbox starts).
+        Initial policy.  Default: greedy with respect to ``V = 0`` (the best
+        immediate reward), as MDPtoolbox starts; with γ = 1 a policy that
+        surely terminates (:func:`~coilbot.planning.result.proper_policy`),
+        since an improper start has no finite value.
     evaluation : {"exact", "iterative"}
         Sparse linear solve, or synchronous sweeps to ``θ``.
     max_iter : int, optional
@@ -218,7 +221,9 @@ def policy_iteration(
     max_iter = check_max_iter(max_iter)
     if evaluation not in ("exact", "iterative"):
         raise BadInput(f"evaluation must be 'exact' or 'iterative', got {evaluation!r}")
-    if policy0 is None:
+    if policy0 is None and mdp.gamma == 1.0:
+        policy = proper_policy(mdp)
+    elif policy0 is None:
         policy = greedy_from_q(q_from_v(mdp, np.zeros(mdp.n_states)), mdp.terminal)[0]
     else:
         policy = np.argmax(as_policy_matrix(mdp, policy0), axis=1)

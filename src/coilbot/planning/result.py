@@ -131,6 +131,34 @@ def states_not_terminating(mdp: TabularMDP, pi: np.ndarray | None = None) -> np.
     return np.flatnonzero(~reach)
 
 
+def proper_policy(mdp: TabularMDP) -> np.ndarray:
+    """A policy that reaches a terminal state with probability 1, shape (S,).
+
+    Each state takes the first action with a positive chance of moving one
+    hop closer (in the transition graph) to the terminal states, so every
+    state keeps a positive chance of finishing: policy iteration with γ = 1
+    must start from such a policy.
+    """
+    check_terminates(mdp, None, "no choice of actions")
+    S, A = mdp.n_states, mdp.n_actions
+    T = mdp.transitions.tocoo()
+    s_from, a_from, s_to = T.row // A, T.row % A, T.col
+    hops = np.where(mdp.terminal, 0, -1)
+    frontier, d = mdp.terminal.copy(), 0
+    while frontier.any():
+        d += 1
+        nxt = np.zeros(S, dtype=bool)
+        nxt[s_from[frontier[s_to]]] = True
+        nxt &= hops < 0
+        hops[nxt] = d
+        frontier = nxt
+    closer = hops[s_to] == hops[s_from] - 1
+    policy = np.full(S, A, dtype=np.int64)
+    np.minimum.at(policy, s_from[closer], a_from[closer])  # first such action in label order
+    policy[mdp.terminal] = 0
+    return policy
+
+
 def check_terminates(mdp: TabularMDP, pi: np.ndarray | None, what: str) -> None:
     """With γ = 1, refuse an unbounded computation that would never converge."""
     stuck = states_not_terminating(mdp, pi)
