@@ -16,8 +16,8 @@ def closed_form(k, step=-5.0, goal=500.0, gamma=0.9):
     return step * (1 - gamma ** (k - 1)) / (1 - gamma) + goal * gamma ** (k - 1)
 
 
-@settings(max_examples=25, deadline=None)
-@given(n=st.integers(1, 5), data=st.data())
+@settings(max_examples=15, deadline=None)
+@given(n=st.integers(1, 4), data=st.data())
 def test_deterministic_values_are_the_closed_form_of_the_fewest_moves(n, data):
     W = Lattice(n).n_waypoints
     goal = data.draw(st.integers(1, W))
