@@ -71,27 +71,6 @@ def build_mdp(
     ).mdp
 
 
-def write_board_mdp(mdp, out: Path) -> Path:
-    """Write ``mdp`` as JSON (or NPZ for ``.npz``) for ``coilbot solve``.
-
-    Terminal states keep explicit reward-free self-loops in the JSON: the
-    board MDPs end with the terminal ``"off"`` state, and a file whose last
-    state has no transitions at all is refused by the reader.
-    """
-    from coilbot.files import write_json
-    from coilbot.mdp.io import mdp_to_json, write_mdp
-
-    out = Path(out)
-    if out.suffix.lower() == ".npz":
-        return write_mdp(mdp, out)
-    obj = mdp_to_json(mdp)
-    present = {t[0] for t in obj["transitions"]}
-    for lab in obj["terminal"]:
-        if lab not in present:
-            obj["transitions"].extend([lab, act, lab, 1.0, 0.0] for act in obj["actions"])
-    return write_json(out, obj, indent=None)
-
-
 @app.command("mdp")
 def mdp_command(
     kind: Kind = typer.Argument(..., help="waypoint (paper states 1..W + 'off'), lattice ('r,c' + 'off'), or physics."),
@@ -109,9 +88,11 @@ def mdp_command(
     out: Path = typer.Option(..., "--out", help="Output file: .json (labels kept) or .npz."),
 ) -> None:
     """Write a waypoint, lattice or physics-estimated MDP for ``coilbot solve``."""
+    from coilbot.mdp.io import write_mdp
+
     mdp = build_mdp(
         kind.value, board, case=None if case is None else case.value, step_reward=step_reward, gamma=gamma,
         rollouts=rollouts, seed=seed, obstacles=list(obstacle or []),
     )
-    write_board_mdp(mdp, out)
+    write_mdp(mdp, out)
     typer.echo(f"wrote {out}: {mdp.name}, {mdp.n_states} states, {mdp.n_actions} actions, gamma {mdp.gamma:g}")
