@@ -71,7 +71,7 @@ def test_policy_evaluation_sweeps_k0_to_k3_and_k10():
     # k = 1 (missing from the slides): -1 everywhere but the terminal corners.
     np.testing.assert_array_equal(V[1], np.where(np.isin(np.arange(16), [0, 15]), 0.0, -1.0))
     # k = 2: this is the table the slide labels "k = ∞"; the slide prints "2.0" at
-    # states 5 and 10, which are -2.0 (sign lost).
+    # state 5, which is -2.0 (sign lost).  -1.7 is -1.75 rounded, as S&B print it.
     k2 = _grid("""0.0 -1.7 -2.0 -2.0
                   -1.7 -2.0 -2.0 -2.0
                   -2.0 -2.0 -2.0 -1.7
