@@ -21,6 +21,7 @@ import pytest
 
 from coilbot.mdp.examples import cleaning_robot, grid_world_4x4
 from coilbot.planning import (
+    backward_induction,
     evaluate_exact,
     greedy_policy,
     modified_policy_iteration,
@@ -190,10 +191,14 @@ def test_policy_and_value_iteration_on_4x4_reach_the_shortest_paths():
     vi = value_iteration(mdp, theta=1e-12)
     np.testing.assert_allclose(vi.V, -_distance_to_corner(), atol=1e-12)
     assert vi.iterations == 4  # 3 sweeps to settle the farthest states, 1 to see no change
-    # γ = 1: start policy iteration from a proper policy (always left, then up in column 0).
+    # γ = 1: policy iteration must start from a policy that terminates: its default one,
+    # or a given one (always left, then up in column 0).
+    np.testing.assert_allclose(policy_iteration(mdp).V, -_distance_to_corner(), atol=1e-9)
     start = np.where(np.arange(16) % 4 == 0, UP, LEFT)
     pi = policy_iteration(mdp, policy0=start)
     np.testing.assert_allclose(pi.V, -_distance_to_corner(), atol=1e-9)
+    # At state 5 up and left tie; policy iteration keeps the incumbent (left) rather than cycle.
+    assert pi.converged and mdp.actions[pi.policy[5]] == "left" and set(pi.tied_actions(5)) == {UP, LEFT}
     mpi = modified_policy_iteration(mdp.with_gamma(0.999), m=3, theta=1e-12)
     np.testing.assert_allclose(mpi.V, value_iteration(mdp.with_gamma(0.999), theta=1e-12).V, atol=1e-9)
 
@@ -296,3 +301,22 @@ def test_value_iteration_v_form_agrees_with_q_form():
         v = value_iteration(mdp, sweep="in-place", theta=1e-13)
         np.testing.assert_allclose(v.V, q.Q.max(axis=1), atol=1e-12)
         np.testing.assert_array_equal(v.policy, q.policy)
+
+
+def test_finite_horizon_returns_of_the_robot():
+    # Three decisions from state 2: right, right, right earns the return 1.25 of the "Value
+    # Functions" slide; with two decisions the can is out of reach and going left to the
+    # charger, 0 + 0.5·1 = 0.5, is best.
+    mdp = cleaning_robot()
+    bi = backward_induction(mdp, 3)
+    np.testing.assert_allclose(bi.V[0], [0, 1, 1.25, 2.5, 5, 0], atol=1e-15)
+    assert bi.V[1][2] == 0.5 and mdp.actions[bi.policy[1][2]] == -1
+    assert [mdp.actions[a] for a in bi.policy[0][1:5]] == [-1, 1, 1, 1]
+
+
+def test_synchronous_q_iteration_is_backward_induction():
+    # Q_k of synchronous sweeps from Q_0 = 0 is the k-stage optimal Q.
+    mdp = cleaning_robot(stochastic=True)
+    tr = q_value_iteration(mdp, sweep="sync", theta=1e-300, max_iter=6, trace=True).trace
+    for k in range(1, 7):
+        np.testing.assert_allclose(tr[k], backward_induction(mdp, k).Q[0], atol=1e-14)
