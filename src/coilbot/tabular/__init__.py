@@ -37,6 +37,7 @@ from coilbot.tabular.td import (
     paper_sarsa,
     q_learning,
     q_learning_error,
+    replay,
     sarsa,
     sarsa_error,
     td0_error,
@@ -59,6 +60,6 @@ __all__ = [
     "epsilon_greedy", "epsilon_greedy_probs", "expected_sarsa", "expected_sarsa_error", "exponential",
     "greedy_from_q", "inverse_episode", "inverse_step", "inverse_visits", "linear", "mc_exploring_starts",
     "mc_off_policy", "mc_on_policy", "mc_prediction", "mc_prediction_from_episodes", "paper_alpha",
-    "paper_epsilon", "paper_sarsa", "q_learning", "q_learning_error", "resolve", "sarsa", "sarsa_error",
+    "paper_epsilon", "paper_sarsa", "q_learning", "q_learning_error", "replay", "resolve", "sarsa", "sarsa_error",
     "td0_error", "td0_prediction", "visit_returns",
 ]

@@ -40,6 +40,7 @@ from coilbot.tabular.rng import CounterStream
 from coilbot.tabular.schedules import (
     MODE_EPISODE,
     MODE_INVERSE_STEP,
+    MODE_INVERSE_VISITS,
     Schedule,
     argmax_random,
     as_schedule,
@@ -367,3 +368,58 @@ def td0_prediction(problem, policy, *, episodes: int, alpha=0.1, gamma=None, sta
                                        key=int(keys[k]))
             results.append(make_result("td0", None, V, rets, lens, sd, prob))
     return tuple(results) if seeds is not None else results[0]
+
+
+def replay(episodes, Q: np.ndarray, *, rule: str = "q-learning", alpha=None, gamma: float, epsilon: float = 0.0):
+    """Apply TD control updates to transitions given as data (no sampling).
+
+    The lecture's worked Q-learning example assumes the action sequence of
+    each episode "as if observed"; this replays such episodes.
+
+    Parameters
+    ----------
+    episodes : sequence of sequences of (s, a, r, s_next, terminated)
+        State and action indices, reward, next-state index, end flag.
+    Q : ndarray, shape (S, A)
+        Updated in place (and returned).
+    rule : {"q-learning", "sarsa", "expected-sarsa"}
+        Update rule; SARSA bootstraps on the next transition's action.
+    alpha : float or Schedule
+        Step size; default the lecture's ``1/k`` by step index
+        (:func:`~coilbot.tabular.schedules.inverse_step`).
+    gamma : float
+        Discount.
+    epsilon : float
+        ε of the policy Expected SARSA averages over.
+
+    Returns
+    -------
+    Q, visits : ndarray (S, A), ndarray of int (S, A)
+        The updated values and the cumulative visit counts N(s, a).
+    """
+    from coilbot.tabular.schedules import inverse_step
+
+    if rule not in ("q-learning", "sarsa", "expected-sarsa"):
+        raise BadInput(f"rule must be 'q-learning', 'sarsa' or 'expected-sarsa', got {rule!r}")
+    alpha = as_schedule(inverse_step() if alpha is None else alpha, "alpha")
+    episodes = [list(ep) for ep in episodes]
+    alpha_ep = alpha.per_episode(max(len(episodes), 1))
+    visits = np.zeros(Q.shape, dtype=np.int64)
+    for e, ep in enumerate(episodes):
+        for t, step in enumerate(ep):
+            if len(step) != 5:
+                raise BadInput(f"episode {e} step {t} must be (s, a, r, s_next, terminated), got {step!r}")
+            s, a, r, s2, done = step
+            step_size = _step_size(alpha, alpha_ep, e, t, visits, s, a)
+            if alpha.mode != MODE_INVERSE_VISITS:  # counted there already
+                visits[s, a] += 1
+            discount = 0.0 if done else gamma
+            if rule == "q-learning":
+                delta = q_learning_error(Q[s], a, r, discount, Q[s2])
+            elif rule == "expected-sarsa":
+                delta = expected_sarsa_error(Q[s], a, r, discount, Q[s2], epsilon)
+            else:
+                a2 = ep[t + 1][1] if t + 1 < len(ep) else 0
+                delta = sarsa_error(Q[s], a, r, discount, Q[s2], a2)
+            Q[s, a] += step_size * delta
+    return Q, visits
