@@ -192,3 +192,18 @@ def test_undiscounted_policy_iteration_starts_from_a_proper_policy():
     # but from the evaluated values Q(0, stay) = 0 + V(0) = -2 ties Q(0, go) = -1 + V(1) = -2.
     np.testing.assert_allclose(res.V, [-2, -1, 0])
     assert res.policy.tolist() == [1, 1, 0]
+
+
+def test_policy_iteration_from_a_stochastic_policy():
+    # Sutton & Barto's 4x4 grid from the equiprobable policy: its first evaluation is Figure 4.1's
+    # k = inf values, and one improvement already gives an optimal policy.
+    from coilbot.mdp.examples import grid_world_4x4
+
+    m = grid_world_4x4()
+    uniform = np.full((16, 4), 0.25)
+    first = policy_iteration(m, policy0=uniform, max_iter=1)
+    assert first.deltas[0] == pytest.approx(22.0)  # |V_uniform(3)| = 22 from V = 0
+    res = policy_iteration(m, policy0=uniform)
+    expected = [-min(r + c, 6 - r - c) for r in range(4) for c in range(4)]
+    np.testing.assert_allclose(res.V, expected, atol=1e-9)
+    assert res.converged and res.iterations == 2

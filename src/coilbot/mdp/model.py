@@ -59,7 +59,8 @@ class TabularMDP:
     ----------
     transitions : scipy.sparse.csr_array, shape (S * A, S)
         Row ``s * A + a`` is the distribution of ``s'`` after action ``a``
-        in state ``s``.  Canonical form (sorted, no duplicates) is enforced.
+        in state ``s``.  Canonical form (sorted, no duplicates) is enforced;
+        the stored copy has int32 indices unless the size needs int64.
     rewards : ndarray, shape (nnz,)
         ``r(s, a, s')`` for every stored entry of ``transitions``, aligned
         with ``transitions.data``.
@@ -106,7 +107,7 @@ class TabularMDP:
             raise BadInput(f"rewards must align with the {P.nnz} stored transitions, got {rewards.shape[0]}")
         if not P.has_canonical_format:
             raise BadInput("transitions must be in canonical CSR form (sorted indices, no duplicates)")
-        P = sp.csr_array((np.asarray(P.data, np.float64), P.indices.astype(np.int64, copy=False), P.indptr.astype(np.int64, copy=False)), shape=P.shape)
+        P = _compact(P)
         if not np.all(np.isfinite(P.data)) or not np.all(np.isfinite(rewards)):
             raise BadInput("probabilities and rewards must be finite numbers")
         bad = np.flatnonzero(P.data < 0)
@@ -131,6 +132,7 @@ class TabularMDP:
             )
         if empty_term.size:
             P, rewards = _add_self_loops(P, rewards, empty_term, A)
+            P = _compact(P)
         _frozen(P.data), _frozen(P.indices), _frozen(P.indptr), _frozen(rewards)
         object.__setattr__(self, "transitions", P)
         object.__setattr__(self, "rewards", rewards)
@@ -365,6 +367,19 @@ class TabularMDP:
                 nxt, p, r = self.successors(s, a)
                 out[s][a] = [(float(pp), int(n), float(rr), bool(self.terminal[n])) for n, pp, rr in zip(nxt, p, r)]
         return out
+
+
+def _compact(P: sp.csr_array) -> sp.csr_array:
+    """Own copy of ``P`` with float64 data and the narrowest index type that fits.
+
+    int32 indices (scipy's own default) cut the bytes a Bellman sweep reads
+    by a quarter; int64 only when the matrix is too large for them.
+    """
+    small = max(P.nnz, P.shape[0] + 1, P.shape[1]) < np.iinfo(np.int32).max
+    itype = np.int32 if small else np.int64
+    return sp.csr_array(
+        (np.array(P.data, np.float64), np.array(P.indices, itype), np.array(P.indptr, itype)), shape=P.shape
+    )
 
 
 def _row_sums(P: sp.csr_array, values: np.ndarray) -> np.ndarray:

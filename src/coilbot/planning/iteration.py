@@ -201,8 +201,8 @@ def policy_iteration(
 
     Parameters
     ----------
-    policy0 : array_like of int, shape (S,), optional
-        Initial policy.  Default: greedy with respect to ``V = 0`` (the best
+    policy0 : array_like, shape (S,) of int or (S, A) of float, optional
+        Initial policy (a stochastic one is evaluated as given).  Default: greedy with respect to ``V = 0`` (the best
         immediate reward), as MDPtoolbox starts; with γ = 1 a policy that
         surely terminates (:func:`~coilbot.planning.result.proper_policy`),
         since an improper start has no finite value.
@@ -222,27 +222,32 @@ def policy_iteration(
     if evaluation not in ("exact", "iterative"):
         raise BadInput(f"evaluation must be 'exact' or 'iterative', got {evaluation!r}")
     if policy0 is None and mdp.gamma == 1.0:
-        policy = proper_policy(mdp)
+        evaluated = proper_policy(mdp)
     elif policy0 is None:
-        policy = greedy_from_q(q_from_v(mdp, np.zeros(mdp.n_states)), mdp.terminal)[0]
+        evaluated = greedy_from_q(q_from_v(mdp, np.zeros(mdp.n_states)), mdp.terminal)[0]
     else:
-        policy = np.argmax(as_policy_matrix(mdp, policy0), axis=1)
+        # A stochastic start (e.g. Sutton & Barto's equiprobable policy) is
+        # evaluated as given in the first round; improvement makes it greedy.
+        evaluated = as_policy_matrix(mdp, policy0)
+        if np.ndim(policy0) == 1:
+            evaluated = np.argmax(evaluated, axis=1)
+    policy = evaluated if evaluated.ndim == 1 else np.argmax(evaluated, axis=1)
     V_prev = np.zeros(mdp.n_states)
     deltas: list[float] = []
     converged = False
     while True:
         if evaluation == "exact":
-            V = evaluate_exact(mdp, policy).V
+            V = evaluate_exact(mdp, evaluated).V
         else:
-            V = policy_evaluation(mdp, policy, theta=theta, V0=V_prev).V
+            V = policy_evaluation(mdp, evaluated, theta=theta, V0=V_prev).V
         deltas.append(float(np.max(np.abs(V - V_prev))))
         V_prev = V
         Q = q_from_v(mdp, V)
         new_policy, ties = _improve(Q, mdp.terminal, policy)
-        if np.array_equal(new_policy, policy):
+        if np.array_equal(new_policy, policy) and evaluated.ndim == 1:
             converged = True
             break
-        policy = new_policy
+        policy = evaluated = new_policy
         if max_iter is not None and len(deltas) >= max_iter:
             break
     return PlanningResult("policy-iteration", V, Q, policy, ties, len(deltas), np.array(deltas), converged)
