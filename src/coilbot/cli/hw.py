@@ -1,0 +1,133 @@
+"""``coilbot hw``: the virtual coil controller and the hardware self-test."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import typer
+
+from coilbot.cli import app
+from coilbot.errors import CoilbotError, HardwareError
+
+hw = typer.Typer(help="Coil controller: virtual board and self-test.", no_args_is_help=True)
+app.add_typer(hw, name="hw")
+
+
+@hw.command("virtual")
+def virtual(
+    board: str = typer.Option("11x11", help="Board map: '8x8', '11x11' or a .toml file."),
+    link: Path = typer.Option(None, help="Symlink this path to the pseudo-terminal (e.g. /tmp/coilbot-tty)."),
+    port: int = typer.Option(None, help="Also listen on TCP 127.0.0.1:PORT (0: any free port) for socket:// URLs."),
+    duration: float = typer.Option(None, help="Stop after this many seconds (default: until Ctrl-C)."),
+):
+    """Serve a virtual controller (firmware + PCA9685/SX1509 models) on a pty and optionally TCP."""
+    from coilbot.hardware.board_map import load_board_map
+    from coilbot.hardware.virtual_board import VirtualBoard, VirtualBoardServer
+
+    board_map = load_board_map(board)
+    server = VirtualBoardServer(VirtualBoard(board_map))
+    try:
+        path = server.serve_pty(link)
+        typer.echo(f"virtual board {board_map.name!r} on {path}" + (f" (link {link})" if link else ""))
+        if port is not None:
+            typer.echo(f"virtual board {board_map.name!r} on socket://127.0.0.1:{server.serve_tcp(port)}")
+        sys.stdout.flush()
+        deadline = None if duration is None else time.monotonic() + duration
+        while deadline is None or time.monotonic() < deadline:
+            time.sleep(0.05)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.stop()
+
+
+def self_test(port: str, board: str, *, test_current: float = 0.2) -> list[dict]:
+    """Run the self-test; return one row per step ``{"step", "ok", "detail"}``."""
+    from coilbot.hardware import protocol as P
+    from coilbot.hardware.board import CoilBoard, SerialTransport
+    from coilbot.hardware.board_map import load_board_map
+
+    board_map = load_board_map(board)
+    rows: list[dict] = []
+
+    def row(step: str, ok: bool, detail: str) -> bool:
+        rows.append({"step": step, "ok": bool(ok), "detail": detail})
+        return ok
+
+    try:
+        transport = SerialTransport(port)
+    except HardwareError as exc:
+        row("open", False, str(exc))
+        return rows
+    row("open", True, port)
+    dev = CoilBoard(transport, board_map, keepalive=None, handle_signals=False)
+    try:
+        try:
+            info = dev.hello()
+            row("hello", True, f"protocol {info.protocol}, firmware {'.'.join(map(str, info.firmware))}, "
+                f"{info.max_units} units, watchdog {info.watchdog_ms} ms")
+        except HardwareError as exc:
+            row("hello", False, str(exc))
+            return rows
+        try:
+            dev.configure()
+            row("configure", True, f"{len(board_map.units)} units")
+        except HardwareError as exc:
+            row("configure", False, str(exc))
+            return rows
+        duty = int(round(test_current / board_map.full_scale_current * P.MAX_DUTY))
+        bad = []
+        for (r, c), coil in sorted(board_map.coils.items()):
+            sign = 1 if (r + c) % 2 == 0 else -1
+            dev.set_currents({(r, c): sign * test_current})
+            readback = dev.read_unit(coil.unit)
+            want = [(0, 0)] * P.CHANNELS_PER_UNIT
+            want[coil.channel] = (1 if sign > 0 else 0, duty)
+            if readback != want:
+                bad.append((r, c))
+        row("each coil", not bad, f"{len(board_map.coils)} coils at {test_current} A, read back"
+            + (f"; wrong: {bad[:5]}" if bad else ""))
+        dev.all_off()
+        st = dev.status()
+        row("all off", st.energised_coils == 0, f"{st.energised_coils} coils energised after ALL_OFF")
+        first = sorted(board_map.coils)[0]
+        dev.set_currents({first: test_current})
+        t0 = time.monotonic()
+        time.sleep(P.WATCHDOG_MS / 1000 + 0.15)  # no frames at all: the watchdog must act
+        st = dev.status()
+        row("watchdog", st.watchdog_tripped and st.energised_coils == 0,
+            f"{'tripped' if st.watchdog_tripped else 'NOT tripped'}, {st.energised_coils} coils on "
+            f"{time.monotonic() - t0:.2f} s after the last frame")
+    except CoilbotError as exc:
+        row("error", False, str(exc))
+    finally:
+        try:
+            dev.close()
+        except HardwareError as exc:
+            row("close", False, str(exc))
+    return rows
+
+
+@hw.command("check")
+def check(
+    port: str = typer.Option(..., help="Serial port, pty path or socket://127.0.0.1:PORT."),
+    board: str = typer.Option("11x11", help="Board map: '8x8', '11x11' or a .toml file."),
+    current: float = typer.Option(0.2, help="Test current per coil, A."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
+):
+    """Self-test a controller: hello, configure, each coil, all-off, watchdog.  Exit 0 if all pass, 2 if not."""
+    rows = self_test(port, board, test_current=current)
+    ok = all(r["ok"] for r in rows) and any(r["step"] == "watchdog" for r in rows)
+    if as_json:
+        typer.echo(json.dumps({"port": port, "board": board, "passed": ok, "steps": rows}))
+    else:
+        width = max(len(r["step"]) for r in rows)
+        typer.echo(f"{'step':<{width}}  result  detail")
+        for r in rows:
+            typer.echo(f"{r['step']:<{width}}  {'PASS' if r['ok'] else 'FAIL':<6}  {r['detail']}")
+        typer.echo("self-test passed" if ok else "self-test FAILED")
+    if not ok:
+        raise SystemExit(2)
