@@ -1,0 +1,446 @@
+"""Coil patterns for waypoint moves, found with the simulator and verified under noise.
+
+Sign convention: positive current attracts the north-up magnet (counter-
+clockwise seen from above), negative current repels it.
+
+The patterns rest on two facts of the coil field (see
+``coilbot.physics`` and the potential-landscape figure):
+
+* an attracting coil holds the robot at its centre, pressed to the glass;
+* the return flux just outside a *repelling* coil is aligned with the
+  magnet, so repelling coils pull the robot toward their outer traces and
+  press it down; the four repelling coils around a corner make the corner a
+  stable minimum.
+
+**Centre → corner** (robot on coil C, target corner K shared by C and three
+other coils).  Switching C to repel at once would start the robot on a
+hilltop, pushed *up* several times its weight.  Instead:
+
+1. *pull*: C off, the other three coils around K repel.  Their return flux
+   draws the robot off C's centre toward K, to a point about 1.2 mm along
+   the diagonal, pressed down by ~2 mN;
+2. *ramp*: C's repelling current steps up in fractions of full current;
+   the equilibrium walks out to K, always outside C's repelling core;
+3. *hold*: all four repel; the robot settles at K.
+
+**Corner → centre** (robot on corner K, target centre C):
+
+1. *push*: C off, the other three coils around K repel: the robot slides
+   off the corner into C (the same equilibrium as step 1 above);
+2. *attract*: C attracts at full current and the other three repel weakly;
+   the robot settles at C's centre, pressed down hard.
+
+Attracting C directly from K would lift the magnet (just outside an
+attracting coil the field points against the moment) and tip it.
+
+**STAY** holds: C attracts (at a centre) or the coils around K repel (at a
+corner).
+
+Moves whose target is off the lattice have no pattern (nothing to drive).
+Moves near the board edge use whichever coils exist; their success is
+reported, not assumed.  All durations are for the default drag
+(:data:`coilbot.physics.simulator.DEFAULT_DRAG`); they scale linearly with
+drag and inversely with the current scale.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from coilbot.errors import BadInput
+from coilbot.layout import STEPS, WAYPOINT_ACTIONS, CoilArray, Lattice
+from coilbot.physics.simulator import NOMINAL_NOISE, Noise, Rollout, Simulator
+
+#: A move is a success when it ends this close to the target waypoint, m.
+SUCCESS_RADIUS = 0.5e-3
+
+
+@dataclass(frozen=True)
+class PatternParams:
+    """Tuned numbers of the patterns (currents in A, durations in s at the default drag).
+
+    Parameters
+    ----------
+    current : float
+        Full coil current.
+    pull_time : float
+        Centre → corner step 1.
+    ramp : tuple of float
+        Fractions of full repelling current of C in step 2, one phase each.
+    ramp_time : float
+        Length of each ramp phase.
+    hold_time : float
+        Centre → corner step 3.
+    push_time : float
+        Corner → centre step 1.
+    attract_ramp : tuple of float
+        Fractions of full attracting current of the target coil in step 2, one phase each.
+    attract_time : float
+        Length of each phase of step 2.
+    attract_others : float
+        Repelling fraction of the three other corner coils during step 2.
+    stay_time : float
+        Length of a STAY.
+    """
+
+    current: float = 1.0
+    pull_time: float = 0.5
+    ramp: tuple[float, ...] = (0.1, 0.2, 0.35, 0.5, 0.7, 0.85)
+    ramp_time: float = 0.06
+    hold_time: float = 0.2
+    push_time: float = 0.5
+    attract_ramp: tuple[float, ...] = (0.5, 1.0)
+    attract_time: float = 0.15
+    attract_others: float = 0.3
+    stay_time: float = 0.25
+
+    def scaled(self, current: float) -> "PatternParams":
+        """The same pattern at another full current: durations scale as ``1 / current``."""
+        k = self.current / current
+        return PatternParams(
+            current=current,
+            pull_time=self.pull_time * k,
+            ramp=self.ramp,
+            ramp_time=self.ramp_time * k,
+            hold_time=self.hold_time * k,
+            push_time=self.push_time * k,
+            attract_ramp=self.attract_ramp,
+            attract_time=self.attract_time * k,
+            attract_others=self.attract_others,
+            stay_time=self.stay_time * k,
+        )
+
+
+DEFAULT_PARAMS = PatternParams()
+
+
+@dataclass(frozen=True, eq=False)
+class ActuationPattern:
+    """The coil currents that carry out one waypoint move.
+
+    Attributes
+    ----------
+    start, target : (int, int)
+        Lattice points of the move.
+    action : str
+        Move name (``WAYPOINT_ACTIONS``).
+    coils : tuple of (int, int)
+        Driven coils, 1-based ``(i, j)``, all on the board.
+    currents : ndarray, shape (P, J)
+        Current of each coil in each phase, A (positive attracts).
+    durations : ndarray, shape (P,)
+        Length of each phase, s.
+    phase_names : tuple of str
+        What each phase does.
+    missing : tuple of (int, int)
+        Coils the full pattern would drive that lie off the board.
+    """
+
+    start: tuple[int, int]
+    action: str
+    target: tuple[int, int]
+    coils: tuple[tuple[int, int], ...]
+    currents: np.ndarray
+    durations: np.ndarray
+    phase_names: tuple[str, ...]
+    missing: tuple[tuple[int, int], ...] = ()
+
+    @property
+    def duration(self) -> float:
+        """Total length, s."""
+        return float(np.sum(self.durations))
+
+    @property
+    def interior(self) -> bool:
+        """Whether every coil of the full pattern exists."""
+        return not self.missing
+
+    def coil_xy(self, board: CoilArray) -> np.ndarray:
+        """Board coordinates of the driven coils, shape (J, 2), m."""
+        return np.array([board.coil_centres[board.coil_index(i, j)] for i, j in self.coils]).reshape(-1, 2)
+
+    def as_dict(self) -> dict:
+        """JSON-ready description (currents in A, durations in s)."""
+        return {
+            "start": list(self.start),
+            "action": self.action,
+            "target": list(self.target),
+            "coils": [list(c) for c in self.coils],
+            "phases": [
+                {"name": n, "duration_s": float(d), "currents_A": [float(x) for x in row]}
+                for n, d, row in zip(self.phase_names, self.durations, self.currents)
+            ],
+            "missing_coils": [list(c) for c in self.missing],
+        }
+
+
+def _board(board) -> CoilArray:
+    if isinstance(board, CoilArray):
+        return board
+    if isinstance(board, Lattice):
+        return CoilArray(board.n, board.pitch)
+    raise BadInput(f"expected a CoilArray or Lattice, got {type(board).__name__}")
+
+
+def _coil_of(r: int, c: int) -> tuple[int, int]:
+    # lattice centre (2i-1, 2j-1) -> coil (i, j)
+    return (r + 1) // 2, (c + 1) // 2
+
+
+def _corner_coils(K: tuple[int, int]) -> list[tuple[int, int]]:
+    R, C = K
+    return [_coil_of(R + dr, C + dc) for dr in (-1, 1) for dc in (-1, 1)]
+
+
+def pattern_for_move(board, start, action: str, *, params: PatternParams = DEFAULT_PARAMS) -> ActuationPattern:
+    """Coil pattern for one waypoint move.
+
+    Parameters
+    ----------
+    board : CoilArray or Lattice
+        The board.
+    start : (int, int)
+        Lattice point of the robot (a coil centre or a corner).
+    action : str
+        One of ``NE, SE, SW, NW, STAY``.
+    params : PatternParams
+        Tuned currents and durations.
+
+    Returns
+    -------
+    ActuationPattern
+
+    Raises
+    ------
+    BadInput
+        If ``start`` is not a waypoint, ``action`` is not a waypoint action, or
+        the target lies off the lattice (no coil can drive that move).
+    """
+    arr = _board(board)
+    lat = arr.lattice
+    r, c = (int(v) for v in start)
+    if not lat.contains(r, c) or not lat.is_waypoint(r, c):
+        raise BadInput(f"start must be a waypoint (centre or corner) of the {lat.size}x{lat.size} lattice, got {start!r}")
+    if action not in WAYPOINT_ACTIONS:
+        raise BadInput(f"unknown waypoint move {action!r}; expected one of {', '.join(WAYPOINT_ACTIONS)}")
+    target = lat.step(r, c, action)
+    if not lat.contains(*target):
+        raise BadInput(f"move {action} from {(r, c)} leaves the board: no coil pattern exists for it")
+    I = params.current
+    on = lambda ij: 1 <= ij[0] <= arr.n and 1 <= ij[1] <= arr.n  # noqa: E731
+
+    if action == "STAY":
+        if lat.is_centre(r, c):
+            wanted = [_coil_of(r, c)]
+            rows, names, durs = [[I]], ["hold: attract own coil"], [params.stay_time]
+        else:
+            wanted = _corner_coils((r, c))
+            rows, names, durs = [[-I] * 4], ["hold: repel the corner's coils"], [params.stay_time]
+    elif lat.is_centre(r, c):
+        own = _coil_of(r, c)
+        others = [ij for ij in _corner_coils(target) if ij != own]
+        wanted = [own, *others]
+        rows = [[0.0, -I, -I, -I]]
+        names = ["pull: other corner coils repel"]
+        durs = [params.pull_time]
+        for f in params.ramp:
+            rows.append([-f * I, -I, -I, -I])
+            names.append(f"ramp: own coil repels at {f:g}")
+            durs.append(params.ramp_time)
+        rows.append([-I, -I, -I, -I])
+        names.append("hold: all four corner coils repel")
+        durs.append(params.hold_time)
+    else:
+        own = _coil_of(*target)
+        others = [ij for ij in _corner_coils((r, c)) if ij != own]
+        wanted = [own, *others]
+        q = params.attract_others
+        rows = [[0.0, -I, -I, -I]] + [[f * I, -q * I, -q * I, -q * I] for f in params.attract_ramp]
+        names = ["push: other corner coils repel"] + [f"attract: target coil at {f:g}" for f in params.attract_ramp]
+        durs = [params.push_time] + [params.attract_time] * len(params.attract_ramp)
+
+    keep = [k for k, ij in enumerate(wanted) if on(ij)]
+    currents = np.array(rows, dtype=float)[:, keep]
+    return ActuationPattern(
+        start=(r, c),
+        action=action,
+        target=(int(target[0]), int(target[1])),
+        coils=tuple(wanted[k] for k in keep),
+        currents=currents,
+        durations=np.array(durs, dtype=float),
+        phase_names=tuple(names),
+        missing=tuple(ij for ij in wanted if not on(ij)),
+    )
+
+
+@dataclass(frozen=True)
+class MoveReport:
+    """Verification of one move over many noisy rollouts.
+
+    Attributes
+    ----------
+    start, target : (int, int)
+        Lattice points.
+    action : str
+        The move.
+    interior : bool
+        Whether the full pattern's coils all exist.
+    rollouts : int
+        Number of rollouts.
+    success_rate : float
+        Fraction ending within :data:`SUCCESS_RADIUS` of the target.
+    lost_rate : float
+        Fraction that left the board.
+    median_error, p99_error : float
+        Final distance to the target, m.
+    worst_lift : float
+        Largest net vertical force ``F_z - weight`` over all rollouts and times, N
+        (negative: always pressed to the glass).
+    lifted_rate : float
+        Fraction of rollouts with a positive net vertical force at some time.
+    worst_torque_ratio : float
+        Largest ``|tau_xy| / ((weight - F_z) radius)`` (the tipping criterion; < 1 holds flat).
+    worst_gravity_torque_ratio : float
+        Largest ``|tau_xy| / (weight radius)`` (gravity alone as the restoring torque).
+    tipped_rate : float
+        Fraction of rollouts whose tipping ratio exceeded 1 at some time.
+    duration : float
+        Pattern length, s.
+    """
+
+    start: tuple[int, int]
+    target: tuple[int, int]
+    action: str
+    interior: bool
+    rollouts: int
+    success_rate: float
+    lost_rate: float
+    median_error: float
+    p99_error: float
+    worst_lift: float
+    lifted_rate: float
+    worst_torque_ratio: float
+    worst_gravity_torque_ratio: float
+    tipped_rate: float
+    duration: float
+
+    @property
+    def meets_bar(self) -> bool:
+        """>= 99 % success, always pressed down and never tipped."""
+        return self.success_rate >= 0.99 and self.worst_lift < 0 and self.worst_torque_ratio < 1
+
+    def as_dict(self) -> dict:
+        """JSON-ready fields (SI units; infinities as strings)."""
+        out = {}
+        for k, v in self.__dict__.items():
+            if isinstance(v, tuple):
+                v = list(v)
+            elif isinstance(v, (float, np.floating)):
+                v = float(v) if np.isfinite(v) else str(v)
+            out[k] = v
+        out["meets_bar"] = self.meets_bar
+        return out
+
+
+def simulate_pattern(
+    sim: Simulator, pattern: ActuationPattern, start_xy=None, *, rollouts: int = 1, noise: Noise = NOMINAL_NOISE,
+    seed=None, record_every: int | None = None,
+) -> Rollout:
+    """Run a pattern in the simulator from its start waypoint (or ``start_xy``, shape (2,) or (R, 2))."""
+    lat = sim.coils.lattice
+    xy = lat.position(*pattern.start) if start_xy is None else start_xy
+    return sim.run(
+        xy, pattern.coil_xy(sim.coils), pattern.currents, pattern.durations,
+        rollouts=rollouts, noise=noise, seed=seed, record_every=record_every,
+    )
+
+
+def report_from_rollout(sim: Simulator, pattern: ActuationPattern, roll: Rollout) -> MoveReport:
+    """Summarise rollouts of a pattern as a :class:`MoveReport`."""
+    goal = sim.coils.lattice.position(*pattern.target)
+    err = np.linalg.norm(roll.final - goal, axis=1)
+    return MoveReport(
+        start=pattern.start,
+        target=pattern.target,
+        action=pattern.action,
+        interior=pattern.interior,
+        rollouts=int(err.size),
+        success_rate=float(np.mean((err < SUCCESS_RADIUS) & ~roll.lost)),
+        lost_rate=float(np.mean(roll.lost)),
+        median_error=float(np.median(err)),
+        p99_error=float(np.percentile(err, 99)),
+        worst_lift=float(np.max(roll.max_lift)),
+        lifted_rate=float(np.mean(roll.max_lift > 0)),
+        worst_torque_ratio=float(np.max(roll.max_torque_ratio)),
+        worst_gravity_torque_ratio=float(np.max(roll.max_gravity_torque_ratio)),
+        tipped_rate=float(np.mean(roll.max_torque_ratio > 1)),
+        duration=pattern.duration,
+    )
+
+
+def verify_move(
+    board, start, action: str, *, rollouts: int = 1000, noise: Noise = NOMINAL_NOISE, seed=0,
+    sim: Simulator | None = None, params: PatternParams = DEFAULT_PARAMS,
+) -> MoveReport:
+    """Monte Carlo check of one move's pattern under noise.
+
+    Parameters
+    ----------
+    board : CoilArray or Lattice
+        The board.
+    start : (int, int)
+        Start waypoint.
+    action : str
+        Move.
+    rollouts : int
+        Independent noisy rollouts.
+    noise : Noise
+        Disturbances (default: the issue's nominal noise).
+    seed : int or Generator
+        Randomness.
+    sim : Simulator, optional
+        Simulator to use (default: one for ``board`` with default physics).
+    params : PatternParams
+        Pattern numbers.
+
+    Returns
+    -------
+    MoveReport
+    """
+    arr = _board(board)
+    sim = sim if sim is not None else Simulator(arr)
+    pat = pattern_for_move(arr, start, action, params=params)
+    roll = simulate_pattern(sim, pat, rollouts=rollouts, noise=noise, seed=seed)
+    return report_from_rollout(sim, pat, roll)
+
+
+def representative_moves(n: int) -> list[tuple[str, tuple[int, int], str]]:
+    """One move of every kind on an ``n``×``n`` board: interior, edge and corner cases.
+
+    Returns
+    -------
+    list of (kind, start, action)
+        ``kind`` names the neighbourhood, e.g. ``"interior"``, ``"to top edge"``.
+    """
+    lat = Lattice(n)
+    mid = 2 * ((n + 1) // 2) - 1  # a centre row/column near the middle
+    out = []
+    for a in ("NE", "SE", "SW", "NW"):
+        out.append(("interior centre->corner", (mid, mid), a))
+    for a in ("NE", "SE", "SW", "NW"):
+        dr, dc = STEPS[a]
+        out.append(("interior corner->centre", (mid - dr, mid - dc), a))
+    out.append(("interior stay at centre", (mid, mid), "STAY"))
+    out.append(("interior stay at corner", (mid + 1, mid + 1), "STAY"))
+    # edges: centre next to the top edge moving onto it; corner on the top edge moving in
+    out.append(("centre->corner on top edge", (1, mid), "NE"))
+    out.append(("corner on top edge->centre", (0, mid + 1), "SW"))
+    out.append(("stay at top-edge corner", (0, mid + 1), "STAY"))
+    out.append(("centre->board corner", (1, 1), "NW"))
+    out.append(("board corner->centre", (0, 0), "SE"))
+    out.append(("stay at board corner", (0, 0), "STAY"))
+    out.append(("centre->corner on left edge", (mid, 1), "SW"))
+    out.append(("corner on left edge->centre", (mid + 1, 0), "NE"))
+    return [(k, s, a) for k, s, a in out if lat.contains(*lat.step(*s, a))]

@@ -1,0 +1,325 @@
+"""Overdamped motion of disc-magnet robots driven by phases of coil currents.
+
+In silicone oil at these sizes inertia is negligible (the velocity relaxes
+in well under a millisecond), so the robot moves at
+
+    v = F_xy / drag                      (no friction), or
+    v = F_xy / drag * max(0, 1 - mu N / |F_xy|)    (Coulomb friction)
+
+with ``N = weight - F_z`` the normal force of the glass.  The magnet is
+assumed to stay flat (moment along +z); every step records the two things
+that would break this assumption: the net vertical force ``F_z - weight``
+(it must stay negative, the magnet pressed to the glass) and the tipping
+torque ``|tau_xy|`` of the field about the magnet's centre.  A disc pressed
+to the glass by a normal force ``N = weight - F_z`` starts to tip about its
+rim when ``|tau_xy| > N * radius``; the simulator records that ratio (the
+physical criterion, magnetic pull-down included) and the stricter ratio to
+the gravity torque alone, ``|tau_xy| / (weight * radius)``.
+
+Everything is vectorised over robots (rollouts): ``R`` robots, each with its
+own start, current errors and moment, move at once.  Integration is Heun's
+method (explicit trapezoid) at a fixed step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from coilbot.errors import BadInput
+from coilbot.layout import CoilArray
+from coilbot.physics.robot import Robot
+from coilbot.physics.table import CoilTable, TableSpec, coil_table, superpose
+
+#: Drag coefficient of the magnet in the oil, N s/m.  Calibrated so that the
+#: nominal centre -> corner move (coilbot.actuation) settles in about 1 s at
+#: 1 A, as the paper reports; see tests/test_physics_motion.py.
+DEFAULT_DRAG = 0.1
+
+
+@dataclass(frozen=True)
+class Noise:
+    """Independent per-rollout disturbances.
+
+    Parameters
+    ----------
+    start_sigma : float
+        Standard deviation of the start offset per axis, m.
+    current_sigma : float
+        Relative standard deviation of each coil's current (one factor per
+        coil per rollout, held through all phases).
+    moment_sigma : float
+        Relative standard deviation of the magnet's moment per rollout.
+    diffusion : float
+        Random walk of the position during motion, m / sqrt(s) per axis.
+    """
+
+    start_sigma: float = 0.0
+    current_sigma: float = 0.0
+    moment_sigma: float = 0.0
+    diffusion: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("start_sigma", "current_sigma", "moment_sigma", "diffusion"):
+            if not getattr(self, name) >= 0:
+                raise BadInput(f"noise {name} must be non-negative, got {getattr(self, name)!r}")
+
+
+#: The issue's nominal noise: 0.2 mm start offset per axis, 5 % per-coil current, 5 % moment.
+NOMINAL_NOISE = Noise(start_sigma=0.2e-3, current_sigma=0.05, moment_sigma=0.05)
+
+NO_NOISE = Noise()
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """Result of :meth:`Simulator.run` for ``R`` robots.
+
+    Attributes
+    ----------
+    final : ndarray, shape (R, 2)
+        Final positions, m.
+    start : ndarray, shape (R, 2)
+        Start positions after the start noise, m.
+    max_lift : ndarray, shape (R,)
+        Largest net vertical force ``F_z - weight`` over the run, N (< 0: pressed down).
+    max_torque_ratio : ndarray, shape (R,)
+        Largest ``|tau_xy| / ((weight - F_z) * radius)`` over the run (> 1: tips; inf when lifted).
+    max_gravity_torque_ratio : ndarray, shape (R,)
+        Largest ``|tau_xy| / (weight * radius)`` over the run (gravity alone holding it flat).
+    lost : ndarray of bool, shape (R,)
+        Whether the robot left the board (more than a quarter pitch outside its edge).
+    path : ndarray, shape (T, R, 2) or None
+        Positions at ``times`` when recorded.
+    times : ndarray, shape (T,) or None
+        Times of ``path``, s.
+    """
+
+    final: np.ndarray
+    start: np.ndarray
+    max_lift: np.ndarray
+    max_torque_ratio: np.ndarray
+    max_gravity_torque_ratio: np.ndarray
+    lost: np.ndarray
+    path: np.ndarray | None = None
+    times: np.ndarray | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Simulator:
+    """Overdamped motion on a coil array.
+
+    Parameters
+    ----------
+    coils : CoilArray
+        The board.
+    robot : Robot
+        The magnet and its height.
+    drag : float
+        Translational drag, N s/m.
+    friction : float
+        Coulomb friction coefficient (0: frictionless oil film).
+    dt : float
+        Integration step, s.
+    spec : TableSpec
+        Resolution of the force table.
+    """
+
+    coils: CoilArray
+    robot: Robot = field(default_factory=Robot)
+    drag: float = DEFAULT_DRAG
+    friction: float = 0.0
+    dt: float = 2e-3
+    spec: TableSpec = field(default_factory=TableSpec)
+    table: CoilTable = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not self.drag > 0:
+            raise BadInput(f"drag must be positive (N s/m), got {self.drag!r}")
+        if not self.friction >= 0:
+            raise BadInput(f"friction coefficient must be non-negative, got {self.friction!r}")
+        if not self.dt > 0:
+            raise BadInput(f"time step must be positive (s), got {self.dt!r}")
+        object.__setattr__(self, "table", coil_table(self.coils, self.robot, self.spec))
+
+    def force_torque(self, pos, coil_xy, currents, moment=None) -> tuple[np.ndarray, np.ndarray]:
+        """Magnetic force and tipping torque on robots.
+
+        Parameters
+        ----------
+        pos : array_like, shape (R, 2)
+            Robot positions, m.
+        coil_xy : array_like, shape (J, 2)
+            Centres of the driven coils, m.
+        currents : array_like, shape (R, J) or (J,)
+            Coil currents, A (positive attracts).
+        moment : array_like, shape (R,) or None
+            Magnet moments, A m^2 (default: nominal).
+
+        Returns
+        -------
+        F : ndarray, shape (R, 3)
+            Force, N.
+        tau : ndarray, shape (R, 2)
+            Torque about the magnet centre, horizontal components, N m.
+        """
+        ch = superpose(self.table, pos, coil_xy, currents)
+        m = self.robot.moment if moment is None else np.asarray(moment, dtype=float)[:, None]
+        ch = ch * m
+        return ch[:, :3], ch[:, 3:]
+
+    def _velocity(self, F: np.ndarray) -> np.ndarray:
+        v = F[:, :2] / self.drag
+        if self.friction > 0:
+            normal = np.maximum(self.robot.weight - F[:, 2], 0.0)
+            mag = np.linalg.norm(F[:, :2], axis=1)
+            scale = np.maximum(0.0, 1 - self.friction * normal / np.maximum(mag, 1e-300))
+            v = v * scale[:, None]
+        return v
+
+    def run(
+        self,
+        start,
+        coil_xy,
+        currents,
+        durations,
+        *,
+        rollouts: int | None = None,
+        noise: Noise = NO_NOISE,
+        seed=None,
+        record_every: int | None = None,
+    ) -> Rollout:
+        """Simulate robots through phases of constant coil currents.
+
+        Parameters
+        ----------
+        start : array_like, shape (2,) or (R, 2)
+            Start positions, m.
+        coil_xy : array_like, shape (J, 2)
+            Centres of every coil driven in any phase, m.
+        currents : array_like, shape (P, J)
+            Current of each coil in each phase, A.
+        durations : array_like, shape (P,)
+            Length of each phase, s.
+        rollouts : int, optional
+            Number of robots when ``start`` is one point.
+        noise : Noise
+            Disturbances, drawn independently per robot.
+        seed : int or numpy.random.Generator, optional
+            Randomness for the noise.
+        record_every : int, optional
+            Keep the positions every this many steps (and at the end).
+
+        Returns
+        -------
+        Rollout
+        """
+        rng = np.random.default_rng(seed)
+        start = np.asarray(start, dtype=float)
+        if start.ndim == 1:
+            start = np.broadcast_to(start, (rollouts or 1, 2))
+        if start.ndim != 2 or start.shape[1] != 2:
+            raise BadInput(f"start must have shape (2,) or (R, 2), got {start.shape}")
+        R = start.shape[0]
+        coil_xy = np.asarray(coil_xy, dtype=float).reshape(-1, 2)
+        currents = np.atleast_2d(np.asarray(currents, dtype=float))
+        durations = np.atleast_1d(np.asarray(durations, dtype=float))
+        J = coil_xy.shape[0]
+        if currents.shape != (durations.size, J):
+            raise BadInput(f"currents must have shape (phases, coils) = ({durations.size}, {J}), got {currents.shape}")
+        if np.any(durations < 0):
+            raise BadInput(f"phase durations must be non-negative, got {durations.tolist()}")
+        if np.any(np.abs(currents) > self.coils.max_current * (1 + 1e-9)):
+            raise BadInput(
+                f"coil currents must be within +-{self.coils.max_current} A, got up to {np.abs(currents).max():.3g} A"
+            )
+        # Noise draws in a fixed order so that a seed reproduces every rollout.
+        pos = start + noise.start_sigma * rng.standard_normal((R, 2))
+        start_pos = pos.copy()
+        cur_factor = 1 + noise.current_sigma * rng.standard_normal((R, J))
+        moment = self.robot.moment * (1 + noise.moment_sigma * rng.standard_normal(R))
+
+        W = self.robot.weight
+        T0 = self.robot.restoring_torque
+        max_lift = np.full(R, -np.inf)
+        max_ratio = np.zeros(R)
+        max_gratio = np.zeros(R)
+        half = self.coils.n * self.coils.pitch / 2 + self.coils.pitch / 4
+        lost = np.zeros(R, dtype=bool)
+        path, times, t = [], [], 0.0
+        step_no = 0
+
+        def observe(p, cur):
+            F, tau = self.force_torque(p, coil_xy, cur, moment)
+            np.maximum(max_lift, F[:, 2] - W, out=max_lift)
+            tq = np.linalg.norm(tau, axis=1)
+            normal = W - F[:, 2]
+            with np.errstate(divide="ignore"):
+                ratio = np.where(normal > 0, tq / (np.maximum(normal, 1e-300) * self.robot.magnet.radius), np.inf)
+            np.maximum(max_ratio, ratio, out=max_ratio)
+            np.maximum(max_gratio, tq / T0, out=max_gratio)
+            return F
+
+        for k in range(durations.size):
+            cur = currents[k][None, :] * cur_factor
+            n_steps = int(round(durations[k] / self.dt))
+            F = observe(pos, cur)
+            for _ in range(n_steps):
+                if record_every and step_no % record_every == 0:
+                    path.append(pos.copy())
+                    times.append(t)
+                v1 = self._velocity(F)
+                trial = pos + self.dt * v1
+                F2 = observe(trial, cur)
+                pos = pos + 0.5 * self.dt * (v1 + self._velocity(F2))
+                if noise.diffusion > 0:
+                    pos = pos + noise.diffusion * np.sqrt(self.dt) * rng.standard_normal((R, 2))
+                lost |= np.max(np.abs(pos), axis=1) > half
+                F = observe(pos, cur)
+                t += self.dt
+                step_no += 1
+        if record_every:
+            path.append(pos.copy())
+            times.append(t)
+        return Rollout(
+            final=pos,
+            start=start_pos,
+            max_lift=max_lift,
+            max_torque_ratio=max_ratio,
+            max_gravity_torque_ratio=max_gratio,
+            lost=lost,
+            path=np.array(path) if record_every else None,
+            times=np.array(times) if record_every else None,
+        )
+
+
+def potential_map(sim: Simulator, xs, ys, coil_xy, currents) -> np.ndarray:
+    """Magnetic potential energy of the nominal magnet over a grid, J (zero at ``(xs[0], ys[0])``).
+
+    Integrates ``-F . dl`` of the tabulated force along the first row and
+    then up each column (the force is conservative, so the path does not
+    matter).
+
+    Parameters
+    ----------
+    xs, ys : array_like, shape (Nx,), (Ny,)
+        Grid coordinates, m, increasing.
+    coil_xy : array_like, shape (J, 2)
+        Driven coil centres, m.
+    currents : array_like, shape (J,)
+        Their currents, A.
+
+    Returns
+    -------
+    ndarray, shape (Ny, Nx)
+    """
+    from scipy.integrate import cumulative_trapezoid
+
+    xs, ys = np.asarray(xs, float), np.asarray(ys, float)
+    X, Y = np.meshgrid(xs, ys)
+    F, _ = sim.force_torque(np.column_stack([X.ravel(), Y.ravel()]), coil_xy, currents)
+    Fx = F[:, 0].reshape(X.shape)
+    Fy = F[:, 1].reshape(X.shape)
+    row = -cumulative_trapezoid(Fx[0], xs, initial=0.0)
+    return row[None, :] - cumulative_trapezoid(Fy, ys, axis=0, initial=0.0)

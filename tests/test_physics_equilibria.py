@@ -1,0 +1,55 @@
+"""Equilibria: an attracting coil holds its centre, four repelling coils hold their corner."""
+
+import numpy as np
+
+from coilbot.layout import CoilArray
+from coilbot.physics.simulator import Simulator, potential_map
+
+BOARD = CoilArray(4)
+SIM = Simulator(BOARD)
+P = BOARD.pitch
+
+
+def test_attracting_coil_holds_the_robot_from_anywhere_inside_it():
+    centre = BOARD.coil_centres[BOARD.coil_index(2, 2)]
+    u = np.linspace(-2.3e-3, 2.3e-3, 7)  # up to the outermost trace (2.34 mm)
+    starts = centre + np.stack(np.meshgrid(u, u), -1).reshape(-1, 2)
+    r = SIM.run(starts, centre[None], [[1.0]], [1.0])
+    assert np.max(np.linalg.norm(r.final - centre, axis=1)) < 0.02e-3
+    # pressed to the glass throughout, except from the coil's very corners, where at 1 A the
+    # field outside the outer turn points against the moment and lifts by ~0.06 mN
+    inner = np.max(np.abs(starts - centre), axis=1) < 2.0e-3
+    assert np.all(r.max_lift[inner] < 0)
+    # the neighbouring coil's centre lies outside the basin: outside an attracting coil the
+    # return flux opposes the moment, so a robot there is pushed further away
+    nb = BOARD.coil_centres[BOARD.coil_index(2, 3)]
+    r2 = SIM.run(nb, centre[None], [[1.0]], [1.0])
+    assert np.linalg.norm(r2.final[0] - centre) > np.linalg.norm(nb - centre) + 0.5e-3
+
+
+def test_repelling_coils_around_a_corner_hold_it():
+    corner = BOARD.lattice.position(4, 4)
+    coils = [BOARD.coil_centres[BOARD.coil_index(i, j)] for i in (2, 3) for j in (2, 3)]
+    ang = np.linspace(0, 2 * np.pi, 12, endpoint=False)
+    starts = corner + 1.0e-3 * np.column_stack([np.cos(ang), np.sin(ang)])
+    r = SIM.run(starts, coils, [[-1.0] * 4], [1.0])
+    assert np.max(np.linalg.norm(r.final - corner, axis=1)) < 0.05e-3
+    assert np.all(r.max_lift < 0)
+    # the potential has its minimum at the corner
+    xs = corner[0] + np.linspace(-2e-3, 2e-3, 41)
+    ys = corner[1] + np.linspace(-2e-3, 2e-3, 41)
+    U = potential_map(SIM, xs, ys, coils, [-1.0] * 4)
+    iy, ix = np.unravel_index(np.argmin(U), U.shape)
+    assert (iy, ix) == (20, 20)
+
+
+def test_three_repelling_coils_push_the_robot_into_the_fourth():
+    # With the corner's own coil C off, the other three push a robot at the corner into C
+    # (the first phase of both the centre->corner and corner->centre patterns).
+    corner = BOARD.lattice.position(4, 4)
+    own = BOARD.coil_centres[BOARD.coil_index(3, 2)]  # south-west of the corner
+    others = [BOARD.coil_centres[BOARD.coil_index(i, j)] for i, j in ((2, 2), (2, 3), (3, 3))]
+    r = SIM.run(corner, others, [[-1.0] * 3], [1.5])
+    d_own = np.linalg.norm(r.final[0] - own)
+    assert 1.0e-3 < d_own < 2.2e-3  # off C's centre, inside C, on the diagonal
+    np.testing.assert_allclose(r.final[0, 0] - own[0], r.final[0, 1] - own[1], atol=1e-6)

@@ -1,0 +1,78 @@
+"""Overdamped motion: drag calibration, time scaling, friction, noise and seeding."""
+
+import numpy as np
+import pytest
+
+from coilbot.actuation import pattern_for_move, simulate_pattern
+from coilbot.errors import BadInput
+from coilbot.layout import CoilArray
+from coilbot.physics.simulator import DEFAULT_DRAG, NO_NOISE, NOMINAL_NOISE, Noise, Simulator
+
+BOARD = CoilArray(4)
+SIM = Simulator(BOARD)
+
+
+def test_velocity_is_force_over_drag():
+    # One short step from rest: displacement = F / drag * dt to first order.
+    x0 = BOARD.coil_centres[5] + [1.0e-3, 0.3e-3]
+    coil = BOARD.coil_centres[5:6]
+    fine = Simulator(BOARD, dt=1e-5)
+    F, _ = fine.force_torque(x0[None], coil, [0.8])
+    r = fine.run(x0, coil, [[0.8]], [fine.dt])
+    np.testing.assert_allclose(r.final[0] - x0, F[0, :2] / DEFAULT_DRAG * fine.dt, rtol=1e-4)
+
+
+def test_centre_to_corner_takes_about_one_second_and_time_scales_with_drag():
+    pat = pattern_for_move(BOARD, (3, 3), "NE")
+    assert 0.8 <= pat.duration <= 1.2
+    r = simulate_pattern(SIM, pat, noise=NO_NOISE)
+    goal = BOARD.lattice.position(2, 4)
+    assert np.linalg.norm(r.final[0] - goal) < 0.15e-3
+    # doubling the drag, the time step and every duration gives the same path
+    slow = Simulator(BOARD, drag=2 * DEFAULT_DRAG, dt=2 * SIM.dt)
+    r2 = slow.run(BOARD.lattice.position(3, 3), pat.coil_xy(BOARD), pat.currents, 2 * pat.durations)
+    np.testing.assert_allclose(r2.final, r.final, atol=1e-12)
+
+
+def test_coulomb_friction_stops_a_weak_pull():
+    x0 = BOARD.coil_centres[5] + [1.0e-3, 0.0]
+    coil = BOARD.coil_centres[5:6]
+    F, _ = SIM.force_torque(x0[None], coil, [0.2])
+    normal = SIM.robot.weight - F[0, 2]
+    mu_stick = 1.05 * np.linalg.norm(F[0, :2]) / normal
+    stuck = Simulator(BOARD, friction=mu_stick).run(x0, coil, [[0.2]], [0.2])
+    np.testing.assert_allclose(stuck.final[0], x0, atol=1e-15)
+    free = SIM.run(x0, coil, [[0.2]], [0.2])
+    assert np.linalg.norm(free.final[0] - x0) > 0.3e-3
+
+
+def test_seed_reproduces_and_noise_has_its_size():
+    pat = pattern_for_move(BOARD, (3, 3), "SW")
+    a = simulate_pattern(SIM, pat, rollouts=50, seed=7)
+    b = simulate_pattern(SIM, pat, rollouts=50, seed=7)
+    c = simulate_pattern(SIM, pat, rollouts=50, seed=8)
+    np.testing.assert_array_equal(a.final, b.final)
+    assert not np.array_equal(a.final, c.final)
+    z = SIM.run(BOARD.lattice.position(3, 3), pat.coil_xy(BOARD), pat.currents, 0 * pat.durations,
+                rollouts=4000, noise=NOMINAL_NOISE, seed=1)
+    off = z.start - BOARD.lattice.position(3, 3)
+    assert off.std(axis=0) == pytest.approx([0.2e-3, 0.2e-3], rel=0.05)
+
+
+def test_moment_spread_scales_the_force():
+    x0 = np.array([[0.7e-3, -0.2e-3]])
+    F1, T1 = SIM.force_torque(x0, [[0.0, 0.0]], [1.0], moment=[SIM.robot.moment])
+    F2, T2 = SIM.force_torque(x0, [[0.0, 0.0]], [1.0], moment=[1.05 * SIM.robot.moment])
+    np.testing.assert_allclose(F2, 1.05 * F1, rtol=1e-12)
+    np.testing.assert_allclose(T2, 1.05 * T1, rtol=1e-12)
+
+
+def test_bad_inputs():
+    with pytest.raises(BadInput):
+        Simulator(BOARD, drag=0)
+    with pytest.raises(BadInput):
+        Noise(start_sigma=-1)
+    with pytest.raises(BadInput):
+        SIM.run([0, 0], [[0, 0]], [[1.5]], [0.1])  # above the 1 A driver limit
+    with pytest.raises(BadInput):
+        SIM.run([0, 0], [[0, 0]], [[1.0, 1.0]], [0.1])
