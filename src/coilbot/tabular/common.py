@@ -340,3 +340,21 @@ def policy_matrix(policy, problem: Problem) -> np.ndarray:
     if np.any(arr < 0) or not np.allclose(arr.sum(axis=1), 1.0):
         raise BadInput("policy rows must be non-negative probabilities summing to 1")
     return arr
+
+
+def greedy_path(mdp: TabularMDP, policy: np.ndarray, start: int, cap: int = 200) -> tuple[list[int], bool]:
+    """Follow ``policy`` (S,) from state index ``start`` along each action's most likely successor.
+
+    Returns the visited state indices and whether a terminal state was
+    reached (False when the path cycles or hits ``cap`` steps).
+    """
+    s = int(start)
+    path, seen = [s], {s}
+    while not mdp.terminal[s] and len(path) <= cap:
+        nxt, p, _ = mdp.successors(s, int(policy[s]))
+        s = int(nxt[np.argmax(p)])
+        path.append(s)
+        if s in seen and not mdp.terminal[s]:
+            return path, False
+        seen.add(s)
+    return path, bool(mdp.terminal[s])

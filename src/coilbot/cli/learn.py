@@ -1,0 +1,164 @@
+"""``coilbot learn``: model-free tabular learning on a board, a Gymnasium env or an MDP file."""
+
+from __future__ import annotations
+
+import json
+import sys
+from enum import Enum
+
+import typer
+
+from coilbot.cli import app
+from coilbot.errors import BadInput
+
+
+class Algo(str, Enum):
+    sarsa = "sarsa"
+    paper_sarsa = "paper-sarsa"
+    q_learning = "q-learning"
+    expected_sarsa = "expected-sarsa"
+    mc_es = "mc-es"
+    mc_soft = "mc-soft"
+    mc_off_policy = "mc-off-policy"
+
+
+class Case(str, Enum):
+    deterministic = "deterministic"
+    stochastic = "stochastic"
+
+
+#: Runs with more episodes than this (over all seeds) show a progress bar.
+PROGRESS_EPISODES = 2000
+
+
+def build_problem(board, case, step_reward, env, mdp_file):
+    """The TabularMDP or env id to learn on, and its start state (or None)."""
+    given = [x is not None for x in (board, env, mdp_file)]
+    if sum(given) != 1:
+        raise BadInput("give exactly one of --board N, --env GYMNASIUM_ID or --mdp FILE")
+    if board is not None:
+        from coilbot.layout import Lattice
+        from coilbot.mdp.builders import paper_start, waypoint_mdp
+
+        kw = {} if step_reward is None else {"step_reward": float(step_reward)}
+        mdp = waypoint_mdp(board, case, **kw)
+        return mdp, Lattice(board).waypoint_number(*paper_start(board))
+    if step_reward is not None:
+        raise BadInput("--step-reward applies to --board only")
+    if env is not None:
+        return env, None
+    from coilbot.mdp.io import read_mdp
+
+    return read_mdp(mdp_file), None
+
+
+def learner_kwargs(algo: str, alpha, epsilon, max_steps) -> dict:
+    """Keyword arguments of the learner for the CLI's options (None = the learner's default)."""
+    kw = {}
+    if max_steps is not None:
+        kw["max_steps"] = max_steps
+    if algo.startswith("mc-"):
+        if alpha is not None:
+            raise BadInput(f"{algo} averages returns and takes no step size; drop --alpha")
+        if algo == "mc-es":
+            if epsilon is not None:
+                raise BadInput("mc-es explores by its random starts and follows the greedy policy; drop --epsilon")
+            return kw
+    elif alpha is not None:
+        kw["alpha"] = alpha
+    elif algo != "paper-sarsa":
+        kw["alpha"] = 0.1
+    if epsilon is not None:
+        kw["epsilon"] = epsilon
+    return kw
+
+
+def run_learner(algo: str, problem, start, *, episodes: int, seeds: list[int], kwargs: dict, progress: bool):
+    """Run ``algo`` on every seed, in chunks so a progress bar can advance; returns the results."""
+    from coilbot.tabular import CONTROL
+
+    fn = CONTROL[algo]
+    if start is not None and algo != "mc-es":
+        kwargs = dict(kwargs, start=start)
+    if not progress:
+        return list(fn(problem, episodes=episodes, seeds=seeds, **kwargs))
+    from rich.console import Console
+    from rich.progress import Progress
+
+    import numba
+
+    chunk = max(1, numba.get_num_threads())
+    out = []
+    with Progress(console=Console(file=sys.stderr), transient=True) as bar:
+        task = bar.add_task(f"{algo}: {len(seeds)} seed(s) x {episodes} episodes", total=len(seeds))
+        for i in range(0, len(seeds), chunk):
+            part = seeds[i:i + chunk]
+            out.extend(fn(problem, episodes=episodes, seeds=part, **kwargs))
+            bar.advance(task, len(part))
+    return out
+
+
+def to_json(algo: str, episodes: int, results) -> dict:
+    """The ``--json`` object: per-seed totals and returns, policy and Q of the first seed."""
+    first = results[0]
+    return {
+        "algo": algo,
+        "episodes": episodes,
+        "seeds": [r.seed for r in results],
+        "total_steps": [r.total_steps for r in results],
+        "returns": [[float(x) for x in r.returns] for r in results],
+        "policy": {str(s): a for s, a in first.policy_labels().items()},
+        "Q": {str(s): {str(a): float(first.Q[i, j]) for j, a in enumerate(first.actions)}
+              for i, s in enumerate(first.states)},
+    }
+
+
+@app.command()
+def learn(
+    algo: Algo = typer.Option(..., "--algo", help="Learner."),
+    board: int = typer.Option(None, "--board", help="Learn on the paper's waypoint MDP of an N x N board."),
+    case: Case = typer.Option(Case.deterministic, "--case", help="Board transitions (with --board)."),
+    step_reward: float = typer.Option(None, "--step-reward", help="Reward per ordinary transition (with --board; default -5)."),
+    env: str = typer.Option(None, "--env", help="Gymnasium environment id with discrete spaces (e.g. CliffWalking-v1)."),
+    mdp: str = typer.Option(None, "--mdp", help="MDP file (JSON or NPZ, as `coilbot solve` reads)."),
+    episodes: int = typer.Option(500, "--episodes", help="Episodes per seed."),
+    seeds: int = typer.Option(1, "--seeds", help="Number of seeds, run side by side: S, S+1, ..."),
+    alpha: float = typer.Option(None, "--alpha", help="Constant step size (default 0.1; paper-sarsa: exp(-4e/E))."),
+    epsilon: float = typer.Option(None, "--epsilon", help="Constant exploration rate (default 0.1; paper-sarsa: exp(-3e/E))."),
+    seed: int = typer.Option(0, "--seed", help="First seed."),
+    max_steps: int = typer.Option(None, "--max-steps", help="Step cap per episode (default 10000; mc-es 1000)."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object: algo, episodes, total_steps, returns, policy, Q."),
+) -> None:
+    """Learn a policy with a tabular model-free method; board runs start at the centre of coil (N, N)."""
+    if seeds < 1:
+        raise BadInput(f"--seeds must be at least 1, got {seeds}")
+    if seed < 0:
+        raise BadInput(f"--seed must be non-negative, got {seed}")
+    problem, start = build_problem(board, case.value, step_reward, env, mdp)
+    kwargs = learner_kwargs(algo.value, alpha, epsilon, max_steps)
+    seed_list = list(range(seed, seed + seeds))
+    progress = not as_json and episodes * seeds > PROGRESS_EPISODES
+    results = run_learner(algo.value, problem, start, episodes=episodes, seeds=seed_list, kwargs=kwargs,
+                          progress=progress)
+    if as_json:
+        typer.echo(json.dumps(to_json(algo.value, episodes, results), allow_nan=False))
+        return
+    import numpy as np
+    from rich.console import Console
+    from rich.table import Table
+
+    tail = max(1, episodes // 10)
+    table = Table(title=f"{algo.value}, {episodes} episodes")
+    for col in ("seed", "total steps", f"mean return, last {tail}", "mean length, last {tail}".format(tail=tail)):
+        table.add_column(col, justify="right")
+    for r in results:
+        table.add_row(str(r.seed), str(r.total_steps), f"{np.mean(r.returns[-tail:]):.4g}",
+                      f"{np.mean(r.lengths[-tail:]):.4g}")
+    Console().print(table)
+    if start is not None:
+        from coilbot.tabular.common import greedy_path
+
+        path, reached = greedy_path(problem, results[0].policy, problem.state_index(start))
+        labels = " ".join(str(problem.states[k]) for k in path) + ("" if reached else " ...")
+        typer.echo(f"greedy path of seed {results[0].seed} from state {start}: {labels}")
+
