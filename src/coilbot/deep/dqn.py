@@ -485,6 +485,7 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
                 if writer is not None:
                     writer.add_scalar("eval/success_rate", last_eval["success_rate"], step)
                 bar.note(f"eval {last_eval['success_rate']:.0%}")
+                _write_csv(out / "eval.csv", EVAL_HEADER, eval_rows)
                 if cfg.stop_success is not None and last_eval["success_rate"] >= cfg.stop_success:
                     first_at_target = step if first_at_target is None else first_at_target
                     break

@@ -99,7 +99,8 @@ class PixelsEnv(gym.Env):
     grayscale : bool
     frame_stack : int
     render_mode : {"rgb_array", None}
-        ``render()`` returns the latest frame, the same image as the observation.
+        ``render()`` returns the latest frame, the same image as the observation
+        (a grayscale frame repeated over three channels).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -206,4 +207,6 @@ class PixelsEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        return self._frames[-1].copy() if self._frames else self._frame()
+        frame = self._frames[-1] if self._frames else self._frame()
+        # rgb_array is (H, W, 3): a grayscale frame is repeated over the three channels.
+        return np.repeat(frame, 3, axis=-1) if frame.shape[-1] == 1 else frame.copy()
