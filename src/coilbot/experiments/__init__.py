@@ -14,4 +14,5 @@ Experiments are the only modules below the CLI that write files or plot.
 #: Module names under :mod:`coilbot.experiments`, in the order they run.
 REPRODUCE_STEPS: tuple[str, ...] = (
     "lecture",
+    "planning",
 )
