@@ -1,0 +1,85 @@
+"""Board maps: shipped 8x8/11x11 maps and validation of the I2C address rules."""
+
+import pytest
+
+from coilbot.errors import BadInput
+from coilbot.hardware.board_map import board_map_from_dict, default_board_map, load_board_map
+
+
+def test_shipped_maps_cover_every_coil_once():
+    m8, m11 = default_board_map(8), default_board_map(11)
+    assert (len(m8.units), len(m8.coils), m8.mux_address) == (4, 64, None)
+    assert (len(m11.units), len(m11.coils), m11.mux_address) == (8, 121, 0x74)
+    # 8x8: four 4x4 quadrants; coil (5, 5) is the first coil of unit 3.
+    c = m8.coil(5, 5)
+    assert (c.unit, c.channel, c.pca9685, c.sx1509) == (3, 0, 0x43, 0x71)
+    # 11x11: row-major chunks of 16; coil (11, 11) is the 121st -> unit 7 channel 8 on mux channel 1.
+    c = m11.coil(11, 11)
+    assert (c.unit, c.channel, c.mux_channel, c.pca9685, c.sx1509) == (7, 8, 1, 0x43, 0x71)
+    assert sum(len(u.coils) for u in m11.units) == 121
+    assert m11.max_coil_current == 1.0 and m11.max_total_current == 60.0
+    assert m11.config_fields(m11.unit(5))[:4] == (0x74, 1, 0x41, 0x3F)
+
+
+def _base(**over):
+    d = {
+        "name": "t", "n": 2,
+        "units": [{"id": 0, "pca9685": 0x40, "sx1509": 0x3E, "coils": [[1, 1], [1, 2], [2, 1], [2, 2]]}],
+    }
+    d.update(over)
+    return d
+
+
+def test_valid_small_map():
+    m = board_map_from_dict(_base())
+    assert m.coil(2, 2).channel == 3 and m.coil(2, 2).sx_pin == 3
+
+
+@pytest.mark.parametrize(
+    "change, words",
+    [
+        (lambda d: d["units"][0].update(pca9685=0x70), "All-Call"),
+        (lambda d: d["units"][0].update(sx1509=0x3D), "SX1509 address"),
+        (lambda d: d["units"][0].update(coils=[[1, 1], [1, 2], [2, 1]]), "not wired"),
+        (lambda d: d["units"][0].update(coils=[[1, 1], [1, 1], [2, 1], [2, 2]]), "already wired"),
+        (lambda d: d["units"][0].update(coils=[[1, 1], [1, 2], [2, 1], [2, 3]]), "1 <= row, col <= 2"),
+        (lambda d: d["units"][0].update(sx_pins=[0] * 16), "sx_pins"),
+        (lambda d: d["units"][0].update(mux_channel=0), "no [mux]"),
+        (lambda d: d.update(mux={"address": 0x70}), "0x71..0x77"),
+        (lambda d: d.update(max_total_current=-1), "max_total_current"),
+        (lambda d: d.update(colour="red"), "unknown keys"),
+        (lambda d: d["units"][0].pop("sx1509"), "lacks the key"),
+    ],
+)
+def test_invalid_maps_are_rejected(change, words):
+    d = _base()
+    change(d)
+    with pytest.raises(BadInput, match=words.replace("[", r"\[").replace("(", r"\(")):
+        board_map_from_dict(d)
+
+
+def test_address_clash_on_a_mux_channel_and_with_the_mux():
+    units = [
+        {"id": 0, "mux_channel": 0, "pca9685": 0x40, "sx1509": 0x3E, "coils": [[1, 1], [1, 2]]},
+        {"id": 1, "mux_channel": 0, "pca9685": 0x40, "sx1509": 0x3F, "coils": [[2, 1], [2, 2]]},
+    ]
+    with pytest.raises(BadInput, match="0x40 used twice on the mux channel 0"):
+        board_map_from_dict(_base(mux={"address": 0x74}, units=units))
+    units[1]["mux_channel"] = 1  # same addresses on different channels: fine
+    assert len(board_map_from_dict(_base(mux={"address": 0x74}, units=units)).units) == 2
+    units[1]["pca9685"] = 0x74  # the mux's own address is on every channel
+    with pytest.raises(BadInput, match="0x74 used twice"):
+        board_map_from_dict(_base(mux={"address": 0x74}, units=units))
+
+
+def test_load_errors(tmp_path):
+    with pytest.raises(BadInput, match="no shipped board map"):
+        load_board_map("9x9")
+    with pytest.raises(BadInput, match="does not exist"):
+        load_board_map(tmp_path / "x.toml")
+    p = tmp_path / "bad.toml"
+    p.write_text("n = [\n")
+    with pytest.raises(BadInput, match="not valid TOML"):
+        load_board_map(p)
+    p.write_text('n = 1\n[[units]]\nid = 0\npca9685 = 0x40\nsx1509 = 0x3E\ncoils = [[1, 1]]\n')
+    assert load_board_map(p).coil(1, 1).unit == 0
