@@ -194,29 +194,21 @@ def _corner_coils(K: tuple[int, int]) -> list[tuple[int, int]]:
     return [_coil_of(R + dr, C + dc) for dr in (-1, 1) for dc in (-1, 1)]
 
 
-def pattern_for_move(board, start, action: str, *, params: PatternParams = DEFAULT_PARAMS) -> ActuationPattern:
-    """Coil pattern for one waypoint move.
-
-    Parameters
-    ----------
-    board : CoilArray or Lattice
-        The board.
-    start : (int, int)
-        Lattice point of the robot (a coil centre or a corner).
-    action : str
-        One of ``NE, SE, SW, NW, STAY``.
-    params : PatternParams
-        Tuned currents and durations.
+def pattern_slots(board, start, action: str, *, params: PatternParams = DEFAULT_PARAMS):
+    """The full pattern of a move before dropping coils that lie off the board.
 
     Returns
     -------
-    ActuationPattern
-
-    Raises
-    ------
-    BadInput
-        If ``start`` is not a waypoint, ``action`` is not a waypoint action, or
-        the target lies off the lattice (no coil can drive that move).
+    target : (int, int)
+        Lattice point the move aims at.
+    coils : list of (int, int)
+        Coils ``(i, j)`` the full pattern drives, possibly off the board.
+    currents : ndarray, shape (P, J)
+        Phase currents of those coils, A.
+    durations : ndarray, shape (P,)
+        Phase lengths, s.
+    names : list of str
+        Phase descriptions.
     """
     arr = _board(board)
     lat = arr.lattice
@@ -229,8 +221,6 @@ def pattern_for_move(board, start, action: str, *, params: PatternParams = DEFAU
     if not lat.contains(*target):
         raise BadInput(f"move {action} from {(r, c)} leaves the board: no coil pattern exists for it")
     I = params.current
-    on = lambda ij: 1 <= ij[0] <= arr.n and 1 <= ij[1] <= arr.n  # noqa: E731
-
     if action == "STAY":
         if lat.is_centre(r, c):
             wanted = [_coil_of(r, c)]
@@ -260,18 +250,46 @@ def pattern_for_move(board, start, action: str, *, params: PatternParams = DEFAU
         rows = [[0.0, -I, -I, -I]] + [[f * I, -q * I, -q * I, -q * I] for f in params.attract_ramp]
         names = ["push: other corner coils repel"] + [f"attract: target coil at {f:g}" for f in params.attract_ramp]
         durs = [params.push_time] + [params.attract_time] * len(params.attract_ramp)
+    return (int(target[0]), int(target[1])), wanted, np.array(rows, dtype=float), np.array(durs, dtype=float), names
 
-    keep = [k for k, ij in enumerate(wanted) if on(ij)]
-    currents = np.array(rows, dtype=float)[:, keep]
+
+def pattern_for_move(board, start, action: str, *, params: PatternParams = DEFAULT_PARAMS) -> ActuationPattern:
+    """Coil pattern for one waypoint move.
+
+    Parameters
+    ----------
+    board : CoilArray or Lattice
+        The board.
+    start : (int, int)
+        Lattice point of the robot (a coil centre or a corner).
+    action : str
+        One of ``NE, SE, SW, NW, STAY``.
+    params : PatternParams
+        Tuned currents and durations.
+
+    Returns
+    -------
+    ActuationPattern
+
+    Raises
+    ------
+    BadInput
+        If ``start`` is not a waypoint, ``action`` is not a waypoint action, or
+        the target lies off the lattice (no coil can drive that move).
+    """
+    arr = _board(board)
+    target, wanted, rows, durs, names = pattern_slots(arr, start, action, params=params)
+    on = [1 <= i <= arr.n and 1 <= j <= arr.n for i, j in wanted]
+    keep = [k for k, ok in enumerate(on) if ok]
     return ActuationPattern(
-        start=(r, c),
+        start=(int(start[0]), int(start[1])),
         action=action,
-        target=(int(target[0]), int(target[1])),
+        target=target,
         coils=tuple(wanted[k] for k in keep),
-        currents=currents,
-        durations=np.array(durs, dtype=float),
+        currents=rows[:, keep],
+        durations=durs,
         phase_names=tuple(names),
-        missing=tuple(ij for ij in wanted if not on(ij)),
+        missing=tuple(ij for ij, ok in zip(wanted, on) if not ok),
     )
 
 

@@ -196,10 +196,10 @@ class Simulator:
         ----------
         start : array_like, shape (2,) or (R, 2)
             Start positions, m.
-        coil_xy : array_like, shape (J, 2)
-            Centres of every coil driven in any phase, m.
-        currents : array_like, shape (P, J)
-            Current of each coil in each phase, A.
+        coil_xy : array_like, shape (J, 2) or (R, J, 2)
+            Centres of every coil driven in any phase (shared, or per robot), m.
+        currents : array_like, shape (P, J) or (P, R, J)
+            Current of each coil in each phase (shared, or per robot), A.
         durations : array_like, shape (P,)
             Length of each phase, s.
         rollouts : int, optional
@@ -222,12 +222,18 @@ class Simulator:
         if start.ndim != 2 or start.shape[1] != 2:
             raise BadInput(f"start must have shape (2,) or (R, 2), got {start.shape}")
         R = start.shape[0]
-        coil_xy = np.asarray(coil_xy, dtype=float).reshape(-1, 2)
+        coil_xy = np.asarray(coil_xy, dtype=float)
+        coil_xy = coil_xy.reshape(-1, 2) if coil_xy.ndim != 3 else coil_xy
         currents = np.atleast_2d(np.asarray(currents, dtype=float))
         durations = np.atleast_1d(np.asarray(durations, dtype=float))
-        J = coil_xy.shape[0]
-        if currents.shape != (durations.size, J):
-            raise BadInput(f"currents must have shape (phases, coils) = ({durations.size}, {J}), got {currents.shape}")
+        J = coil_xy.shape[-2]
+        if coil_xy.ndim == 3 and coil_xy.shape[0] != R:
+            raise BadInput(f"per-robot coil positions must have shape (R, J, 2) with R = {R}, got {coil_xy.shape}")
+        if currents.shape not in ((durations.size, J), (durations.size, R, J)):
+            raise BadInput(
+                f"currents must have shape (phases, coils) = ({durations.size}, {J}) or (phases, robots, coils), "
+                f"got {currents.shape}"
+            )
         if np.any(durations < 0):
             raise BadInput(f"phase durations must be non-negative, got {durations.tolist()}")
         if np.any(np.abs(currents) > self.coils.max_current * (1 + 1e-9)):
@@ -262,7 +268,7 @@ class Simulator:
             return F
 
         for k in range(durations.size):
-            cur = currents[k][None, :] * cur_factor
+            cur = (currents[k][None, :] if currents.ndim == 2 else currents[k]) * cur_factor
             n_steps = int(round(durations[k] / self.dt))
             F = observe(pos, cur)
             for _ in range(n_steps):

@@ -220,8 +220,8 @@ def _superpose(coeffs, origin, step, extent, height, k_dip, pos, coil_xy, weight
             w = weights[r, j]
             if w == 0.0:
                 continue
-            x = pos[r, 0] - coil_xy[j, 0]
-            y = pos[r, 1] - coil_xy[j, 1]
+            x = pos[r, 0] - coil_xy[r, j, 0]
+            y = pos[r, 1] - coil_xy[r, j, 1]
             if abs(x) <= extent and abs(y) <= extent:
                 u = (x - origin) / step
                 v = (y - origin) / step
@@ -277,8 +277,8 @@ def superpose(table: "CoilTable", pos, coil_xy, currents) -> np.ndarray:
         One coil's table.
     pos : array_like, shape (R, 2)
         Magnet centres in board coordinates, m.
-    coil_xy : array_like, shape (J, 2)
-        Centres of the driven coils, m.
+    coil_xy : array_like, shape (J, 2) or (R, J, 2)
+        Centres of the driven coils (the same for every magnet, or per magnet), m.
     currents : array_like, shape (R, J) or (J,)
         Current of each coil for each magnet, A (positive attracts).
 
@@ -289,9 +289,13 @@ def superpose(table: "CoilTable", pos, coil_xy, currents) -> np.ndarray:
         multiply by the magnet's moment.
     """
     pos = np.ascontiguousarray(np.asarray(pos, dtype=float).reshape(-1, 2))
-    coil_xy = np.ascontiguousarray(np.asarray(coil_xy, dtype=float).reshape(-1, 2))
+    coil_xy = np.asarray(coil_xy, dtype=float)
+    if coil_xy.ndim != 3:
+        coil_xy = coil_xy.reshape(1, -1, 2)
+    J = coil_xy.shape[1]
+    coil_xy = np.ascontiguousarray(np.broadcast_to(coil_xy, (pos.shape[0], J, 2)))
     w = np.asarray(currents, dtype=float)
-    w = np.ascontiguousarray(np.broadcast_to(w, (pos.shape[0], coil_xy.shape[0])))
+    w = np.ascontiguousarray(np.broadcast_to(w, (pos.shape[0], J)))
     return _superpose(
         table._coeffs, float(table.axis[0]), table.step, table.extent, table.height,
         mu_0 * table.moment_c / (4 * np.pi), pos, coil_xy, w,

@@ -1,0 +1,83 @@
+"""Actuation patterns: structure, the 99 % / 0.5 mm bar for interior moves, edges reported."""
+
+import numpy as np
+import pytest
+
+from coilbot.actuation import (
+    DEFAULT_PARAMS,
+    pattern_for_move,
+    representative_moves,
+    simulate_pattern,
+    verify_move,
+)
+from coilbot.errors import BadInput
+from coilbot.layout import CoilArray, Lattice
+from coilbot.physics.simulator import NO_NOISE, Simulator
+
+BOARD = CoilArray(5)
+SIM = Simulator(BOARD)
+INTERIOR = [(s, a) for kind, s, a in representative_moves(5) if kind.startswith("interior")]
+
+
+def test_centre_to_corner_pattern_structure():
+    pat = pattern_for_move(BOARD, (5, 5), "NE")  # centre of coil (3, 3) -> corner (4, 6)
+    assert pat.target == (4, 6)
+    assert pat.coils == ((3, 3), (2, 3), (2, 4), (3, 4))
+    np.testing.assert_array_equal(pat.currents[0], [0, -1, -1, -1])  # pull: own coil off
+    np.testing.assert_array_equal(pat.currents[-1], [-1, -1, -1, -1])  # hold: all four repel
+    assert np.all(np.diff(-pat.currents[:, 0]) >= 0)  # own coil's repulsion only ramps up
+    assert pat.interior and pat.duration == pytest.approx(0.5 + 6 * 0.06 + 0.2)
+
+
+def test_corner_to_centre_pattern_ends_attracting_the_target():
+    pat = pattern_for_move(Lattice(5), (6, 4), "NE")  # corner -> centre of coil (3, 3)
+    assert pat.target == (5, 5) and pat.coils[0] == (3, 3)
+    assert pat.currents[0, 0] == 0 and np.all(pat.currents[0, 1:] < 0)
+    assert pat.currents[-1, 0] == DEFAULT_PARAMS.current
+
+
+def test_edge_patterns_list_missing_coils_and_off_board_moves_are_refused():
+    pat = pattern_for_move(BOARD, (1, 5), "NE")  # onto the top edge: coils of row 0 do not exist
+    assert set(pat.missing) == {(0, 3), (0, 4)} and len(pat.coils) == 2
+    with pytest.raises(BadInput):
+        pattern_for_move(BOARD, (0, 4), "NE")  # target off the lattice
+    with pytest.raises(BadInput):
+        pattern_for_move(BOARD, (1, 2), "NE")  # edge midpoint, not a waypoint
+    with pytest.raises(BadInput):
+        pattern_for_move(BOARD, (5, 5), "N")
+
+
+def test_interior_moves_quick_check():
+    for s, a in INTERIOR[::3]:
+        rep = verify_move(BOARD, s, a, rollouts=100, sim=SIM, seed=1)
+        assert rep.success_rate == 1.0 and rep.worst_lift < 0 and rep.worst_torque_ratio < 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("start,action", INTERIOR)
+def test_every_interior_move_meets_the_bar_over_1000_rollouts(start, action):
+    rep = verify_move(BOARD, start, action, rollouts=1000, sim=SIM, seed=0)
+    assert rep.success_rate >= 0.99
+    assert rep.worst_lift < 0  # pressed to the glass throughout
+    assert rep.worst_torque_ratio < 1  # never tips
+    assert rep.meets_bar
+
+
+def test_lower_current_keeps_the_path_and_meets_the_gravity_only_torque_bar():
+    # Overdamped and frictionless: scaling every current by k and every duration by 1/k
+    # retraces the same path, while the torque against gravity alone scales by k.
+    gentle = DEFAULT_PARAMS.scaled(0.25)
+    full = verify_move(BOARD, (5, 5), "SW", rollouts=100, sim=SIM, seed=2)
+    low = verify_move(BOARD, (5, 5), "SW", rollouts=100, sim=SIM, seed=2, params=gentle)
+    assert low.median_error == pytest.approx(full.median_error, rel=1e-3, abs=1e-7)
+    assert low.worst_gravity_torque_ratio == pytest.approx(0.25 * full.worst_gravity_torque_ratio, rel=0.02)
+    assert full.worst_gravity_torque_ratio > 1 > low.worst_gravity_torque_ratio
+
+
+def test_top_edge_corner_is_not_a_hold():
+    # With only the two coils below it, an edge corner's return-flux maximum lies just beyond
+    # the board edge: the robot settles ~1 mm north of the corner (reported, not hidden).
+    pat = pattern_for_move(BOARD, (0, 4), "STAY")
+    r = simulate_pattern(SIM, pat, noise=NO_NOISE)
+    d = r.final[0] - BOARD.lattice.position(0, 4)
+    assert abs(d[0]) < 1e-6 and 0.5e-3 < d[1] < 1.25e-3

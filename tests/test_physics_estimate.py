@@ -1,0 +1,68 @@
+"""The physics-estimated waypoint MDP: rows sum to 1, counts reproduce, intervals bracket."""
+
+import numpy as np
+import pytest
+
+from coilbot.layout import WAYPOINT_ACTIONS, Lattice
+from coilbot.physics.estimate import physics_mdp, wilson_interval
+
+
+@pytest.fixture(scope="module")
+def est():
+    return physics_mdp(4, rollouts=20, seed=3)
+
+
+def test_rows_sum_to_one_and_shapes(est):
+    mdp = est.mdp
+    assert mdp.n_states == 42 and mdp.states[-1] == "off"
+    assert mdp.actions == WAYPOINT_ACTIONS
+    sums = np.asarray(mdp.transitions.sum(axis=1)).ravel()
+    np.testing.assert_allclose(sums, 1.0, atol=1e-12)
+    assert est.counts.shape == (42, 5, 42)
+    p = est.probabilities
+    np.testing.assert_allclose(p[:41].sum(axis=2), 1.0, atol=1e-12)
+    assert np.all(est.trials[est.simulated] == 20)
+
+
+def test_counts_reproduce_with_the_same_seed(est):
+    again = physics_mdp(4, rollouts=20, seed=3)
+    np.testing.assert_array_equal(again.counts, est.counts)
+    other = physics_mdp(4, rollouts=20, seed=4)
+    assert other.counts.sum() == est.counts.sum()
+
+
+def test_estimated_rows_match_the_mdp_and_the_interval_brackets_them(est):
+    lat = Lattice(4)
+    mdp = est.mdp
+    P = mdp.dense_P()  # (A, S, S)
+    goal = mdp.state_index(lat.waypoint_number(1, 1))
+    for s in range(41):
+        if s == goal:
+            continue
+        for a in range(5):
+            if est.simulated[s, a]:
+                np.testing.assert_allclose(P[a, s], est.probabilities[s, a], atol=1e-12)
+    p = est.probabilities
+    assert np.all(est.ci_low <= p + 1e-12) and np.all(p <= est.ci_high + 1e-12)
+
+
+def test_interior_moves_succeed_and_off_lattice_moves_are_lost_by_rule(est):
+    lat = Lattice(4)
+    s = lat.waypoint_number(3, 3) - 1  # centre of coil (2, 2)
+    for a, target in (("NE", (2, 4)), ("SW", (4, 2)), ("STAY", (3, 3))):
+        ai = WAYPOINT_ACTIONS.index(a)
+        assert est.counts[s, ai, lat.waypoint_number(*target) - 1] == 20
+    k = lat.waypoint_number(0, 0) - 1
+    ai = WAYPOINT_ACTIONS.index("NW")
+    assert not est.simulated[k, ai] and est.trials[k, ai] == 0
+    assert est.probabilities[k, ai, 41] == 1.0 and est.ci_low[k, ai, 41] == 1.0
+
+
+def test_wilson_interval_by_hand():
+    # k = 8 of n = 10, z = 1.96: centre (0.8 + 0.1921) / 1.3842 = 0.7167,
+    # half 1.96 / 1.3842 * sqrt(0.016 + 0.00960) = 0.2266 -> [0.4902, 0.9433]
+    lo, hi = wilson_interval(8, 10)
+    assert float(lo) == pytest.approx(0.4902, abs=2e-4)
+    assert float(hi) == pytest.approx(0.9433, abs=2e-4)
+    lo0, hi0 = wilson_interval(0, 0)
+    assert (float(lo0), float(hi0)) == (0.0, 1.0)
