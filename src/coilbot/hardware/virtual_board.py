@@ -109,8 +109,8 @@ class VirtualBoardServer:
         self._fds: list[int] = []
         self._sockets: list[socket.socket] = []
         self._link: Path | None = None
-        self.off_events: list[float] = []  # monotonic times at which currents went to zero
-        self._t0 = time.monotonic()
+        self.off_events: list[float] = []  # monotonic times at which the watchdog tick cut the currents
+        self.last_rx: float | None = None  # monotonic time of the last bytes received
 
     @staticmethod
     def now_ms() -> int:
@@ -145,6 +145,7 @@ class VirtualBoardServer:
                 except OSError:
                     data = b""
                 if data:
+                    self.last_rx = time.monotonic()
                     reply = self.board.receive(data, self.now_ms())
                     if reply:
                         os.write(master, reply)
@@ -187,6 +188,7 @@ class VirtualBoardServer:
                     client.close()
                     client = None
                 else:
+                    self.last_rx = time.monotonic()
                     reply = self.board.receive(data, self.now_ms())
                     if reply:
                         try:

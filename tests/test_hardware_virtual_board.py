@@ -1,0 +1,112 @@
+"""Chip register models and the virtual board (in-process, pty, TCP)."""
+
+import numpy as np
+import pytest
+
+from coilbot.hardware import protocol as P
+from coilbot.hardware.board import CoilBoard
+from coilbot.hardware.board_map import default_board_map
+from coilbot.hardware.chips import PCA9685, SX1509, TCA9548A, I2CBus
+from coilbot.hardware.protocol import Cmd
+from coilbot.hardware.virtual_board import VirtualBoard, VirtualBoardServer
+
+
+def test_pca9685_duty_from_registers():
+    pca = PCA9685(0x40)
+    assert pca.duty(0) == 0.0  # power-on: asleep, full off
+    pca.write(bytes([0x00, 0x20]))  # wake, auto-increment
+    pca.write(bytes([0x06 + 4 * 2, 0, 0, 0x00, 0x08]))  # ON 0, OFF 2048
+    assert pca.duty(2) == 0.5
+    pca.write(bytes([0x06 + 4 * 2, 0x00, 0x0F, 0xFF, 0x00]))  # ON 3840, OFF 255: wraps -> 511/4096
+    assert pca.duty(2) == 511 / 4096
+    pca.write(bytes([0x06 + 4 * 3, 0, 0x10, 0, 0x10]))  # full on AND full off: off wins
+    assert pca.duty(3) == 0.0
+    pca.write(bytes([0x06 + 4 * 3, 0, 0x10, 0, 0x00]))
+    assert pca.duty(3) == 1.0
+    pca.write(bytes([0xFE, 0x03]))  # PRE_SCALE is ignored while awake
+    assert pca.regs[0xFE] == 0x1E
+    pca.write(bytes([0x42, 0, 0, 0x34, 0x02, 0x20]))  # LED15, then the pointer rolls to MODE1
+    assert pca.duty(15) == 0x234 / 4096 and pca.regs[0x00] == 0x20
+    pca.write(bytes([0xFA, 0, 0, 0, 0x10]))  # ALL_LED off reaches every channel
+    assert pca.duty(2) == 0.0 and pca.answers(0x40) and not pca.answers(0x70)
+
+
+def test_pca9685_without_auto_increment_rewrites_one_register():
+    pca = PCA9685(0x41)
+    pca.write(bytes([0x00, 0x00]))  # awake, AI off
+    pca.write(bytes([0x08, 0x11, 0x22]))  # both bytes land in LED0_OFF_L
+    assert pca.regs[0x08] == 0x22 and pca.regs[0x09] == 0x10
+
+
+def test_sx1509_reset_needs_both_keys_in_order():
+    sx = SX1509(0x3E)
+    sx.write(bytes([0x0E, 0x00, 0x00]))  # all outputs
+    sx.write(bytes([0x10, 0x80, 0x01]))  # DataB bit 7 -> pin 15, DataA bit 0 -> pin 0
+    assert [sx.level(p) for p in (0, 1, 15)] == [1, 0, 1]
+    sx.write(bytes([0x7D, 0x34]))  # wrong order: no reset
+    assert sx.level(0) == 1
+    sx.write(bytes([0x7D, 0x12]))
+    sx.write(bytes([0x7D, 0x34]))
+    assert sx.level(0) == 0 and sx.regs[0x0F] == 0xFF  # inputs again
+
+
+def test_mux_routes_and_allcall():
+    a, b = PCA9685(0x40), PCA9685(0x40)
+    bus = I2CBus(root=[], mux=TCA9548A(0x74), channels={0: [a], 1: [b]})
+    assert not bus.write(0x40, b"\x00\x20")  # no channel selected
+    assert bus.write(0x74, b"\x02") and bus.write(0x40, b"\x00\x20")
+    assert b.regs[0] == 0x20 and a.regs[0] == 0x11
+    assert bus.write(0x74, b"\x03") and bus.write(0x70, b"\x00\x10")  # All-Call reaches a, not b
+    assert a.regs[0] == 0x10 and b.regs[0] == 0x20
+
+
+def _frame(vb, seq, cmd, payload=b"", now=0):
+    out = vb.receive(P.encode_frame(seq, cmd, payload), now)
+    return P.decode_frame(out[:-1])
+
+
+def test_virtual_board_currents_follow_the_registers():
+    board = default_board_map(11)
+    seen = []
+    vb = VirtualBoard(board, on_change=seen.append)
+    seq = 0
+    for u in board.units:
+        seq += 1
+        assert _frame(vb, seq, Cmd.CONFIG_UNIT, P.pack_config_unit(u.id, *board.config_fields(u))).cmd == 0x82
+    c1, c2 = board.coil(1, 1), board.coil(11, 11)
+    entries = [(c1.unit, c1.channel, 1, 2048), (c2.unit, c2.channel, 0, 4095)]
+    assert _frame(vb, seq + 1, Cmd.SET_COILS, P.pack_set_coils(entries)).cmd == 0x83
+    assert not np.any(vb.currents())  # staged, not applied
+    assert _frame(vb, seq + 2, Cmd.APPLY, now=100).cmd == 0x84
+    want = np.zeros((11, 11))
+    want[0, 0], want[10, 10] = 0.5, -1.0
+    np.testing.assert_array_equal(vb.currents(), want)
+    assert len(seen) == 1 and np.array_equal(seen[0], want)
+    vb.tick(599)
+    assert np.any(vb.currents())
+    vb.tick(600)  # 500 ms after the APPLY frame
+    assert not np.any(vb.currents()) and len(seen) == 2
+    st = P.parse_status(_frame(vb, seq + 3, Cmd.STATUS, now=700).payload)
+    assert st.watchdog_tripped and st.energised_coils == 0 and st.uptime_ms == 700
+
+
+@pytest.mark.parametrize("how", ["pty", "tcp"])
+def test_served_board_drives_coils_through_pyserial(how, tmp_path):
+    board = default_board_map(8)
+    vb = VirtualBoard(board)
+    with VirtualBoardServer(vb) as srv:
+        if how == "pty":
+            port = str(tmp_path / "tty")
+            srv.serve_pty(port)
+        else:
+            port = f"socket://127.0.0.1:{srv.serve_tcp(0)}"
+        with CoilBoard.open(port, board) as dev:
+            pattern = np.zeros((8, 8))
+            pattern[3, 4], pattern[7, 0] = 0.25, -0.75
+            dev.set_currents(pattern)
+            # 0.25 A -> duty round(0.25 * 4095) = 1024 -> 1024/4096; 0.75 A -> 3071 -> 3071/4096
+            want = np.zeros((8, 8))
+            want[3, 4], want[7, 0] = 1024 / 4096, -3071 / 4096
+            np.testing.assert_allclose(vb.currents(), want, rtol=0, atol=1e-12)
+            assert dev.read_unit(board.coil(4, 5).unit)[board.coil(4, 5).channel] == (1, 1024)
+        assert not np.any(vb.currents())  # the context manager sent ALL_OFF
