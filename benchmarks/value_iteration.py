@@ -7,7 +7,8 @@ below ε(1-γ)/γ, ε = 0.01) and the same sweep cap, and the ratio is printed.
 At every size coilbot's time per synchronous sweep is printed next to the
 memory-traffic bound: the bytes of transition data one sweep must read
 (probabilities, next-state indices, row pointers, expected rewards) divided
-by the bandwidth a NumPy copy of an array of that size reaches here.
+by the bandwidth a NumPy copy of an array of that size reaches here (best of
+five copies against best of ten sweeps).
 
 Run: ``.venv/bin/python benchmarks/value_iteration.py [--sizes 10000 100000 1000000]``
 """
@@ -82,7 +83,7 @@ def time_per_sweep(mdp: TabularMDP, sweeps: int = 10) -> float:
         _kernels.bellman_max_sync(*args, V, mdp.gamma, V_out, arg)
         times.append(time.perf_counter() - t)
         V, V_out = V_out, V
-    return float(np.median(times))
+    return float(np.min(times))  # best of N, like the copy: both as free of noise as we can get
 
 
 def compare_with_toolbox(S: int) -> None:

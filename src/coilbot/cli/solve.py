@@ -107,7 +107,7 @@ def _print_table(result: dict) -> None:
 def solve(
     file: Path = typer.Argument(..., help="MDP file (.json as in the README, or .npz)."),
     method: Method = typer.Option(Method.value_iteration, "--method", help="Planning algorithm."),
-    sweep: Sweep = typer.Option(Sweep.sync, "--sweep", help="Synchronous or in-place (Gauss-Seidel) sweeps."),
+    sweep: Sweep = typer.Option(Sweep.sync, "--sweep", help="Synchronous or in-place (Gauss-Seidel) sweeps, for evaluate, value-iteration and q-iteration."),
     tol: float = typer.Option(1e-10, "--tol", help="Stop when a sweep changes no value by this much (Δ < θ)."),
     max_iter: int = typer.Option(None, "--max-iter", help="Stop after at most this many sweeps."),
     gamma: float = typer.Option(None, "--gamma", help="Discount factor, overriding the file's."),
