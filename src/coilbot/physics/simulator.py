@@ -90,6 +90,8 @@ class Rollout:
         Largest ``|tau_xy| / (weight * radius)`` over the run (gravity alone holding it flat).
     lost : ndarray of bool, shape (R,)
         Whether the robot left the board (more than a quarter pitch outside its edge).
+    moment : ndarray, shape (R,)
+        Magnet moment of each robot, A m^2.
     path : ndarray, shape (T, R, 2) or None
         Positions at ``times`` when recorded.
     times : ndarray, shape (T,) or None
@@ -102,6 +104,7 @@ class Rollout:
     max_torque_ratio: np.ndarray
     max_gravity_torque_ratio: np.ndarray
     lost: np.ndarray
+    moment: np.ndarray | None = None
     path: np.ndarray | None = None
     times: np.ndarray | None = None
 
@@ -189,6 +192,8 @@ class Simulator:
         noise: Noise = NO_NOISE,
         seed=None,
         record_every: int | None = None,
+        moment=None,
+        current_factor=None,
     ) -> Rollout:
         """Simulate robots through phases of constant coil currents.
 
@@ -210,6 +215,12 @@ class Simulator:
             Randomness for the noise.
         record_every : int, optional
             Keep the positions every this many steps (and at the end).
+        moment : array_like, shape (R,), optional
+            Magnet moments, A m^2, replacing the drawn ones (to keep one
+            magnet's spread across chained runs).  The draw still happens, so
+            the other noise is unchanged.
+        current_factor : array_like, shape (R, J), optional
+            Relative coil current factors replacing the drawn ones.
 
         Returns
         -------
@@ -244,7 +255,10 @@ class Simulator:
         pos = start + noise.start_sigma * rng.standard_normal((R, 2))
         start_pos = pos.copy()
         cur_factor = 1 + noise.current_sigma * rng.standard_normal((R, J))
-        moment = self.robot.moment * (1 + noise.moment_sigma * rng.standard_normal(R))
+        moment_drawn = self.robot.moment * (1 + noise.moment_sigma * rng.standard_normal(R))
+        moment = moment_drawn if moment is None else np.broadcast_to(np.asarray(moment, dtype=float), (R,))
+        if current_factor is not None:
+            cur_factor = np.broadcast_to(np.asarray(current_factor, dtype=float), (R, J))
 
         W = self.robot.weight
         T0 = self.robot.restoring_torque
@@ -295,6 +309,7 @@ class Simulator:
             max_torque_ratio=max_ratio,
             max_gravity_torque_ratio=max_gratio,
             lost=lost,
+            moment=np.asarray(moment),
             path=np.array(path) if record_every else None,
             times=np.array(times) if record_every else None,
         )

@@ -1,0 +1,134 @@
+"""``coilbot simulate``: animate a robot following a waypoint path through the actuation patterns."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import typer
+
+from coilbot.cli import app
+from coilbot.errors import BadInput
+
+
+def _parse_path(first: list[str] | None, extra: list[str]) -> list[int]:
+    tokens = []
+    for tok in list(first or []) + list(extra):
+        tokens.extend(t for t in str(tok).replace(",", " ").split() if t)
+    if not tokens:
+        raise BadInput("--path needs at least two states in paper numbering, e.g. --path 138 149 160")
+    out = []
+    for t in tokens:
+        if t.startswith("-"):
+            raise BadInput(f"unexpected option {t!r} among the --path states; put --path last or check the spelling")
+        try:
+            out.append(int(t))
+        except ValueError:
+            raise BadInput(f"--path states must be integers (paper numbering), got {t!r}") from None
+    if len(out) < 2:
+        raise BadInput(f"--path needs at least two states, got {out}")
+    return out
+
+
+def render_gif(board: int, run, out: Path, *, fps: int = 10, speed: float = 2.0) -> Path:
+    """Write an animated GIF of a :class:`~coilbot.actuation.PathRun` (robot 0) atomically."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from matplotlib.animation import FuncAnimation, PillowWriter
+    from matplotlib.patches import Circle, Rectangle
+
+    from coilbot.files import atomic_path
+    from coilbot.layout import CoilArray
+
+    arr = CoilArray(board)
+    lat = arr.lattice
+    mm = 1e3
+    half = board * arr.pitch / 2 * mm
+    fig, ax = plt.subplots(figsize=(5, 5), dpi=80)
+    for x, y in arr.coil_centres * mm:
+        ax.add_patch(Rectangle((x - arr.pitch * mm / 2, y - arr.pitch * mm / 2), arr.pitch * mm, arr.pitch * mm,
+                               fill=False, lw=0.5, color="0.6"))
+    wp = lat.position(lat.waypoints[:, 0], lat.waypoints[:, 1]) * mm
+    ax.plot(wp[:, 0], wp[:, 1], ".", color="0.75", ms=2)
+    ideal = run.ideal * mm
+    ax.plot(ideal[:, 0], ideal[:, 1], "r--", lw=1, label="planned")
+    (trail,) = ax.plot([], [], "b-", lw=1.2, label="simulated")
+    robot = Circle((ideal[0, 0], ideal[0, 1]), 3.125 / 2, color="tab:blue", alpha=0.7)
+    ax.add_patch(robot)
+    title = ax.set_title("")
+    ax.set_xlim(-half - 1, half + 1)
+    ax.set_ylim(-half - 1, half + 1)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.legend(loc="upper right", fontsize=7)
+    times = run.times
+    path = run.path[:, 0] * mm
+    frame_t = np.arange(0.0, times[-1] + 1e-9, speed / fps)
+    idx = np.minimum(np.searchsorted(times, frame_t), len(times) - 1)
+
+    def draw(k):
+        i = idx[k]
+        trail.set_data(path[: i + 1, 0], path[: i + 1, 1])
+        robot.center = (path[i, 0], path[i, 1])
+        title.set_text(f"t = {times[i]:.2f} s")
+        return trail, robot, title
+
+    anim = FuncAnimation(fig, draw, frames=len(idx), blit=False)
+    with atomic_path(out) as tmp:
+        anim.save(tmp, writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    return Path(out)
+
+
+@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
+def simulate(
+    ctx: typer.Context,
+    board: int = typer.Option(11, "--board", help="Coils per side."),
+    path: list[str] = typer.Option(None, "--path", help="States along the path, paper numbering: --path 138 149 160 ..."),
+    out: Path = typer.Option(..., "--out", help="Animated GIF to write."),
+    noise: str = typer.Option("nominal", "--noise", help="'nominal' (0.2 mm start, 5 % currents, 5 % moment) or 'none'."),
+    seed: int = typer.Option(0, "--seed", help="Random seed of the noise."),
+    fps: int = typer.Option(10, "--fps", help="Frames per second of the GIF."),
+    speed: float = typer.Option(2.0, "--speed", help="Simulated seconds per second of animation."),
+    as_json: bool = typer.Option(False, "--json", help="Print the deviation summary as one JSON object."),
+) -> None:
+    """Animate the robot following a waypoint path through the coil actuation patterns."""
+    from coilbot.actuation import simulate_path
+    from coilbot.layout import CoilArray, Lattice
+    from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE, Simulator
+
+    states = _parse_path(path, ctx.args)
+    if noise not in ("nominal", "none"):
+        raise BadInput(f"--noise must be 'nominal' or 'none', got {noise!r}")
+    if fps < 1 or not speed > 0:
+        raise BadInput(f"--fps must be >= 1 and --speed > 0, got {fps} and {speed}")
+    if out.suffix.lower() != ".gif":
+        raise BadInput(f"--out must name a .gif file, got {str(out)!r}")
+    lat = Lattice(board)
+    points = [lat.waypoint_point(s) for s in states]
+    sim = Simulator(CoilArray(board))
+    run = simulate_path(sim, points, rollouts=1, noise=NOMINAL_NOISE if noise == "nominal" else NO_NOISE, seed=seed)
+    render_gif(board, run, out, fps=fps, speed=speed)
+    summary = {
+        "path": states,
+        "actions": list(run.actions),
+        "duration_s": float(run.times[-1]),
+        "max_arrival_error_mm": float(run.arrival_error[1:, 0].max() * 1e3),
+        "final_error_mm": float(run.arrival_error[-1, 0] * 1e3),
+        "max_cross_track_mm": float(run.cross_track[0] * 1e3),
+        "pressed_down": bool(run.max_lift[0] < 0),
+        "max_tipping_ratio": float(run.max_torque_ratio[0]),
+        "out": str(out),
+    }
+    if as_json:
+        typer.echo(json.dumps(summary, allow_nan=False))
+    else:
+        typer.echo(
+            f"{states[0]} -> {states[-1]}: {len(states) - 1} move(s) in {summary['duration_s']:.2f} s, "
+            f"arrival error <= {summary['max_arrival_error_mm']:.3f} mm, cross-track <= "
+            f"{summary['max_cross_track_mm']:.3f} mm; wrote {out}"
+        )
