@@ -82,3 +82,19 @@ def test_bad_input_is_one_line(capsys, argv, message):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("coilbot: error:")
     assert __import__("re").search(message, err)
+
+
+def test_progress_chunks_give_the_same_results():
+    from coilbot.cli.learn import run_learner
+
+    mdp = waypoint_mdp(2, "stochastic")
+    kw = {"alpha": 0.2}
+    a = run_learner("sarsa", mdp, 10, episodes=100, seeds=[0, 1, 2], kwargs=kw, progress=True)
+    b = run_learner("sarsa", mdp, 10, episodes=100, seeds=[0, 1, 2], kwargs=kw, progress=False)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x.Q, y.Q)
+
+
+def test_json_run_prints_nothing_on_stderr(capsys):
+    assert main(["learn", "--algo", "sarsa", "--board", "2", "--episodes", "3000", "--json"]) == 0
+    assert capsys.readouterr().err == ""

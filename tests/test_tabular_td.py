@@ -145,3 +145,37 @@ def test_gymnasium_id_gives_the_same_run_as_the_model():
     b = q_learning(cliff_walking(), episodes=50, seed=4, start=CLIFF_START)
     np.testing.assert_array_equal(a.Q[:47], b.Q[:47])
     np.testing.assert_array_equal(a.lengths, b.lengths)
+
+
+class _Corridor:
+    """A Gymnasium env with Discrete spaces and no transition table: 5 cells, +1 at the right end."""
+
+    def __new__(cls):
+        import gymnasium
+
+        class Corridor(gymnasium.Env):
+            observation_space = gymnasium.spaces.Discrete(5)
+            action_space = gymnasium.spaces.Discrete(2)  # 0 left, 1 right
+
+            def reset(self, *, seed=None, options=None):
+                super().reset(seed=seed)
+                self.s = 0
+                return self.s, {}
+
+            def step(self, a):
+                self.s = max(0, self.s - 1) if a == 0 else self.s + 1
+                done = self.s == 4
+                return self.s, (1.0 if done else 0.0), done, False, {}
+
+        return Corridor()
+
+
+def test_env_without_a_table_is_stepped():
+    res = q_learning(_Corridor(), episodes=200, alpha=0.5, epsilon=0.2, gamma=0.9, seed=1)
+    assert list(res.policy[:4]) == [1, 1, 1, 1]
+    # Q-learning's fixed point: Q(3, right) = 1, Q(2, right) = 0.9, ...
+    np.testing.assert_allclose(res.Q[:4, 1], [0.729, 0.81, 0.9, 1.0], atol=0.02)
+    again = q_learning(_Corridor(), episodes=200, alpha=0.5, epsilon=0.2, gamma=0.9, seed=1)
+    np.testing.assert_array_equal(res.Q, again.Q)
+    with pytest.raises(BadInput, match="engine='reference'"):
+        q_learning(_Corridor(), episodes=5, engine="compiled")
