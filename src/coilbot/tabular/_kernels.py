@@ -54,7 +54,7 @@ def _pick(cum, lo, hi, u):
     return j
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _argmax_random(Q, s, A, u):
     best = Q[s, 0]
     n = 1
@@ -74,7 +74,7 @@ def _argmax_random(Q, s, A, u):
     return A - 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _argmax_first(Q, s, A):
     best = Q[s, 0]
     arg = 0
@@ -85,7 +85,7 @@ def _argmax_first(Q, s, A):
     return arg
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _eps_greedy(Q, s, A, eps, key, ctr):
     u1 = _u(key, ctr)
     u2 = _u(key, ctr + _ONE)
@@ -94,7 +94,7 @@ def _eps_greedy(Q, s, A, eps, key, ctr):
     return _argmax_random(Q, s, A, u2), ctr + _TWO
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _behaviour_action(Q, behaviour, method, s, A, eps, key, ctr):
     # The paper's SARSA explores around a frozen greedy table; the others
     # around the current Q.
