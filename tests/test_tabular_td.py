@@ -179,3 +179,17 @@ def test_env_without_a_table_is_stepped():
     np.testing.assert_array_equal(res.Q, again.Q)
     with pytest.raises(BadInput, match="engine='reference'"):
         q_learning(_Corridor(), episodes=5, engine="compiled")
+
+
+def test_paper_sarsa_freezes_its_behaviour_for_a_window():
+    from coilbot.mdp.builders import waypoint_mdp
+    from coilbot.tabular import paper_sarsa
+
+    mdp = waypoint_mdp(2)  # deterministic: a frozen greedy table and eps = 0 repeat one episode
+    frozen = paper_sarsa(mdp, episodes=40, window=40, epsilon=0.0, alpha=0.5, start=10, max_steps=50, seed=3)
+    assert len(set(frozen.lengths.tolist())) == 1
+    # Q still learns every step: the repeated episode's first (s, a) moves towards its target.
+    assert np.count_nonzero(frozen.Q) > 0
+    # Refreshing every episode instead lets the table follow Q: the episodes change.
+    moving = paper_sarsa(mdp, episodes=40, window=1, epsilon=0.0, alpha=0.5, start=10, max_steps=50, seed=3)
+    assert len(set(moving.lengths.tolist())) > 1
