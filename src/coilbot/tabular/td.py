@@ -26,7 +26,6 @@ from coilbot.tabular import _kernels as K
 from coilbot.tabular.common import (
     DEFAULT_MAX_STEPS,
     EnvModel,
-    LearnResult,
     MDPModel,
     check_count,
     check_engine,
