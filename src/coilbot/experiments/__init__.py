@@ -15,4 +15,5 @@ Experiments are the only modules below the CLI that write files or plot.
 REPRODUCE_STEPS: tuple[str, ...] = (
     "lecture",
     "planning",
+    "paper",
 )
