@@ -104,8 +104,8 @@ def test_status_and_hello_parsers():
     s = P.Status(0x03, 2, 123456, 7, 1, 2, 0)
     assert P.parse_status(P.pack_status(s)) == s
     assert s.energised and s.watchdog_tripped
-    h = P.parse_hello(bytes([1, 1, 0, 0, 8]) + struct.pack("<H", 500))
-    assert h == P.Hello(1, (1, 0, 0), 8, 500)
+    h = P.parse_hello(bytes([1, 1, 0, 0, 8]) + struct.pack("<H", 500) + b"\x2a")
+    assert h == P.Hello(1, (1, 0, 0), 8, 500, 42)
 
 
 def test_sequence_window():

@@ -110,3 +110,15 @@ def test_served_board_drives_coils_through_pyserial(how, tmp_path):
             np.testing.assert_allclose(vb.currents(), want, rtol=0, atol=1e-12)
             assert dev.read_unit(board.coil(4, 5).unit)[board.coil(4, 5).channel] == (1, 1024)
         assert not np.any(vb.currents())  # the context manager sent ALL_OFF
+
+
+def test_vectorised_chip_readout_equals_the_per_channel_rules():
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        pca, sx = PCA9685(0x40), SX1509(0x3E)
+        pca.regs[:] = rng.integers(0, 256, 256)
+        if rng.random() < 0.8:
+            pca.regs[0] &= 0xEF  # mostly awake
+        sx.regs[:] = rng.integers(0, 256, 128)
+        np.testing.assert_array_equal(pca.duties(), [pca.duty(c) for c in range(16)])
+        np.testing.assert_array_equal(sx.levels().astype(int), [sx.level(k) for k in range(16)])

@@ -148,7 +148,7 @@ static void test_crc_and_cobs() {
 static void test_hello_and_status() {
   Rig r;
   Reply h = r.cmd(CMD_HELLO);
-  CHECK(h.ok && h.cmd == (CMD_HELLO | 0x80) && h.seq == 1 && h.len == 7);
+  CHECK(h.ok && h.cmd == (CMD_HELLO | 0x80) && h.seq == 1 && h.len == 8 && h.payload[7] == 0);
   CHECK(h.payload[0] == 1 && h.payload[4] == 8 && (h.payload[5] | h.payload[6] << 8) == 500);
   Reply s = r.cmd(CMD_STATUS);
   CHECK(s.ok && s.len == 13 && s.payload[0] == 0 && s.payload[1] == 0);
@@ -257,8 +257,14 @@ static void test_sequence_window() {
   Bytes old = make_frame((uint8_t)(r.seq - 5), CMD_ALL_OFF, 0, 0);
   Reply s = r.send_raw(old);
   CHECK(s.cmd == NAK && s.payload[1] == ERR_STALE_SEQ);
-  Reply h = r.send_raw(make_frame(7, CMD_HELLO, 0, 0));  // HELLO resynchronises
-  CHECK(h.cmd == (CMD_HELLO | 0x80) && h.seq == 7);
+  // HELLO is answered under any seq, tells the next seq, and leaves the window alone:
+  // a replayed HELLO does not make old frames acceptable again.
+  uint8_t last = r.seq;
+  Reply h = r.send_raw(make_frame(7, CMD_HELLO, 0, 0));
+  CHECK(h.cmd == (CMD_HELLO | 0x80) && h.seq == 7 && h.payload[7] == (uint8_t)(last + 1));
+  CHECK(r.send_raw(old).payload[1] == ERR_STALE_SEQ);
+  Reply next = r.send_raw(make_frame((uint8_t)(last + 1), CMD_HEARTBEAT, 0, 0));
+  CHECK(next.cmd == (CMD_HEARTBEAT | 0x80));
 }
 
 static void test_i2c_fault_switches_off() {

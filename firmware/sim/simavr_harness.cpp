@@ -169,7 +169,7 @@ int main(int argc, char** argv) {
   uint8_t seq, cmd, p[64], len;
   send_frame(1, CMD_HELLO, 0, 0);
   bool got = await_reply(&seq, &cmd, p, &len);
-  check(got && seq == 1 && cmd == (CMD_HELLO | REPLY_BIT) && len == 7 && p[0] == PROTOCOL_VERSION && p[4] == 8 &&
+  check(got && seq == 1 && cmd == (CMD_HELLO | REPLY_BIT) && len == 8 && p[0] == PROTOCOL_VERSION && p[4] == 8 &&
             (p[5] | p[6] << 8) == 500,
         "HELLO -> protocol 1, 8 units, 500 ms watchdog");
 

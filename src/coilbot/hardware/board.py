@@ -219,6 +219,8 @@ class CoilBoard:
         info = P.parse_hello(self.request(Cmd.HELLO))
         if info.protocol != P.PROTOCOL_VERSION:
             raise HardwareError(f"board on {self.port} speaks protocol {info.protocol}, coilbot speaks {P.PROTOCOL_VERSION}; reflash the firmware")
+        with self._lock:
+            self._seq = (info.next_seq - 1) & 0xFF  # continue inside the firmware's window
         self.hello_info = info
         return info
 

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import tomllib
 from dataclasses import dataclass
+from functools import cached_property
 from importlib import resources
 from pathlib import Path
 
@@ -91,7 +92,7 @@ class BoardMap:
     def __post_init__(self) -> None:
         _validate(self)
 
-    @property
+    @cached_property
     def coils(self) -> dict[tuple[int, int], Coil]:
         """Every coil by its 1-based ``(row, col)``."""
         out = {}

@@ -57,6 +57,17 @@ class PCA9685:
             self.regs[PCA_LED0 + (reg - 0xFA) : PCA_LED0 + 64 : 4] = byte
         self.regs[reg] = byte
 
+    def duties(self) -> np.ndarray:
+        """Duty fractions of all 16 channels, shape (16,); same rules as :meth:`duty`."""
+        if self.regs[PCA_MODE1] & PCA_MODE1_SLEEP:
+            return np.zeros(16)
+        r = self.regs[PCA_LED0 : PCA_LED0 + 64].astype(np.int64).reshape(16, 4)
+        on, off = r[:, 0] | (r[:, 1] & 0x0F) << 8, r[:, 2] | (r[:, 3] & 0x0F) << 8
+        out = ((off - on) % 4096) / 4096.0
+        out[(r[:, 1] & PCA_FULL) != 0] = 1.0
+        out[(r[:, 3] & PCA_FULL) != 0] = 0.0  # full-off wins
+        return out
+
     def duty(self, channel: int) -> float:
         """Fraction of the PWM period channel ``channel`` is high (0..1)."""
         if self.regs[PCA_MODE1] & PCA_MODE1_SLEEP:
@@ -99,6 +110,14 @@ class SX1509:
             elif reg < 128:
                 self.regs[reg] = byte
             reg = (reg + 1) & 0xFF
+
+    def levels(self) -> np.ndarray:
+        """Output levels of pins 0..15, shape (16,) int; inputs read 0."""
+        bits = np.arange(16)
+        data = np.where(bits < 8, self.regs[SX_DATA_A], self.regs[SX_DATA_B]).astype(np.int64)
+        direction = np.where(bits < 8, self.regs[SX_DIR_A], self.regs[SX_DIR_B]).astype(np.int64)
+        mask = 1 << (bits % 8)
+        return ((data & mask) != 0) & ((direction & mask) == 0)
 
     def level(self, pin: int) -> int:
         """Output level of ``pin`` (0..15); an input pin reads as 0 (PHASE pull-down)."""

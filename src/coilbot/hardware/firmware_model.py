@@ -116,7 +116,17 @@ class FirmwareCore:
             frame = P.decode_frame(encoded)
         except P.ProtocolError as exc:
             return self._reject(0, 0, exc.code)
-        kind = "new" if frame.cmd == Cmd.HELLO else P.seq_in_window(self.last_seq, frame.seq)
+        if frame.cmd == Cmd.HELLO:
+            # Always answered, never cached, and the window is left alone, so a
+            # replayed HELLO cannot re-open it for old frames; the reply tells
+            # the host which sequence number comes next.
+            self.last_valid_ms = self.now_ms
+            cmd, payload = self._execute(frame.cmd, frame.payload)
+            if cmd == P.NAK:
+                self.last_error = payload[1]
+            self.frames_ok = (self.frames_ok + 1) & 0xFFFF
+            return P.encode_frame(frame.seq, cmd, payload)
+        kind = P.seq_in_window(self.last_seq, frame.seq)
         if kind == "stale":
             return self._reject(frame.seq, frame.cmd, Err.STALE_SEQ)
         self.last_valid_ms = self.now_ms
@@ -141,7 +151,8 @@ class FirmwareCore:
                 return nak(Err.BAD_LENGTH)
             self.flags = 0
             wd = P.WATCHDOG_MS
-            return cmd | P.REPLY_BIT, bytes((P.PROTOCOL_VERSION, *FIRMWARE_VERSION, MAX_UNITS, wd & 0xFF, wd >> 8))
+            next_seq = 0 if self.last_seq is None else (self.last_seq + 1) & 0xFF
+            return cmd | P.REPLY_BIT, bytes((P.PROTOCOL_VERSION, *FIRMWARE_VERSION, MAX_UNITS, wd & 0xFF, wd >> 8, next_seq))
         if cmd == Cmd.HEARTBEAT:
             return ack if not payload else nak(Err.BAD_LENGTH)
         if cmd == Cmd.STATUS:

@@ -285,14 +285,15 @@ class Hello:
     firmware: tuple[int, int, int]
     max_units: int
     watchdog_ms: int
+    next_seq: int
 
 
 def parse_hello(payload: bytes) -> Hello:
-    """Decode the HELLO reply payload (7 bytes)."""
-    if len(payload) != 7:
-        raise ProtocolError(f"HELLO reply must have 7 bytes, got {len(payload)}", Err.BAD_LENGTH)
-    proto, major, minor, patch, units, wd = struct.unpack("<BBBBBH", payload)
-    return Hello(proto, (major, minor, patch), units, wd)
+    """Decode the HELLO reply payload (8 bytes)."""
+    if len(payload) != 8:
+        raise ProtocolError(f"HELLO reply must have 8 bytes, got {len(payload)}", Err.BAD_LENGTH)
+    proto, major, minor, patch, units, wd, next_seq = struct.unpack("<BBBBBHB", payload)
+    return Hello(proto, (major, minor, patch), units, wd, next_seq)
 
 
 @dataclass(frozen=True)
@@ -344,6 +345,8 @@ def seq_in_window(last: int | None, seq: int) -> str:
 
     Returns ``"new"`` (1..128 ahead, or nothing accepted yet), ``"repeat"``
     (equal: the host resent a frame whose reply it lost) or ``"stale"``.
+    HELLO bypasses the window and leaves it unchanged.  With 8-bit numbers a
+    replay is recognised while it is at most 127 frames old.
     """
     if last is None:
         return "new"

@@ -60,17 +60,23 @@ class VirtualBoard:
         self.core = FirmwareCore(self.bus)
         self.on_change = on_change
         self._lock = threading.RLock()
+        # Per unit: PCA channels, SX pins and flat (n*n) indices of its coils.
+        self._wiring = []
+        for u in board.units:
+            ch = np.arange(len(u.coils))
+            flat = np.array([(r - 1) * board.n + (c - 1) for r, c in u.coils])
+            self._wiring.append((u.id, ch, np.asarray(u.sx_pins)[ch], flat))
         self._last = self.currents()
 
     def currents(self) -> np.ndarray:
         """Coil currents read from the chip registers, shape (n, n), amperes."""
         with self._lock:
-            out = np.zeros((self.board.n, self.board.n))
-            for (row, col), coil in self.board.coils.items():
-                pca, sx = self.chips[coil.unit]
-                sign = 1.0 if sx.level(coil.sx_pin) else -1.0
-                out[row - 1, col - 1] = sign * pca.duty(coil.channel) * self.board.full_scale_current
-            return out
+            out = np.zeros(self.board.n * self.board.n)
+            for uid, ch, pins, flat in self._wiring:
+                pca, sx = self.chips[uid]
+                sign = np.where(sx.levels()[pins], 1.0, -1.0)
+                out[flat] = sign * pca.duties()[ch] * self.board.full_scale_current
+            return out.reshape(self.board.n, self.board.n)
 
     def _changed(self) -> None:
         now = self.currents()

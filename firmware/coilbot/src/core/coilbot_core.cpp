@@ -156,8 +156,20 @@ void Core::frame(uint16_t len) {
     return;
   }
   uint8_t seq = rx_[0], cmd = rx_[1];
+  uint8_t reply[40];
+  uint8_t reply_len = 0;
+  if (cmd == CMD_HELLO) {
+    // Always answered, never cached, window left alone: a replayed HELLO
+    // cannot re-open it for old frames.  The reply carries the next seq.
+    last_valid_ms_ = now_ms_;
+    uint8_t rcmd = execute(cmd, rx_ + 2, body - 2, reply, &reply_len);
+    if (rcmd == NAK) last_error_ = reply[1];
+    ++frames_ok_;
+    send(seq, rcmd, reply, reply_len, false);
+    return;
+  }
   bool repeat = false;
-  if (cmd != CMD_HELLO && has_last_) {
+  if (has_last_) {
     uint8_t ahead = (uint8_t)(seq - last_seq_);
     if (ahead == 0) {
       repeat = true;
@@ -171,8 +183,6 @@ void Core::frame(uint16_t len) {
     out_.write(cache_, cache_len_);
     return;
   }
-  uint8_t reply[40];
-  uint8_t reply_len = 0;
   uint8_t rcmd = execute(cmd, rx_ + 2, body - 2, reply, &reply_len);
   if (rcmd == NAK) last_error_ = reply[1];
   ++frames_ok_;
@@ -195,10 +205,11 @@ uint8_t Core::execute(uint8_t cmd, const uint8_t* p, uint16_t len, uint8_t* repl
     case CMD_HELLO: {
       if (len) NAK_WITH(ERR_BAD_LENGTH);
       flags_ = 0;
-      const uint8_t r[7] = {PROTOCOL_VERSION, FW_MAJOR, FW_MINOR, FW_PATCH, MAX_UNITS,
-                            (uint8_t)(WATCHDOG_MS & 0xFF), (uint8_t)(WATCHDOG_MS >> 8)};
-      for (uint8_t i = 0; i < 7; ++i) reply[i] = r[i];
-      *rlen = 7;
+      const uint8_t r[8] = {PROTOCOL_VERSION, FW_MAJOR, FW_MINOR, FW_PATCH, MAX_UNITS,
+                            (uint8_t)(WATCHDOG_MS & 0xFF), (uint8_t)(WATCHDOG_MS >> 8),
+                            (uint8_t)(has_last_ ? last_seq_ + 1 : 0)};
+      for (uint8_t i = 0; i < 8; ++i) reply[i] = r[i];
+      *rlen = 8;
       return ack;
     }
     case CMD_HEARTBEAT:
