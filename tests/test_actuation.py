@@ -26,7 +26,7 @@ def test_centre_to_corner_pattern_structure():
     np.testing.assert_array_equal(pat.currents[0], [0, -1, -1, -1])  # pull: own coil off
     np.testing.assert_array_equal(pat.currents[-1], [-1, -1, -1, -1])  # hold: all four repel
     assert np.all(np.diff(-pat.currents[:, 0]) >= 0)  # own coil's repulsion only ramps up
-    assert pat.interior and pat.duration == pytest.approx(0.5 + 6 * 0.06 + 0.2)
+    assert pat.interior and pat.duration == pytest.approx(0.7 + 4 * 0.06 + 0.2)
 
 
 def test_corner_to_centre_pattern_ends_attracting_the_target():

@@ -86,8 +86,8 @@ class PatternParams:
     """
 
     current: float = 1.0
-    pull_time: float = 0.5
-    ramp: tuple[float, ...] = (0.1, 0.2, 0.35, 0.5, 0.7, 0.85)
+    pull_time: float = 0.7
+    ramp: tuple[float, ...] = (0.15, 0.35, 0.6, 0.85)
     ramp_time: float = 0.06
     hold_time: float = 0.2
     push_time: float = 0.5
@@ -309,6 +309,9 @@ class MoveReport:
         Number of rollouts.
     success_rate : float
         Fraction ending within :data:`SUCCESS_RADIUS` of the target.
+    reached_rate : float
+        Fraction ending nearer the target than any other waypoint (and on the
+        board): the MDP's notion of success.
     lost_rate : float
         Fraction that left the board.
     median_error, p99_error : float
@@ -334,6 +337,7 @@ class MoveReport:
     interior: bool
     rollouts: int
     success_rate: float
+    reached_rate: float
     lost_rate: float
     median_error: float
     p99_error: float
@@ -521,8 +525,10 @@ def simulate_path(
 
 def report_from_rollout(sim: Simulator, pattern: ActuationPattern, roll: Rollout) -> MoveReport:
     """Summarise rollouts of a pattern as a :class:`MoveReport`."""
-    goal = sim.coils.lattice.position(*pattern.target)
+    lat = sim.coils.lattice
+    goal = lat.position(*pattern.target)
     err = np.linalg.norm(roll.final - goal, axis=1)
+    nearest = np.array([lat.nearest_waypoint(xy) == pattern.target for xy in roll.final])
     return MoveReport(
         start=pattern.start,
         target=pattern.target,
@@ -530,6 +536,7 @@ def report_from_rollout(sim: Simulator, pattern: ActuationPattern, roll: Rollout
         interior=pattern.interior,
         rollouts=int(err.size),
         success_rate=float(np.mean((err < SUCCESS_RADIUS) & ~roll.lost)),
+        reached_rate=float(np.mean(nearest & ~roll.lost)),
         lost_rate=float(np.mean(roll.lost)),
         median_error=float(np.median(err)),
         p99_error=float(np.percentile(err, 99)),

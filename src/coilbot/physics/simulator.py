@@ -32,9 +32,13 @@ from coilbot.layout import CoilArray
 from coilbot.physics.robot import Robot
 from coilbot.physics.table import CoilTable, TableSpec, coil_table, superpose
 
-#: Drag coefficient of the magnet in the oil, N s/m.  Calibrated so that the
-#: nominal centre -> corner move (coilbot.actuation) settles in about 1 s at
-#: 1 A, as the paper reports; see tests/test_physics_motion.py.
+#: Drag coefficient of the magnet in the oil, N s/m.  Calibrated to the paper's
+#: ~1 s per move: at 0.1 N s/m the tuned centre -> corner pattern at 1 A
+#: (coilbot.actuation) lasts 1.14 s and ends within 0.15 mm of the corner
+#: (tests/test_physics_motion.py).  Physically plausible: shear of a ~8 um film
+#: of 100 cSt oil under the 7.7 mm^2 face gives mu A / h ~ 0.1 N s/m, while
+#: the edge-on Stokes drag of a free disc, (32/3) mu a ~ 2e-3 N s/m, is
+#: negligible beside it.  Durations scale linearly with drag.
 DEFAULT_DRAG = 0.1
 
 
