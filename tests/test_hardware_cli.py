@@ -48,6 +48,5 @@ def test_check_fails_with_exit_2_on_a_wrong_map_and_a_missing_port(virtual, caps
     assert "configure  FAIL" in out and "I2C_ERROR while configuring unit 0" in out
     assert main(["hw", "check", "--port", str(tmp_path / "nope")]) == 2
     assert "cannot open serial port" in capsys.readouterr().out
-    with pytest.raises(SystemExit) as e:  # BadInput: coilbot.cli.main prints one line and exits 2
-        main(["hw", "check", "--port", link, "--board", "7x7"])
-    assert e.value.code == 2 and "no shipped board map" in capsys.readouterr().err
+    assert main(["hw", "check", "--port", link, "--board", "7x7"]) == 2  # BadInput: one stderr line
+    assert "no shipped board map" in capsys.readouterr().err

@@ -130,4 +130,4 @@ def check(
             typer.echo(f"{r['step']:<{width}}  {'PASS' if r['ok'] else 'FAIL':<6}  {r['detail']}")
         typer.echo("self-test passed" if ok else "self-test FAILED")
     if not ok:
-        raise SystemExit(2)
+        raise typer.Exit(code=2)
