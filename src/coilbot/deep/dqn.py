@@ -346,7 +346,8 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
     Returns
     -------
     dict
-        ``steps``, ``episodes``, ``wall_s``, ``steps_per_s``, ``final_eval``
+        ``steps``, ``episodes``, ``wall_s``, ``steps_per_s`` (training steps
+        per second of wall time, evaluation time excluded), ``eval_s``, ``final_eval``
         (the last greedy evaluation) and ``first_step_at_target`` (first
         evaluation step reaching ``stop_success``, or None).
     """
@@ -417,6 +418,7 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
     first_at_target = None
     last_eval = None
     start_step = step
+    eval_s = 0.0
     t0 = time.perf_counter()
     bar = _Progress(cfg.total_steps, step, enabled=progress)
     try:
@@ -476,9 +478,11 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
                 target.load_state_dict(q.state_dict())
             # -- evaluate / checkpoint ---------------------------------------------
             if step % cfg.eval_every == 0 or step == cfg.total_steps:
+                te = time.perf_counter()
                 q.eval()
                 last_eval = evaluate_policy(greedy_actor(q), eval_env, cfg.eval_episodes, seed=1_000_000 + step)
                 q.train()
+                eval_s += time.perf_counter() - te
                 wall = wall0 + time.perf_counter() - t0
                 eval_rows.append([step, last_eval["episodes"], last_eval["success_rate"], last_eval["mean_steps"],
                                   last_eval["mean_return"], wall])
@@ -502,7 +506,8 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
         "steps": step,
         "episodes": episode,
         "wall_s": wall0 + wall,
-        "steps_per_s": (step - start_step) / wall if wall > 0 else 0.0,
+        "steps_per_s": (step - start_step) / (wall - eval_s) if wall > eval_s else 0.0,
+        "eval_s": eval_s,
         "final_eval": last_eval,
         "first_step_at_target": first_at_target,
     }

@@ -1,0 +1,136 @@
+"""coilbot's DQN vs Stable-Baselines3's DQN: same network, hyper-parameters and env.
+
+Both train plain DQN (1-step targets, no double, no dueling, Huber loss,
+Adam) with the paper's network (conv 16@8×8/4, conv 32@4×4/2, FC 256,
+linear head) on ``coilbot/Pixels-v0`` from 112×112×3 frames, one thread,
+and are evaluated greedily with the same function and seeds
+(:func:`coilbot.deep.dqn.evaluate_policy`).  Printed: training steps per
+second (evaluation time excluded) and environment steps until the greedy
+success rate first reaches 95 %, for both, and the ratios.
+
+Default: the 4×4 board (9×9 lattice), 6,000 steps each — a few minutes on
+a shared 2-core CPU.  ``--long``: the 11×11 board, 300,000 steps, stop at 95 %.
+
+    python benchmarks/dqn.py [--long] [--board N] [--steps S] [--seed S]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+from torch import nn
+
+
+def sb3_run(cfg, eval_every: int, target: float) -> dict:
+    import gymnasium as gym
+    from stable_baselines3 import DQN
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+
+    from coilbot.deep.dqn import evaluate_policy, make_env
+
+    class PaperFeatures(BaseFeaturesExtractor):
+        """The paper's torso on SB3's (B, C, H, W) float input (SB3 scales by 1/255 itself)."""
+
+        def __init__(self, space: gym.spaces.Box):
+            super().__init__(space, features_dim=256)
+            C, H, W = space.shape
+            self.conv = nn.Sequential(nn.Conv2d(C, 16, 8, 4), nn.ReLU(), nn.Conv2d(16, 32, 4, 2), nn.ReLU(), nn.Flatten())
+            with torch.no_grad():
+                flat = self.conv(torch.zeros(1, C, H, W)).shape[1]
+            self.fc = nn.Sequential(nn.Linear(flat, 256), nn.ReLU())
+
+        def forward(self, x):
+            return self.fc(self.conv(x))
+
+    env = make_env(cfg)
+    eval_env = make_env(cfg)
+    model = DQN(
+        "CnnPolicy", env, learning_rate=cfg.lr, buffer_size=cfg.buffer_size, learning_starts=cfg.learning_starts,
+        batch_size=cfg.batch_size, tau=1.0, gamma=cfg.gamma, train_freq=cfg.train_freq,
+        gradient_steps=cfg.gradient_steps, target_update_interval=cfg.target_update,
+        exploration_fraction=cfg.eps_steps / cfg.total_steps, exploration_initial_eps=cfg.eps_start,
+        exploration_final_eps=cfg.eps_end, max_grad_norm=cfg.max_grad_norm, seed=cfg.seed, device="cpu",
+        policy_kwargs={"features_extractor_class": PaperFeatures, "net_arch": [], "normalize_images": True,
+                       "optimizer_kwargs": {"eps": 1.5e-4}},
+    )
+
+    class Eval(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.eval_s, self.first = 0.0, None
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps % eval_every:
+                return True
+            t = time.perf_counter()
+
+            def act(obs):
+                # predict() transposes HWC frames to SB3's CHW and scales them like training does.
+                return model.predict(obs, deterministic=True)[0]
+
+            ev = evaluate_policy(act, eval_env, cfg.eval_episodes, seed=1_000_000 + self.num_timesteps)
+            self.eval_s += time.perf_counter() - t
+            if self.first is None and ev["success_rate"] >= target:
+                self.first = self.num_timesteps
+                return False
+            return True
+
+    cb = Eval()
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=cfg.total_steps, callback=cb, progress_bar=False)
+    wall = time.perf_counter() - t0
+    steps = model.num_timesteps
+    return {"steps": steps, "steps_per_s": steps / (wall - cb.eval_s), "first_step_at_target": cb.first}
+
+
+def coilbot_run(cfg, out) -> dict:
+    from coilbot.deep.dqn import train
+
+    res = train(cfg, out, progress=False)
+    return {"steps": res["steps"], "steps_per_s": res["steps_per_s"], "first_step_at_target": res["first_step_at_target"]}
+
+
+def main() -> None:
+    import tempfile
+
+    from coilbot.deep.dqn import DQNConfig
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--long", action="store_true", help="11x11 board, 300k steps (hours on a shared CPU)")
+    ap.add_argument("--board", type=int, default=None)
+    ap.add_argument("--steps", type=int, default=None)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    board = args.board or (11 if args.long else 4)
+    steps = args.steps or (300_000 if args.long else 6_000)
+    eval_every = 10_000 if args.long else 1_000
+    cfg = DQNConfig.from_variant(
+        "paper", env_id="coilbot/Pixels-v0", env_kwargs={"n": board}, total_steps=steps, seed=args.seed,
+        optimizer="adam", loss="huber", lr=5e-4, learning_starts=1_000 if not args.long else 2_000,
+        eps_steps=max(1, steps // 5) if not args.long else 20_000, target_update=500 if not args.long else 1_000,
+        buffer_size=20_000 if not args.long else 30_000, train_freq=4, eval_every=eval_every,
+        eval_episodes=100, stop_success=0.95,
+    )
+    print(f"DQN on coilbot/Pixels-v0 {board}x{board} board, paper network, {steps} steps max, 1 thread, "
+          f"train_freq {cfg.train_freq}, batch {cfg.batch_size}")
+    with tempfile.TemporaryDirectory() as tmp:
+        ours = coilbot_run(cfg, tmp)
+    theirs = sb3_run(cfg, eval_every, 0.95)
+    fmt = lambda v: "not reached" if v is None else f"{v:,}"  # noqa: E731
+    print(f"{'':28s}{'coilbot':>14s}{'SB3':>14s}{'ratio':>10s}")
+    print(f"{'training steps/s':28s}{ours['steps_per_s']:14.1f}{theirs['steps_per_s']:14.1f}"
+          f"{ours['steps_per_s'] / theirs['steps_per_s']:10.2f}x")
+    a, b = ours["first_step_at_target"], theirs["first_step_at_target"]
+    ratio = f"{b / a:10.2f}x" if a and b else f"{'-':>10s}"
+    print(f"{'env steps to 95% success':28s}{fmt(a):>14s}{fmt(b):>14s}{ratio}")
+    print("(ratio > 1: coilbot faster / needs fewer steps)")
+
+
+if __name__ == "__main__":
+    np.set_printoptions(precision=3)
+    main()

@@ -1,0 +1,161 @@
+"""DQN pieces: n-step returns, replay, targets, checkpoints, evaluation, and learning small boards."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from coilbot.deep.dqn import (
+    DQNConfig,
+    VARIANTS,
+    build_network,
+    epsilon,
+    evaluate_checkpoint,
+    evaluate_policy,
+    greedy_actor,
+    load_checkpoint,
+    make_env,
+    td_targets,
+    train,
+)
+from coilbot.deep.networks import PaperCNN, QNetwork
+from coilbot.deep.replay import NStep, ReplayBuffer
+from coilbot.errors import BadInput
+
+
+def test_nstep_returns_by_hand():
+    ns = NStep(3, 0.5)
+    assert ns.push("o0", 0, 1.0, "o1", False, False) == []
+    assert ns.push("o1", 1, 2.0, "o2", False, False) == []
+    # G = 1 + 0.5*2 + 0.25*4 = 3, bootstrap from o3 with 0.5**3.
+    assert ns.push("o2", 2, 4.0, "o3", False, False) == [("o0", 0, 3.0, "o3", False, 0.125)]
+    # Termination flushes: from o1: 2 + 0.5*4 + 0.25*8 = 6; from o2: 4 + 0.5*8 = 8; from o3: 8.
+    out = ns.push("o3", 3, 8.0, "o4", True, False)
+    assert out == [("o1", 1, 6.0, "o4", True, 0.125), ("o2", 2, 8.0, "o4", True, 0.25), ("o3", 3, 8.0, "o4", True, 0.5)]
+    # Truncation flushes too but keeps bootstrapping (done False).
+    ns.push("p0", 0, 1.0, "p1", False, False)
+    assert ns.push("p1", 0, 1.0, "p2", False, True) == [("p0", 0, 1.5, "p2", False, 0.25), ("p1", 0, 1.0, "p2", False, 0.5)]
+
+
+def test_replay_ring_overwrites_oldest_and_keeps_dtype():
+    buf = ReplayBuffer(3, (2, 2, 3), np.uint8)
+    for k in range(5):
+        buf.add(np.full((2, 2, 3), k, np.uint8), k, float(k), np.full((2, 2, 3), k + 1, np.uint8), k == 4, 0.9)
+    assert len(buf) == 3 and buf.obs.dtype == np.uint8
+    assert sorted(buf.action.tolist()) == [2, 3, 4]
+    b = buf.sample(64, np.random.default_rng(0))
+    assert set(b["action"].tolist()) == {2, 3, 4}
+    assert np.all(b["next_obs"][:, 0, 0, 0] == b["obs"][:, 0, 0, 0] + 1)
+    assert np.all(b["done"] == (b["action"] == 4))
+    with pytest.raises(BadInput):
+        ReplayBuffer(0, (1,), np.float32)
+
+
+def test_td_targets_double_vs_max():
+    qt = torch.tensor([[1.0, 5.0, 2.0], [0.0, 0.0, 3.0]])
+    qo = torch.tensor([[9.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    r, done, disc = torch.tensor([1.0, -1.0]), torch.tensor([0.0, 1.0]), torch.tensor([0.5, 0.5])
+    assert torch.allclose(td_targets(qt, qo, r, done, disc, double=False), torch.tensor([1.0 + 0.5 * 5.0, -1.0]))
+    # Double: the online net picks action 0 in row 0, the target net values it at 1.
+    assert torch.allclose(td_targets(qt, qo, r, done, disc, double=True), torch.tensor([1.0 + 0.5 * 1.0, -1.0]))
+
+
+def test_paper_network_shapes_and_scaling():
+    torso = PaperCNN((112, 112, 3))
+    conv = [m for m in torso.conv if isinstance(m, torch.nn.Conv2d)]
+    assert [(c.out_channels, c.kernel_size, c.stride) for c in conv] == [(16, (8, 8), (4, 4)), (32, (4, 4), (2, 2))]
+    # 112 -> (112 - 8)/4 + 1 = 27 -> (27 - 4)/2 + 1 = 12: 32 * 12 * 12 = 4608 features into FC 256.
+    assert torso.fc[0].in_features == 4608 and torso.fc[0].out_features == 256
+    q = QNetwork("image", (112, 112, 3), 9)
+    assert q(torch.zeros(2, 112, 112, 3, dtype=torch.uint8)).shape == (2, 9)
+    # Scaling inside: 255 in uint8 == 1.0 in float.
+    x = torch.full((1, 112, 112, 3), 255, dtype=torch.uint8)
+    assert torch.allclose(q.scale(x), torch.ones(1, 3, 112, 112))
+    d = QNetwork("discrete", (5,), 3, dueling=True)
+    out = d(torch.tensor([0, 4]))
+    assert out.shape == (2, 3)
+    # Dueling: mean over actions of Q equals V.
+    h = d.torso(d.scale(torch.tensor([0, 4])))
+    assert torch.allclose(out.mean(dim=1), d.value(h).squeeze(1), atol=1e-6)
+
+
+def test_config_variants_epsilon_and_validation():
+    cfg = DQNConfig.from_variant("paper", total_steps=100)
+    assert (cfg.double, cfg.dueling, cfg.n_step, cfg.optimizer, cfg.loss) == (False, False, 1, "rmsprop", "mse")
+    assert DQNConfig.from_json(json.loads(json.dumps(cfg.to_json()))) == cfg
+    assert set(VARIANTS) >= {"paper", "double", "dueling", "nstep", "coilbot"}
+    c = DQNConfig(eps_start=1.0, eps_end=0.1, eps_steps=100)
+    assert [epsilon(s, c) for s in (0, 50, 100, 1000)] == pytest.approx([1.0, 0.55, 0.1, 0.1])
+    with pytest.raises(BadInput):
+        DQNConfig(optimizer="sgd")
+    with pytest.raises(BadInput):
+        DQNConfig.from_variant("rainbow")
+    with pytest.raises(BadInput):
+        DQNConfig(batch_size=0)
+
+
+def test_evaluate_policy_is_independent_of_batching():
+    env = make_env(DQNConfig(env_id="coilbot/Lattice-v0", env_kwargs={"n": 3}))
+    rng = np.random.default_rng(0)
+    table = rng.integers(9, size=env.observation_space.n)
+    act = lambda obs: table[obs]  # noqa: E731
+    a = evaluate_policy(act, env, 37, seed=5, batch=1)
+    b = evaluate_policy(act, env, 37, seed=5, batch=10)
+    assert a == b and a["episodes"] == 37
+
+
+def _small_cfg(**kw):
+    base = dict(env_id="coilbot/Lattice-v0", env_kwargs={"n": 4}, total_steps=20_000, learning_starts=500,
+                eps_steps=5_000, eval_every=2_000, eval_episodes=100, stop_success=0.99, buffer_size=10_000,
+                target_update=500, checkpoint_every=2_000)
+    base.update(kw)
+    return DQNConfig(**base)
+
+
+def test_dqn_learns_the_4x4_lattice_and_checkpoints_round_trip(tmp_path):
+    res = train(_small_cfg(), tmp_path, progress=False)
+    assert res["final_eval"]["success_rate"] >= 0.99
+    cfg, q, meta = load_checkpoint(tmp_path)
+    assert cfg == _small_cfg() and meta["step"] == res["steps"]
+    ev = evaluate_checkpoint(tmp_path, episodes=200, seed=3)
+    assert ev["success_rate"] >= 0.95
+    # Optimal mean steps from random starts on the 9x9 lattice to (1,1) is the mean Chebyshev distance
+    # (4.59); the learned greedy policy must not wander far from shortest paths.
+    pts = [(r, c) for r in range(9) for c in range(9) if (r, c) != (1, 1)]
+    cheb = np.mean([max(abs(r - 1), abs(c - 1)) for r, c in pts])
+    assert cheb <= ev["mean_steps"] < 1.25 * cheb
+    lines = (tmp_path / "eval.csv").read_text().splitlines()
+    assert lines[0] == "step,episodes,success_rate,mean_steps,mean_return,wall_s" and len(lines) >= 2
+
+
+def test_resume_continues_from_the_saved_step(tmp_path):
+    cfg = _small_cfg(total_steps=1_000, stop_success=None, eval_every=500, checkpoint_every=500, learning_starts=200)
+    first = train(cfg, tmp_path, progress=False)
+    assert first["steps"] == 1_000
+    cfg2 = _small_cfg(total_steps=1_500, stop_success=None, eval_every=500, checkpoint_every=500, learning_starts=200)
+    second = train(cfg2, tmp_path, resume=True, progress=False)
+    assert second["steps"] == 1_500
+    rows = (tmp_path / "eval.csv").read_text().splitlines()[1:]
+    assert [int(r.split(",")[0]) for r in rows] == [500, 1000, 1500]
+    with pytest.raises(BadInput):
+        train(cfg2, tmp_path / "empty", resume=True, progress=False)
+
+
+def test_training_is_deterministic_under_a_seed(tmp_path):
+    cfg = _small_cfg(total_steps=800, stop_success=None, eval_every=800, learning_starts=200)
+    train(cfg, tmp_path / "a", progress=False)
+    train(cfg, tmp_path / "b", progress=False)
+    assert (tmp_path / "a" / "train.csv").read_text() == (tmp_path / "b" / "train.csv").read_text()
+    assert (tmp_path / "a" / "model.safetensors").read_bytes() == (tmp_path / "b" / "model.safetensors").read_bytes()
+
+
+@pytest.mark.slow
+def test_dqn_learns_the_4x4_pixel_board(tmp_path):
+    # The paper's network from 112x112x3 frames on the 4x4 board (9x9 lattice), random starts.
+    cfg = DQNConfig(env_id="coilbot/Pixels-v0", env_kwargs={"n": 4}, total_steps=30_000, learning_starts=1_000,
+                    eps_steps=8_000, eval_every=2_000, eval_episodes=100, stop_success=0.99, buffer_size=20_000,
+                    target_update=500)
+    train(cfg, tmp_path, progress=False)
+    ev = evaluate_checkpoint(tmp_path, episodes=300, seed=7)
+    assert ev["success_rate"] >= 0.95
