@@ -38,7 +38,14 @@ def test_corner_to_centre_pattern_ends_attracting_the_target():
 
 def test_edge_patterns_list_missing_coils_and_off_board_moves_are_refused():
     pat = pattern_for_move(BOARD, (1, 5), "NE")  # onto the top edge: coils of row 0 do not exist
-    assert set(pat.missing) == {(0, 3), (0, 4)} and len(pat.coils) == 2
+    assert set(pat.missing) == {(0, 3), (0, 4)}
+    # own coil (1, 3), the corner's other on-board coil (1, 4), and the mirrors of (0, 3), (0, 4)
+    # through row 1, which attract throughout to push the robot north onto the edge corner
+    assert pat.coils == ((1, 3), (1, 4), (2, 3), (2, 4))
+    assert np.all(pat.currents[:, 2:] == DEFAULT_PARAMS.edge_pull * DEFAULT_PARAMS.current)
+    back = pattern_for_move(BOARD, (0, 4), "SW")  # edge corner -> centre of coil (1, 2)
+    assert back.coils == ((1, 2), (1, 3), (2, 2), (2, 3))
+    assert np.all(back.currents[0, 2:] < 0) and np.all(back.currents[1:, 2:] == 0)
     with pytest.raises(BadInput):
         pattern_for_move(BOARD, (0, 4), "NE")  # target off the lattice
     with pytest.raises(BadInput):
@@ -81,3 +88,14 @@ def test_top_edge_corner_is_not_a_hold():
     r = simulate_pattern(SIM, pat, noise=NO_NOISE)
     d = r.final[0] - BOARD.lattice.position(0, 4)
     assert abs(d[0]) < 1e-6 and 0.5e-3 < d[1] < 1.25e-3
+
+
+def test_mirror_coils_bring_the_robot_onto_an_edge_corner():
+    # Without the mirrored attracting coils about half the robots slide to the corner below.
+    import dataclasses
+
+    bare = dataclasses.replace(DEFAULT_PARAMS, edge_pull=0.0)
+    with_mirror = verify_move(BOARD, (1, 5), "NE", rollouts=200, sim=SIM, seed=4)
+    without = verify_move(BOARD, (1, 5), "NE", rollouts=200, sim=SIM, seed=4, params=bare)
+    assert with_mirror.reached_rate >= 0.98 and with_mirror.lost_rate == 0
+    assert without.reached_rate < 0.7

@@ -37,8 +37,14 @@ attracting coil the field points against the moment) and tip it.
 corner).
 
 Moves whose target is off the lattice have no pattern (nothing to drive).
-Moves near the board edge use whichever coils exist; their success is
-reported, not assumed.  All durations are for the default drag
+Moves near the board edge use whichever coils exist, plus *mirror* coils:
+each corner coil that lies off the board is replaced by its mirror image
+through the robot's coil (centre → corner: it attracts, pushing the robot
+toward the edge corner) or through the target coil (corner → centre: it
+repels, drawing the robot into the target).  An edge corner cannot be held
+exactly: with coils on one side only, the return-flux maximum lies about
+1 mm beyond the edge, where the robot settles.  Edge results are reported
+by :func:`verify_move`, not assumed.  All durations are for the default drag
 (:data:`coilbot.physics.simulator.DEFAULT_DRAG`); they scale linearly with
 drag and inversely with the current scale.
 """
@@ -83,6 +89,14 @@ class PatternParams:
         Repelling fraction of the three other corner coils during step 2.
     stay_time : float
         Length of a STAY.
+    edge_pull : float
+        Centre → corner at the board edge: each coil of the corner that lies
+        off the board is replaced by its mirror image through the robot's coil,
+        which *attracts* at this fraction of full current throughout (outside
+        an attracting coil the robot is pushed away, toward the corner).
+    edge_push : float
+        Corner → centre at the edge: mirrored coils *repel* at this fraction
+        during the push (their return flux draws the robot into the target).
     """
 
     current: float = 1.0
@@ -95,6 +109,8 @@ class PatternParams:
     attract_time: float = 0.15
     attract_others: float = 0.3
     stay_time: float = 0.25
+    edge_pull: float = 1.0
+    edge_push: float = 1.0
 
     def scaled(self, current: float) -> "PatternParams":
         """The same pattern at another full current: durations scale as ``1 / current``."""
@@ -110,6 +126,8 @@ class PatternParams:
             attract_time=self.attract_time * k,
             attract_others=self.attract_others,
             stay_time=self.stay_time * k,
+            edge_pull=self.edge_pull,
+            edge_push=self.edge_push,
         )
 
 
@@ -250,7 +268,28 @@ def pattern_slots(board, start, action: str, *, params: PatternParams = DEFAULT_
         rows = [[0.0, -I, -I, -I]] + [[f * I, -q * I, -q * I, -q * I] for f in params.attract_ramp]
         names = ["push: other corner coils repel"] + [f"attract: target coil at {f:g}" for f in params.attract_ramp]
         durs = [params.push_time] + [params.attract_time] * len(params.attract_ramp)
-    return (int(target[0]), int(target[1])), wanted, np.array(rows, dtype=float), np.array(durs, dtype=float), names
+    rows = np.array(rows, dtype=float)
+    if action != "STAY":
+        # Edge support: mirror each off-board corner coil through the robot's (or the target's) coil.
+        n = arr.n
+        pivot = wanted[0]
+        support = []
+        for i, j in wanted[1:]:
+            if 1 <= i <= n and 1 <= j <= n:
+                continue
+            mi = 2 * pivot[0] - i if not 1 <= i <= n else i
+            mj = 2 * pivot[1] - j if not 1 <= j <= n else j
+            if 1 <= mi <= n and 1 <= mj <= n and (mi, mj) not in wanted and (mi, mj) not in support:
+                support.append((mi, mj))
+        if support:
+            col = np.zeros((rows.shape[0], len(support)))
+            if lat.is_centre(r, c):
+                col[:] = params.edge_pull * I
+            else:
+                col[0] = -params.edge_push * I
+            rows = np.hstack([rows, col])
+            wanted = wanted + support
+    return (int(target[0]), int(target[1])), wanted, rows, np.array(durs, dtype=float), names
 
 
 def pattern_for_move(board, start, action: str, *, params: PatternParams = DEFAULT_PARAMS) -> ActuationPattern:

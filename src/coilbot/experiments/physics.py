@@ -84,6 +84,8 @@ def plot_equilibria(sim: Simulator, path: Path) -> Path:
         for k in range(len(starts)):
             ax.plot((roll.path[:, k, 0] - c0[0]) * MM, (roll.path[:, k, 1] - c0[1]) * MM, "w-", lw=0.8)
         ax.plot(0, 0, "r+", ms=12, mew=2)
+        ax.set_xlim((xs[0] - c0[0]) * MM, (xs[-1] - c0[0]) * MM)
+        ax.set_ylim((ys[0] - c0[1]) * MM, (ys[-1] - c0[1]) * MM)
         ax.set_title(title, fontsize=10)
         ax.set_xlabel("x (mm)")
         ax.set_ylabel("y (mm)")

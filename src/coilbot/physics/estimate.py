@@ -172,15 +172,19 @@ def move_outcome_counts(
             continue
         starts, coil_xy, cur = [], [], []
         durations = None
-        for key in keys:
-            r, c, a = members[key][0]
-            _, coils, rows, durs, _ = pattern_slots(arr, (r, c), a, params=params)
+        slots = [pattern_slots(arr, members[key][0][:2], members[key][0][2], params=params) for key in keys]
+        J = max(len(sl[1]) for sl in slots)  # pad every pattern to J coils with idle ones
+        for key, (_, coils, rows, durs, _) in zip(keys, slots):
+            r, c, _ = members[key][0]
             durations = durs
-            xy = np.array([lat.position(2 * i - 1, 2 * j - 1) for i, j in coils])
+            xy = np.zeros((J, 2))
+            xy[: len(coils)] = [lat.position(2 * i - 1, 2 * j - 1) for i, j in coils]
+            amps = np.zeros((rows.shape[0], J))
             present = np.array([1 <= i <= arr.n and 1 <= j <= arr.n for i, j in coils], dtype=float)
+            amps[:, : len(coils)] = rows * present
             starts.append(np.broadcast_to(lat.position(r, c), (rollouts, 2)))
-            coil_xy.append(np.broadcast_to(xy, (rollouts, *xy.shape)))
-            cur.append(np.broadcast_to(rows[:, None, :] * present, (rows.shape[0], rollouts, rows.shape[1])))
+            coil_xy.append(np.broadcast_to(xy, (rollouts, J, 2)))
+            cur.append(np.broadcast_to(amps[:, None, :], (amps.shape[0], rollouts, J)))
         roll = sim.run(
             np.concatenate(starts), np.concatenate(coil_xy), np.concatenate(cur, axis=1), durations,
             noise=noise, seed=np.random.default_rng(g_seed),
