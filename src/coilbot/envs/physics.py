@@ -1,0 +1,194 @@
+"""``coilbot/Physics-v0``: the robot's continuous position under the physics model."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from coilbot.envs.lattice import _point
+from coilbot.envs.rendering import BoardRenderer
+from coilbot.errors import BadInput
+from coilbot.layout import WAYPOINT_ACTIONS, CoilArray
+
+
+class PhysicsEnv(gym.Env):
+    """Drive the disc magnet to the goal with coil currents, in the overdamped physics model.
+
+    Description
+        The robot is a disc magnet in oil over an ``n``×``n`` coil board,
+        simulated by :class:`coilbot.physics.simulator.Simulator` (field
+        tables, overdamped motion, lift and tipping checks).  The state is
+        its continuous position.  Two action modes:
+
+        * ``"patterns"``: one of the waypoint moves; the env runs the
+          actuation pattern (:func:`coilbot.actuation.pattern_for_move`) for
+          that move from the waypoint nearest to the robot — the physical
+          counterpart of Waypoint-v0;
+        * ``"currents"``: a current level in [-1, 1] (times the driver's
+          ``max_current``, positive attracts) for every coil, held for
+          ``dt_action`` seconds.
+
+        With ``noise=True`` each step draws the simulator's nominal
+        disturbances (start offset, per-coil current and moment spread).
+
+    Action Space
+        ``"patterns"``: ``Discrete(5)``, ``WAYPOINT_ACTIONS`` = NE, SE, SW, NW, STAY.
+        ``"currents"``: ``Box(-1, 1, (n * n,), float32)``, coils row-major
+        from coil (1, 1).
+
+    Observation Space
+        ``Box(-h, h, (4,), float32)``: robot ``(x, y)`` and goal ``(x, y)``
+        in millimetres (board centre origin, y up), ``h`` half the board
+        side plus one pitch.
+
+    Rewards
+        ``goal_reward`` (+1) on ending a step within ``goal_radius`` of the
+        goal, ``edge_reward`` (−1) when the robot leaves the board (or a
+        pattern move would drive it off the lattice), ``step_reward``
+        (−0.01) otherwise: the lattice tasks' scaled case-1 rewards.
+
+    Episode End
+        Terminated at the goal (``info["is_success"]``) or off the board;
+        truncated after ``max_steps`` steps.
+
+    Parameters
+    ----------
+    n : int
+        Coils per side.
+    actions : {"patterns", "currents"}
+    goal : (int, int) or "r,c"
+        Goal lattice point (default the centre of coil (1, 1)).
+    start : (int, int), "r,c" or "random"
+        Start lattice point (default the centre of coil (n, n)) or a uniform
+        draw over waypoints other than the goal.
+    step_reward, goal_reward, edge_reward : float
+    goal_radius : float
+        Success radius, m (0.5 mm, the actuation module's move tolerance).
+    dt_action : float
+        Duration of one ``"currents"`` action, s.
+    noise : bool
+    max_steps : int
+    render_mode : {"rgb_array", None}
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(
+        self,
+        n: int = 4,
+        actions: str = "patterns",
+        *,
+        goal=(1, 1),
+        start=None,
+        step_reward: float = -0.01,
+        goal_reward: float = 1.0,
+        edge_reward: float = -1.0,
+        goal_radius: float = 0.5e-3,
+        dt_action: float = 0.25,
+        noise: bool = True,
+        max_steps: int = 50,
+        render_mode=None,
+    ):
+        from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE, Simulator
+
+        if actions not in ("patterns", "currents"):
+            raise BadInput(f"actions must be 'patterns' or 'currents', got {actions!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise BadInput(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
+        if not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
+            raise BadInput(f"max_steps must be a positive integer, got {max_steps!r}")
+        if not dt_action > 0 or not goal_radius > 0:
+            raise BadInput(f"dt_action and goal_radius must be positive, got {dt_action!r}, {goal_radius!r}")
+        self.board = CoilArray(n)
+        self.lattice = self.board.lattice
+        self.n = int(n)
+        self.sim = Simulator(self.board)
+        self.noise = NOMINAL_NOISE if noise else NO_NOISE
+        self.mode = actions
+        self.goal_rc = _point(goal, "goal")
+        if not self.lattice.contains(*self.goal_rc):
+            raise BadInput(f"goal {self.goal_rc} is off the {self.lattice.size}x{self.lattice.size} lattice")
+        self.goal_xy = self.lattice.position(*self.goal_rc)
+        self.random_start = isinstance(start, str) and start == "random"
+        if self.random_start:
+            self._start_rc = None
+        else:
+            self._start_rc = self.board.lattice.coil_centre(n, n) if start is None else _point(start, "start")
+            if not self.lattice.is_waypoint(*self._start_rc):
+                raise BadInput(f"start must be a waypoint (coil centre or corner), got {self._start_rc}")
+        self.rewards = (float(step_reward), float(goal_reward), float(edge_reward))
+        self.goal_radius = float(goal_radius)
+        self.dt_action = float(dt_action)
+        self.max_steps = int(max_steps)
+        self.render_mode = render_mode
+        h = 1e3 * (self.n * self.board.pitch / 2 + self.board.pitch)
+        self.observation_space = spaces.Box(-h, h, (4,), dtype=np.float32)
+        if actions == "patterns":
+            self.action_space = spaces.Discrete(len(WAYPOINT_ACTIONS))
+        else:
+            self.action_space = spaces.Box(-1.0, 1.0, (self.n * self.n,), dtype=np.float32)
+        self._renderer = None
+        self.xy = self.lattice.position(*self.lattice.coil_centre(n, n))
+        self.t = 0
+        self.last_levels = np.zeros((self.n, self.n))
+
+    def _obs(self) -> np.ndarray:
+        h = self.observation_space.high[0]
+        return np.clip(1e3 * np.concatenate([self.xy, self.goal_xy]), -h, h).astype(np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        if self.random_start:
+            wps = [tuple(p) for p in self.lattice.waypoints.tolist() if tuple(p) != self.goal_rc]
+            rc = wps[int(self.np_random.integers(len(wps)))]
+        else:
+            rc = self._start_rc
+        self.xy = self.lattice.position(*rc)
+        self.t = 0
+        self.last_levels = np.zeros((self.n, self.n))
+        return self._obs(), {"lattice": rc}
+
+    def _run(self, coil_xy, currents, durations):
+        roll = self.sim.run(self.xy, coil_xy, currents, durations, rollouts=1, noise=self.noise, seed=self.np_random)
+        return roll.final[0], bool(roll.lost[0])
+
+    def step(self, action):
+        from coilbot.actuation import pattern_for_move
+
+        if not self.action_space.contains(action if self.mode == "patterns" else np.asarray(action, np.float32)):
+            raise BadInput(f"action must lie in {self.action_space}, got {action!r}")
+        step_r, goal_r, edge_r = self.rewards
+        lost = False
+        if self.mode == "patterns":
+            name = WAYPOINT_ACTIONS[int(action)]
+            here = self.lattice.nearest_waypoint(self.xy)
+            target = self.lattice.step(*here, name)
+            if not self.lattice.contains(*target):
+                lost = True  # no coil can make that move: the robot is driven off the edge
+            else:
+                pat = pattern_for_move(self.board, here, name)
+                self.xy, lost = self._run(pat.coil_xy(self.board), pat.currents, pat.durations)
+                levels = np.zeros((self.n, self.n))
+                for (i, j), cur in zip(pat.coils, pat.currents[-1]):
+                    levels[i - 1, j - 1] = cur / self.board.max_current
+                self.last_levels = levels
+        else:
+            levels = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+            self.last_levels = levels.reshape(self.n, self.n)
+            self.xy, lost = self._run(self.board.coil_centres, levels[None, :] * self.board.max_current, [self.dt_action])
+        self.t += 1
+        success = not lost and float(np.linalg.norm(self.xy - self.goal_xy)) <= self.goal_radius
+        reward = goal_r if success else edge_r if lost else step_r
+        terminated = bool(success or lost)
+        truncated = not terminated and self.t >= self.max_steps
+        return self._obs(), reward, terminated, truncated, {"is_success": bool(success), "position": self.xy.copy()}
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            self._renderer = BoardRenderer(self.n)
+        rc = self.lattice.lattice_coords(self.xy)
+        rc = np.clip(rc, 0, self.lattice.size - 1)
+        return self._renderer.frame((float(rc[0]), float(rc[1])), self.goal_rc, coils=self.last_levels)

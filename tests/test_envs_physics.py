@@ -1,0 +1,73 @@
+"""Physics-v0: env checkers, seeding, and the physics behind a step."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import coilbot.envs  # noqa: F401
+from coilbot.errors import BadInput
+from coilbot.layout import WAYPOINT_ACTIONS, Lattice
+
+
+@pytest.fixture(scope="module")
+def env3():
+    return gym.make("coilbot/Physics-v0", n=3, render_mode="rgb_array").unwrapped
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"actions": "currents", "start": "random"}])
+def test_env_checkers(kwargs):
+    env = gym.make("coilbot/Physics-v0", n=3, render_mode="rgb_array", **kwargs).unwrapped
+    check_env(env)
+    sb3_check_env(env)
+
+
+def test_four_nw_patterns_reach_the_goal_from_the_paper_start(env3):
+    # Start at the centre of coil (3,3), lattice (5,5), x = y... = (+5.04, -5.04) mm; goal (1,1) at (-5.04, +5.04).
+    obs, _ = env3.reset(seed=0)
+    assert np.allclose(obs, [5.04, -5.04, -5.04, 5.04], atol=1e-4)
+    nw = WAYPOINT_ACTIONS.index("NW")
+    for k in range(4):
+        obs, r, term, trunc, info = env3.step(nw)
+        # Each move ends within 0.5 mm of the next waypoint along the diagonal: 2.52 mm per step.
+        want = np.array([5.04, -5.04]) - (k + 1) * 2.52 * np.array([1, -1])
+        assert np.linalg.norm(obs[:2] - want) < 0.5
+    assert term and info["is_success"] and r == 1.0
+    frame = env3.render()
+    assert frame.shape == (112, 112, 3)
+
+
+def test_move_off_the_lattice_is_lost(env3):
+    env3.reset(seed=0)
+    _, r, term, _, info = env3.step(WAYPOINT_ACTIONS.index("SE"))  # from (5,5): SE -> (6,6), the board corner
+    assert not term
+    _, r, term, _, info = env3.step(WAYPOINT_ACTIONS.index("SE"))  # (7,7) is off a 7x7 lattice
+    assert term and r == -1.0 and not info["is_success"]
+
+
+def test_currents_mode_attracting_one_coil_pulls_the_robot_to_it():
+    env = gym.make("coilbot/Physics-v0", n=3, actions="currents", start=(4, 4), noise=False, dt_action=1.0).unwrapped
+    env.reset(seed=0)
+    a = np.zeros(9, np.float32)
+    a[4] = 1.0  # coil (2,2), centre lattice (3,3) = board origin; the corner (4,4) is inside its basin
+    obs, *_ = env.step(a)
+    lat = Lattice(3)
+    assert np.linalg.norm(obs[:2] * 1e-3 - lat.position(3, 3)) < np.linalg.norm(lat.position(4, 4) - lat.position(3, 3)) / 4
+
+
+def test_seeded_noise_is_reproducible():
+    def run(seed):
+        env = gym.make("coilbot/Physics-v0", n=3).unwrapped
+        env.reset(seed=seed)
+        return [env.step(WAYPOINT_ACTIONS.index("NW"))[0].tolist() for _ in range(2)]
+
+    assert run(1) == run(1)
+    assert run(1) != run(2)
+
+
+def test_bad_arguments():
+    with pytest.raises(BadInput):
+        gym.make("coilbot/Physics-v0", n=3, actions="torques")
+    with pytest.raises(BadInput):
+        gym.make("coilbot/Physics-v0", n=3, start=(0, 1))
