@@ -1,0 +1,145 @@
+"""Simulated camera and colour tracker: calibration, accuracy on 1280x960 frames, waypoints, video files."""
+
+import numpy as np
+import pytest
+
+from coilbot.errors import BadInput, HardwareError
+from coilbot.hardware.camera import (CameraModel, OpenCVCamera, SimulatedCamera, distort_normalised,
+                                     undistort_normalised)
+from coilbot.hardware.tracker import Tracker, calibrate_from_points
+from coilbot.layout import Lattice
+
+LAT = Lattice(11)
+HALF = LAT.n * LAT.pitch / 2
+
+
+@pytest.fixture(scope="module")
+def cam():
+    return SimulatedCamera(LAT, seed=11)
+
+
+@pytest.fixture(scope="module")
+def tracker(cam):
+    trk = Tracker(LAT, cam.model.K, cam.model.dist)
+    trk.calibrate(cam.render(None))
+    return trk
+
+
+def test_distortion_model_round_trip_and_opencv_projection():
+    import cv2
+
+    m = CameraModel()
+    rng = np.random.default_rng(0)
+    xy = rng.uniform(-0.2, 0.2, (500, 2))
+    back = undistort_normalised(distort_normalised(xy, m.dist) * [m.K[0, 0], m.K[1, 1]] + m.K[:2, 2], m.K, m.dist)
+    np.testing.assert_allclose(back, xy, atol=1e-12)
+    pts = np.column_stack([rng.uniform(-0.03, 0.03, (50, 2)), rng.uniform(0, 1e-3, 50)])
+    uv = m.project(pts)
+    # Our projection of board points equals OpenCV's projectPoints, and board_points inverts it.
+    rvec, _ = cv2.Rodrigues(m.R)
+    ref, _ = cv2.projectPoints(pts, rvec, m.t, m.K, m.dist)
+    np.testing.assert_allclose(uv, ref.reshape(-1, 2), atol=1e-9)
+    for k in range(len(pts)):
+        np.testing.assert_allclose(m.board_points(uv[k], pts[k, 2]), pts[k, :2], atol=1e-10)
+
+
+def test_frames_are_seeded_1280x960_and_show_the_robot(cam):
+    frames = []
+    for seed in (5, 5, 6):
+        cam.rng = np.random.default_rng(seed)  # the noise is the only random part
+        frames.append(cam.render((0.0, 0.0)))
+    a, b, c = frames
+    assert a.shape == (960, 1280, 3) and a.dtype == np.uint8
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c) and np.abs(a.astype(int) - c).mean() < 5  # only the noise differs
+    u, v = np.round(cam.model.project(np.array([0.0, 0.0, cam.robot_top]))).astype(int)
+    assert a[v, u, 2] > 150 and a[v, u, 1] < 90  # magenta at the robot's projected centre
+
+
+def test_calibration_recovers_the_camera_pose(cam, tracker):
+    cal = tracker.calibration
+    assert cal.residual_px < 0.05
+    np.testing.assert_allclose(cal.R, cam.model.R, atol=5e-4)
+    np.testing.assert_allclose(cal.t, cam.model.t, atol=5e-5)  # 50 um of a 250 mm distance
+    # Homography maps board points to undistorted pixels.
+    p = cal.H @ np.array([0.01, -0.02, 1.0])
+    und = undistort_normalised(cam.model.project(np.array([0.01, -0.02, 0.0])), cam.model.K, cam.model.dist)
+    np.testing.assert_allclose(p[:2] / p[2], und * [cam.model.K[0, 0], cam.model.K[1, 1]] + cam.model.K[:2, 2], atol=0.05)
+
+
+def test_tracking_accuracy_over_random_positions(cam, tracker):
+    rng = np.random.default_rng(2)
+    lim = HALF - 1.7e-3  # the whole disc on the coil array
+    true = rng.uniform(-lim, lim, (80, 2))
+    err = np.array([tracker.locate(cam.render(xy)).xy - xy for xy in true])
+    rms = float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
+    print(f"tracking RMS over {len(true)} random positions: {rms * 1e3:.4f} mm, max {np.abs(err).max() * 1e3:.4f} mm")
+    assert rms <= 0.1e-3  # the issue's bar
+    assert rms <= 0.02e-3  # what this pipeline achieves on the simulator (measured ~0.004 mm)
+
+
+def test_ignoring_distortion_or_robot_height_costs_accuracy(cam):
+    rng = np.random.default_rng(3)
+    lim = HALF - 1.7e-3
+    true = rng.uniform(-lim, lim, (12, 2))
+    frames = [cam.render(xy) for xy in true]
+    for trk in (Tracker(LAT, cam.model.K, np.zeros(5)), Tracker(LAT, cam.model.K, cam.model.dist, robot_top=0.0)):
+        trk.calibrate(cam.render(None))
+        err = np.array([trk.locate(f).xy - xy for f, xy in zip(frames, true)])
+        assert np.sqrt(np.mean(np.sum(err**2, axis=1))) > 0.03e-3
+
+
+def test_nearest_waypoint_and_paper_state(cam, tracker):
+    rng = np.random.default_rng(4)
+    for state in (138, 85, 1, 265, 23):
+        r, c = LAT.waypoint_point(state)
+        xy = LAT.position(r, c) + rng.uniform(-0.4e-3, 0.4e-3, 2)
+        xy = np.clip(xy, -(HALF - 1.7e-3), HALF - 1.7e-3)
+        ob = tracker.locate(cam.render(xy))
+        assert ob.state == LAT.waypoint_number(*LAT.nearest_waypoint(xy))
+        assert ob.point == LAT.nearest_waypoint(xy)
+
+
+def test_missing_robot_uncalibrated_and_no_fiducials(cam, tracker):
+    assert tracker.locate(cam.render(None)) is None
+    with pytest.raises(BadInput, match="not calibrated"):
+        Tracker(LAT, cam.model.K, cam.model.dist).locate(cam.render(None))
+    blank = np.full((960, 1280, 3), 40, np.uint8)
+    with pytest.raises(HardwareError, match="4 fiducial dots, found 0"):
+        Tracker(LAT, cam.model.K, cam.model.dist).calibrate(blank)
+    with pytest.raises(BadInput, match="uint8 BGR"):
+        tracker.locate(np.zeros((960, 1280), np.uint8))
+
+
+def test_four_clicked_corners_calibrate_too(cam):
+    corners = np.array([[-HALF, HALF], [HALF, HALF], [HALF, -HALF], [-HALF, -HALF]])
+    clicked = cam.model.project(np.column_stack([corners, np.zeros(4)])) + [[0.2, -0.1], [-0.1, 0.2], [0.1, 0.1], [-0.2, 0.0]]
+    cal = calibrate_from_points(clicked, corners, cam.model.K, cam.model.dist)
+    trk = Tracker(LAT, cam.model.K, cam.model.dist)
+    object.__setattr__(trk, "calibration", cal)
+    xy = np.array([0.004, -0.012])
+    # Clicks a fraction of a pixel off (~0.015 mm per 0.2 px) still track well inside 0.1 mm.
+    assert np.linalg.norm(trk.locate(cam.render(xy)).xy - xy) < 0.05e-3
+    with pytest.raises(BadInput, match=">= 4"):
+        calibrate_from_points(clicked[:3], corners[:3], cam.model.K, cam.model.dist)
+
+
+def test_opencv_camera_reads_a_video_file(cam, tracker, tmp_path):
+    import cv2
+
+    path = tmp_path / "run.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 1.0, (1280, 960))
+    assert writer.isOpened()
+    true = [np.array([0.003 * k, -0.002 * k]) for k in range(4)]
+    for xy in true:
+        writer.write(cam.render(xy))
+    writer.release()
+    video = OpenCVCamera(str(path))
+    for xy in true:
+        ob = tracker.locate(video.read())
+        assert np.linalg.norm(ob.xy - xy) < 0.1e-3  # through JPEG compression
+    with pytest.raises(HardwareError, match="returned no frame"):
+        video.read()
+    video.close()
+    with pytest.raises(HardwareError, match="cannot open camera"):
+        OpenCVCamera(str(tmp_path / "none.avi"))
