@@ -99,3 +99,15 @@ def test_mirror_coils_bring_the_robot_onto_an_edge_corner():
     without = verify_move(BOARD, (1, 5), "NE", rollouts=200, sim=SIM, seed=4, params=bare)
     assert with_mirror.reached_rate >= 0.98 and with_mirror.lost_rate == 0
     assert without.reached_rate < 0.7
+
+
+def test_rest_positions_are_the_waypoints_inside_and_beyond_the_edge_at_edge_corners():
+    from coilbot.actuation import rest_positions
+
+    lat = BOARD.lattice
+    pts = [(5, 5), (6, 6), (0, 4), (4, 0), (0, 0)]
+    off = rest_positions(SIM, pts) - lat.position(*np.array(pts).T)
+    np.testing.assert_allclose(off[:2], 0, atol=1e-8)  # symmetric holds: exactly on the waypoint
+    assert off[2, 1] == pytest.approx(1.09e-3, abs=0.05e-3) and abs(off[2, 0]) < 1e-8  # north of the top edge
+    assert off[3, 0] == pytest.approx(-1.09e-3, abs=0.05e-3)  # west of the left edge
+    assert off[4, 0] == pytest.approx(-off[4, 1]) and off[4, 1] > 0.4e-3  # out along the board corner's diagonal

@@ -57,7 +57,7 @@ import numpy as np
 
 from coilbot.errors import BadInput
 from coilbot.layout import STEPS, WAYPOINT_ACTIONS, CoilArray, Lattice
-from coilbot.physics.simulator import NOMINAL_NOISE, Noise, Rollout, Simulator
+from coilbot.physics.simulator import DEFAULT_DRAG, NOMINAL_NOISE, Noise, Rollout, Simulator
 
 #: A move is a success when it ends this close to the target waypoint, m.
 SUCCESS_RADIUS = 0.5e-3
@@ -562,6 +562,47 @@ def simulate_path(
     )
 
 
+#: How long :func:`rest_positions` lets the hold pattern settle, s (at the default drag).
+REST_TIME = 2.0
+
+
+def rest_positions(sim: Simulator, starts, *, params: PatternParams = DEFAULT_PARAMS) -> np.ndarray:
+    """Where each waypoint's STAY pattern holds a noise-free robot.
+
+    A robot that arrives at a waypoint sits where that waypoint's hold puts
+    it: exactly on interior centres and corners (by symmetry), about 1 mm
+    beyond the board edge at edge corners.
+
+    Parameters
+    ----------
+    sim : Simulator
+        Physics.
+    starts : sequence of (int, int)
+        Waypoints.
+
+    Returns
+    -------
+    ndarray, shape (N, 2)
+        Rest positions, m.
+    """
+    arr = sim.coils
+    lat = arr.lattice
+    pts = [(int(r), int(c)) for r, c in starts]
+    if not pts:
+        return np.zeros((0, 2))
+    slots = [pattern_slots(arr, p, "STAY", params=params) for p in pts]
+    J = max(len(sl[1]) for sl in slots)
+    xy = np.zeros((len(pts), J, 2))
+    amps = np.zeros((len(pts), J))
+    for k, (_, coils, rows, _, _) in enumerate(slots):
+        for m, (i, j) in enumerate(coils):
+            xy[k, m] = lat.position(2 * i - 1, 2 * j - 1)
+            amps[k, m] = rows[0, m] if (1 <= i <= arr.n and 1 <= j <= arr.n) else 0.0
+    start = lat.position(np.array([p[0] for p in pts]), np.array([p[1] for p in pts]))
+    roll = sim.run(start, xy, amps[None], [REST_TIME * sim.drag / DEFAULT_DRAG])
+    return roll.final
+
+
 def report_from_rollout(sim: Simulator, pattern: ActuationPattern, roll: Rollout) -> MoveReport:
     """Summarise rollouts of a pattern as a :class:`MoveReport`."""
     lat = sim.coils.lattice
@@ -590,7 +631,7 @@ def report_from_rollout(sim: Simulator, pattern: ActuationPattern, roll: Rollout
 
 def verify_move(
     board, start, action: str, *, rollouts: int = 1000, noise: Noise = NOMINAL_NOISE, seed=0,
-    sim: Simulator | None = None, params: PatternParams = DEFAULT_PARAMS,
+    sim: Simulator | None = None, params: PatternParams = DEFAULT_PARAMS, from_rest: bool = True,
 ) -> MoveReport:
     """Monte Carlo check of one move's pattern under noise.
 
@@ -612,6 +653,10 @@ def verify_move(
         Simulator to use (default: one for ``board`` with default physics).
     params : PatternParams
         Pattern numbers.
+    from_rest : bool
+        Start (before the start offset) where the start waypoint's hold puts
+        the robot (:func:`rest_positions`; the waypoint itself in the interior,
+        ~1 mm beyond the edge at edge corners), rather than on the waypoint.
 
     Returns
     -------
@@ -620,7 +665,8 @@ def verify_move(
     arr = _board(board)
     sim = sim if sim is not None else Simulator(arr)
     pat = pattern_for_move(arr, start, action, params=params)
-    roll = simulate_pattern(sim, pat, rollouts=rollouts, noise=noise, seed=seed)
+    xy = rest_positions(sim, [pat.start], params=params)[0] if from_rest else None
+    roll = simulate_pattern(sim, pat, xy, rollouts=rollouts, noise=noise, seed=seed)
     return report_from_rollout(sim, pat, roll)
 
 

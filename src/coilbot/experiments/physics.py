@@ -118,13 +118,13 @@ def actuation_rows(sim: Simulator, *, rollouts: int, seed: int = 0) -> list[dict
 
 
 def _pressed_current(sim: Simulator, start, action) -> float:
-    # Largest current scale (<= 1 A) at which the nominal path never lifts: F_z scales with the
+    # Largest current scale (<= 1 A) at which the noise-free path never lifts: F_z scales with the
     # current, the weight does not, so scale = weight / max positive F_z along the nominal path.
-    from coilbot.actuation import pattern_for_move, simulate_pattern
+    from coilbot.actuation import pattern_for_move, rest_positions, simulate_pattern
     from coilbot.physics.simulator import NO_NOISE
 
     pat = pattern_for_move(sim.coils, start, action)
-    roll = simulate_pattern(sim, pat, noise=NO_NOISE, record_every=1)
+    roll = simulate_pattern(sim, pat, rest_positions(sim, [start])[0], noise=NO_NOISE, record_every=1)
     xy = pat.coil_xy(sim.coils)
     edges = np.cumsum(np.concatenate([[0.0], pat.durations]))
     worst = 0.0
@@ -146,10 +146,12 @@ def _actuation_markdown(rows: list[dict], rollouts: int) -> str:
         "outcome). Lift: largest net vertical force F_z - weight over all rollouts (negative = pressed to the glass).",
         "Tip: largest |tau_xy| / ((weight - F_z) radius), the disc tips about its rim above 1. Tip (gravity): the same with",
         "gravity alone as the restoring torque; 'flat by gravity at' is the current (with durations scaled by 1 A / I)",
-        "at which that ratio stays below 1 along the same path. Full current 1 A; default drag 0.1 N s/m.",
+        "at which that ratio stays below 1 along the same path; 'pressed (noise-free) at' the current below which the",
+        "noise-free path never lifts. Every rollout starts where the start waypoint's hold leaves the robot (on the",
+        "waypoint in the interior, ~1 mm beyond the edge at edge corners). Full current 1 A; default drag 0.1 N s/m.",
         "",
         "| kind | start | move | target | success | reached | lost | median err (mm) | p99 err (mm) | lift (mN) | "
-        "lifted | tip | tip (gravity) | flat by gravity at (A) | pressed at (A) | duration (s) | meets bar |",
+        "lifted | tip | tip (gravity) | flat by gravity at (A) | pressed (noise-free) at (A) | duration (s) | meets bar |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
@@ -169,7 +171,9 @@ def _actuation_markdown(rows: list[dict], rollouts: int) -> str:
         f"Interior moves: {'all' if ok else 'NOT all'} meet the bar (>= 99 % within 0.5 mm, pressed down, tip < 1).",
         "Board-edge corners cannot be held: with only the two coils on the board side, the return-flux maximum lies",
         "about 1 mm beyond the edge, so the robot settles there (nearest waypoint still the corner, but > 0.5 mm off).",
-        "Moves that start on or end at an edge corner inherit this; their rates are the honest simulated numbers.",
+        "From that rest position the corner -> centre pattern rarely brings it back: edge corners are near-traps in",
+        "this model (the physics MDP inherits this). Mirror coils (off-board corner coils reflected through the robot's",
+        "coil) make centre -> edge-corner moves reach the corner reliably.",
     ]
     return "\n".join(lines) + "\n"
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from coilbot.actuation import DEFAULT_PARAMS, PatternParams, pattern_slots
+from coilbot.actuation import DEFAULT_PARAMS, PatternParams, pattern_slots, rest_positions
 from coilbot.errors import BadInput
 from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, Lattice
 from coilbot.mdp.builders import OFF, waypoint_mdp
@@ -137,9 +137,14 @@ def _group_of(lat: Lattice, r: int, c: int, action: str) -> str:
 
 def move_outcome_counts(
     board, *, rollouts: int = 200, seed=0, noise: Noise = NOMINAL_NOISE, sim: Simulator | None = None,
-    params: PatternParams = DEFAULT_PARAMS,
+    params: PatternParams = DEFAULT_PARAMS, from_rest: bool = True,
 ) -> tuple[dict, int]:
     """Roll out every distinct move neighbourhood; count where the robot ends.
+
+    Each rollout starts (before the start offset) where the start
+    waypoint's hold pattern leaves the robot (``from_rest``, see
+    :func:`coilbot.actuation.rest_positions`): on the waypoint in the
+    interior, about 1 mm beyond the board at edge corners.
 
     Returns
     -------
@@ -174,7 +179,8 @@ def move_outcome_counts(
         durations = None
         slots = [pattern_slots(arr, members[key][0][:2], members[key][0][2], params=params) for key in keys]
         J = max(len(sl[1]) for sl in slots)  # pad every pattern to J coils with idle ones
-        for key, (_, coils, rows, durs, _) in zip(keys, slots):
+        rest = rest_positions(sim, [members[key][0][:2] for key in keys], params=params) if from_rest else None
+        for k, (key, (_, coils, rows, durs, _)) in enumerate(zip(keys, slots)):
             r, c, _ = members[key][0]
             durations = durs
             xy = np.zeros((J, 2))
@@ -182,7 +188,7 @@ def move_outcome_counts(
             amps = np.zeros((rows.shape[0], J))
             present = np.array([1 <= i <= arr.n and 1 <= j <= arr.n for i, j in coils], dtype=float)
             amps[:, : len(coils)] = rows * present
-            starts.append(np.broadcast_to(lat.position(r, c), (rollouts, 2)))
+            starts.append(np.broadcast_to(lat.position(r, c) if rest is None else rest[k], (rollouts, 2)))
             coil_xy.append(np.broadcast_to(xy, (rollouts, J, 2)))
             cur.append(np.broadcast_to(amps[:, None, :], (amps.shape[0], rollouts, J)))
         roll = sim.run(
@@ -214,7 +220,7 @@ def move_outcome_counts(
 def physics_mdp(
     n: int, *, rollouts: int = 200, seed=0, step_reward: float = -5.0, gamma: float = 0.9, goal=None,
     obstacles=(), goal_reward: float = 500.0, edge_reward: float = -500.0, noise: Noise = NOMINAL_NOISE,
-    sim: Simulator | None = None, params: PatternParams = DEFAULT_PARAMS,
+    sim: Simulator | None = None, params: PatternParams = DEFAULT_PARAMS, from_rest: bool = True,
 ) -> EstimatedMDP:
     """The waypoint MDP with transition probabilities estimated from physics rollouts.
 
@@ -234,6 +240,8 @@ def physics_mdp(
         Physics (default: the default simulator for an ``n``×``n`` board).
     params : PatternParams
         Actuation pattern numbers.
+    from_rest : bool
+        Start each rollout where the start waypoint's hold leaves the robot.
 
     Returns
     -------
@@ -241,7 +249,9 @@ def physics_mdp(
     """
     arr = CoilArray(n)
     lat = arr.lattice
-    counts_by_move, groups = move_outcome_counts(arr, rollouts=rollouts, seed=seed, noise=noise, sim=sim, params=params)
+    counts_by_move, groups = move_outcome_counts(
+        arr, rollouts=rollouts, seed=seed, noise=noise, sim=sim, params=params, from_rest=from_rest
+    )
 
     def outcomes(r, c, action):
         hist = counts_by_move.get((r, c, action))
