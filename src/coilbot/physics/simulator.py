@@ -93,7 +93,10 @@ class Rollout:
     max_gravity_torque_ratio : ndarray, shape (R,)
         Largest ``|tau_xy| / (weight * radius)`` over the run (gravity alone holding it flat).
     lost : ndarray of bool, shape (R,)
-        Whether the robot left the board (more than a quarter pitch outside its edge).
+        Whether the robot left the board: it strayed more than half a pitch
+        outside the board's edge at some time (beyond the reach of the edge
+        coils), or it ended more than a quarter pitch outside (nearer a
+        fictitious waypoint off the board than to any on it).
     moment : ndarray, shape (R,)
         Magnet moment of each robot, A m^2.
     path : ndarray, shape (T, R, 2) or None
@@ -269,7 +272,8 @@ class Simulator:
         max_lift = np.full(R, -np.inf)
         max_ratio = np.zeros(R)
         max_gratio = np.zeros(R)
-        half = self.coils.n * self.coils.pitch / 2 + self.coils.pitch / 4
+        edge = self.coils.n * self.coils.pitch / 2
+        stray, beyond = edge + self.coils.pitch / 2, edge + self.coils.pitch / 4
         lost = np.zeros(R, dtype=bool)
         path, times, t = [], [], 0.0
         step_no = 0
@@ -299,10 +303,11 @@ class Simulator:
                 pos = pos + 0.5 * self.dt * (v1 + self._velocity(F2))
                 if noise.diffusion > 0:
                     pos = pos + noise.diffusion * np.sqrt(self.dt) * rng.standard_normal((R, 2))
-                lost |= np.max(np.abs(pos), axis=1) > half
+                lost |= np.max(np.abs(pos), axis=1) > stray
                 F = observe(pos, cur)
                 t += self.dt
                 step_no += 1
+        lost |= np.max(np.abs(pos), axis=1) > beyond
         if record_every:
             path.append(pos.copy())
             times.append(t)
