@@ -1,6 +1,7 @@
 """Equilibria: an attracting coil holds its centre, four repelling coils hold their corner."""
 
 import numpy as np
+import pytest
 
 from coilbot.layout import CoilArray
 from coilbot.physics.simulator import Simulator, potential_map
@@ -53,3 +54,30 @@ def test_three_repelling_coils_push_the_robot_into_the_fourth():
     d_own = np.linalg.norm(r.final[0] - own)
     assert 1.0e-3 < d_own < 2.2e-3  # off C's centre, inside C, on the diagonal
     np.testing.assert_allclose(r.final[0, 0] - own[0], r.final[0, 1] - own[1], atol=1e-6)
+
+
+def test_potential_map_equals_minus_m_dot_volume_averaged_field():
+    # U = -m <B_z>_V for the north-up magnet: check the integrated table force against a direct
+    # magpylib volume average (Gauss-Legendre in r and z, uniform in angle) of the coil's B_z.
+    from coilbot.physics import fields
+
+    centre = BOARD.coil_centres[BOARD.coil_index(2, 2)]
+    xs = centre[0] + np.linspace(0.0, 2.0e-3, 81)
+    ys = centre[1] + np.array([0.0, 0.6e-3])
+    U = potential_map(SIM, xs, ys, centre[None], [1.0])
+    mag, h = SIM.robot.magnet, SIM.robot.height
+    xr, wr = np.polynomial.legendre.leggauss(8)
+    xz, wz = np.polynomial.legendre.leggauss(4)
+    rr = (xr + 1) / 2 * mag.radius
+    phi = np.arange(32) * 2 * np.pi / 32
+    R, P, Z = np.meshgrid(rr, phi, xz * mag.thickness / 2 + h, indexing="ij")
+    W = (wr * rr)[:, None, None] * np.ones_like(P) * wz[None, None, :]
+
+    def bz_avg(x, y):
+        pts = np.stack([x + R * np.cos(P), y + R * np.sin(P), Z], -1).reshape(-1, 3)
+        return np.sum(fields.coil_field(BOARD, pts)[:, 2] * W.ravel()) / np.sum(W)
+
+    m = SIM.robot.moment
+    for iy, ix in ((0, 80), (1, 40), (1, 80)):
+        expected = -m * (bz_avg(xs[ix] - centre[0], ys[iy] - centre[1]) - bz_avg(0.0, 0.0))
+        assert U[iy, ix] == pytest.approx(expected, rel=0.01)
