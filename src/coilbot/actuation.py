@@ -33,6 +33,14 @@ hilltop, pushed *up* several times its weight.  Instead:
 Attracting C directly from K would lift the magnet (just outside an
 attracting coil the field points against the moment) and tip it.
 
+**Tipping.**  At 1 A the field's torque on the magnet is ~3.3 times what
+gravity alone could resist about the rim, but the same patterns press the
+magnet down with 1-5 times its weight, and against that normal force the
+tipping ratio stays below 0.65 (the bar :class:`MoveReport` checks).  The
+overdamped, frictionless motion retraces the same path when every current
+is scaled by ``k`` and every duration by ``1/k`` (:meth:`PatternParams.scaled`);
+at ``k <= 0.3`` gravity alone keeps the magnet flat, at 3.3× the move time.
+
 **STAY** holds: C attracts (at a centre) or the coils around K repel (at a
 corner).
 
@@ -51,7 +59,7 @@ drag and inversely with the current scale.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
