@@ -1,14 +1,14 @@
 """coilbot's DQN vs Stable-Baselines3's DQN: same network, hyper-parameters and env.
 
-Both train plain DQN (1-step targets, no double, no dueling, Huber loss,
-Adam) with the paper's network (conv 16@8×8/4, conv 32@4×4/2, FC 256,
+Both train DQN with 3-step returns (SB3's ``n_steps``; no double, no
+dueling — SB3's DQN has neither — Huber loss, Adam) with the paper's network (conv 16@8×8/4, conv 32@4×4/2, FC 256,
 linear head) on ``coilbot/Pixels-v0`` from 112×112×3 frames, one thread,
 and are evaluated greedily with the same function and seeds
 (:func:`coilbot.deep.dqn.evaluate_policy`).  Printed: training steps per
 second (evaluation time excluded) and environment steps until the greedy
 success rate first reaches 95 %, for both, and the ratios.
 
-Default: the 4×4 board (9×9 lattice), 6,000 steps each — a few minutes on
+Default: the 4×4 board (9×9 lattice), at most 8,000 steps each — a few minutes on
 a shared 2-core CPU.  ``--long``: the 11×11 board, 300,000 steps, stop at 95 %.
 
     python benchmarks/dqn.py [--long] [--board N] [--steps S] [--seed S]
@@ -54,6 +54,7 @@ def sb3_run(cfg, eval_every: int, target: float) -> dict:
         gradient_steps=cfg.gradient_steps, target_update_interval=cfg.target_update,
         exploration_fraction=cfg.eps_steps / cfg.total_steps, exploration_initial_eps=cfg.eps_start,
         exploration_final_eps=cfg.eps_end, max_grad_norm=cfg.max_grad_norm, seed=cfg.seed, device="cpu",
+        n_steps=cfg.n_step,
         policy_kwargs={"features_extractor_class": PaperFeatures, "net_arch": [], "normalize_images": True,
                        "optimizer_kwargs": {"eps": 1.5e-4}},
     )
@@ -107,17 +108,17 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(1)
     board = args.board or (11 if args.long else 4)
-    steps = args.steps or (300_000 if args.long else 6_000)
+    steps = args.steps or (300_000 if args.long else 8_000)
     eval_every = 10_000 if args.long else 1_000
     cfg = DQNConfig.from_variant(
         "paper", env_id="coilbot/Pixels-v0", env_kwargs={"n": board}, total_steps=steps, seed=args.seed,
-        optimizer="adam", loss="huber", lr=5e-4, learning_starts=1_000 if not args.long else 2_000,
+        optimizer="adam", loss="huber", lr=5e-4, n_step=3, learning_starts=1_000 if not args.long else 2_000,
         eps_steps=max(1, steps // 5) if not args.long else 20_000, target_update=500 if not args.long else 1_000,
         buffer_size=20_000 if not args.long else 30_000, train_freq=4, eval_every=eval_every,
         eval_episodes=100, stop_success=0.95,
     )
     print(f"DQN on coilbot/Pixels-v0 {board}x{board} board, paper network, {steps} steps max, 1 thread, "
-          f"train_freq {cfg.train_freq}, batch {cfg.batch_size}")
+          f"train_freq {cfg.train_freq}, batch {cfg.batch_size}, {cfg.n_step}-step returns, stop at 95% greedy success")
     with tempfile.TemporaryDirectory() as tmp:
         ours = coilbot_run(cfg, tmp)
     theirs = sb3_run(cfg, eval_every, 0.95)
