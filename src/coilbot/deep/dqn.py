@@ -19,7 +19,8 @@ Checkpoints are a directory: ``model.safetensors`` (online network),
 ``config.json`` (the config and run metadata), and for ``--resume``
 ``train_state.pt`` (target network, optimizer, counters; loaded with
 ``weights_only=True``).  Logs: ``train.csv`` (one row per episode),
-``eval.csv`` (one row per evaluation), TensorBoard when installed.
+``eval.csv`` (one row per evaluation), TensorBoard when installed.  The
+network of the best greedy evaluation so far is kept in ``best/``.
 """
 
 from __future__ import annotations
@@ -419,6 +420,7 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
     last_eval = None
     start_step = step
     eval_s = 0.0
+    best_success = -1.0
     t0 = time.perf_counter()
     bar = _Progress(cfg.total_steps, step, enabled=progress)
     try:
@@ -490,6 +492,11 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
                     writer.add_scalar("eval/success_rate", last_eval["success_rate"], step)
                 bar.note(f"eval {last_eval['success_rate']:.0%}")
                 _write_csv(out / "eval.csv", EVAL_HEADER, eval_rows)
+                if last_eval["success_rate"] >= best_success:
+                    # Keep the best greedy network seen so far (ties: the later one) in out/best.
+                    best_success = last_eval["success_rate"]
+                    save_checkpoint(out / "best", cfg, q, meta={"step": step, "episode": episode, "wall_s": wall,
+                                                                "final_eval": last_eval})
                 if cfg.stop_success is not None and last_eval["success_rate"] >= cfg.stop_success:
                     first_at_target = step if first_at_target is None else first_at_target
                     break
