@@ -38,3 +38,11 @@ def test_shipped_default_table_is_found_without_building(tmp_path, monkeypatch):
     t = tb.coil_table(CoilArray(11))
     assert (tb.shipped_dir() / f"coil_table_{t.key}.npz").is_file()
     assert not (tmp_path / "empty").exists()
+
+
+def test_both_magnet_presets_have_shipped_tables(tmp_path, monkeypatch):
+    monkeypatch.setenv("COILBOT_CACHE", str(tmp_path / "empty"))
+    for name in ("n52", "n50-thin"):
+        robot = Robot.preset(name)
+        key = tb.table_key(CoilArray(11), robot, tb.TableSpec())
+        assert (tb.shipped_dir() / f"coil_table_{key}.npz").is_file(), name
