@@ -69,13 +69,24 @@ def test_calibration_recovers_the_camera_pose(cam, tracker):
 
 def test_tracking_accuracy_over_random_positions(cam, tracker):
     rng = np.random.default_rng(2)
-    lim = HALF - 1.7e-3  # the whole disc on the coil array
-    true = rng.uniform(-lim, lim, (80, 2))
-    err = np.array([tracker.locate(cam.render(xy)).xy - xy for xy in true])
+    # Anywhere a waypoint can be, up to the board's edge corners (the disc then overhangs the array).
+    true = rng.uniform(-HALF, HALF, (80, 2))
+    frames = [cam.render(xy) for xy in true]
+    err = np.array([tracker.locate(f).xy - xy for f, xy in zip(frames, true)])
     rms = float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
     print(f"tracking RMS over {len(true)} random positions: {rms * 1e3:.4f} mm, max {np.abs(err).max() * 1e3:.4f} mm")
     assert rms <= 0.1e-3  # the bar
-    assert rms <= 0.02e-3  # what this pipeline achieves on the simulator (measured ~0.004 mm)
+    assert rms <= 0.01e-3  # what this pipeline achieves on the simulator (measured ~0.002 mm)
+    # Without an empty-board background frame (robot in view at calibration) the local
+    # background estimate is used: worse near copper/PCB borders, still inside the bar.
+    background, tracker.background = tracker.background, None
+    try:
+        err = np.array([tracker.locate(f).xy - xy for f, xy in zip(frames[:40], true[:40])])
+    finally:
+        tracker.background = background
+    rms_local = float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
+    print(f"tracking RMS without a background frame: {rms_local * 1e3:.4f} mm")
+    assert rms_local <= 0.1e-3
 
 
 def test_ignoring_distortion_or_robot_height_costs_accuracy(cam):

@@ -50,13 +50,27 @@ def blobs(mask: np.ndarray, *, min_area: int = 30) -> list[tuple[float, np.ndarr
     """Connected blobs of ``mask``: ``(area px, centroid (u, v), bbox (x, y, w, h))``, largest first."""
     import cv2
 
-    n, _, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8)
-    out = [(float(stats[k, cv2.CC_STAT_AREA]), cents[k], tuple(int(v) for v in stats[k, :4])) for k in range(1, n)
-           if stats[k, cv2.CC_STAT_AREA] >= min_area]
+    out = [(a, c, b) for a, c, b, _ in labelled_blobs(mask, min_area=min_area)]
+    return out
+
+
+def labelled_blobs(mask: np.ndarray, *, min_area: int = 30):
+    """Like :func:`blobs`, plus each blob's support: its pixels dilated by 4 px, (H, W) float32."""
+    import cv2
+
+    n, labels, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (9, 9))
+    out = []
+    for k in range(1, n):
+        if stats[k, cv2.CC_STAT_AREA] < min_area:
+            continue
+        support = cv2.dilate((labels == k).astype(np.uint8), kernel).astype(np.float32)
+        out.append((float(stats[k, cv2.CC_STAT_AREA]), cents[k], tuple(int(v) for v in stats[k, :4]), support))
     return sorted(out, key=lambda b: -b[0])
 
 
-def refined_centroid(frame: np.ndarray, hsv_range, bbox, *, pad: int = 4) -> np.ndarray:
+def refined_centroid(frame: np.ndarray, hsv_range, bbox, *, pad: int = 4, support: np.ndarray | None = None,
+                     background: np.ndarray | None = None) -> np.ndarray:
     """Sub-pixel centroid of a blob: weight pixels by their colour membership (soft edges count fractionally).
 
     The binary mask quantises the antialiased, blurred edge to whole pixels;
@@ -78,10 +92,20 @@ def refined_centroid(frame: np.ndarray, hsv_range, bbox, *, pad: int = 4) -> np.
     if not inside.any() or not (border & ~inside).any():
         raise HardwareError("blob touches the image edge or is empty; cannot refine its centroid")
     fg = np.median(patch[inside], axis=0)
-    bg = np.median(patch[border & ~inside], axis=0)
-    axis = fg - bg
-    wgt = np.clip(((patch - bg) @ axis) / float(axis @ axis), 0.0, 1.0)
+    if background is not None:
+        # Per-pixel background (an empty-board frame): exact mixing fractions even where
+        # the disc covers copper on one side and bare PCB on the other.
+        bg = background[y0:y1, x0:x1].astype(np.float32)
+        axis = fg - bg
+        wgt = np.clip(np.sum((patch - bg) * axis, axis=-1) / np.maximum(np.sum(axis * axis, axis=-1), 1.0), 0.0, 1.0)
+    else:
+        bg = np.median(patch[border & ~inside], axis=0)
+        axis = fg - bg
+        wgt = np.clip(((patch - bg) @ axis) / float(axis @ axis), 0.0, 1.0)
     wgt[wgt < 0.02] = 0.0  # sensor noise on the background must not pull the centroid
+    if support is not None:
+        # Only the blob's own neighbourhood: a nearby object (a fiducial) must not leak in.
+        wgt *= support[y0:y1, x0:x1]
     vv, uu = np.mgrid[y0:y1, x0:x1]
     total = wgt.sum()
     return np.array([(uu * wgt).sum() / total, (vv * wgt).sum() / total])
@@ -174,6 +198,7 @@ class Tracker:
         self.robot_top = robot_top
         self.robot_hsv, self.fiducial_hsv, self.min_area = robot_hsv, fiducial_hsv, min_area
         self.calibration: Calibration | None = None
+        self.background: np.ndarray | None = None
 
     def calibrate(self, frame: np.ndarray) -> Calibration:
         """Find the four fiducials in ``frame`` and solve for the camera pose.
@@ -181,10 +206,13 @@ class Tracker:
         The camera must see the board roughly upright (north up, within about
         45 degrees), which fixes which dot is which.
         """
-        found = blobs(segment(frame, self.fiducial_hsv), min_area=self.min_area)[:4]
+        found = labelled_blobs(segment(frame, self.fiducial_hsv), min_area=self.min_area)[:4]
         if len(found) < 4:
             raise HardwareError(f"calibration needs the 4 fiducial dots, found {len(found)}; check lighting and framing")
-        pts = np.array([refined_centroid(frame, self.fiducial_hsv, bbox) for _, _, bbox in found])
+        pts = np.array([refined_centroid(frame, self.fiducial_hsv, bbox, support=sup) for _, _, bbox, sup in found])
+        # An empty board is the background for sub-pixel robot centroids; with the robot
+        # already in view, fall back to a local background estimate.
+        self.background = None if blobs(segment(frame, self.robot_hsv), min_area=self.min_area) else frame.copy()
         # NW has the smallest u+v, SE the largest, NE the largest u-v, SW the smallest.
         s, d = pts.sum(axis=1), pts[:, 0] - pts[:, 1]
         order = [int(np.argmin(s)), int(np.argmax(d)), int(np.argmax(s)), int(np.argmin(d))]
@@ -197,11 +225,11 @@ class Tracker:
         """The robot in ``frame``, or None when no robot-coloured blob is visible."""
         if self.calibration is None:
             raise BadInput("the tracker is not calibrated; call calibrate(frame) or calibrate_from_points first")
-        found = blobs(segment(frame, self.robot_hsv), min_area=self.min_area)
+        found = labelled_blobs(segment(frame, self.robot_hsv), min_area=self.min_area)
         if not found:
             return None
-        area, _, bbox = found[0]
-        uv = refined_centroid(frame, self.robot_hsv, bbox)
+        area, _, bbox, support = found[0]
+        uv = refined_centroid(frame, self.robot_hsv, bbox, support=support, background=self.background)
         xy = self.calibration.board_point(uv, self.robot_top)
         r, c = self.lattice.nearest_waypoint(xy)
         return Observation(pixel=uv, xy=xy, area_px=area, point=(r, c), state=self.lattice.waypoint_number(r, c))

@@ -1,0 +1,162 @@
+"""``coilbot run``: the closed loop on the virtual rig or on hardware."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+import typer
+
+from coilbot.cli import app
+from coilbot.errors import BadInput
+
+
+def load_policy(spec: str, n: int, goal: int):
+    """``"dp"`` (value iteration for ``goal``) or a JSON file with a ``policy`` object ``{state: action}``."""
+    from coilbot.control.loop import dp_policy, policy_from_mapping
+    from coilbot.layout import Lattice
+
+    if spec == "dp":
+        return dp_policy(n, goal)
+    path = Path(spec)
+    if not path.is_file():
+        raise BadInput(f"--policy must be 'dp' or a JSON policy file, got {spec!r} (no such file)")
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise BadInput(f"policy file {spec} is not JSON: {exc}") from None
+    mapping = doc.get("policy", doc) if isinstance(doc, dict) else None
+    if not isinstance(mapping, dict):
+        raise BadInput(f"policy file {spec} must hold {{state: action}} or {{'policy': {{state: action}}}} "
+                       "(e.g. `coilbot learn --json` output)")
+    return policy_from_mapping(mapping, Lattice(n))
+
+
+class _Recorder:
+    """Collects the frames of a run into an MJPG video (half size) and the log into CSV."""
+
+    def __init__(self, tracker, lattice):
+        self.frames = []
+        self.tracker, self.lattice = tracker, lattice
+
+    def __call__(self, frame, entry) -> None:
+        import cv2
+
+        small = cv2.resize(frame, (frame.shape[1] // 2, frame.shape[0] // 2), interpolation=cv2.INTER_AREA)
+        text = f"step {entry.step}  state {entry.state}  {entry.action or ''}"
+        cv2.putText(small, text, (12, 28), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (255, 255, 255), 2, cv2.LINE_AA)
+        self.frames.append(small)
+
+    def write(self, out: Path, log) -> list[Path]:
+        import cv2
+
+        from coilbot.files import atomic_path, write_text
+
+        buf = io.StringIO()
+        w = csv.writer(buf)
+        w.writerow(["step", "time_s", "state", "x_mm", "y_mm", "action", "true_x_mm", "true_y_mm"])
+        for e in log:
+            w.writerow([e.step, f"{e.time_s:.3f}", e.state, e.x_mm, e.y_mm, e.action, e.true_x_mm, e.true_y_mm])
+        paths = [write_text(out / "run.csv", buf.getvalue())]
+        if self.frames:
+            h, wd = self.frames[0].shape[:2]
+            with atomic_path(out / "run.avi") as tmp:
+                vw = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"MJPG"), 2.0, (wd, h))
+                for f in self.frames:
+                    vw.write(f)
+                vw.release()
+            paths.append(out / "run.avi")
+        return paths
+
+
+def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal: int | None, size: int,
+                board_map: str | None, max_steps: int, seed: int, intrinsics: str | None, log_dir: Path | None):
+    """Run the loop from the CLI arguments; return ``(LoopResult, written paths)``."""
+    from coilbot.layout import Lattice
+    from coilbot.mdp.builders import paper_goal, paper_start
+
+    lat = Lattice(size)
+    start = lat.waypoint_number(*paper_start(size)) if start is None else start
+    goal = lat.waypoint_number(*paper_goal(size)) if goal is None else goal
+    for name, s in (("--start", start), ("--goal", goal)):
+        lat.waypoint_point(s)  # BadInput when out of range
+    pol = load_policy(policy, size, goal)
+    simulated = camera == "sim"
+    if simulated != (board == "virtual"):
+        raise BadInput("--camera sim shows the simulated robot, which only --board virtual moves: use both or neither")
+    if simulated:
+        from coilbot.control.loop import VirtualRig
+        from coilbot.hardware.board_map import load_board_map
+
+        bm = load_board_map(board_map) if board_map else None
+        with VirtualRig(size, start, seed=seed, board_map=bm) as rig:
+            rec = _Recorder(rig.tracker, lat) if log_dir else None
+            result = rig.run(pol, goal, max_steps=max_steps, on_frame=rec)
+    else:
+        import time
+
+        import numpy as np
+
+        from coilbot.control.loop import run_loop
+        from coilbot.hardware.board import CoilBoard
+        from coilbot.hardware.board_map import default_board_map, load_board_map
+        from coilbot.hardware.camera import OpenCVCamera
+        from coilbot.hardware.tracker import Tracker
+
+        if intrinsics is None:
+            raise BadInput("a real camera needs --intrinsics FILE.json with its 'K' (3x3) and 'dist' (OpenCV order)")
+        try:
+            cal = json.loads(Path(intrinsics).read_text(encoding="utf-8"))
+            K, dist = np.asarray(cal["K"], float).reshape(3, 3), np.asarray(cal["dist"], float).ravel()
+        except (OSError, KeyError, ValueError) as exc:
+            raise BadInput(f"--intrinsics {intrinsics}: need a JSON file with 'K' and 'dist' ({exc})") from None
+        bm = load_board_map(board_map) if board_map else default_board_map(size)
+        cam = OpenCVCamera(camera)
+        try:
+            tracker = Tracker(lat, K, dist)
+            tracker.calibrate(cam.read())
+            rec = _Recorder(tracker, lat) if log_dir else None
+            with CoilBoard.open(board, bm) as dev:
+                # The paper's camera runs at 1 Hz: one observation per second at most.
+                result = run_loop(dev, cam, tracker, lat, pol, goal, wait=time.sleep, period=1.0,
+                                  max_steps=max_steps, on_frame=rec, clock=time.monotonic)
+        finally:
+            cam.close()
+    paths = rec.write(log_dir, result.log) if log_dir else []
+    return result, paths
+
+
+@app.command()
+def run(
+    policy: str = typer.Option("dp", "--policy", help="'dp' (value iteration) or a JSON policy file ({state: action})."),
+    board: str = typer.Option("virtual", "--board", help="'virtual' or a serial port / socket:// URL."),
+    camera: str = typer.Option("sim", "--camera", help="'sim', a camera index, or a video file / URL."),
+    start: int = typer.Option(None, "--start", help="Start state (paper number; default the centre of coil (N, N))."),
+    goal: int = typer.Option(None, "--goal", help="Goal state (paper number; default the centre of coil (1, 1))."),
+    size: int = typer.Option(11, "--size", help="Coils per side."),
+    board_map: str = typer.Option(None, "--map", help="Board map TOML (default: the shipped map for --size)."),
+    max_steps: int = typer.Option(60, "--max-steps", help="Moves before giving up."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the simulated noise."),
+    intrinsics: str = typer.Option(None, "--intrinsics", help="Camera intrinsics JSON (real camera only)."),
+    log_dir: Path = typer.Option(None, "--log", help="Write run.csv and run.avi here."),
+    as_json: bool = typer.Option(False, "--json", help='Print {"reached", "steps", "path", "final_error_mm", ...}.'),
+) -> None:
+    """Closed loop: camera -> waypoint state -> policy -> coil pattern -> board, until the goal or a stop."""
+    if max_steps < 1:
+        raise BadInput(f"--max-steps must be at least 1, got {max_steps}")
+    result, paths = closed_loop(policy=policy, board=board, camera=camera, start=start, goal=goal, size=size,
+                                board_map=board_map, max_steps=max_steps, seed=seed, intrinsics=intrinsics,
+                                log_dir=log_dir)
+    if as_json:
+        typer.echo(json.dumps(result.as_json(), allow_nan=False))
+    else:
+        err = "n/a" if result.final_error_mm is None else f"{result.final_error_mm:.3f} mm"
+        typer.echo(f"{'reached' if result.reached else 'stopped: ' + result.stop_reason} after {result.steps} moves, "
+                   f"final error {err}")
+        typer.echo("path: " + " ".join(map(str, result.path)))
+        for p in paths:
+            typer.echo(f"wrote {p}")
+    if not result.reached:
+        raise typer.Exit(code=1)

@@ -1,0 +1,1 @@
+"""Closed-loop control: camera observation -> waypoint state -> policy -> coil patterns -> board."""
