@@ -67,7 +67,7 @@ def render_gif(board: int, run, out: Path, *, fps: int = 10, speed: float = 2.0)
     ax.legend(loc="upper right", fontsize=7)
     times = run.times
     path = run.path[:, 0] * mm
-    frame_t = np.arange(0.0, times[-1] + 1e-9, speed / fps)
+    frame_t = np.append(np.arange(0.0, times[-1], speed / fps), times[-1])  # always show the end
     idx = np.minimum(np.searchsorted(times, frame_t), len(times) - 1)
 
     def draw(k):
