@@ -114,3 +114,20 @@ def test_cli_run_json_and_policy_file(tmp_path, capsys):
     assert main(["run", "--camera", "sim", "--board", "/dev/ttyACM9"]) == 2
     assert "only --board virtual moves" in capsys.readouterr().err
     assert main(["run", "--policy", str(tmp_path / "none.json")]) == 2
+
+
+def test_reproduce_module_writes_the_run_and_its_video(tmp_path):
+    from coilbot.experiments import closed_loop
+
+    paths = closed_loop.reproduce(tmp_path, quick=True, full=False)
+    names = {p.name for p in paths}
+    assert names == {"closed_loop.json", "closed_loop.md", "closed_loop.csv", "closed_loop.png", "closed_loop.avi"}
+    doc = json.loads((tmp_path / "closed_loop.json").read_text())
+    assert doc["reached"] and doc["path"] == [109, 97, 85] and doc["max_tracking_error_mm"] < 0.05
+    import cv2
+
+    video = cv2.VideoCapture(str(tmp_path / "closed_loop.avi"))
+    n = 0
+    while video.read()[0]:
+        n += 1
+    assert n == len(doc["path"])  # one frame per observation

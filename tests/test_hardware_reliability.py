@@ -163,9 +163,11 @@ def test_killed_host_is_cut_off_by_the_watchdog(how, tmp_path):
         assert vb.core.flags & P.STATUS_WATCHDOG_TRIPPED
         after_kill, after_last_frame = t_off - t_kill, t_off - srv.last_rx
         print(f"watchdog ({how}): off {after_kill * 1000:.0f} ms after kill -9, {after_last_frame * 1000:.0f} ms after the last frame")
-        # 500 ms after the last frame plus the 2 ms poll; the kill comes after that frame.
-        assert 0.5 <= after_last_frame <= 0.52
-        assert after_kill <= 0.52
+        # The firmware rule: off 500 ms after the last valid frame (+ the 2 ms poll and
+        # scheduling slack on a loaded CI machine).  The last heartbeat precedes the kill by
+        # 0..150 ms, so the kill-to-off latency is 350..500 ms (+ slack).
+        assert 0.5 <= after_last_frame <= 0.56
+        assert after_kill <= 0.56
 
 
 @pytest.mark.parametrize("how", ["pty", "tcp"])

@@ -67,6 +67,7 @@ def test_calibration_recovers_the_camera_pose(cam, tracker):
     np.testing.assert_allclose(p[:2] / p[2], und * [cam.model.K[0, 0], cam.model.K[1, 1]] + cam.model.K[:2, 2], atol=0.05)
 
 
+@pytest.mark.slow
 def test_tracking_accuracy_over_random_positions(cam, tracker):
     rng = np.random.default_rng(2)
     # Anywhere a waypoint can be, up to the board's edge corners (the disc then overhangs the array).

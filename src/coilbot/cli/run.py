@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 from pathlib import Path
 
@@ -34,46 +32,10 @@ def load_policy(spec: str, n: int, goal: int):
     return policy_from_mapping(mapping, Lattice(n))
 
 
-class _Recorder:
-    """Collects the frames of a run into an MJPG video (half size) and the log into CSV."""
-
-    def __init__(self, tracker, lattice):
-        self.frames = []
-        self.tracker, self.lattice = tracker, lattice
-
-    def __call__(self, frame, entry) -> None:
-        import cv2
-
-        small = cv2.resize(frame, (frame.shape[1] // 2, frame.shape[0] // 2), interpolation=cv2.INTER_AREA)
-        text = f"step {entry.step}  state {entry.state}  {entry.action or ''}"
-        cv2.putText(small, text, (12, 28), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (255, 255, 255), 2, cv2.LINE_AA)
-        self.frames.append(small)
-
-    def write(self, out: Path, log) -> list[Path]:
-        import cv2
-
-        from coilbot.files import atomic_path, write_text
-
-        buf = io.StringIO()
-        w = csv.writer(buf)
-        w.writerow(["step", "time_s", "state", "x_mm", "y_mm", "action", "true_x_mm", "true_y_mm"])
-        for e in log:
-            w.writerow([e.step, f"{e.time_s:.3f}", e.state, e.x_mm, e.y_mm, e.action, e.true_x_mm, e.true_y_mm])
-        paths = [write_text(out / "run.csv", buf.getvalue())]
-        if self.frames:
-            h, wd = self.frames[0].shape[:2]
-            with atomic_path(out / "run.avi") as tmp:
-                vw = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"MJPG"), 2.0, (wd, h))
-                for f in self.frames:
-                    vw.write(f)
-                vw.release()
-            paths.append(out / "run.avi")
-        return paths
-
-
 def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal: int | None, size: int,
                 board_map: str | None, max_steps: int, seed: int, intrinsics: str | None, log_dir: Path | None):
     """Run the loop from the CLI arguments; return ``(LoopResult, written paths)``."""
+    from coilbot.experiments.closed_loop import Recorder, log_csv
     from coilbot.layout import Lattice
     from coilbot.mdp.builders import paper_goal, paper_start
 
@@ -92,7 +54,7 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
 
         bm = load_board_map(board_map) if board_map else None
         with VirtualRig(size, start, seed=seed, board_map=bm) as rig:
-            rec = _Recorder(rig.tracker, lat) if log_dir else None
+            rec = Recorder() if log_dir else None
             result = rig.run(pol, goal, max_steps=max_steps, on_frame=rec)
     else:
         import time
@@ -117,14 +79,21 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
         try:
             tracker = Tracker(lat, K, dist)
             tracker.calibrate(cam.read())
-            rec = _Recorder(tracker, lat) if log_dir else None
+            rec = Recorder() if log_dir else None
             with CoilBoard.open(board, bm) as dev:
                 # The paper's camera runs at 1 Hz: one observation per second at most.
                 result = run_loop(dev, cam, tracker, lat, pol, goal, wait=time.sleep, period=1.0,
                                   max_steps=max_steps, on_frame=rec, clock=time.monotonic)
         finally:
             cam.close()
-    paths = rec.write(log_dir, result.log) if log_dir else []
+    paths = []
+    if log_dir:
+        from coilbot.files import write_text
+
+        paths.append(write_text(log_dir / "run.csv", log_csv(result.log)))
+        video = rec.write_video(log_dir / "run.avi")
+        if video is not None:
+            paths.append(video)
     return result, paths
 
 
