@@ -66,3 +66,17 @@ def test_wilson_interval_by_hand():
     assert float(hi) == pytest.approx(0.9433, abs=2e-4)
     lo0, hi0 = wilson_interval(0, 0)
     assert (float(lo0), float(hi0)) == (0.0, 1.0)
+
+
+def test_obstacles_and_goal_pass_through_to_the_builder():
+    lat = Lattice(4)
+    blocked = lat.waypoint_number(4, 4)
+    est = physics_mdp(4, rollouts=5, seed=0, obstacles=(blocked,), goal=lat.waypoint_number(5, 5))
+    mdp = est.mdp
+    assert mdp.terminal[mdp.state_index(blocked)] and mdp.terminal[mdp.state_index(lat.waypoint_number(5, 5))]
+    # from (3, 3) the SE move would land on the obstacle: the builder keeps the robot in place
+    s, a = mdp.state_index(lat.waypoint_number(3, 3)), mdp.action_index("SE")
+    succ, prob, _ = mdp.successors(s, a)
+    assert list(succ) == [s] and list(prob) == [1.0]
+    # counts are physics only: the rollouts still land on the blocked waypoint
+    assert est.counts[s, a, blocked - 1] == 5

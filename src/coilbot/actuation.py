@@ -141,6 +141,10 @@ class PatternParams:
 
 DEFAULT_PARAMS = PatternParams()
 
+#: The default patterns at 0.28 A, durations stretched 1/0.28: the same paths, with
+#: the field's tipping torque below what gravity alone resists (about 3.6 s per move).
+GRAVITY_SAFE_PARAMS = DEFAULT_PARAMS.scaled(0.28)
+
 
 @dataclass(frozen=True, eq=False)
 class ActuationPattern:

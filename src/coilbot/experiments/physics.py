@@ -29,7 +29,13 @@ from pathlib import Path
 
 import numpy as np
 
-from coilbot.actuation import DEFAULT_PARAMS, representative_moves, simulate_path, verify_move
+from coilbot.actuation import (
+    DEFAULT_PARAMS,
+    GRAVITY_SAFE_PARAMS,
+    representative_moves,
+    simulate_path,
+    verify_move,
+)
 from coilbot.files import atomic_path, write_json, write_text
 from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, Lattice
 from coilbot.physics.simulator import NOMINAL_NOISE, Simulator, potential_map
@@ -135,6 +141,38 @@ def _pressed_current(sim: Simulator, start, action) -> float:
     if worst <= 0:
         return DEFAULT_PARAMS.current
     return float(min(DEFAULT_PARAMS.current, DEFAULT_PARAMS.current * sim.robot.weight / worst))
+
+
+def gravity_safe_rows(sim: Simulator, *, rollouts: int, seed: int = 0) -> list[dict]:
+    """Interior moves with :data:`~coilbot.actuation.GRAVITY_SAFE_PARAMS` (0.28 A)."""
+    rows = []
+    for k, (kind, start, action) in enumerate(representative_moves(sim.coils.n)):
+        if not kind.startswith("interior"):
+            continue
+        rep = verify_move(sim.coils, start, action, rollouts=rollouts, seed=seed + k, sim=sim, params=GRAVITY_SAFE_PARAMS)
+        d = rep.as_dict()
+        d["kind"] = kind
+        rows.append(d)
+    return rows
+
+
+def _gravity_markdown(rows: list[dict], rollouts: int) -> str:
+    lines = [
+        "",
+        f"## Interior moves at {GRAVITY_SAFE_PARAMS.current:g} A (durations x {1 / GRAVITY_SAFE_PARAMS.current:.2f}), "
+        f"{rollouts} rollouts",
+        "",
+        "Gravity alone keeps the magnet flat here (tip (gravity) < 1), the issue's literal criterion.",
+        "",
+        "| kind | move | success | lift (mN) | tip | tip (gravity) | duration (s) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['kind']} | {r['action']} | {r['success_rate']:.3f} | {r['worst_lift'] * MM:.3f} | "
+            f"{r['worst_torque_ratio']:.2f} | {r['worst_gravity_torque_ratio']:.2f} | {r['duration']:.2f} |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def _actuation_markdown(rows: list[dict], rollouts: int) -> str:
@@ -359,11 +397,15 @@ def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
 
     rollouts = 200 if quick else 1000
     rows = actuation_rows(sim, rollouts=rollouts)
+    safe_rollouts = 200 if quick else 500
+    safe = gravity_safe_rows(sim, rollouts=safe_rollouts)
     written += [
-        write_json(out / "physics_actuation.json", {"board": BOARD, "rollouts": rollouts, "noise": NOMINAL_NOISE.__dict__,
-                                                   "params": {k: v for k, v in DEFAULT_PARAMS.__dict__.items()},
-                                                   "drag_N_s_per_m": sim.drag, "rows": rows}),
-        write_text(out / "physics_actuation.md", _actuation_markdown(rows, rollouts)),
+        write_json(out / "physics_actuation.json", {
+            "board": BOARD, "rollouts": rollouts, "noise": NOMINAL_NOISE.__dict__,
+            "params": dict(DEFAULT_PARAMS.__dict__), "drag_N_s_per_m": sim.drag, "rows": rows,
+            "gravity_safe": {"params": dict(GRAVITY_SAFE_PARAMS.__dict__), "rollouts": safe_rollouts, "rows": safe},
+        }),
+        write_text(out / "physics_actuation.md", _actuation_markdown(rows, rollouts) + _gravity_markdown(safe, safe_rollouts)),
     ]
 
     run = simulate_path(sim, planned_path(), rollouts=50 if quick else 200, seed=0)
