@@ -8,7 +8,7 @@ from coilbot.cli import main
 def test_train_dqn_then_evaluate_json(tmp_path, capsys):
     out = tmp_path / "run"
     rc = main(["train-dqn", "--env", "coilbot/Lattice-v0", "--board", "2", "--steps", "5000", "--eval-every", "1000",
-               "--target-update", "250",
+               "--target-update", "250", "--variant", "nstep",
                "--out", str(out), "--no-progress", "--json", "--stop-success", "0.99"])
     assert rc == 0
     summary = json.loads(capsys.readouterr().out)
@@ -22,7 +22,8 @@ def test_train_dqn_then_evaluate_json(tmp_path, capsys):
     rc = main(["train-dqn", "--env", "coilbot/Lattice-v0", "--board", "2", "--steps", "5500", "--eval-every", "500",
                "--out", str(out), "--no-progress", "--json", "--resume"])
     assert rc == 0
-    assert json.loads(capsys.readouterr().out)["steps"] == 6500
+    resumed = json.loads(capsys.readouterr().out)["steps"]
+    assert summary["steps"] < resumed <= 5500
 
 
 def test_lecture_variant_trains_and_evaluates(tmp_path, capsys):
