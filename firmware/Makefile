@@ -1,6 +1,6 @@
 # coilbot firmware: host tests (g++) and the ATmega328P build (avr-gcc), no Arduino IDE.
 #
-#   make -C firmware test            host unit tests + fuzz of the portable core
+#   make -C firmware test            host unit tests + fuzz of the portable core, the sketch on stubs
 #   make -C firmware avr             build/coilbot.elf and .hex for the Arduino Uno
 #   make -C firmware simavr-test     run the AVR build under simavr, talk to it over the UART
 #   make -C firmware BUILD=/tmp/x    put every output under /tmp/x
@@ -25,8 +25,14 @@ AVR_FLAGS := -mmcu=$(MCU) -DF_CPU=$(F_CPU) -Os -std=gnu++17 -Wall -Wextra -Werro
 
 .PHONY: test host avr simavr-test clean
 
-test: $(BUILD)/test_core $(BUILD)/hostsim
+test: $(BUILD)/test_core $(BUILD)/hostsim $(BUILD)/test_sketch
 	$(BUILD)/test_core $(FUZZ_FRAMES)
+	$(BUILD)/test_sketch
+
+# The Arduino sketch itself, against host stubs of Serial/Wire/millis/wdt.
+$(BUILD)/test_sketch: host/test_sketch.cpp coilbot/coilbot.ino $(wildcard host/arduino_stubs/*.h host/arduino_stubs/avr/*.h) $(CORE_SRC) $(CORE_HDR)
+	@mkdir -p $(BUILD)
+	$(CXX) $(HOST_FLAGS) -Ihost/arduino_stubs -x c++ -o $@ host/test_sketch.cpp $(CORE_SRC)
 
 host: $(BUILD)/test_core $(BUILD)/hostsim
 

@@ -41,6 +41,8 @@ def test_host_unit_tests_and_fuzz(build_dir):
     frames, replays, rejected = map(int, m.groups())
     assert frames == 20000 and rejected == frames - replays  # every damaged frame rejected
     assert re.search(r"(\d+) checks, 0 failures", r.stdout)
+    # The Arduino sketch itself, compiled against host stubs of Serial/Wire/millis and run.
+    assert re.search(r"sketch: \d+ I2C writes, 4 reply frames, 0 failures", r.stdout)
 
 
 # -- the C++ core and the Python twin on the same byte streams -----------------------
