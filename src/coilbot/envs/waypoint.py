@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from coilbot.envs.discrete import TabularEnv
 from coilbot.errors import BadInput
 from coilbot.layout import Lattice
@@ -71,6 +73,8 @@ class WaypointEnv(TabularEnv):
         mdp = waypoint_mdp(
             n, case, step_reward=step_reward, goal_reward=goal_reward, edge_reward=edge_reward, goal=goal, slip=slip
         )
+        if isinstance(goal, (list, np.ndarray)):
+            goal = tuple(int(x) for x in goal)
         g = lat.coil_centre(1, 1) if goal is None else goal
         goal_index = lat.waypoint_number(*g) - 1 if isinstance(g, tuple) else int(g) - 1
         if start is None:
