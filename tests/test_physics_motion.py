@@ -76,3 +76,10 @@ def test_bad_inputs():
         SIM.run([0, 0], [[0, 0]], [[1.5]], [0.1])  # above the 1 A driver limit
     with pytest.raises(BadInput):
         SIM.run([0, 0], [[0, 0]], [[1.0, 1.0]], [0.1])
+
+
+def test_position_diffusion_spreads_like_a_random_walk():
+    # No current: the only motion is the random walk, std = diffusion * sqrt(t) per axis.
+    r = SIM.run([0.0, 0.0], [[0.0, 0.0]], [[0.0]], [0.5], rollouts=4000, noise=Noise(diffusion=0.1e-3), seed=5)
+    assert r.final.std(axis=0) == pytest.approx([0.1e-3 * np.sqrt(0.5)] * 2, rel=0.05)
+    assert np.abs(r.final.mean(axis=0)).max() < 5e-6
