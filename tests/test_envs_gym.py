@@ -157,3 +157,42 @@ def test_bad_arguments():
         PixelsEnv(4, frame_stack=0)
     with pytest.raises(BadInput):
         PixelsEnv(4).step(9)
+
+
+def test_symmetries_map_frames_and_dynamics_exactly():
+    from coilbot.deep.dqn import apply_symmetry
+
+    env = PixelsEnv(3, goal="random")
+    L = 7
+    syms = env.symmetries()
+    assert len(syms) == 8 and len({(k, f) for k, f, _ in syms}) == 8
+    rng = np.random.default_rng(0)
+    for k, flip, perm in syms:
+        assert sorted(perm.tolist()) == list(range(9)) and perm[LATTICE_ACTIONS.index("STAY")] == 8
+        for _ in range(30):
+            s, g, a = int(rng.integers(L * L)), int(rng.integers(L * L)), int(rng.integers(9))
+            s2 = env.table.sample(s, a, 0.0)[0]
+            env.s, env.goal = s, g
+            f0 = env._frame()
+            env.s = s2
+            f1 = env._frame()
+            b = apply_symmetry({"obs": f0[None], "next_obs": f1[None], "action": np.array([a])}, k, flip, perm)
+            # The transformed state, goal and successor render to exactly the transformed frames.
+            def move(p):
+                if p == L * L:
+                    return p
+                r, c = divmod(p, L)
+                if flip:
+                    c = L - 1 - c
+                for _ in range(k):
+                    r, c = L - 1 - c, r
+                return r * L + c
+            env.s, env.goal = move(s), move(g)
+            assert np.array_equal(env._frame(), b["obs"][0])
+            assert env.table.sample(move(s), int(b["action"][0]), 0.0)[0] == move(s2)
+            env.s = move(s2)
+            assert np.array_equal(env._frame(), b["next_obs"][0])
+    # A fixed goal at (1, 1) keeps the identity and the transpose only.
+    fixed = PixelsEnv(3).symmetries()
+    assert [(k, f) for k, f, _ in fixed] == [(0, False), (1, True)]
+    assert fixed[1][2][LATTICE_ACTIONS.index("N")] == LATTICE_ACTIONS.index("W")

@@ -90,6 +90,12 @@ class DQNConfig:
         Env steps between checkpoints (and at the end).
     threads : int
         ``torch.set_num_threads`` (1 on a shared CPU).
+    augment : bool
+        Symmetry augmentation: each minibatch is mapped through one random
+        board symmetry that leaves the task unchanged (the env's
+        ``symmetries()``; frames rotated/flipped, actions permuted).  The
+        task is not changed, only the learner sees each transition in its
+        symmetric forms.
     """
 
     env_id: str = "coilbot/Pixels-v0"
@@ -120,6 +126,7 @@ class DQNConfig:
     stop_success: float | None = None
     checkpoint_every: int = 50_000
     threads: int = 1
+    augment: bool = False
 
     def __post_init__(self) -> None:
         positive = ("total_steps", "n_step", "batch_size", "buffer_size", "train_freq", "gradient_steps",
@@ -180,6 +187,16 @@ def build_network(cfg: DQNConfig, env):
 
     kind, shape = observation_kind(env.observation_space)
     return QNetwork(kind, shape, int(env.action_space.n), dueling=cfg.dueling, hidden=tuple(cfg.hidden))
+
+
+def apply_symmetry(batch: dict, k: int, flip: bool, perm: np.ndarray) -> dict:
+    """A minibatch of (B, H, W, C) frames seen through one board symmetry (see ``PixelsEnv.symmetries``)."""
+    def t(x):
+        if flip:
+            x = x[:, :, ::-1]
+        return np.ascontiguousarray(np.rot90(x, k, axes=(1, 2)))
+
+    return {**batch, "obs": t(batch["obs"]), "next_obs": t(batch["next_obs"]), "action": perm[batch["action"]]}
 
 
 def td_targets(q_target_next, q_online_next, reward, done, discount, *, double: bool):
@@ -393,6 +410,9 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
     buffer = ReplayBuffer(cfg.buffer_size, obs_shape, obs_dtype)
     nstep = NStep(cfg.n_step, cfg.gamma)
     A = int(env.action_space.n)
+    symmetries = env.symmetries() if cfg.augment and hasattr(env, "symmetries") else None
+    if cfg.augment and symmetries is None:
+        raise BadInput(f"augment=True needs an env with symmetries() (coilbot/Pixels-v0), got {cfg.env_id}")
 
     writer = None
     try:
@@ -453,6 +473,8 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
             if step >= start_step + cfg.learning_starts and step % cfg.train_freq == 0:
                 for _ in range(cfg.gradient_steps):
                     b = buffer.sample(cfg.batch_size, rng)
+                    if symmetries is not None:
+                        b = apply_symmetry(b, *symmetries[int(rng.integers(len(symmetries)))])
                     B = cfg.batch_size
                     with torch.no_grad():
                         next_t = torch.as_tensor(b["next_obs"])

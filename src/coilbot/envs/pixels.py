@@ -10,7 +10,7 @@ from coilbot.envs.discrete import TransitionTable
 from coilbot.envs.lattice import _point
 from coilbot.envs.rendering import BoardRenderer
 from coilbot.errors import BadInput
-from coilbot.layout import Lattice
+from coilbot.layout import LATTICE_ACTIONS, STEPS, Lattice
 from coilbot.mdp.builders import PAPER_SLIP, lattice_mdp
 
 
@@ -203,6 +203,40 @@ class PixelsEnv(gym.Env):
         else:
             self._frames = self._frames[1:] + [frame]
         return self._obs(), reward, terminated, truncated, {"is_success": bool(success), "state": s2, "goal": self.goal}
+
+    def symmetries(self) -> list[tuple[int, bool, np.ndarray]]:
+        """Board symmetries that leave the task unchanged, for data augmentation.
+
+        Each entry ``(k, flip, perm)`` maps a frame to
+        ``rot90(frame[:, ::-1] if flip else frame, k)`` (rows/columns axes)
+        and action ``a`` to ``perm[a]``.  The frames are exactly symmetric
+        (tested), the dynamics too; a fixed goal keeps only the symmetries
+        that fix it (for (1, 1): the identity and the transpose), a random
+        goal all eight of the square's.
+        """
+        L = self.lattice.size
+
+        def move(r, c, k, flip):
+            if flip:
+                c = L - 1 - c
+            for _ in range(k):
+                r, c = L - 1 - c, r
+            return r, c
+
+        steps = [STEPS[a] for a in LATTICE_ACTIONS]
+        out = []
+        for k in range(4):
+            for flip in (False, True):
+                if not self.random_goal and move(*divmod(self._goal, L), k, flip) != divmod(self._goal, L):
+                    continue
+                perm = []
+                for dr, dc in steps:
+                    # Transform a step as the difference of two transformed points.
+                    r0, c0 = move(L // 2, L // 2, k, flip)
+                    r1, c1 = move(L // 2 + dr, L // 2 + dc, k, flip)
+                    perm.append(steps.index((r1 - r0, c1 - c0)))
+                out.append((k, flip, np.array(perm, dtype=np.int64)))
+        return out
 
     def render(self):
         if self.render_mode != "rgb_array":
