@@ -229,7 +229,10 @@ def test_avr_build_fits_the_atmega328p(build_dir):
 def test_avr_build_runs_under_simavr(build_dir):
     _need("avr-g++", "pkg-config")
     if subprocess.run(["pkg-config", "--exists", "simavr"]).returncode != 0:
-        _need("simavr-pkg-config-entry")
+        reason = "pkg-config finds no simavr: apt-get install -y simavr libsimavr-dev libelf-dev"
+        if os.environ.get("COILBOT_SKIP_AVR") == "1":
+            pytest.skip(reason + " (COILBOT_SKIP_AVR=1)")
+        pytest.fail(reason + "; or set COILBOT_SKIP_AVR=1 to skip the AVR checks on purpose")
     r = _make("simavr-test", build_dir)
     out = r.stdout + r.stderr
     assert r.returncode == 0, out

@@ -172,6 +172,7 @@ _CHILD = textwrap.dedent("""
         dev.set_currents({(1, 1): 0.5, (8, 8): -0.5})
         print("on", flush=True)
         if mode == "atexit":
+            sys.stdin.readline()  # the parent has seen the coils on
             sys.exit(0)
         time.sleep(30)
 """)
@@ -184,12 +185,16 @@ def test_every_exit_path_of_the_host_sends_all_off(mode, sig):
     vb = VirtualBoard(bm)
     with VirtualBoardServer(vb) as srv:
         url = f"socket://127.0.0.1:{srv.serve_tcp(0)}"
-        child = subprocess.Popen([sys.executable, "-c", _CHILD, url, mode], stdout=subprocess.PIPE, text=True)
+        child = subprocess.Popen([sys.executable, "-c", _CHILD, url, mode], stdin=subprocess.PIPE,
+                                 stdout=subprocess.PIPE, text=True)
         try:
             assert child.stdout.readline().strip() == "on"
             assert vb.currents()[0, 0] == 0.5
             if sig is not None:
                 os.kill(child.pid, sig)
+            else:
+                child.stdin.write("exit\n")
+                child.stdin.flush()
             child.wait(timeout=10)
         finally:
             if child.poll() is None:

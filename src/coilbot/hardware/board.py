@@ -54,12 +54,16 @@ class CurrentLimitError(BadInput, HardwareError):
 class SerialTransport:
     """A pyserial port opened with ``serial.serial_for_url``."""
 
+    POLL_S = 0.01
+
     def __init__(self, url: str, *, baudrate: int = 115200):
         import serial
 
         self.name = url
         try:
-            self._ser = serial.serial_for_url(url, baudrate=baudrate, timeout=0.1, write_timeout=1.0)
+            # A short fixed read timeout, polled up to each request's deadline: changing
+            # pyserial's timeout per call would reprogram the tty (tcsetattr) every read.
+            self._ser = serial.serial_for_url(url, baudrate=baudrate, timeout=self.POLL_S, write_timeout=1.0)
         except (serial.SerialException, OSError, ValueError) as exc:
             raise HardwareError(f"cannot open serial port {url}: {exc}; check the cable and the --port value") from None
         self._exc = (serial.SerialException, OSError)
@@ -72,13 +76,13 @@ class SerialTransport:
             raise HardwareError(f"serial port {self.name} failed while writing (unplugged?): {exc}") from None
 
     def read(self, n: int, timeout: float) -> bytes:
+        deadline = time.monotonic() + max(timeout, 0.0)
         try:
-            self._ser.timeout = max(timeout, 0.0)
-            first = self._ser.read(1)
-            if not first:
-                return b""
-            self._ser.timeout = 0
-            return first + self._ser.read(n - 1)
+            while True:
+                waiting = self._ser.in_waiting
+                data = self._ser.read(min(n, max(1, waiting)))
+                if data or time.monotonic() >= deadline:
+                    return data
         except self._exc as exc:
             raise HardwareError(f"serial port {self.name} failed while reading (unplugged?): {exc}") from None
         except TypeError as exc:  # pyserial on a closed socket: 'NoneType' has no attribute ...
