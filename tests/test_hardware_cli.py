@@ -25,7 +25,8 @@ def virtual(tmp_path):
     yield str(link), url
     proc.terminate()
     proc.wait(timeout=10)
-    assert not link.exists()  # the symlink is removed on exit
+    assert proc.returncode == 0
+    assert not link.is_symlink()  # SIGTERM: the symlink is removed on exit
 
 
 def test_check_passes_on_the_pty_and_over_tcp(virtual, capsys):

@@ -27,8 +27,15 @@ def virtual(
     from coilbot.hardware.board_map import load_board_map
     from coilbot.hardware.virtual_board import VirtualBoard, VirtualBoardServer
 
+    import signal
+
     board_map = load_board_map(board)
     server = VirtualBoardServer(VirtualBoard(board_map))
+
+    def _stop(signum, frame):
+        raise KeyboardInterrupt  # unwind to `finally`: close the pty, remove the --link symlink
+
+    signal.signal(signal.SIGTERM, _stop)
     try:
         path = server.serve_pty(link)
         typer.echo(f"virtual board {board_map.name!r} on {path}" + (f" (link {link})" if link else ""))
