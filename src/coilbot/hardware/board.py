@@ -331,7 +331,7 @@ class CoilBoard:
             signal.signal(signal.SIGTERM, self._old_sigterm)
             self._old_sigterm = None
         if error is not None:
-            raise HardwareError(f"could not switch the coils off on {self.port}: {error}; the firmware watchdog will within 0.5 s")
+            raise HardwareError(f"could not switch the coils off on {self.port}: {error}; the firmware watchdog switches them off 0.5 s after the last frame")
 
     def __enter__(self) -> CoilBoard:
         return self
