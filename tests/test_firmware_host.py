@@ -66,7 +66,7 @@ def _dev_args(board):
 
 def python_trace(board, script: list[tuple[str, object]]) -> list[str]:
     """What hostsim prints for ``script``, computed by the Python twin."""
-    bus, _ = build_bus(board)
+    bus, _ = build_bus(board, record=True)
     core = FirmwareCore(bus)
     lines, now, seen = [], 0, 0
 

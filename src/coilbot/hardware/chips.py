@@ -150,11 +150,14 @@ class I2CBus:
     reachable now (root bus, or an enabled mux channel) answers the address.
     """
 
-    def __init__(self, root=(), mux: TCA9548A | None = None, channels: dict[int, list] | None = None):
+    def __init__(self, root=(), mux: TCA9548A | None = None, channels: dict[int, list] | None = None, *,
+                 record: bool = False):
         self.root = list(root)
         self.mux = mux
         self.channels = {k: list(v) for k, v in (channels or {}).items()}
-        self.log: list[tuple[int, bytes]] = []
+        # Every write as (address, data) when ``record``; off by default so a long-running
+        # virtual board does not grow without bound.
+        self.log: list[tuple[int, bytes]] | None = [] if record else None
 
     def reachable(self):
         devices = list(self.root)
@@ -166,7 +169,8 @@ class I2CBus:
         return devices
 
     def write(self, address: int, data: bytes) -> bool:
-        self.log.append((address, bytes(data)))
+        if self.log is not None:
+            self.log.append((address, bytes(data)))
         devices = self.reachable()
         if address == GENERAL_CALL:
             if bytes(data) == bytes([SWRST]):

@@ -31,15 +31,15 @@ from coilbot.hardware.chips import PCA9685, SX1509, TCA9548A, I2CBus
 from coilbot.hardware.firmware_model import FirmwareCore
 
 
-def build_bus(board: BoardMap) -> tuple[I2CBus, dict[int, tuple[PCA9685, SX1509]]]:
-    """Chip models for every unit of ``board`` on a bus (with the mux if any)."""
+def build_bus(board: BoardMap, *, record: bool = False) -> tuple[I2CBus, dict[int, tuple[PCA9685, SX1509]]]:
+    """Chip models for every unit of ``board`` on a bus (with the mux if any); ``record`` keeps an I2C log."""
     root, channels, chips = [], {}, {}
     for u in board.units:
         pair = (PCA9685(u.pca9685), SX1509(u.sx1509))
         chips[u.id] = pair
         (root if u.mux_channel is None else channels.setdefault(u.mux_channel, [])).extend(pair)
     mux = TCA9548A(board.mux_address) if board.mux_address is not None else None
-    return I2CBus(root, mux, channels), chips
+    return I2CBus(root, mux, channels, record=record), chips
 
 
 class VirtualBoard:
@@ -115,7 +115,6 @@ class VirtualBoardServer:
         self._fds: list[int] = []
         self._sockets: list[socket.socket] = []
         self._link: Path | None = None
-        self.off_events: list[float] = []  # monotonic times at which the watchdog tick cut the currents
         self.last_rx: float | None = None  # monotonic time of the last bytes received
 
     @staticmethod
@@ -209,10 +208,7 @@ class VirtualBoardServer:
     # -- common -------------------------------------------------------------------------
 
     def _tick(self) -> None:
-        before = bool(np.any(self.board._last))
         self.board.tick(self.now_ms())
-        if before and not np.any(self.board._last):
-            self.off_events.append(time.monotonic())
 
     def _spawn(self, target, arg) -> None:
         t = threading.Thread(target=target, args=(arg,), daemon=True, name="coilbot-virtual-board")
