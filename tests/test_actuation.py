@@ -44,8 +44,12 @@ def test_edge_patterns_list_missing_coils_and_off_board_moves_are_refused():
     assert pat.coils == ((1, 3), (1, 4), (2, 3), (2, 4))
     assert np.all(pat.currents[:, 2:] == DEFAULT_PARAMS.edge_pull * DEFAULT_PARAMS.current)
     back = pattern_for_move(BOARD, (0, 4), "SW")  # edge corner -> centre of coil (1, 2)
-    assert back.coils == ((1, 2), (1, 3), (2, 2), (2, 3))
-    assert np.all(back.currents[0, 2:] < 0) and np.all(back.currents[1:, 2:] == 0)
+    # the target (1, 2) and the mirrors through it of the corner coils beside it, (0, 2) -> (2, 2)
+    # and (1, 3) -> (1, 1), repel (slide); then the target attracts, weakly first
+    assert back.coils == ((1, 2), (2, 2), (1, 1))
+    assert np.all(back.currents[0] == -1)
+    np.testing.assert_array_equal(back.currents[1:, 0], [0.2, 1.0])
+    assert np.all(back.currents[1:, 1:] == 0)
     with pytest.raises(BadInput):
         pattern_for_move(BOARD, (0, 4), "NE")  # target off the lattice
     with pytest.raises(BadInput):
@@ -111,3 +115,8 @@ def test_rest_positions_are_the_waypoints_inside_and_beyond_the_edge_at_edge_cor
     assert off[2, 1] == pytest.approx(1.09e-3, abs=0.05e-3) and abs(off[2, 0]) < 1e-8  # north of the top edge
     assert off[3, 0] == pytest.approx(-1.09e-3, abs=0.05e-3)  # west of the left edge
     assert off[4, 0] == pytest.approx(-off[4, 1]) and off[4, 1] > 0.4e-3  # out along the board corner's diagonal
+
+
+def test_edge_corner_to_centre_gets_back_in_from_beyond_the_edge():
+    rep = verify_move(BOARD, (0, 4), "SW", rollouts=200, sim=SIM, seed=5)  # starts ~1.09 mm beyond the edge
+    assert rep.success_rate >= 0.99 and rep.worst_lift < 0

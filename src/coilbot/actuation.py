@@ -46,12 +46,15 @@ corner).
 
 Moves whose target is off the lattice have no pattern (nothing to drive).
 Moves near the board edge use whichever coils exist, plus *mirror* coils:
-each corner coil that lies off the board is replaced by its mirror image
-through the robot's coil (centre → corner: it attracts, pushing the robot
-toward the edge corner) or through the target coil (corner → centre: it
-repels, drawing the robot into the target).  An edge corner cannot be held
-exactly: with coils on one side only, the return-flux maximum lies about
-1 mm beyond the edge, where the robot settles.  Edge results are reported
+for centre → corner, each corner coil that lies off the board is replaced
+by its mirror image through the robot's coil, which attracts, pushing the
+robot toward the edge corner.  An edge corner cannot be held exactly: with
+coils on one side only, the return-flux maximum lies about 1 mm beyond the
+edge, where the robot settles, outside every coil.  From there corner →
+centre slides it along the edge (the target and the mirrors, through the
+target, of the two corner coils beside it repel), then lets the target
+attract weakly (0.2 of full current for 3.5 s: from outside a coil a
+full-current pull would lift and tip the magnet), then at full current.  Edge results are reported
 by :func:`verify_move`, not assumed.  All durations are for the default drag
 (:data:`coilbot.physics.simulator.DEFAULT_DRAG`); they scale linearly with
 drag and inversely with the current scale.
@@ -102,9 +105,13 @@ class PatternParams:
         off the board is replaced by its mirror image through the robot's coil,
         which *attracts* at this fraction of full current throughout (outside
         an attracting coil the robot is pushed away, toward the corner).
-    edge_push : float
-        Corner → centre at the edge: mirrored coils *repel* at this fraction
-        during the push (their return flux draws the robot into the target).
+    edge_slide_time, edge_settle_time : float
+        Corner → centre from a board-edge corner: slide (target and mirrored
+        side coils repel) and settle (target attracts at full current).
+    edge_enter, edge_enter_time : tuple of float
+        Between slide and settle, the target attracts at these fractions of
+        full current for these times: weak at first, since from outside a
+        coil a strong pull lifts and tips the magnet.
     """
 
     current: float = 1.0
@@ -118,7 +125,10 @@ class PatternParams:
     attract_others: float = 0.3
     stay_time: float = 0.25
     edge_pull: float = 1.0
-    edge_push: float = 1.0
+    edge_slide_time: float = 1.0
+    edge_enter: tuple[float, ...] = (0.2,)
+    edge_enter_time: tuple[float, ...] = (3.5,)
+    edge_settle_time: float = 0.4
 
     def scaled(self, current: float) -> "PatternParams":
         """The same pattern at another full current: durations scale as ``1 / current``."""
@@ -135,7 +145,10 @@ class PatternParams:
             attract_others=self.attract_others,
             stay_time=self.stay_time * k,
             edge_pull=self.edge_pull,
-            edge_push=self.edge_push,
+            edge_slide_time=self.edge_slide_time * k,
+            edge_enter=self.edge_enter,
+            edge_enter_time=tuple(t * k for t in self.edge_enter_time),
+            edge_settle_time=self.edge_settle_time * k,
         )
 
 
@@ -275,14 +288,29 @@ def pattern_slots(board, start, action: str, *, params: PatternParams = DEFAULT_
     else:
         own = _coil_of(*target)
         others = [ij for ij in _corner_coils((r, c)) if ij != own]
-        wanted = [own, *others]
-        q = params.attract_others
-        rows = [[0.0, -I, -I, -I]] + [[f * I, -q * I, -q * I, -q * I] for f in params.attract_ramp]
-        names = ["push: other corner coils repel"] + [f"attract: target coil at {f:g}" for f in params.attract_ramp]
-        durs = [params.push_time] + [params.attract_time] * len(params.attract_ramp)
+        if all(1 <= i <= arr.n and 1 <= j <= arr.n for i, j in others):
+            wanted = [own, *others]
+            q = params.attract_others
+            rows = [[0.0, -I, -I, -I]] + [[f * I, -q * I, -q * I, -q * I] for f in params.attract_ramp]
+            names = ["push: other corner coils repel"] + [f"attract: target coil at {f:g}" for f in params.attract_ramp]
+            durs = [params.push_time] + [params.attract_time] * len(params.attract_ramp)
+        else:
+            # Edge corner: the robot rests ~1 mm beyond the edge, outside every coil.  Slide it
+            # along the edge with the target and the mirrors (through the target) of the two
+            # corner coils beside it repelling, then let the target attract gently (a weak
+            # pull from outside a coil lifts less than the weight), then fully.
+            side = [ij for ij in others if ij[0] == own[0] or ij[1] == own[1]]
+            mirrors = [(2 * own[0] - i, 2 * own[1] - j) for i, j in side]
+            wanted = [own, *mirrors]
+            zeros = [0.0] * len(mirrors)
+            rows = [[-I] + [-I] * len(mirrors)] + [[a * I] + zeros for a in params.edge_enter] + [[I] + zeros]
+            names = ["slide: target and mirrored side coils repel"]
+            names += [f"enter: target attracts at {a:g}" for a in params.edge_enter] + ["settle: target attracts"]
+            durs = [params.edge_slide_time, *params.edge_enter_time, params.edge_settle_time]
+            return (int(target[0]), int(target[1])), wanted, np.array(rows, dtype=float), np.array(durs, dtype=float), names
     rows = np.array(rows, dtype=float)
     if action != "STAY":
-        # Edge support: mirror each off-board corner coil through the robot's (or the target's) coil.
+        # Centre -> corner at the edge: mirror each off-board corner coil through the robot's coil.
         n = arr.n
         pivot = wanted[0]
         support = []
@@ -294,12 +322,7 @@ def pattern_slots(board, start, action: str, *, params: PatternParams = DEFAULT_
             if 1 <= mi <= n and 1 <= mj <= n and (mi, mj) not in wanted and (mi, mj) not in support:
                 support.append((mi, mj))
         if support:
-            col = np.zeros((rows.shape[0], len(support)))
-            if lat.is_centre(r, c):
-                col[:] = params.edge_pull * I
-            else:
-                col[0] = -params.edge_push * I
-            rows = np.hstack([rows, col])
+            rows = np.hstack([rows, np.full((rows.shape[0], len(support)), params.edge_pull * I)])
             wanted = wanted + support
     return (int(target[0]), int(target[1])), wanted, rows, np.array(durs, dtype=float), names
 
