@@ -4,7 +4,10 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test install bench clean
+# Debian packages the firmware tests need: host g++ plus the AVR toolchain and simavr.
+FIRMWARE_DEBS := g++ make gcc-avr avr-libc simavr libsimavr-dev libelf-dev pkg-config
+
+.PHONY: demo test install firmware-tools bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -21,7 +24,17 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/coilbot reproduce --out results
 
-test: $(STAMP)
+# Installs the firmware toolchain with apt when it is missing (root, Debian).
+firmware-tools:
+	@if command -v avr-g++ >/dev/null && command -v simavr >/dev/null && pkg-config --exists simavr 2>/dev/null; then :; \
+	elif command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ]; then \
+		echo "installing the firmware toolchain: $(FIRMWARE_DEBS)"; \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(FIRMWARE_DEBS) >/dev/null; \
+	else \
+		echo "firmware tests need: $(FIRMWARE_DEBS) (apt-get install as root), or set COILBOT_SKIP_AVR=1"; \
+	fi
+
+test: $(STAMP) firmware-tools
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)

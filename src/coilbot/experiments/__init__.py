@@ -16,4 +16,5 @@ REPRODUCE_STEPS: tuple[str, ...] = (
     "lecture",
     "planning",
     "paper",
+    "closed_loop",
 )
