@@ -42,13 +42,17 @@ def test_edge_patterns_list_missing_coils_and_off_board_moves_are_refused():
     # own coil (1, 3), the corner's other on-board coil (1, 4), and the mirrors of (0, 3), (0, 4)
     # through row 1, which attract throughout to push the robot north onto the edge corner
     assert pat.coils == ((1, 3), (1, 4), (2, 3), (2, 4))
-    assert np.all(pat.currents[:, 2:] == DEFAULT_PARAMS.edge_pull * DEFAULT_PARAMS.current)
+    k = DEFAULT_PARAMS.edge_current  # edge moves run gently, at 0.3 of full current
+    np.testing.assert_allclose(pat.currents[:-1, 2:], DEFAULT_PARAMS.edge_pull * k * DEFAULT_PARAMS.current)
+    assert np.all(pat.currents[-1, 2:] == 0)  # the hold needs no push
+    np.testing.assert_allclose(pat.currents[-1, :2], -k)
+    assert pat.durations[0] == pytest.approx(DEFAULT_PARAMS.edge_pull_time / k)
     back = pattern_for_move(BOARD, (0, 4), "SW")  # edge corner -> centre of coil (1, 2)
     # the target (1, 2) and the mirrors through it of the corner coils beside it, (0, 2) -> (2, 2)
     # and (1, 3) -> (1, 1), repel (slide); then the target attracts, weakly first
     assert back.coils == ((1, 2), (2, 2), (1, 1))
-    assert np.all(back.currents[0] == -1)
-    np.testing.assert_array_equal(back.currents[1:, 0], [0.2, 1.0])
+    np.testing.assert_allclose(back.currents[0], -k)
+    np.testing.assert_array_equal(back.currents[1:, 0], [*DEFAULT_PARAMS.edge_enter, 1.0])
     assert np.all(back.currents[1:, 1:] == 0)
     with pytest.raises(BadInput):
         pattern_for_move(BOARD, (0, 4), "NE")  # target off the lattice
@@ -119,4 +123,10 @@ def test_rest_positions_are_the_waypoints_inside_and_beyond_the_edge_at_edge_cor
 
 def test_edge_corner_to_centre_gets_back_in_from_beyond_the_edge():
     rep = verify_move(BOARD, (0, 4), "SW", rollouts=200, sim=SIM, seed=5)  # starts ~1.09 mm beyond the edge
-    assert rep.success_rate >= 0.99 and rep.worst_lift < 0
+    assert rep.success_rate >= 0.99 and rep.worst_lift < 0 and rep.worst_torque_ratio < 1
+
+
+def test_centre_to_edge_corner_is_gentle_and_reaches_the_corner():
+    rep = verify_move(BOARD, (1, 1), "NW", rollouts=200, sim=SIM, seed=6)  # onto the board's corner
+    assert rep.reached_rate >= 0.99 and rep.worst_lift < 0 and rep.worst_torque_ratio < 1
+    assert rep.median_error > 0.5e-3  # it rests beyond the corner, not on it

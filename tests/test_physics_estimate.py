@@ -80,3 +80,13 @@ def test_obstacles_and_goal_pass_through_to_the_builder():
     assert list(succ) == [s] and list(prob) == [1.0]
     # counts are physics only: the rollouts still land on the blocked waypoint
     assert est.counts[s, a, blocked - 1] == 5
+
+
+def test_edge_moves_have_their_own_schedules_and_succeed(est):
+    # edge corner -> centre runs a slower, gentler schedule than interior moves; it must be
+    # simulated with its own durations (a shared batch would cut it short)
+    lat = Lattice(4)
+    for start, action, target in (((0, 2), "SW", (1, 1)), ((8, 8), "NW", (7, 7)), ((1, 1), "NW", (0, 0))):
+        s = lat.waypoint_number(*start) - 1
+        a = WAYPOINT_ACTIONS.index(action)
+        assert est.counts[s, a, lat.waypoint_number(*target) - 1] == 20

@@ -105,6 +105,14 @@ class PatternParams:
         off the board is replaced by its mirror image through the robot's coil,
         which *attracts* at this fraction of full current throughout (outside
         an attracting coil the robot is pushed away, toward the corner).
+    edge_pull_time : float
+        Length of the pull phase of a centre → corner move with mirror coils
+        (at full current; see ``edge_current``).
+    edge_current : float
+        Moves at the board edge run at this fraction of full current (every
+        duration divided by it): with coils on one side only the magnet is
+        pressed down weakly and would tip at full current.  For corner →
+        centre this applies to the slide.
     edge_slide_time, edge_settle_time : float
         Corner → centre from a board-edge corner: slide (target and mirrored
         side coils repel) and settle (target attracts at full current).
@@ -124,10 +132,12 @@ class PatternParams:
     attract_time: float = 0.15
     attract_others: float = 0.3
     stay_time: float = 0.25
-    edge_pull: float = 1.0
+    edge_pull: float = 0.6
+    edge_pull_time: float = 1.2
+    edge_current: float = 0.3
     edge_slide_time: float = 1.0
-    edge_enter: tuple[float, ...] = (0.2,)
-    edge_enter_time: tuple[float, ...] = (3.5,)
+    edge_enter: tuple[float, ...] = (0.15,)
+    edge_enter_time: tuple[float, ...] = (4.5,)
     edge_settle_time: float = 0.4
 
     def scaled(self, current: float) -> "PatternParams":
@@ -145,6 +155,8 @@ class PatternParams:
             attract_others=self.attract_others,
             stay_time=self.stay_time * k,
             edge_pull=self.edge_pull,
+            edge_pull_time=self.edge_pull_time * k,
+            edge_current=self.edge_current,
             edge_slide_time=self.edge_slide_time * k,
             edge_enter=self.edge_enter,
             edge_enter_time=tuple(t * k for t in self.edge_enter_time),
@@ -303,10 +315,11 @@ def pattern_slots(board, start, action: str, *, params: PatternParams = DEFAULT_
             mirrors = [(2 * own[0] - i, 2 * own[1] - j) for i, j in side]
             wanted = [own, *mirrors]
             zeros = [0.0] * len(mirrors)
-            rows = [[-I] + [-I] * len(mirrors)] + [[a * I] + zeros for a in params.edge_enter] + [[I] + zeros]
+            k = params.edge_current
+            rows = [[-k * I] + [-k * I] * len(mirrors)] + [[a * I] + zeros for a in params.edge_enter] + [[I] + zeros]
             names = ["slide: target and mirrored side coils repel"]
             names += [f"enter: target attracts at {a:g}" for a in params.edge_enter] + ["settle: target attracts"]
-            durs = [params.edge_slide_time, *params.edge_enter_time, params.edge_settle_time]
+            durs = [params.edge_slide_time / k, *params.edge_enter_time, params.edge_settle_time]
             return (int(target[0]), int(target[1])), wanted, np.array(rows, dtype=float), np.array(durs, dtype=float), names
     rows = np.array(rows, dtype=float)
     if action != "STAY":
@@ -322,7 +335,13 @@ def pattern_slots(board, start, action: str, *, params: PatternParams = DEFAULT_
             if 1 <= mi <= n and 1 <= mj <= n and (mi, mj) not in wanted and (mi, mj) not in support:
                 support.append((mi, mj))
         if support:
-            rows = np.hstack([rows, np.full((rows.shape[0], len(support)), params.edge_pull * I)])
+            col = np.full((rows.shape[0], len(support)), params.edge_pull * I)
+            col[-1] = 0.0  # the hold needs no push
+            # With coils on one side only the magnet is pressed down weakly: run the whole move at
+            # edge_current of full current (same path, durations / edge_current) so it never tips.
+            k = params.edge_current
+            rows = np.hstack([rows, col]) * k
+            durs = [params.edge_pull_time / k] + [d / k for d in durs[1:]]
             wanted = wanted + support
     return (int(target[0]), int(target[1])), wanted, rows, np.array(durs, dtype=float), names
 

@@ -209,9 +209,12 @@ def _actuation_markdown(rows: list[dict], rollouts: int) -> str:
         f"Interior moves: {'all' if ok else 'NOT all'} meet the bar (>= 99 % within 0.5 mm, pressed down, tip < 1).",
         "Board-edge corners cannot be held: with only the two coils on the board side, the return-flux maximum lies",
         "about 1 mm beyond the edge, so the robot settles there (nearest waypoint still the corner, but > 0.5 mm off).",
-        "From that rest position the corner -> centre pattern rarely brings it back: edge corners are near-traps in",
-        "this model (the physics MDP inherits this). Mirror coils (off-board corner coils reflected through the robot's",
-        "coil) make centre -> edge-corner moves reach the corner reliably.",
+        "Every coil is then on one side of the robot, so the tipping torque is resisted by a small normal force.",
+        "Centre -> edge corner: off-board corner coils are replaced by their mirrors through the robot's coil, which",
+        "attract and push the robot onto the edge corner (reached 100 %; without them about half slide to the corner",
+        "below). Edge corner -> centre starts from that rest beyond the edge: the target and the mirrored side coils",
+        "repel to slide it along the edge, then the target attracts at 0.2 A (a full pull from outside a coil lifts),",
+        "then at 1 A.",
     ]
     return "\n".join(lines) + "\n"
 

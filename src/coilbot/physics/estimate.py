@@ -165,24 +165,25 @@ def move_outcome_counts(
         for a in WAYPOINT_ACTIONS:
             if lat.contains(*lat.step(r, c, a)):
                 members.setdefault(_neighbourhood(lat, r, c, a), []).append((r, c, a))
-    by_group: dict[str, list] = {}
-    for key, mem in members.items():
-        by_group.setdefault(_group_of(lat, *mem[0]), []).append(key)
-
-    seeds = np.random.SeedSequence(seed).spawn(4)
+    # Batch the neighbourhoods whose patterns share a phase schedule (one simulator run each), in a
+    # fixed order, each batch with its own child seed.
+    slots = {key: pattern_slots(arr, mem[0][:2], mem[0][2], params=params) for key, mem in members.items()}
+    batches: dict[tuple, list] = {}
+    for key in members:
+        sched = (_group_of(lat, *members[key][0]), tuple(np.round(slots[key][3], 12)))
+        batches.setdefault(sched, []).append(key)
+    order = sorted(batches)
+    seeds = np.random.SeedSequence(seed).spawn(len(order))
     offsets: dict[tuple, dict] = {}
-    for g_name, g_seed in zip(("centre-corner", "corner-centre", "stay-centre", "stay-corner"), seeds):
-        keys = by_group.get(g_name, [])
-        if not keys:
-            continue
+    for sched, b_seed in zip(order, seeds):
+        keys = batches[sched]
+        durations = np.array(sched[1])
         starts, coil_xy, cur = [], [], []
-        durations = None
-        slots = [pattern_slots(arr, members[key][0][:2], members[key][0][2], params=params) for key in keys]
-        J = max(len(sl[1]) for sl in slots)  # pad every pattern to J coils with idle ones
+        J = max(len(slots[key][1]) for key in keys)  # pad every pattern to J coils with idle ones
         rest = rest_positions(sim, [members[key][0][:2] for key in keys], params=params) if from_rest else None
-        for k, (key, (_, coils, rows, durs, _)) in enumerate(zip(keys, slots)):
+        for k, key in enumerate(keys):
             r, c, _ = members[key][0]
-            durations = durs
+            _, coils, rows, _, _ = slots[key]
             xy = np.zeros((J, 2))
             xy[: len(coils)] = [lat.position(2 * i - 1, 2 * j - 1) for i, j in coils]
             amps = np.zeros((rows.shape[0], J))
@@ -193,7 +194,7 @@ def move_outcome_counts(
             cur.append(np.broadcast_to(amps[:, None, :], (amps.shape[0], rollouts, J)))
         roll = sim.run(
             np.concatenate(starts), np.concatenate(coil_xy), np.concatenate(cur, axis=1), durations,
-            noise=noise, seed=np.random.default_rng(g_seed),
+            noise=noise, seed=np.random.default_rng(b_seed),
         )
         for k, key in enumerate(keys):
             r, c, a = members[key][0]
