@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from coilbot.experiments.physics import GOAL, START, _pressed_current, planned_path
+from coilbot.experiments.physics import GOAL, START, _pressed_scale, planned_path
 from coilbot.layout import CoilArray, Lattice
 from coilbot.physics.simulator import Simulator
 
@@ -19,5 +19,5 @@ def test_planned_path_is_a_legal_diagonal_walk_from_138_to_85():
 
 def test_interior_patterns_stay_pressed_at_full_current():
     sim = Simulator(CoilArray(5))
-    assert _pressed_current(sim, (5, 5), "NE") == 1.0
-    assert _pressed_current(sim, (6, 6), "NW") == 1.0
+    assert _pressed_scale(sim, (5, 5), "NE") == 1.0
+    assert _pressed_scale(sim, (6, 6), "NW") == 1.0

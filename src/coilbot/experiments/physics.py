@@ -115,17 +115,17 @@ def actuation_rows(sim: Simulator, *, rollouts: int, seed: int = 0) -> list[dict
         d["start_state"] = lat.waypoint_number(*start)
         d["target_state"] = lat.waypoint_number(*rep.target)
         # Scaling every current by k and every duration by 1/k retraces the same path (overdamped,
-        # frictionless), while |tau| / (weight radius) scales by k: the largest current at which
+        # frictionless), while |tau| / (weight radius) scales by k: the largest scale at which
         # gravity alone holds the magnet flat.
-        d["gravity_flat_current_A"] = float(min(DEFAULT_PARAMS.current, DEFAULT_PARAMS.current / rep.worst_gravity_torque_ratio))
-        d["pressed_flat_current_A"] = _pressed_current(sim, start, action)
+        d["gravity_flat_scale"] = float(min(1.0, 1.0 / rep.worst_gravity_torque_ratio))
+        d["pressed_scale"] = _pressed_scale(sim, start, action)
         rows.append(d)
     return rows
 
 
-def _pressed_current(sim: Simulator, start, action) -> float:
-    # Largest current scale (<= 1 A) at which the noise-free path never lifts: F_z scales with the
-    # current, the weight does not, so scale = weight / max positive F_z along the nominal path.
+def _pressed_scale(sim: Simulator, start, action) -> float:
+    # Largest current scale (<= 1) at which the noise-free path never lifts: F_z scales with the
+    # current, the weight does not, so scale = weight / max positive F_z along the path.
     from coilbot.actuation import pattern_for_move, rest_positions, simulate_pattern
     from coilbot.physics.simulator import NO_NOISE
 
@@ -139,8 +139,8 @@ def _pressed_current(sim: Simulator, start, action) -> float:
         F, _ = sim.force_torque(pos[None], xy, pat.currents[ph])
         worst = max(worst, float(F[0, 2]))
     if worst <= 0:
-        return DEFAULT_PARAMS.current
-    return float(min(DEFAULT_PARAMS.current, DEFAULT_PARAMS.current * sim.robot.weight / worst))
+        return 1.0
+    return float(min(1.0, sim.robot.weight / worst))
 
 
 def gravity_safe_rows(sim: Simulator, *, rollouts: int, seed: int = 0) -> list[dict]:
@@ -183,13 +183,14 @@ def _actuation_markdown(rows: list[dict], rollouts: int) -> str:
         "Success: ends within 0.5 mm of the target. Reached: ends nearer the target than any other waypoint (the MDP's",
         "outcome). Lift: largest net vertical force F_z - weight over all rollouts (negative = pressed to the glass).",
         "Tip: largest |tau_xy| / ((weight - F_z) radius), the disc tips about its rim above 1. Tip (gravity): the same with",
-        "gravity alone as the restoring torque; 'flat by gravity at' is the current (with durations scaled by 1 A / I)",
-        "at which that ratio stays below 1 along the same path; 'pressed (noise-free) at' the current below which the",
+        "gravity alone as the restoring torque; 'gravity-flat scale' is the factor on every current (durations divided",
+        "by it) at which that ratio stays below 1 along the same path; 'pressed scale' the factor below which the",
         "noise-free path never lifts. Every rollout starts where the start waypoint's hold leaves the robot (on the",
-        "waypoint in the interior, ~1 mm beyond the edge at edge corners). Full current 1 A; default drag 0.1 N s/m.",
+        "waypoint in the interior, ~1 mm beyond the edge at edge corners). Full current 1 A (interior moves) and",
+        "0.3 A (edge moves); default drag 0.1 N s/m.",
         "",
         "| kind | start | move | target | success | reached | lost | median err (mm) | p99 err (mm) | lift (mN) | "
-        "lifted | tip | tip (gravity) | flat by gravity at (A) | pressed (noise-free) at (A) | duration (s) | meets bar |",
+        "lifted | tip | tip (gravity) | gravity-flat scale | pressed scale | duration (s) | meets bar |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
@@ -199,7 +200,7 @@ def _actuation_markdown(rows: list[dict], rollouts: int) -> str:
             f"| {r['kind']} | {r['start_state']} {tuple(r['start'])} | {r['action']} | {r['target_state']} | "
             f"{r['success_rate']:.3f} | {r['reached_rate']:.3f} | {r['lost_rate']:.3f} | {r['median_error'] * MM:.3f} | "
             f"{r['p99_error'] * MM:.3f} | {r['worst_lift'] * MM:.3f} | {r['lifted_rate']:.3f} | {tq} | "
-            f"{r['worst_gravity_torque_ratio']:.2f} | {r['gravity_flat_current_A']:.2f} | {r['pressed_flat_current_A']:.2f} | "
+            f"{r['worst_gravity_torque_ratio']:.2f} | {r['gravity_flat_scale']:.2f} | {r['pressed_scale']:.2f} | "
             f"{r['duration']:.2f} | {'yes' if r['meets_bar'] else 'no'} |"
         )
     interior = [r for r in rows if r["kind"].startswith("interior")]
@@ -209,12 +210,12 @@ def _actuation_markdown(rows: list[dict], rollouts: int) -> str:
         f"Interior moves: {'all' if ok else 'NOT all'} meet the bar (>= 99 % within 0.5 mm, pressed down, tip < 1).",
         "Board-edge corners cannot be held: with only the two coils on the board side, the return-flux maximum lies",
         "about 1 mm beyond the edge, so the robot settles there (nearest waypoint still the corner, but > 0.5 mm off).",
-        "Every coil is then on one side of the robot, so the tipping torque is resisted by a small normal force.",
+        "Every coil is then on one side of the robot and presses it down weakly, so edge moves run at 0.3 A.",
         "Centre -> edge corner: off-board corner coils are replaced by their mirrors through the robot's coil, which",
-        "attract and push the robot onto the edge corner (reached 100 %; without them about half slide to the corner",
-        "below). Edge corner -> centre starts from that rest beyond the edge: the target and the mirrored side coils",
-        "repel to slide it along the edge, then the target attracts at 0.2 A (a full pull from outside a coil lifts),",
-        "then at 1 A.",
+        "attract and push the robot onto the edge corner (without them about half slide to the corner below).",
+        "Edge corner -> centre starts from that rest beyond the edge: the target and the mirrored side coils repel",
+        "to slide it along the edge, then the target attracts at 0.15 A (a full pull from outside a coil lifts and",
+        "tips the magnet), then at 1 A once inside.",
     ]
     return "\n".join(lines) + "\n"
 

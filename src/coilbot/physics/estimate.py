@@ -13,8 +13,10 @@ Moves are grouped by that neighbourhood — the action, the kind of start and
 which coils exist within 2.5 pitches of the start (the robot never travels
 farther) — and each group is rolled out once, from its first member; its
 outcome *offsets* ``(dr, dc)`` apply to every member.  On an 11×11 board
-this turns 1,325 moves into a few hundred groups (one per distinct edge
-distance); every interior move shares one group per action.
+this turns 1,325 moves into 318 groups (one per distinct edge distance);
+every interior move shares one group per action.  Groups whose patterns
+share a phase schedule are simulated together in one vectorised run (each
+robot with its own coils), one child seed per schedule.
 
 Moves whose target lies off the lattice have no coil pattern and are not
 simulated: they keep the paper's rule, the robot is lost (``"off"``,
