@@ -1,8 +1,6 @@
 """``coilbot mdp``: files that ``coilbot solve`` reads, and the physics hook."""
 
 import json
-import sys
-import types
 
 import numpy as np
 import pytest
@@ -56,26 +54,16 @@ def test_bad_options(tmp_path, capsys):
     assert not f.exists()
 
 
-def test_physics_unavailable_is_a_clean_error(tmp_path, capsys, monkeypatch):
-    # None in sys.modules makes the import fail as if the module were missing.
-    monkeypatch.setitem(sys.modules, "coilbot.physics.estimate", None)
-    assert main(["mdp", "physics", "--board", "4", "--out", str(tmp_path / "p.json")]) == 2
-    err = capsys.readouterr().err
-    assert "physics MDP is unavailable" in err and len(err.strip().splitlines()) == 1
-
-
-def test_physics_kind_calls_the_estimator(tmp_path, capsys, monkeypatch):
-    calls = []
-
-    def fake_physics_mdp(n, *, rollouts, seed, gamma, **kw):
-        calls.append((n, rollouts, seed, gamma, kw))
-        return types.SimpleNamespace(mdp=waypoint_mdp(n, "stochastic", gamma=gamma, **kw))
-
-    monkeypatch.setitem(sys.modules, "coilbot.physics.estimate", types.SimpleNamespace(physics_mdp=fake_physics_mdp))
+def test_physics_kind_estimates_solves_and_takes_obstacles(tmp_path, capsys):
     f = tmp_path / "p.json"
-    assert main(["mdp", "physics", "--board", "2", "--rollouts", "7", "--seed", "3", "--step-reward", "-15",
-                 "--out", str(f)]) == 0
-    assert calls == [(2, 7, 3, 0.9, {"step_reward": -15.0})]
-    assert read_mdp(f).n_states == 14
+    args = ["mdp", "physics", "--board", "2", "--rollouts", "20", "--seed", "3", "--obstacle", "3", "--out", str(f)]
+    assert main(args) == 0
+    mdp = read_mdp(f)
+    assert mdp.n_states == 14 and mdp.terminal[mdp.state_index(3)]  # 13 waypoints + "off"; 3 blocked
+    capsys.readouterr()
+    assert main(["solve", str(f), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    # Corner 1 is one diagonal step (SE) from the goal, the centre of coil (1, 1) = state 4.
+    assert res["policy"]["1"] == "SE" and res["V"]["1"] == pytest.approx(500.0, abs=1.0)
     assert main(["mdp", "physics", "--case", "stochastic", "--out", str(f)]) == 2
     assert "does not apply" in capsys.readouterr().err

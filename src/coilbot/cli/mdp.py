@@ -40,35 +40,34 @@ def build_mdp(
     """
     from coilbot.mdp import builders
 
-    if kind in ("waypoint", "lattice"):
-        if rollouts is not None or seed is not None:
-            raise BadInput(f"--rollouts and --seed apply to the physics MDP only, not to the {kind} MDP")
-        kw = {} if step_reward is None else {"step_reward": step_reward}
-        if kind == "waypoint":
-            obs = []
-            for o in obstacles:
-                try:
-                    obs.append(int(o))
-                except ValueError:
-                    raise BadInput(f"waypoint obstacles are paper state numbers, got {o!r}") from None
-            return builders.waypoint_mdp(board, case or "deterministic", gamma=gamma, obstacles=obs, **kw)
-        return builders.lattice_mdp(board, case or "deterministic", gamma=gamma, obstacles=list(obstacles), **kw)
-    if kind != "physics":
+    if kind not in ("waypoint", "lattice", "physics"):
         raise BadInput(f"unknown MDP kind {kind!r}; choose waypoint, lattice or physics")
+    kw = {} if step_reward is None else {"step_reward": step_reward}
+    if kind == "lattice":
+        _refuse_rollouts(kind, rollouts, seed)
+        return builders.lattice_mdp(board, case or "deterministic", gamma=gamma, obstacles=list(obstacles), **kw)
+    obs = []
+    for o in obstacles:
+        try:
+            obs.append(int(o))
+        except ValueError:
+            raise BadInput(f"waypoint obstacles are paper state numbers, got {o!r}") from None
+    if kind == "waypoint":
+        _refuse_rollouts(kind, rollouts, seed)
+        return builders.waypoint_mdp(board, case or "deterministic", gamma=gamma, obstacles=obs, **kw)
     if case is not None:
         raise BadInput("--case does not apply to the physics MDP: its transitions are estimated from simulated rollouts")
-    if obstacles:
-        raise BadInput("--obstacle is not supported for the physics MDP")
-    try:
-        from coilbot.physics.estimate import physics_mdp
-    except ImportError as exc:
-        raise BadInput(
-            f"the physics MDP is unavailable in this installation ({exc}); use 'waypoint' or 'lattice'"
-        ) from None
-    kw = {} if step_reward is None else {"step_reward": step_reward}
+    from coilbot.physics.estimate import physics_mdp
+
     return physics_mdp(
-        board, rollouts=200 if rollouts is None else rollouts, seed=0 if seed is None else seed, gamma=gamma, **kw
+        board, rollouts=200 if rollouts is None else rollouts, seed=0 if seed is None else seed, gamma=gamma,
+        obstacles=obs, **kw,
     ).mdp
+
+
+def _refuse_rollouts(kind: str, rollouts, seed) -> None:
+    if rollouts is not None or seed is not None:
+        raise BadInput(f"--rollouts and --seed apply to the physics MDP only, not to the {kind} MDP")
 
 
 @app.command("mdp")

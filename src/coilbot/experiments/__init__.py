@@ -15,6 +15,7 @@ Experiments are the only modules below the CLI that write files or plot.
 REPRODUCE_STEPS: tuple[str, ...] = (
     "lecture",
     "planning",
+    "physics",
     "paper",
     "closed_loop",
 )
