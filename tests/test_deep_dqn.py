@@ -159,3 +159,54 @@ def test_dqn_learns_the_4x4_pixel_board(tmp_path):
     train(cfg, tmp_path, progress=False)
     ev = evaluate_checkpoint(tmp_path, episodes=300, seed=7)
     assert ev["success_rate"] >= 0.95
+
+
+def test_hindsight_goals_come_from_later_in_the_same_episode():
+    from coilbot.deep.replay import HindsightEpisodes
+
+    h = HindsightEpisodes(capacity=100)
+    h.add([10, 11, 12, 99], [0, 1, 2])  # 99 = off the board: the episode ended lost
+    h.add([20, 21], [5])
+    rng = np.random.default_rng(0)
+    rows = h.sample(400, rng, off=99)
+    assert len(rows) == 400
+    # Episode 1: t=0 (10->11) takes goals 11 or 12; t=1 (11->12) goal 12; t=2 (12->off) would need goal
+    # 12 (the last on-board state, replacing off) = its own start, so it is never drawn.  Episode 2: goal 21.
+    allowed = {(10, 0, 11): {11, 12}, (11, 1, 12): {12}, (20, 5, 21): {21}}
+    for s0, a, s1, g in rows:
+        assert g in allowed[(s0, a, s1)]
+    assert {r[3] for r in rows if r[0] == 10} == {11, 12}
+    # Capacity drops the oldest episode.
+    h.add(list(range(30, 130)), [0] * 99)
+    assert len(h.episodes) == 2 and h.size == 100  # 3 + 1 + 99 > 100: the first episode goes
+
+
+def test_hindsight_batch_rerenders_and_rescores_with_the_env_rule():
+    from coilbot.deep.dqn import hindsight_batch
+    from coilbot.deep.replay import HindsightEpisodes
+    from coilbot.envs.pixels import PixelsEnv
+
+    env = PixelsEnv(3, goal="random")
+    h = HindsightEpisodes(100)
+    # 7x7 lattice: (3,3)=24 -> (2,3)=17 -> (1,3)=10 -> off (49).
+    h.add([24, 17, 10, 49], [0, 0, 0])
+    b = hindsight_batch(env, h, 64, np.random.default_rng(1), 0.99)
+    assert b["obs"].shape == (64, 112, 112, 3) and b["obs"].dtype == np.uint8
+    for i in range(64):
+        # Goals are 17 or 10; reaching the goal scores +1 and ends, otherwise -0.01.
+        succ = (b["reward"][i] == 1.0)
+        assert b["done"][i] == float(succ) and b["reward"][i] in (1.0, -0.01)
+    k = int(np.argmax(b["reward"] < 0))  # a transition 24 -> 17 relabelled with goal 10
+    assert np.array_equal(b["obs"][k], env.frame_of(24, 10)) and np.array_equal(b["next_obs"][k], env.frame_of(17, 10))
+    assert np.all(b["discount"] == np.float32(0.99))
+
+
+def test_her_and_augmentation_train_end_to_end(tmp_path):
+    cfg = DQNConfig(env_id="coilbot/Pixels-v0", env_kwargs={"n": 2, "goal": "random"}, total_steps=600,
+                    learning_starts=200, eps_steps=300, eval_every=600, eval_episodes=10, buffer_size=1_000,
+                    target_update=100, her=0.5, augment=True)
+    res = train(cfg, tmp_path, progress=False)
+    assert res["steps"] == 600 and res["final_eval"]["episodes"] == 10
+    with pytest.raises(BadInput):
+        train(DQNConfig(env_id="coilbot/Lattice-v0", env_kwargs={"n": 2}, her=0.5, total_steps=10), tmp_path / "x",
+              progress=False)

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from coilbot.deep.replay import NStep, ReplayBuffer
+from coilbot.deep.replay import HindsightEpisodes, NStep, ReplayBuffer
 from coilbot.errors import BadInput
 from coilbot.files import atomic_path, write_json, write_text
 
@@ -96,6 +96,11 @@ class DQNConfig:
         ``symmetries()``; frames rotated/flipped, actions permuted).  The
         task is not changed, only the learner sees each transition in its
         symmetric forms.
+    her : float
+        Fraction of each minibatch made of hindsight-relabelled 1-step
+        transitions (:class:`~coilbot.deep.replay.HindsightEpisodes`;
+        needs an env with ``frame_of(s, goal)`` and ``outcome(s', goal)``,
+        i.e. Pixels-v0 with ``frame_stack=1``).
     """
 
     env_id: str = "coilbot/Pixels-v0"
@@ -127,6 +132,7 @@ class DQNConfig:
     checkpoint_every: int = 50_000
     threads: int = 1
     augment: bool = False
+    her: float = 0.0
 
     def __post_init__(self) -> None:
         positive = ("total_steps", "n_step", "batch_size", "buffer_size", "train_freq", "gradient_steps",
@@ -141,6 +147,8 @@ class DQNConfig:
             raise BadInput(f"loss must be 'huber' or 'mse', got {self.loss!r}")
         if not 0.0 <= self.gamma <= 1.0:
             raise BadInput(f"gamma must be in [0, 1], got {self.gamma!r}")
+        if not 0.0 <= self.her < 1.0:
+            raise BadInput(f"her must be a fraction in [0, 1), got {self.her!r}")
         if not (0.0 <= self.eps_end <= self.eps_start <= 1.0):
             raise BadInput(f"need 0 <= eps_end <= eps_start <= 1, got {self.eps_end!r}, {self.eps_start!r}")
 
@@ -197,6 +205,22 @@ def apply_symmetry(batch: dict, k: int, flip: bool, perm: np.ndarray) -> dict:
         return np.ascontiguousarray(np.rot90(x, k, axes=(1, 2)))
 
     return {**batch, "obs": t(batch["obs"]), "next_obs": t(batch["next_obs"]), "action": perm[batch["action"]]}
+
+
+def hindsight_batch(env, her: HindsightEpisodes, k: int, rng: np.random.Generator, gamma: float) -> dict | None:
+    """``k`` relabelled 1-step transitions, re-rendered and scored by the env's own rule (None if none drawn)."""
+    rows = her.sample(k, rng, env.off)
+    if not rows:
+        return None
+    outc = [env.outcome(s1, g) for _, _, s1, g in rows]
+    return {
+        "obs": np.stack([env.frame_of(s0, g) for s0, _, _, g in rows]),
+        "next_obs": np.stack([env.frame_of(s1, g) for _, _, s1, g in rows]),
+        "action": np.array([a for _, a, _, _ in rows], dtype=np.int64),
+        "reward": np.array([x[0] for x in outc], dtype=np.float32),
+        "done": np.array([float(x[1]) for x in outc], dtype=np.float32),
+        "discount": np.full(len(rows), gamma, dtype=np.float32),
+    }
 
 
 def td_targets(q_target_next, q_online_next, reward, done, discount, *, double: bool):
@@ -414,6 +438,13 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
     if cfg.augment and symmetries is None:
         raise BadInput(f"augment=True needs an env with symmetries() (coilbot/Pixels-v0), got {cfg.env_id}")
 
+    her = None
+    if cfg.her > 0:
+        if not (hasattr(env, "frame_of") and hasattr(env, "outcome")) or getattr(env, "frame_stack", 1) != 1:
+            raise BadInput(f"her > 0 needs a goal env with frame_of/outcome and frame_stack=1 (coilbot/Pixels-v0), got {cfg.env_id}")
+        her = HindsightEpisodes(cfg.buffer_size)
+    n_her = int(round(cfg.her * cfg.batch_size))
+
     writer = None
     try:
         from torch.utils.tensorboard import SummaryWriter
@@ -433,7 +464,8 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
         _write_csv(out / "train.csv", TRAIN_HEADER, train_rows)
         _write_csv(out / "eval.csv", EVAL_HEADER, eval_rows)
 
-    obs, _ = env.reset(seed=cfg.seed + episode)
+    obs, info0 = env.reset(seed=cfg.seed + episode)
+    ep_states, ep_actions = [info0.get("state", 0)], []
     ep_ret, ep_len = 0.0, 0
     recent: list[int] = []
     first_at_target = None
@@ -453,6 +485,8 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
                     action = int(q(torch.as_tensor(np.asarray(obs)[None])).argmax(dim=1)[0])
             next_obs, reward, terminated, truncated, info = env.step(action)
             step += 1
+            ep_states.append(info.get("state", 0))
+            ep_actions.append(action)
             ep_ret += float(reward)
             ep_len += 1
             # -- store --------------------------------------------------------
@@ -467,15 +501,21 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
                 if writer is not None:
                     writer.add_scalar("train/return", ep_ret, step)
                     writer.add_scalar("train/success", success, step)
-                obs, _ = env.reset(seed=cfg.seed + episode)
+                if her is not None:
+                    her.add(ep_states, ep_actions)
+                obs, info0 = env.reset(seed=cfg.seed + episode)
+                ep_states, ep_actions = [info0.get("state", 0)], []
                 ep_ret, ep_len = 0.0, 0
             # -- learn --------------------------------------------------------
             if step >= start_step + cfg.learning_starts and step % cfg.train_freq == 0:
                 for _ in range(cfg.gradient_steps):
-                    b = buffer.sample(cfg.batch_size, rng)
+                    h = hindsight_batch(env, her, n_her, rng, cfg.gamma) if her is not None and her.size > 0 and n_her > 0 else None
+                    b = buffer.sample(cfg.batch_size - (0 if h is None else len(h["action"])), rng)
+                    if h is not None:
+                        b = {key: np.concatenate([b[key], h[key]]) for key in b}
                     if symmetries is not None:
                         b = apply_symmetry(b, *symmetries[int(rng.integers(len(symmetries)))])
-                    B = cfg.batch_size
+                    B = len(b["action"])
                     with torch.no_grad():
                         next_t = torch.as_tensor(b["next_obs"])
                         q_t_target = target(next_t)

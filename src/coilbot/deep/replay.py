@@ -113,3 +113,67 @@ class NStep:
 
     def clear(self) -> None:
         self.queue.clear()
+
+
+class HindsightEpisodes:
+    """Hidden-state trajectories for hindsight goal relabelling (HER, "future" strategy).
+
+    Andrychowicz et al. 2017: a transition ``(s, a, s')`` of an episode that
+    missed its goal is also a transition towards any state the robot
+    reached later in that episode.  Storing the episodes' hidden states (not
+    frames) lets the learner re-render a transition for such a goal and score
+    it with the env's own reward rule; the task and its rewards are unchanged.
+
+    Parameters
+    ----------
+    capacity : int
+        Most transitions kept (oldest episodes dropped first).
+    """
+
+    def __init__(self, capacity: int):
+        if not isinstance(capacity, (int, np.integer)) or capacity < 1:
+            raise BadInput(f"hindsight capacity must be a positive integer, got {capacity!r}")
+        self.capacity = int(capacity)
+        self.episodes: deque = deque()
+        self.size = 0
+
+    def add(self, states, actions) -> None:
+        """One episode: states ``s_0..s_T`` (T + 1) and actions ``a_0..a_{T-1}``."""
+        states = np.asarray(states, dtype=np.int64)
+        actions = np.asarray(actions, dtype=np.int64)
+        if len(states) != len(actions) + 1:
+            raise BadInput(f"an episode needs one more state than actions, got {len(states)} and {len(actions)}")
+        if len(actions) == 0:
+            return
+        self.episodes.append((states, actions))
+        self.size += len(actions)
+        while self.size > self.capacity and len(self.episodes) > 1:
+            self.size -= len(self.episodes.popleft()[1])
+
+    def sample(self, k: int, rng: np.random.Generator, off: int) -> list[tuple[int, int, int, int]]:
+        """``k`` relabelled transitions ``(s_tm1, a_tm1, s_t, goal)``.
+
+        The goal is the state reached at a uniformly drawn later step of the
+        same episode (the last on-board state when that step left the board);
+        draws whose goal is the transition's own start are redrawn.
+        """
+        if not self.episodes:
+            return []
+        lengths = np.array([len(a) for _, a in self.episodes])
+        cum = np.cumsum(lengths)
+        out: list[tuple[int, int, int, int]] = []
+        for _ in range(50 * k):
+            if len(out) == k:
+                break
+            e = int(np.searchsorted(cum, rng.integers(cum[-1]), side="right"))
+            states, actions = self.episodes[e]
+            T = len(actions)
+            t = int(rng.integers(T))
+            f = int(rng.integers(t, T))
+            goal = int(states[f + 1])
+            if goal == off:
+                goal = int(states[f])
+            if goal == off or goal == states[t]:
+                continue
+            out.append((int(states[t]), int(actions[t]), int(states[t + 1]), goal))
+        return out

@@ -153,13 +153,26 @@ class PixelsEnv(gym.Env):
 
     # -- observation ---------------------------------------------------------
 
-    def _frame(self) -> np.ndarray:
-        goal = divmod(self.goal, self.lattice.size)
-        if self.s == self.off:
+    def frame_of(self, s: int, goal: int) -> np.ndarray:
+        """The frame of hidden state ``s`` (lattice index, or ``size**2`` = off) with goal ``goal``."""
+        g = divmod(int(goal), self.lattice.size)
+        if s == self.off:
             img = self.renderer.background.copy()
-            img[self.renderer.sprite_box(*goal)] = self.renderer._palette["goal"]
+            img[self.renderer.sprite_box(*g)] = self.renderer._palette["goal"]
             return img
-        return self.renderer.frame(divmod(self.s, self.lattice.size), goal)
+        return self.renderer.frame(divmod(int(s), self.lattice.size), g)
+
+    def outcome(self, s2: int, goal: int) -> tuple[float, bool, bool]:
+        """``(reward, terminated, success)`` of arriving at ``s2`` when the goal is ``goal``."""
+        step_r, goal_r, edge_r = self.rewards
+        if s2 == goal:
+            return goal_r, True, True
+        if s2 == self.off:
+            return edge_r, True, False
+        return step_r, False, False
+
+    def _frame(self) -> np.ndarray:
+        return self.frame_of(self.s, self.goal)
 
     def _obs(self) -> np.ndarray:
         if self.frame_stack == 1:
@@ -189,13 +202,9 @@ class PixelsEnv(gym.Env):
         if not self.action_space.contains(action):
             raise BadInput(f"action must be an integer in 0..{self.action_space.n - 1}, got {action!r}")
         s2, _ = self.table.sample(self.s, int(action), float(self.np_random.random()))
-        step_r, goal_r, edge_r = self.rewards
         self.s = s2
         self.t += 1
-        success = s2 == self.goal
-        lost = s2 == self.off
-        reward = goal_r if success else edge_r if lost else step_r
-        terminated = bool(success or lost)
+        reward, terminated, success = self.outcome(s2, self.goal)
         truncated = not terminated and self.t >= self.max_steps
         frame = self._frame()
         if self.frame_stack == 1:
