@@ -15,6 +15,23 @@ Variants (:data:`VARIANTS`, the CLI's ``--variant``):
 * ``coilbot``: Double + dueling + 3-step returns (the default; what the
   shipped checkpoint used).
 
+What makes Pixels-v0 learnable in minutes on one CPU core (none of it
+changes the task: rewards, dynamics and success are the env's):
+
+* the frame is high-contrast (white robot, green goal, dark board) and
+  exactly the same for the same state, so 529 hidden states give 529 images;
+* Double DQN, a dueling head and 3-step returns (faster value propagation
+  along the ≤ 22-step paths); Adam 5e-4, Huber loss, gradient norm 10;
+* the learner's γ is 0.99 (see ``gamma``); the env's rewards are the
+  paper's case 1 divided by 500, which ranks policies identically;
+* one update per 8 env steps (``train_freq``) — the update, not the env
+  (~50,000 frames/s), is the cost — and the frames enter the network as a
+  channels-last view of the uint8 buffer (about 1.7× faster convolutions
+  on CPU than the contiguous NCHW batches SB3 feeds its network);
+* a greedy evaluation every 10,000 steps and a stop at 98 % success;
+* for a random goal: symmetry augmentation (``augment``) and hindsight goal
+  relabelling (``her``).
+
 Checkpoints are a directory: ``model.safetensors`` (online network),
 ``config.json`` (the config and run metadata), and for ``--resume``
 ``train_state.pt`` (target network, optimizer, counters; loaded with
