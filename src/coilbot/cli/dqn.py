@@ -49,6 +49,9 @@ def train_dqn(
     stop_success: Optional[float] = typer.Option(None, "--stop-success", help="Stop once a greedy evaluation reaches this success rate."),
     eval_every: int = typer.Option(10_000, "--eval-every", help="Env steps between greedy evaluations."),
     target_update: int = typer.Option(1_000, "--target-update", help="Env steps between target-network syncs."),
+    train_freq: Optional[int] = typer.Option(None, "--train-freq", help="Env steps per gradient update (default 4; the shipped 11x11 run used 8)."),
+    augment: bool = typer.Option(False, "--augment", help="Board-symmetry augmentation of minibatches (Pixels-v0)."),
+    her: float = typer.Option(0.0, "--her", help="Fraction of each minibatch relabelled with hindsight goals (Pixels-v0, random goal)."),
     resume: bool = typer.Option(False, "--resume", help="Continue the run in --out from its train_state.pt."),
     progress: bool = typer.Option(True, "--progress/--no-progress"),
     as_json: bool = typer.Option(False, "--json", help="Print the run summary as one JSON object."),
@@ -62,7 +65,8 @@ def train_dqn(
 
         cfg = DQNConfig.from_variant(
             variant, env_id=env, env_kwargs=kw, total_steps=steps, seed=seed, stop_success=stop_success,
-            eval_every=eval_every, target_update=target_update,
+            eval_every=eval_every, target_update=target_update, augment=augment, her=her,
+            **({} if train_freq is None else {"train_freq": train_freq}),
             # Short runs explore for a fifth of their steps (at most 30k) and start learning after a tenth.
             eps_steps=max(1_000, min(30_000, steps // 5)), learning_starts=max(100, min(2_000, steps // 10)),
         )
