@@ -17,5 +17,6 @@ REPRODUCE_STEPS: tuple[str, ...] = (
     "planning",
     "physics",
     "paper",
+    "dqn",
     "closed_loop",
 )
