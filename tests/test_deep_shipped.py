@@ -40,3 +40,13 @@ def test_reproduce_quick_writes_table_and_curve(tmp_path):
     rows = json.loads((tmp_path / "dqn" / "dqn.json").read_text())
     fixed = [r for r in rows if r["checkpoint"] == "pixels11_fixed"][0]
     assert fixed["success_rate"] >= 0.95 and fixed["episodes"] == 100
+
+
+@pytest.mark.slow
+def test_random_goal_checkpoint_meets_ninety_percent(capsys):
+    # The evaluation reported for the random-goal checkpoint: 500 greedy episodes, seeds 10000..10499 -> 90.6 %.
+    d = checkpoint_dir("pixels11_random")
+    cfg = json.loads((d / "config.json").read_text())["config"]
+    assert cfg["env_kwargs"]["goal"] == "random" and cfg["her"] > 0 and cfg["augment"]
+    assert main(["evaluate", str(d), "--episodes", "500", "--seed", "10000", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["success_rate"] >= 0.90
