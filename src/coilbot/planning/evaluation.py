@@ -21,10 +21,11 @@ from coilbot.planning.result import (
     check_max_iter,
     check_sweep,
     check_terminates,
-    check_theta,
     greedy_from_q,
     initial_values,
+    iterate_sweeps,
     q_from_v,
+    stopping_rule,
 )
 
 
@@ -64,36 +65,28 @@ def policy_evaluation(
         Keep the values after every sweep in ``result.trace``.
     """
     pi = as_policy_matrix(mdp, policy)
-    theta, sweep, max_iter = check_theta(theta), check_sweep(sweep), check_max_iter(max_iter)
+    sweep, max_iter = check_sweep(sweep), check_max_iter(max_iter)
     if mdp.gamma == 1.0 and max_iter is None:
         check_terminates(mdp, pi, "the policy")
     indptr, indices, data, R, terminal = _arrays(mdp)
-    V = initial_values(mdp, V0)
-    history = [V.copy()] if trace else None
-    deltas: list[float] = []
-    converged = False
-    V_new = np.empty_like(V)
-    while max_iter is None or len(deltas) < max_iter:
+    V_new = np.empty(mdp.n_states)
+
+    def sweep_once(V):
         if sweep == "sync":
             _kernels.bellman_policy_sync(indptr, indices, data, R, terminal, pi, V, mdp.gamma, V_new)
-            delta = float(np.max(np.abs(V_new - V)))
-            V, V_new = V_new, V
-        else:
-            delta = float(_kernels.bellman_policy_inplace(indptr, indices, data, R, terminal, pi, V, mdp.gamma))
-        deltas.append(delta)
-        if trace:
-            history.append(V.copy())
-        if delta < theta:
-            converged = True
-            break
+            return V_new.copy(), V_new - V
+        V_old = V.copy()
+        _kernels.bellman_policy_inplace(indptr, indices, data, R, terminal, pi, V, mdp.gamma)
+        return V, V - V_old
+
+    V, deltas, converged, history = iterate_sweeps(
+        initial_values(mdp, V0), sweep_once, stopping_rule(mdp, theta, None), max_iter, trace
+    )
     Q = q_from_v(mdp, V)
     _, ties = greedy_from_q(Q, mdp.terminal)
     evaluated = np.argmax(pi, axis=1)
     evaluated[mdp.terminal] = 0
-    return PlanningResult(
-        f"policy-evaluation ({sweep})", V, Q, evaluated, ties, len(deltas), np.array(deltas), converged,
-        np.array(history) if trace else None,
-    )
+    return PlanningResult(f"policy-evaluation ({sweep})", V, Q, evaluated, ties, len(deltas), deltas, converged, history)
 
 
 def evaluate_exact(mdp: TabularMDP, policy) -> PlanningResult:

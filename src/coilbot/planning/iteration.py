@@ -30,25 +30,13 @@ from coilbot.planning.result import (
     check_max_iter,
     check_sweep,
     check_terminates,
-    check_theta,
     greedy_from_q,
     initial_values,
+    iterate_sweeps,
     proper_policy,
     q_from_v,
+    stopping_rule,
 )
-
-
-def _stopping(mdp: TabularMDP, theta: float, epsilon: float | None):
-    """Return ``done(change) -> bool`` for the chosen rule (change is an array)."""
-    if epsilon is None:
-        theta = check_theta(theta)
-        return lambda change: float(np.max(np.abs(change))) < theta
-    epsilon = float(epsilon)
-    if not epsilon > 0:
-        raise BadInput(f"epsilon must be positive, got {epsilon!r}")
-    g = mdp.gamma
-    thresh = epsilon * (1 - g) / g if 0 < g < 1 else epsilon
-    return lambda change: float(np.max(change) - np.min(change)) < thresh
 
 
 def _guard_undiscounted(mdp: TabularMDP, max_iter: int | None) -> None:
@@ -89,36 +77,24 @@ def value_iteration(
         ``V``, ``Q = R + γ P V`` of the final ``V``, its greedy policy and ties.
     """
     sweep, max_iter = check_sweep(sweep), check_max_iter(max_iter)
-    done = _stopping(mdp, theta, epsilon)
+    done = stopping_rule(mdp, theta, epsilon)
     _guard_undiscounted(mdp, max_iter)
     indptr, indices, data, R, terminal = _arrays(mdp)
-    V = initial_values(mdp, V0)
-    V_new = np.empty_like(V)
+    V_new = np.empty(mdp.n_states)
     arg = np.empty(mdp.n_states, dtype=np.int64)
-    history = [V.copy()] if trace else None
-    deltas: list[float] = []
-    converged = False
-    while max_iter is None or len(deltas) < max_iter:
+
+    def sweep_once(V):
         if sweep == "sync":
             _kernels.bellman_max_sync(indptr, indices, data, R, terminal, V, mdp.gamma, V_new, arg)
-            change = V_new - V
-            V, V_new = V_new, V
-        else:
-            np.copyto(V_new, V)
-            _kernels.bellman_max_inplace(indptr, indices, data, R, terminal, V, mdp.gamma)
-            change = V - V_new
-        deltas.append(float(np.max(np.abs(change))))
-        if trace:
-            history.append(V.copy())
-        if done(change):
-            converged = True
-            break
+            return V_new.copy(), V_new - V
+        V_old = V.copy()
+        _kernels.bellman_max_inplace(indptr, indices, data, R, terminal, V, mdp.gamma)
+        return V, V - V_old
+
+    V, deltas, converged, history = iterate_sweeps(initial_values(mdp, V0), sweep_once, done, max_iter, trace)
     Q = q_from_v(mdp, V)
     policy, ties = greedy_from_q(Q, mdp.terminal)
-    return PlanningResult(
-        f"value-iteration ({sweep})", V, Q, policy, ties, len(deltas), np.array(deltas), converged,
-        np.array(history) if trace else None,
-    )
+    return PlanningResult(f"value-iteration ({sweep})", V, Q, policy, ties, len(deltas), deltas, converged, history)
 
 
 def q_value_iteration(
@@ -142,7 +118,7 @@ def q_value_iteration(
     shape (iterations + 1, S, A).
     """
     sweep, max_iter = check_sweep(sweep), check_max_iter(max_iter)
-    done = _stopping(mdp, theta, epsilon)
+    done = stopping_rule(mdp, theta, epsilon)
     _guard_undiscounted(mdp, max_iter)
     S, A = mdp.n_states, mdp.n_actions
     indptr, indices, data, R, terminal = _arrays(mdp)
@@ -153,29 +129,20 @@ def q_value_iteration(
         if Q.shape != (S, A):
             raise BadInput(f"initial Q must have shape (S, A) = ({S}, {A}), got {Q.shape}")
     Q[mdp.terminal] = 0.0
-    history = [Q.copy()] if trace else None
-    deltas: list[float] = []
-    converged = False
-    while max_iter is None or len(deltas) < max_iter:
+
+    def sweep_once(Q):
         Q_old = Q.copy()
         if sweep == "sync":
             Q = q_from_v(mdp, Q.max(axis=1))
         else:
             _kernels.q_backup_inplace(indptr, indices, data, R, terminal, Q, mdp.gamma)
-        change = (Q - Q_old).reshape(-1)
-        deltas.append(float(np.max(np.abs(change))))
-        if trace:
-            history.append(Q.copy())
-        if done(change):
-            converged = True
-            break
+        return Q, (Q - Q_old).reshape(-1)
+
+    Q, deltas, converged, history = iterate_sweeps(Q, sweep_once, done, max_iter, trace)
     V = Q.max(axis=1)
     V[mdp.terminal] = 0.0
     policy, ties = greedy_from_q(Q, mdp.terminal)
-    return PlanningResult(
-        f"q-value-iteration ({sweep})", V, Q, policy, ties, len(deltas), np.array(deltas), converged,
-        np.array(history) if trace else None,
-    )
+    return PlanningResult(f"q-value-iteration ({sweep})", V, Q, policy, ties, len(deltas), deltas, converged, history)
 
 
 def _improve(Q: np.ndarray, terminal: np.ndarray, current: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -272,7 +239,7 @@ def modified_policy_iteration(
     max_iter = check_max_iter(max_iter)
     if isinstance(m, bool) or int(m) != m or m < 0:
         raise BadInput(f"m (evaluation sweeps per round) must be a non-negative integer, got {m!r}")
-    done = _stopping(mdp, theta, epsilon)
+    done = stopping_rule(mdp, theta, epsilon)
     _guard_undiscounted(mdp, max_iter)
     indptr, indices, data, R, terminal = _arrays(mdp)
     V = initial_values(mdp, V0)

@@ -112,7 +112,7 @@ def states_not_terminating(mdp: TabularMDP, pi: np.ndarray | None = None) -> np.
     Under policy ``pi`` (S, A) if given, else under any choice of actions.
     A finite chain ends with probability 1 exactly when this is empty.
     """
-    S, A = mdp.n_states, mdp.n_actions
+    A = mdp.n_actions
     T = mdp.transitions.tocoo()
     s_from = T.row // A
     if pi is not None:
@@ -188,6 +188,51 @@ def check_max_iter(max_iter: int | None) -> int | None:
     if isinstance(max_iter, bool) or int(max_iter) != max_iter or max_iter < 0:
         raise BadInput(f"max_iter must be a non-negative integer, got {max_iter!r}")
     return int(max_iter)
+
+
+def stopping_rule(mdp: TabularMDP, theta: float, epsilon: float | None):
+    """Return ``done(change) -> bool`` for the chosen rule (``change`` is an array).
+
+    Without ``epsilon``: max |change| < θ.  With it: MDPtoolbox's span rule,
+    span(change) < ε (1 - γ) / γ (or ε when γ = 1 or 0).
+    """
+    if epsilon is None:
+        theta = check_theta(theta)
+        return lambda change: float(np.max(np.abs(change))) < theta
+    epsilon = float(epsilon)
+    if not epsilon > 0:
+        raise BadInput(f"epsilon must be positive, got {epsilon!r}")
+    g = mdp.gamma
+    thresh = epsilon * (1 - g) / g if 0 < g < 1 else epsilon
+    return lambda change: float(np.max(change) - np.min(change)) < thresh
+
+
+def iterate_sweeps(x: np.ndarray, sweep_once, done, max_iter: int | None, trace: bool):
+    """Repeat ``x, change = sweep_once(x)`` until ``done(change)`` or ``max_iter`` sweeps.
+
+    Returns
+    -------
+    x : ndarray
+        The values after the last sweep.
+    deltas : ndarray, shape (K,)
+        max |change| of each sweep.
+    converged : bool
+        Whether ``done`` held at the last sweep.
+    history : ndarray or None
+        With ``trace``: ``x`` before the first and after every sweep, (K + 1, ...).
+    """
+    history = [x.copy()] if trace else None
+    deltas: list[float] = []
+    converged = False
+    while max_iter is None or len(deltas) < max_iter:
+        x, change = sweep_once(x)
+        deltas.append(float(np.max(np.abs(change))))
+        if trace:
+            history.append(x.copy())
+        if done(change):
+            converged = True
+            break
+    return x, np.array(deltas), converged, (np.array(history) if trace else None)
 
 
 def initial_values(mdp: TabularMDP, V0) -> np.ndarray:
