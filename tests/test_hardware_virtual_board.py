@@ -90,6 +90,26 @@ def test_virtual_board_currents_follow_the_registers():
     assert st.watchdog_tripped and st.energised_coils == 0 and st.uptime_ms == 700
 
 
+def test_a_time_older_than_the_last_frame_trips_the_watchdog_so_servers_read_the_clock_under_the_lock():
+    # The firmware's clock is unsigned: a tick stamped 1 ms before the last frame reads as 2**32 - 1 ms
+    # later. A pty thread that read the clock before a TCP thread's frame but ticked after it did exactly
+    # this and switched a coil off mid self-test; served boards now read the clock inside the lock.
+    board = default_board_map(8)
+    vb = VirtualBoard(board)
+    u = board.units[0]
+    _frame(vb, 1, Cmd.CONFIG_UNIT, P.pack_config_unit(u.id, *board.config_fields(u)))
+    c = board.coil(1, 1)
+    _frame(vb, 2, Cmd.SET_COILS, P.pack_set_coils([(c.unit, c.channel, 1, 2048)]))
+    _frame(vb, 3, Cmd.APPLY, now=1000)
+    vb.tick(999)
+    assert not np.any(vb.currents())
+    # Without a time the board reads its own clock under the lock: never earlier than the last frame.
+    vb.receive(P.encode_frame(4, Cmd.SET_COILS, P.pack_set_coils([(c.unit, c.channel, 1, 2048)])))
+    assert P.decode_frame(vb.receive(P.encode_frame(5, Cmd.APPLY))[:-1]).cmd == 0x84
+    vb.tick()
+    assert vb.currents()[0, 0] == 0.5
+
+
 @pytest.mark.parametrize("how", ["pty", "tcp"])
 def test_served_board_drives_coils_through_pyserial(how, tmp_path):
     board = default_board_map(8)

@@ -85,18 +85,28 @@ class VirtualBoard:
             if self.on_change is not None:
                 self.on_change(now.copy())
 
-    def receive(self, data: bytes, now_ms: int) -> bytes:
-        """Feed host bytes at time ``now_ms``; return the reply bytes."""
+    def receive(self, data: bytes, now_ms: int | None = None) -> bytes:
+        """Feed host bytes at time ``now_ms`` (default: the clock, read under the lock); return the reply."""
         with self._lock:
-            out = self.core.receive(data, now_ms)
+            out = self.core.receive(data, _clock_ms() if now_ms is None else now_ms)
             self._changed()
             return out
 
-    def tick(self, now_ms: int) -> None:
-        """Advance the firmware clock (watchdog)."""
+    def tick(self, now_ms: int | None = None) -> None:
+        """Advance the firmware clock (watchdog); default: the clock, read under the lock."""
         with self._lock:
-            self.core.tick(now_ms)
+            self.core.tick(_clock_ms() if now_ms is None else now_ms)
             self._changed()
+
+
+def _clock_ms() -> int:
+    """The firmware's millisecond clock (wraps at 2**32 like ``millis()``).
+
+    Read it under the board's lock: with a pty and a TCP thread serving one
+    board, a time read before another thread's frame but applied after it
+    would look 49 days late to the watchdog and switch every coil off.
+    """
+    return int(time.monotonic() * 1000) & 0xFFFFFFFF
 
 
 class VirtualBoardServer:
@@ -116,10 +126,6 @@ class VirtualBoardServer:
         self._sockets: list[socket.socket] = []
         self._link: Path | None = None
         self.last_rx: float | None = None  # monotonic time of the last bytes received
-
-    @staticmethod
-    def now_ms() -> int:
-        return int(time.monotonic() * 1000) & 0xFFFFFFFF
 
     # -- pseudo-terminal ----------------------------------------------------------
 
@@ -151,7 +157,7 @@ class VirtualBoardServer:
                     data = b""
                 if data:
                     self.last_rx = time.monotonic()
-                    reply = self.board.receive(data, self.now_ms())
+                    reply = self.board.receive(data)
                     if reply:
                         os.write(master, reply)
             self._tick()
@@ -194,7 +200,7 @@ class VirtualBoardServer:
                     client = None
                 else:
                     self.last_rx = time.monotonic()
-                    reply = self.board.receive(data, self.now_ms())
+                    reply = self.board.receive(data)
                     if reply:
                         try:
                             client.sendall(reply)
@@ -208,7 +214,7 @@ class VirtualBoardServer:
     # -- common -------------------------------------------------------------------------
 
     def _tick(self) -> None:
-        self.board.tick(self.now_ms())
+        self.board.tick()
 
     def _spawn(self, target, arg) -> None:
         t = threading.Thread(target=target, args=(arg,), daemon=True, name="coilbot-virtual-board")
