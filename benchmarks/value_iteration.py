@@ -8,7 +8,10 @@ At every size coilbot's time per synchronous sweep is printed next to the
 memory-traffic bound: the bytes of transition data one sweep must read
 (probabilities, next-state indices, row pointers, expected rewards) divided
 by the bandwidth a NumPy copy of an array of that size reaches here (best of
-five copies against best of ten sweeps).
+five copies against best of ten sweeps).  The bytes are those of the
+canonical CSR arrays whichever layout the sweep runs on; the blocked layout
+used from 2**17 states holds the same 12 bytes per entry (uint16 row and
+column within a tile, float64 probability) plus a small tile index.
 
 Run: ``.venv/bin/python benchmarks/value_iteration.py [--sizes 10000 100000 1000000]``
 """
@@ -69,21 +72,23 @@ def copy_bandwidth(n_bytes: int, repeats: int = 5) -> float:
     return src.nbytes / best
 
 
-def time_per_sweep(mdp: TabularMDP, sweeps: int = 10) -> float:
+def time_per_sweep(mdp: TabularMDP, sweeps: int = 10) -> tuple[float, str]:
+    """Best time of one synchronous optimality sweep (the one value_iteration runs) and its layout."""
     T = mdp.transitions
     R = np.ascontiguousarray(mdp.R.reshape(-1))
     V = np.zeros(mdp.n_states)
     V_out = np.empty_like(V)
     arg = np.empty(mdp.n_states, dtype=np.int64)
-    args = (T.indptr, T.indices, T.data, R, mdp.terminal)
-    _kernels.bellman_max_sync(*args, V, mdp.gamma, V_out, arg)  # compile / warm caches
+    backup = _kernels.SyncBackup(T.indptr, T.indices, T.data, R, mdp.terminal)
+    backup.max(V, mdp.gamma, V_out, arg)  # compile / warm caches
     times = []
     for _ in range(sweeps):
         t = time.perf_counter()
-        _kernels.bellman_max_sync(*args, V, mdp.gamma, V_out, arg)
+        backup.max(V, mdp.gamma, V_out, arg)
         times.append(time.perf_counter() - t)
         V, V_out = V_out, V
-    return float(np.min(times))  # best of N, like the copy: both as free of noise as we can get
+    layout = "blocked" if backup.blocked is not None else "CSR"
+    return float(np.min(times)), layout  # best of N, like the copy: both as free of noise as we can get
 
 
 def compare_with_toolbox(S: int) -> None:
@@ -117,9 +122,9 @@ def sweep_vs_bound(S: int) -> None:
     n_bytes = T.data.nbytes + T.indices.nbytes + T.indptr.nbytes + mdp.R.nbytes
     bw = copy_bandwidth(n_bytes)
     bound = n_bytes / bw
-    t = time_per_sweep(mdp)
+    t, layout = time_per_sweep(mdp)
     print(
-        f"S = {S:>9,}  sweep {t * 1e3:8.2f} ms   bound {bound * 1e3:8.2f} ms "
+        f"S = {S:>9,}  sweep {t * 1e3:8.2f} ms ({layout:7s})  bound {bound * 1e3:8.2f} ms "
         f"({n_bytes / 1e6:7.1f} MB at {bw / 1e9:5.1f} GB/s copy)   ratio {t / bound:4.2f}"
     )
 

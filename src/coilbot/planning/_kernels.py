@@ -3,20 +3,57 @@
 Every kernel reads the CSR arrays of :class:`~coilbot.mdp.model.TabularMDP`
 directly: ``indptr`` (S*A+1,), ``indices`` (nnz,), ``data`` (nnz,), and the
 expected rewards ``R`` flattened to (S*A,).  Synchronous kernels come in a
-serial and a threaded loop over states around one per-state backup; every
-state's backup is independent, so both give identical results and the
-thread count never changes them.  In-place kernels are Gauss-Seidel sweeps
-in state order, then action order, as the lecture computes them by hand.
+serial and a threaded loop over states around one per-state backup, and for
+large MDPs in a cache-blocked layout (:class:`SyncBackup` picks); every
+state's backup is independent and every row sums its terms in column order,
+so all three give identical results and the thread count never changes
+them.  In-place kernels are Gauss-Seidel sweeps in state order, then action
+order, as the lecture computes them by hand.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from llvmlite import binding as _llvm
+from llvmlite import ir
+from numba import njit, prange, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 # Threads pay off only on large MDPs: on a few hundred states their
 # start-up cost is larger than the sweep itself.
 PARALLEL_MIN_ROWS = 20_000
+
+# The blocked layout (see :class:`SyncBackup`).  A column block of 65,536
+# states is 512 KiB of V and a row tile's partial sums another 512 KiB, so
+# both stay in a core's L2 while the tile's entries stream past; 2**16 also
+# lets local row and column numbers be uint16, so an entry is 12 bytes
+# (uint16 row, uint16 column, float64 p), as in CSR (int32 column, float64 p).
+BLOCK_STATES = 1 << 16
+TILE_ROWS = 1 << 16
+# Below this V fits in L2 next to the streams and plain CSR is as fast.
+BLOCKED_MIN_STATES = 1 << 17
+
+_PREFETCH = "llvm.prefetch.p0" if _llvm.llvm_version_info >= (15,) else "llvm.prefetch.p0i8"
+
+
+@intrinsic
+def _prefetch(typingctx, arr, idx):
+    """Hint the CPU to fetch ``arr[idx]`` into cache (no effect on results)."""
+    sig = types.void(arr, idx)
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        ptr = cgutils.get_item_pointer(context, builder, signature.args[0], ary, [args[1]], wraparound=False)
+        i8p = builder.bitcast(ptr, ir.IntType(8).as_pointer())
+        i32 = ir.IntType(32)
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [i8p.type, i32, i32, i32]),
+                                            _PREFETCH)
+        # read, high temporal locality, data cache
+        builder.call(fn, [i8p, ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)])
+        return context.get_dummy_value()
+
+    return sig, codegen
 
 
 @njit(cache=True, inline="always")
@@ -89,19 +126,166 @@ def _policy_sync_parallel(indptr, indices, data, R, terminal, pi, V, gamma, V_ou
         V_out[s] = 0.0 if terminal[s] else _policy_backup(indptr, indices, data, R, pi, V, gamma, s, A)
 
 
-def bellman_max_sync(indptr, indices, data, R, terminal, V, gamma, V_out, arg_out):
-    """One synchronous optimality backup ``V_out = max_a R + γ P V``.
+@njit(cache=True)
+def blocked_layout(indptr, indices, data, S, A, tile_states, block_states):
+    """Regroup CSR entries by (row tile, column block) for :class:`SyncBackup`.
 
-    Writes the maximising action (first in order on ties) to ``arg_out``.
+    Parameters
+    ----------
+    indptr, indices, data : ndarray
+        Canonical CSR of the (S*A, S) transition matrix.
+    S, A : int
+    tile_states, block_states : int
+        States per row tile (``tile_states * A <= 2**16``) and per column
+        block (``<= 2**16``).
+
+    Returns
+    -------
+    ptr : ndarray of int64, shape (n_tiles * n_blocks + 1,)
+        Entries of tile ``t``, block ``b`` are ``ptr[t*n_blocks+b]:ptr[t*n_blocks+b+1]``.
+    row_local, col_local : ndarray of uint16, shape (nnz,)
+        Row within the tile, column within the block.
+    p : ndarray of float64, shape (nnz,)
+        Probabilities.  Inside a (tile, block) entries keep CSR order (row,
+        then column), so each row still sums its terms in column order.
     """
-    kernel = _max_sync_parallel if R.shape[0] >= PARALLEL_MIN_ROWS else _max_sync_serial
-    kernel(indptr, indices, data, R, terminal, V, gamma, V_out, arg_out)
+    n_tiles = (S + tile_states - 1) // tile_states
+    n_blocks = (S + block_states - 1) // block_states
+    tile_rows = tile_states * A
+    ptr = np.zeros(n_tiles * n_blocks + 1, dtype=np.int64)
+    for row in range(S * A):
+        t = row // tile_rows
+        for k in range(indptr[row], indptr[row + 1]):
+            ptr[t * n_blocks + indices[k] // block_states + 1] += 1
+    for i in range(1, ptr.shape[0]):
+        ptr[i] += ptr[i - 1]
+    fill = ptr[:-1].copy()
+    nnz = indices.shape[0]
+    row_local = np.empty(nnz, dtype=np.uint16)
+    col_local = np.empty(nnz, dtype=np.uint16)
+    p = np.empty(nnz, dtype=np.float64)
+    for row in range(S * A):
+        t = row // tile_rows
+        for k in range(indptr[row], indptr[row + 1]):
+            b = indices[k] // block_states
+            j = fill[t * n_blocks + b]
+            fill[t * n_blocks + b] = j + 1
+            row_local[j] = row - t * tile_rows
+            col_local[j] = indices[k] - b * block_states
+            p[j] = data[k]
+    return ptr, row_local, col_local, p
 
 
-def bellman_policy_sync(indptr, indices, data, R, terminal, pi, V, gamma, V_out):
-    """One synchronous evaluation backup ``V_out = Σ_a π(a|s) (R + γ P V)``."""
-    kernel = _policy_sync_parallel if R.shape[0] >= PARALLEL_MIN_ROWS else _policy_sync_serial
-    kernel(indptr, indices, data, R, terminal, pi, V, gamma, V_out)
+@njit(cache=True, inline="always")
+def _tile_row_values(ptr, row_local, col_local, p, t, n_tiles_rows, block_states, V):
+    """``(P V)`` for the rows of tile ``t``, block by block (each block of V prefetched first)."""
+    S = V.shape[0]
+    n_blocks = (S + block_states - 1) // block_states
+    acc = np.zeros(n_tiles_rows)
+    for b in range(n_blocks):
+        c0 = b * block_states
+        # One touch per 64-byte line: the block arrives in cache as a stream
+        # instead of as thousands of scattered misses.
+        for j in range(c0, min(S, c0 + block_states), 8):
+            _prefetch(V, j)
+        for e in range(ptr[t * n_blocks + b], ptr[t * n_blocks + b + 1]):
+            acc[row_local[e]] += p[e] * V[c0 + col_local[e]]
+    return acc
+
+
+@njit(cache=True, parallel=True)
+def _max_sync_blocked(ptr, row_local, col_local, p, tile_states, block_states, R, terminal, V, gamma, V_out, arg_out):
+    S = V.shape[0]
+    A = R.shape[0] // S
+    n_tiles = (S + tile_states - 1) // tile_states
+    for t in prange(n_tiles):
+        s0 = t * tile_states
+        s1 = min(S, s0 + tile_states)
+        acc = _tile_row_values(ptr, row_local, col_local, p, t, (s1 - s0) * A, block_states, V)
+        for s in range(s0, s1):
+            if terminal[s]:
+                V_out[s], arg_out[s] = 0.0, 0
+                continue
+            best = -np.inf
+            best_a = 0
+            for a in range(A):
+                q = R[s * A + a] + gamma * acc[(s - s0) * A + a]
+                if q > best:
+                    best = q
+                    best_a = a
+            V_out[s], arg_out[s] = best, best_a
+
+
+@njit(cache=True, parallel=True)
+def _policy_sync_blocked(ptr, row_local, col_local, p, tile_states, block_states, R, terminal, pi, V, gamma, V_out):
+    S = V.shape[0]
+    A = R.shape[0] // S
+    n_tiles = (S + tile_states - 1) // tile_states
+    for t in prange(n_tiles):
+        s0 = t * tile_states
+        s1 = min(S, s0 + tile_states)
+        acc = _tile_row_values(ptr, row_local, col_local, p, t, (s1 - s0) * A, block_states, V)
+        for s in range(s0, s1):
+            v = 0.0
+            if not terminal[s]:
+                for a in range(A):
+                    w = pi[s, a]
+                    if w != 0.0:
+                        v += w * (R[s * A + a] + gamma * acc[(s - s0) * A + a])
+            V_out[s] = v
+
+
+class SyncBackup:
+    """Synchronous Bellman backups of one MDP, on the layout fastest for its size.
+
+    Small MDPs sweep their CSR arrays directly (serially below
+    :data:`PARALLEL_MIN_ROWS` rows).  From :data:`BLOCKED_MIN_STATES` states
+    on, ``V`` no longer fits in a core's L2 and a CSR sweep spends most of
+    its time on scattered reads of ``V``; the entries are then regrouped once
+    (:func:`blocked_layout`, O(nnz)) into row tiles × column blocks, so each
+    tile reads one 512 KiB block of ``V`` at a time from L2.  Every row still
+    sums its terms in column order, so both layouts give bit-identical
+    values (tested).
+
+    Parameters
+    ----------
+    indptr, indices, data : ndarray
+        Canonical CSR of the (S*A, S) transition matrix.
+    R : ndarray, shape (S*A,)
+        Expected rewards.
+    terminal : ndarray of bool, shape (S,)
+    blocked : bool, optional
+        Force (True) or forbid (False) the blocked layout; default by size.
+    """
+
+    def __init__(self, indptr, indices, data, R, terminal, *, blocked: bool | None = None):
+        S = terminal.shape[0]
+        A = R.shape[0] // S
+        if blocked is None:
+            blocked = S >= BLOCKED_MIN_STATES and A <= TILE_ROWS
+        self.csr = (indptr, indices, data, R, terminal)
+        self.parallel = R.shape[0] >= PARALLEL_MIN_ROWS
+        self.blocked = None
+        if blocked:
+            tile_states = max(1, TILE_ROWS // A)
+            layout = blocked_layout(indptr, indices, data, S, A, tile_states, BLOCK_STATES)
+            self.blocked = (*layout, tile_states, BLOCK_STATES, R, terminal)
+
+    def max(self, V, gamma, V_out, arg_out) -> None:
+        """``V_out = max_a R + γ P V``; the maximising action (first on ties) into ``arg_out``."""
+        if self.blocked is not None:
+            _max_sync_blocked(*self.blocked, V, gamma, V_out, arg_out)
+        else:
+            kernel = _max_sync_parallel if self.parallel else _max_sync_serial
+            kernel(*self.csr, V, gamma, V_out, arg_out)
+
+    def policy(self, pi, V, gamma, V_out) -> None:
+        """``V_out = Σ_a π(a|s) (R + γ P V)``; ``pi`` of shape (S, A)."""
+        if self.blocked is not None:
+            _policy_sync_blocked(*self.blocked, pi, V, gamma, V_out)
+        else:
+            kernel = _policy_sync_parallel if self.parallel else _policy_sync_serial
+            kernel(*self.csr, pi, V, gamma, V_out)
 
 
 @njit(cache=True)

@@ -68,12 +68,13 @@ def policy_evaluation(
     sweep, max_iter = check_sweep(sweep), check_max_iter(max_iter)
     if mdp.gamma == 1.0 and max_iter is None:
         check_terminates(mdp, pi, "the policy")
-    indptr, indices, data, R, terminal = _arrays(mdp)
+    arrays = indptr, indices, data, R, terminal = _arrays(mdp)
+    backup = _kernels.SyncBackup(*arrays) if sweep == "sync" else None
     V_new = np.empty(mdp.n_states)
 
     def sweep_once(V):
         if sweep == "sync":
-            _kernels.bellman_policy_sync(indptr, indices, data, R, terminal, pi, V, mdp.gamma, V_new)
+            backup.policy(pi, V, mdp.gamma, V_new)
             return V_new.copy(), V_new - V
         V_old = V.copy()
         _kernels.bellman_policy_inplace(indptr, indices, data, R, terminal, pi, V, mdp.gamma)

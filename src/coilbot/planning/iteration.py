@@ -79,13 +79,14 @@ def value_iteration(
     sweep, max_iter = check_sweep(sweep), check_max_iter(max_iter)
     done = stopping_rule(mdp, theta, epsilon)
     _guard_undiscounted(mdp, max_iter)
-    indptr, indices, data, R, terminal = _arrays(mdp)
+    arrays = indptr, indices, data, R, terminal = _arrays(mdp)
+    backup = _kernels.SyncBackup(*arrays) if sweep == "sync" else None
     V_new = np.empty(mdp.n_states)
     arg = np.empty(mdp.n_states, dtype=np.int64)
 
     def sweep_once(V):
         if sweep == "sync":
-            _kernels.bellman_max_sync(indptr, indices, data, R, terminal, V, mdp.gamma, V_new, arg)
+            backup.max(V, mdp.gamma, V_new, arg)
             return V_new.copy(), V_new - V
         V_old = V.copy()
         _kernels.bellman_max_inplace(indptr, indices, data, R, terminal, V, mdp.gamma)
@@ -241,14 +242,14 @@ def modified_policy_iteration(
         raise BadInput(f"m (evaluation sweeps per round) must be a non-negative integer, got {m!r}")
     done = stopping_rule(mdp, theta, epsilon)
     _guard_undiscounted(mdp, max_iter)
-    indptr, indices, data, R, terminal = _arrays(mdp)
+    backup = _kernels.SyncBackup(*_arrays(mdp))
     V = initial_values(mdp, V0)
     V_new = np.empty_like(V)
     arg = np.empty(mdp.n_states, dtype=np.int64)
     deltas: list[float] = []
     converged = False
     while max_iter is None or len(deltas) < max_iter:
-        _kernels.bellman_max_sync(indptr, indices, data, R, terminal, V, mdp.gamma, V_new, arg)
+        backup.max(V, mdp.gamma, V_new, arg)
         change = V_new - V
         V, V_new = V_new, V
         deltas.append(float(np.max(np.abs(change))))
