@@ -43,3 +43,24 @@ def test_errors_are_one_line_exit_2(tmp_path, capsys):
     assert main(["train-dqn", "--out", str(tmp_path / "x"), "--variant", "rainbow", "--steps", "10"]) == 2
     assert "unknown DQN variant" in capsys.readouterr().err
     assert main(["train-dqn", "--out", str(tmp_path / "y"), "--env", "coilbot/Pixels-v0", "--variant", "lecture"]) == 2
+
+
+def test_config_file_reruns_a_checkpoints_recipe(tmp_path, capsys):
+    """--config takes a checkpoint's config.json verbatim: same recipe, same seed, same network."""
+    first = tmp_path / "a"
+    assert main(["train-dqn", "--env", "coilbot/Lattice-v0", "--board", "2", "--steps", "600", "--eval-every", "300",
+                 "--out", str(first), "--no-progress", "--json"]) == 0
+    capsys.readouterr()
+    again = tmp_path / "b"
+    assert main(["train-dqn", "--config", str(first / "config.json"), "--out", str(again), "--no-progress", "--json"]) == 0
+    capsys.readouterr()
+    cfg_a = json.loads((first / "config.json").read_text())["config"]
+    cfg_b = json.loads((again / "config.json").read_text())["config"]
+    assert cfg_a == cfg_b
+    assert (first / "model.safetensors").read_bytes() == (again / "model.safetensors").read_bytes()
+    (tmp_path / "bad.json").write_text('{"config": {"total_steps": 10, "learning_rate": 1}}')
+    assert main(["train-dqn", "--config", str(tmp_path / "bad.json"), "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err
+    assert "unknown DQN config keys ['learning_rate']" in err and err.count("\n") == 1
+    assert main(["train-dqn", "--config", str(tmp_path / "missing.json"), "--out", str(tmp_path / "d")]) == 2
+    assert "--config needs a readable JSON file" in capsys.readouterr().err

@@ -53,16 +53,31 @@ def train_dqn(
     augment: bool = typer.Option(False, "--augment", help="Board-symmetry augmentation of minibatches (Pixels-v0)."),
     her: float = typer.Option(0.0, "--her", help="Fraction of each minibatch relabelled with hindsight goals (Pixels-v0, random goal)."),
     resume: bool = typer.Option(False, "--resume", help="Continue the run in --out from its train_state.pt."),
+    config: Optional[Path] = typer.Option(
+        None, "--config", help="Train exactly the config in this JSON file (a checkpoint's config.json reruns its recipe); "
+        "the options above are then not used."),
     progress: bool = typer.Option(True, "--progress/--no-progress"),
     as_json: bool = typer.Option(False, "--json", help="Print the run summary as one JSON object."),
 ) -> None:
     """Train a DQN (or the lecture's NumPy DQN) and write a checkpoint directory."""
-    kw = _env_kwargs(env, board, goal, start, case)
-    if variant == "lecture":
+    if config is not None:
+        from coilbot.deep.dqn import DQNConfig, train
+
+        try:
+            doc = json.loads(config.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise BadInput(f"--config needs a readable JSON file, got {config}: {exc}") from None
+        if not isinstance(doc, dict) or not isinstance(doc.get("config", doc), dict):
+            raise BadInput(f"--config {config}: expected a JSON object (a DQN config, or a checkpoint's config.json)")
+        cfg = DQNConfig.from_json(doc.get("config", doc))
+        summary = train(cfg, out, resume=resume, progress=progress and not as_json)
+    elif variant == "lecture":
+        kw = _env_kwargs(env, board, goal, start, case)
         summary = _train_lecture(out, env, kw, steps, seed)
     else:
         from coilbot.deep.dqn import DQNConfig, train
 
+        kw = _env_kwargs(env, board, goal, start, case)
         cfg = DQNConfig.from_variant(
             variant, env_id=env, env_kwargs=kw, total_steps=steps, seed=seed, stop_success=stop_success,
             eval_every=eval_every, target_update=target_update, augment=augment, her=her,
