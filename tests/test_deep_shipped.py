@@ -44,9 +44,13 @@ def test_reproduce_quick_writes_table_and_curve(tmp_path):
 
 @pytest.mark.slow
 def test_random_goal_checkpoint_meets_ninety_percent(capsys):
-    # The evaluation reported for the random-goal checkpoint: 500 greedy episodes, seeds 10000..10499 -> 90.6 %.
+    # The evaluation reported for the random-goal checkpoint: 500 greedy episodes, seeds 10000..10499 -> 94.8 %
+    # (seeds 20000..20499: 97.2 %), after 240,000 env steps of training (the budget is 300,000).
     d = checkpoint_dir("pixels11_random")
-    cfg = json.loads((d / "config.json").read_text())["config"]
+    doc = json.loads((d / "config.json").read_text())
+    cfg = doc["config"]
     assert cfg["env_kwargs"]["goal"] == "random" and cfg["her"] > 0 and cfg["augment"]
+    assert doc["meta"]["step"] <= 300_000
+    assert (d / "model.safetensors").stat().st_size <= 10 * 2**20
     assert main(["evaluate", str(d), "--episodes", "500", "--seed", "10000", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["success_rate"] >= 0.90

@@ -49,7 +49,7 @@ def train_dqn(
     stop_success: Optional[float] = typer.Option(None, "--stop-success", help="Stop once a greedy evaluation reaches this success rate."),
     eval_every: int = typer.Option(10_000, "--eval-every", help="Env steps between greedy evaluations."),
     target_update: int = typer.Option(1_000, "--target-update", help="Env steps between target-network syncs."),
-    train_freq: Optional[int] = typer.Option(None, "--train-freq", help="Env steps per gradient update (default 4; the shipped 11x11 run used 8)."),
+    train_freq: Optional[int] = typer.Option(None, "--train-freq", help="Env steps per gradient update (default 4; the shipped fixed-goal run used 8, the random-goal run 4)."),
     augment: bool = typer.Option(False, "--augment", help="Board-symmetry augmentation of minibatches (Pixels-v0)."),
     her: float = typer.Option(0.0, "--her", help="Fraction of each minibatch relabelled with hindsight goals (Pixels-v0, random goal)."),
     resume: bool = typer.Option(False, "--resume", help="Continue the run in --out from its train_state.pt."),

@@ -24,13 +24,16 @@ changes the task: rewards, dynamics and success are the env's):
   along the ≤ 22-step paths); Adam 5e-4, Huber loss, gradient norm 10;
 * the learner's γ is 0.99 (see ``gamma``); the env's rewards are the
   paper's case 1 divided by 500, which ranks policies identically;
-* one update per 8 env steps (``train_freq``) — the update, not the env
-  (~50,000 frames/s), is the cost — and the frames enter the network as a
+* one update per 8 env steps for the fixed goal, per 4 for the random goal
+  (``train_freq``) — the update, not the env (~50,000 frames/s), is the
+  cost — and the frames enter the network as a
   channels-last view of the uint8 buffer (about 1.7× faster convolutions
   on CPU than the contiguous NCHW batches SB3 feeds its network);
 * a greedy evaluation every 10,000 steps and a stop at 98 % success;
-* for a random goal: symmetry augmentation (``augment``) and hindsight goal
-  relabelling (``her``).
+* for a random goal: symmetry augmentation (``augment``), hindsight goal
+  relabelling of half of each minibatch (``her``) and a 50,000-transition
+  buffer; the shipped run reached 97.5 % greedy success after 240,000 steps
+  (94.8 % over 500 fresh episodes).
 
 Checkpoints are a directory: ``model.safetensors`` (online network),
 ``config.json`` (the config and run metadata), and for ``--resume``
