@@ -4,19 +4,23 @@ Both train DQN with 3-step returns (SB3's ``n_steps``; no double, no
 dueling — SB3's DQN has neither — Huber loss, Adam) with the paper's network (conv 16@8×8/4, conv 32@4×4/2, FC 256,
 linear head) on ``coilbot/Pixels-v0`` from 112×112×3 frames, one thread,
 and are evaluated greedily with the same function and seeds
-(:func:`coilbot.deep.dqn.evaluate_policy`).  Printed: training steps per
-second (evaluation time excluded) and environment steps until the greedy
-success rate first reaches 95 %, for both, and the ratios.
+(:func:`coilbot.deep.dqn.evaluate_policy`).  Printed, for both, and the
+ratios: training steps per second over one run of the same fixed length
+(no early stop, evaluation time excluded; the warm-up steps before learning
+starts are then the same share of both runs), and environment steps until
+the greedy success rate first reaches 95 % (a second run of each, stopped
+there).
 
 Default: the 4×4 board (9×9 lattice), at most 8,000 steps each — a few minutes on
 a shared 2-core CPU.  ``--long``: the 11×11 board, 300,000 steps, stop at 95 %.
 
-    python benchmarks/dqn.py [--long] [--board N] [--steps S] [--seed S]
+    python benchmarks/dqn.py [--long] [--board N] [--steps S] [--seed S] [--speed-steps S]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 import numpy as np
@@ -105,6 +109,7 @@ def main() -> None:
     ap.add_argument("--board", type=int, default=None)
     ap.add_argument("--steps", type=int, default=None)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--speed-steps", type=int, default=None, help="length of the throughput runs (default: half of --steps)")
     args = ap.parse_args()
     torch.set_num_threads(1)
     board = args.board or (11 if args.long else 4)
@@ -119,13 +124,18 @@ def main() -> None:
     )
     print(f"DQN on coilbot/Pixels-v0 {board}x{board} board, paper network, {steps} steps max, 1 thread, "
           f"train_freq {cfg.train_freq}, batch {cfg.batch_size}, {cfg.n_step}-step returns, stop at 95% greedy success")
+    # Throughput: the same number of steps for both, no evaluations, no early stop.
+    timed = dataclasses.replace(cfg, total_steps=args.speed_steps or steps // 2, stop_success=None, eval_every=10**9)
+    with tempfile.TemporaryDirectory() as tmp:
+        ours_speed = coilbot_run(timed, tmp)["steps_per_s"]
+    theirs_speed = sb3_run(timed, 10**9, 1.0)["steps_per_s"]
     with tempfile.TemporaryDirectory() as tmp:
         ours = coilbot_run(cfg, tmp)
     theirs = sb3_run(cfg, eval_every, 0.95)
     fmt = lambda v: "not reached" if v is None else f"{v:,}"  # noqa: E731
     print(f"{'':28s}{'coilbot':>14s}{'SB3':>14s}{'ratio':>10s}")
-    print(f"{'training steps/s':28s}{ours['steps_per_s']:14.1f}{theirs['steps_per_s']:14.1f}"
-          f"{ours['steps_per_s'] / theirs['steps_per_s']:10.2f}x")
+    print(f"{f'training steps/s ({timed.total_steps:,} steps)':28s}{ours_speed:14.1f}{theirs_speed:14.1f}"
+          f"{ours_speed / theirs_speed:10.2f}x")
     a, b = ours["first_step_at_target"], theirs["first_step_at_target"]
     ratio = f"{b / a:10.2f}x" if a and b else f"{'-':>10s}"
     print(f"{'env steps to 95% success':28s}{fmt(a):>14s}{fmt(b):>14s}{ratio}")
