@@ -73,6 +73,8 @@ def test_sync_backup_picks_blocked_for_large_mdps_and_agrees():
     arrays = csr_arrays(m)
     fast, plain = _kernels.SyncBackup(*arrays), _kernels.SyncBackup(*arrays, blocked=False)
     assert fast.blocked is not None and plain.blocked is None
+    # A few sweeps (modified policy iteration's evaluation rounds) would not repay the regrouping.
+    assert _kernels.SyncBackup(*arrays, sweeps=_kernels.BLOCKED_MIN_SWEEPS - 1).blocked is None
     V = rng.normal(size=S)
     out = [np.empty(S), np.empty(S, dtype=np.int64), np.empty(S), np.empty(S, dtype=np.int64)]
     fast.max(V, m.gamma, out[0], out[1])

@@ -33,6 +33,9 @@ BLOCK_STATES = 1 << 16
 TILE_ROWS = 1 << 16
 # Below this V fits in L2 next to the streams and plain CSR is as fast.
 BLOCKED_MIN_STATES = 1 << 17
+# Building the layout costs about seven CSR sweeps at 10**6 states and
+# saves about half of one per sweep, so it pays back after ~14 sweeps.
+BLOCKED_MIN_SWEEPS = 16
 
 _PREFETCH = "llvm.prefetch.p0" if _llvm.llvm_version_info >= (15,) else "llvm.prefetch.p0i8"
 
@@ -254,15 +257,21 @@ class SyncBackup:
     R : ndarray, shape (S*A,)
         Expected rewards.
     terminal : ndarray of bool, shape (S,)
+    sweeps : int, optional
+        Most sweeps the caller will run (None: unknown, possibly many).
+        Fewer than :data:`BLOCKED_MIN_SWEEPS` keep CSR: the regrouping
+        would not pay for itself.
     blocked : bool, optional
-        Force (True) or forbid (False) the blocked layout; default by size.
+        Force (True) or forbid (False) the blocked layout; default by size
+        and ``sweeps``.
     """
 
-    def __init__(self, indptr, indices, data, R, terminal, *, blocked: bool | None = None):
+    def __init__(self, indptr, indices, data, R, terminal, *, sweeps: int | None = None, blocked: bool | None = None):
         S = terminal.shape[0]
         A = R.shape[0] // S
         if blocked is None:
-            blocked = S >= BLOCKED_MIN_STATES and A <= TILE_ROWS
+            many = sweeps is None or sweeps >= BLOCKED_MIN_SWEEPS
+            blocked = many and S >= BLOCKED_MIN_STATES and A <= TILE_ROWS
         self.csr = (indptr, indices, data, R, terminal)
         self.parallel = R.shape[0] >= PARALLEL_MIN_ROWS
         self.blocked = None

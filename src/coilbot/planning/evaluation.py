@@ -69,7 +69,7 @@ def policy_evaluation(
     if mdp.gamma == 1.0 and max_iter is None:
         check_terminates(mdp, pi, "the policy")
     arrays = indptr, indices, data, R, terminal = _arrays(mdp)
-    backup = _kernels.SyncBackup(*arrays) if sweep == "sync" else None
+    backup = _kernels.SyncBackup(*arrays, sweeps=max_iter) if sweep == "sync" else None
     V_new = np.empty(mdp.n_states)
 
     def sweep_once(V):

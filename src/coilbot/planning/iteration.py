@@ -80,7 +80,7 @@ def value_iteration(
     done = stopping_rule(mdp, theta, epsilon)
     _guard_undiscounted(mdp, max_iter)
     arrays = indptr, indices, data, R, terminal = _arrays(mdp)
-    backup = _kernels.SyncBackup(*arrays) if sweep == "sync" else None
+    backup = _kernels.SyncBackup(*arrays, sweeps=max_iter) if sweep == "sync" else None
     V_new = np.empty(mdp.n_states)
     arg = np.empty(mdp.n_states, dtype=np.int64)
 
@@ -242,7 +242,7 @@ def modified_policy_iteration(
         raise BadInput(f"m (evaluation sweeps per round) must be a non-negative integer, got {m!r}")
     done = stopping_rule(mdp, theta, epsilon)
     _guard_undiscounted(mdp, max_iter)
-    backup = _kernels.SyncBackup(*_arrays(mdp))
+    backup = _kernels.SyncBackup(*_arrays(mdp), sweeps=max_iter)
     V = initial_values(mdp, V0)
     V_new = np.empty_like(V)
     arg = np.empty(mdp.n_states, dtype=np.int64)
