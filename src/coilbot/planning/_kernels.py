@@ -180,11 +180,11 @@ def blocked_layout(indptr, indices, data, S, A, tile_states, block_states):
 
 
 @njit(cache=True, inline="always")
-def _tile_row_values(ptr, row_local, col_local, p, t, n_tiles_rows, block_states, V):
-    """``(P V)`` for the rows of tile ``t``, block by block (each block of V prefetched first)."""
+def _tile_row_values(ptr, row_local, col_local, p, t, n_rows, block_states, V):
+    """``(P V)`` for the ``n_rows`` rows of tile ``t``, block by block (each block of V prefetched first)."""
     S = V.shape[0]
     n_blocks = (S + block_states - 1) // block_states
-    acc = np.zeros(n_tiles_rows)
+    acc = np.zeros(n_rows)
     for b in range(n_blocks):
         c0 = b * block_states
         # One touch per 64-byte line: the block arrives in cache as a stream
@@ -275,8 +275,10 @@ class SyncBackup:
         self.csr = (indptr, indices, data, R, terminal)
         self.parallel = R.shape[0] >= PARALLEL_MIN_ROWS
         self.blocked = None
+        if blocked and A > TILE_ROWS:
+            raise ValueError(f"the blocked layout needs at most {TILE_ROWS} actions per state, got {A}")
         if blocked:
-            tile_states = max(1, TILE_ROWS // A)
+            tile_states = TILE_ROWS // A
             layout = blocked_layout(indptr, indices, data, S, A, tile_states, BLOCK_STATES)
             self.blocked = (*layout, tile_states, BLOCK_STATES, R, terminal)
 
