@@ -206,14 +206,18 @@ def test_cpp_core_equals_python_twin_on_a_long_pattern_session(build_dir):
 # -- AVR ---------------------------------------------------------------------------------
 
 
+def _missing_toolchain(reason: str):
+    """Fail: `make test` installs the AVR toolchain.  Skip only when the caller opted out (COILBOT_SKIP_AVR=1)."""
+    if os.environ.get("COILBOT_SKIP_AVR") == "1":
+        pytest.skip(reason + " (COILBOT_SKIP_AVR=1)")
+    pytest.fail(reason + "; or set COILBOT_SKIP_AVR=1 to skip the AVR checks on purpose")
+
+
 def _need(*tools):
     missing = [t for t in tools if shutil.which(t) is None]
     if missing:
-        reason = (f"missing {', '.join(missing)}: apt-get install -y gcc-avr avr-libc simavr libsimavr-dev "
-                  "libelf-dev pkg-config")
-        if os.environ.get("COILBOT_SKIP_AVR") == "1":
-            pytest.skip(reason + " (COILBOT_SKIP_AVR=1)")
-        pytest.fail(reason + "; or set COILBOT_SKIP_AVR=1 to skip the AVR checks on purpose")
+        _missing_toolchain(f"missing {', '.join(missing)}: apt-get install -y gcc-avr avr-libc simavr libsimavr-dev "
+                           "libelf-dev pkg-config")
 
 
 def test_avr_build_fits_the_atmega328p(build_dir):
@@ -229,10 +233,7 @@ def test_avr_build_fits_the_atmega328p(build_dir):
 def test_avr_build_runs_under_simavr(build_dir):
     _need("avr-g++", "pkg-config")
     if subprocess.run(["pkg-config", "--exists", "simavr"]).returncode != 0:
-        reason = "pkg-config finds no simavr: apt-get install -y simavr libsimavr-dev libelf-dev"
-        if os.environ.get("COILBOT_SKIP_AVR") == "1":
-            pytest.skip(reason + " (COILBOT_SKIP_AVR=1)")
-        pytest.fail(reason + "; or set COILBOT_SKIP_AVR=1 to skip the AVR checks on purpose")
+        _missing_toolchain("pkg-config finds no simavr: apt-get install -y simavr libsimavr-dev libelf-dev")
     r = _make("simavr-test", build_dir)
     out = r.stdout + r.stderr
     assert r.returncode == 0, out
