@@ -20,3 +20,21 @@ REPRODUCE_STEPS: tuple[str, ...] = (
     "dqn",
     "closed_loop",
 )
+
+
+def md_table(header: list[str], rows: list[list], align: str = "") -> str:
+    """A GitHub markdown table (no trailing newline).
+
+    Parameters
+    ----------
+    header : list of str
+    rows : list of list
+        Cells, already formatted (anything else goes through ``str``).
+    align : str
+        One letter per column, ``"l"`` or ``"r"`` (right-aligned numbers);
+        missing letters mean ``"l"``.
+    """
+    rule = "".join("---:|" if align[k:k + 1] == "r" else "---|" for k in range(len(header)))
+    lines = ["| " + " | ".join(header) + " |", "|" + rule]
+    lines += ["| " + " | ".join(str(x) for x in row) + " |" for row in rows]
+    return "\n".join(lines)

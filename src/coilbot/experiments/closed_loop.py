@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coilbot.experiments import md_table
 from coilbot.files import atomic_path, write_json, write_text
 
 START, GOAL, BOARD = 138, 85, 11
@@ -110,12 +111,13 @@ def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
     md = [f"# Closed loop on the virtual rig: state {start} -> {GOAL}", "",
           f"{'Reached' if result.reached else 'Stopped (' + result.stop_reason + ')'} after {result.steps} moves, "
           f"{doc['simulated_time_s']:.2f} s simulated; final error {result.final_error_mm:.3f} mm; "
-          f"largest tracking error {doc['max_tracking_error_mm']:.4f} mm.", "",
-          "| step | t (s) | state | tracked x, y (mm) | true x, y (mm) | action |", "|---|---|---|---|---|---|"]
+          f"largest tracking error {doc['max_tracking_error_mm']:.4f} mm.", ""]
+    log_rows = []
     for e in result.log:
         tracked = "lost" if e.x_mm is None else f"{e.x_mm:.3f}, {e.y_mm:.3f}"
         tru = "" if e.true_x_mm is None else f"{e.true_x_mm:.3f}, {e.true_y_mm:.3f}"
-        md.append(f"| {e.step} | {e.time_s:.2f} | {e.state} | {tracked} | {tru} | {e.action or ''} |")
+        log_rows.append([e.step, f"{e.time_s:.2f}", e.state, tracked, tru, e.action or ""])
+    md.append(md_table(["step", "t (s)", "state", "tracked x, y (mm)", "true x, y (mm)", "action"], log_rows))
     written = [
         write_json(out / "closed_loop.json", doc),
         write_text(out / "closed_loop.md", "\n".join(md) + "\n"),

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coilbot.experiments import md_table
 from coilbot.files import atomic_path, write_json, write_text
 
 #: Shipped checkpoint directories under ``coilbot/data/checkpoints``.
@@ -105,12 +106,13 @@ def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
                      "train_wall_s": res["wall_s"], **ev})
         runs["retrained"] = out / "retrain_fixed"
     written.append(write_json(out / "dqn.json", rows))
-    lines = ["| task | env steps trained | greedy success | mean steps | mean return | episodes |",
-             "|---|---:|---:|---:|---:|---:|"]
-    for r in rows:
-        lines.append(f"| {r['task']} | {r['train_steps']:,} | {r['success_rate']:.1%} | {r['mean_steps']:.2f} | "
-                     f"{r['mean_return']:.3f} | {r['episodes']} |")
-    written.append(write_text(out / "dqn.md", "\n".join(lines) + "\n"))
+    table = md_table(
+        ["task", "env steps trained", "greedy success", "mean steps", "mean return", "episodes"],
+        [[r["task"], f"{r['train_steps']:,}", f"{r['success_rate']:.1%}", f"{r['mean_steps']:.2f}",
+          f"{r['mean_return']:.3f}", r["episodes"]] for r in rows],
+        align="lrrrrr",
+    )
+    written.append(write_text(out / "dqn.md", table + "\n"))
     if runs:
         written.append(plot_curves(runs, out / "dqn_learning_curves.png"))
     return written

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coilbot.experiments import md_table
 from coilbot.files import write_json, write_text
 from coilbot.mdp import examples
 from coilbot.planning import (
@@ -38,12 +39,6 @@ SWEEPS_4X4 = (0, 1, 2, 3, 10)
 #: Rows of the in-place Q-value-iteration tables on the slides.
 Q_ROWS_DETERMINISTIC = (0, 1, 2, 3, 4, 5)
 Q_ROWS_STOCHASTIC = (0, 1, 2, 3, 4, 12, 22)
-
-
-def _md_table(header: list[str], rows: list[list]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(str(x) for x in row) + " |" for row in rows]
-    return "\n".join(lines) + "\n"
 
 
 def _num(x: float, digits: int = 3) -> str:
@@ -121,28 +116,28 @@ def _markdown(robot: dict, g44: dict, g43: dict, cliff: dict) -> str:
     for key in ("deterministic", "stochastic"):
         r = robot[key]
         rows.append([key] + [_num(v) for v in r["V"]] + [" ".join(str(r["policy"][str(s)]) for s in range(1, 5))])
-    parts.append(_md_table(["model"] + [f"V*({s})" for s in range(6)] + ["π*(1..4)"], rows))
+    parts.append(md_table(["model"] + [f"V*({s})" for s in range(6)] + ["π*(1..4)"], rows) + "\n")
     parts.append("\nq_π of the Bellman slide's policy (stochastic robot): "
                  + ", ".join(f"{k} = {v:.4f}" for k, v in robot["q_pi"].items()) + "\n")
     for key in ("deterministic", "stochastic"):
         parts.append(f"\nIn-place Q-value iteration, {key} robot (state order, then action order):\n\n")
         header = ["k"] + [f"Q({s},{a:+d})" for s in range(6) for a in (-1, 1)]
         rows = [[k] + [_num(v) for v in np.ravel(tab)] for k, tab in robot[key]["q_tables"].items()]
-        parts.append(_md_table(header, rows))
+        parts.append(md_table(header, rows) + "\n")
     parts.append("\n## 4×4 grid world: evaluating the equiprobable policy (synchronous sweeps)\n\n")
     for k, stage in g44.items():
         V = np.array(stage["V"]).reshape(4, 4)
         parts.append(f"k = {'∞' if k == 'inf' else k}: values, then the greedy actions (u r d l, ties listed)\n\n")
-        parts.append(_md_table(["", "c0", "c1", "c2", "c3"],
-                               [[f"r{r}"] + [_num(v, 2) for v in V[r]] for r in range(4)]))
+        parts.append(md_table(["", "c0", "c1", "c2", "c3"],
+                              [[f"r{r}"] + [_num(v, 2) for v in V[r]] for r in range(4)]) + "\n")
         G = np.array(stage["greedy"]).reshape(4, 4)
-        parts.append("\n" + _md_table(["", "c0", "c1", "c2", "c3"],
-                                      [[f"r{r}"] + [g or "·" for g in G[r]] for r in range(4)]) + "\n")
+        parts.append("\n" + md_table(["", "c0", "c1", "c2", "c3"],
+                                     [[f"r{r}"] + [g or "·" for g in G[r]] for r in range(4)]) + "\n\n")
     parts.append("## 4×3 grid world\n\n")
     cells = list(g43["q_star"])
-    parts.append(_md_table(["cell", "q*(up)", "q*(right)", "q*(down)", "q*(left)", "π*", "U (Russell & Norvig)"],
-                           [[c] + [_num(g43["q_star"][c][a], 3) for a in ("up", "right", "down", "left")]
-                            + [g43["policy"][c], _num(g43["utilities_russell_norvig"][c], 3)] for c in cells]))
+    parts.append(md_table(["cell", "q*(up)", "q*(right)", "q*(down)", "q*(left)", "π*", "U (Russell & Norvig)"],
+                          [[c] + [_num(g43["q_star"][c][a], 3) for a in ("up", "right", "down", "left")]
+                           + [g43["policy"][c], _num(g43["utilities_russell_norvig"][c], 3)] for c in cells]) + "\n")
     parts.append(f"\n## Cliff walking (Sutton & Barto Example 6.6)\n\nV*(start) = {cliff['V_start']:g} "
                  "(13 moves along the cliff edge).\n")
     return "".join(parts)

@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coilbot.experiments import md_table
 from coilbot.files import atomic_path, write_json, write_text
 from coilbot.layout import STEPS, Lattice
 from coilbot.mdp.builders import paper_start, waypoint_mdp
@@ -208,13 +209,12 @@ def _markdown(rows: dict, seeds: list[int], notes: list[str]) -> str:
         "",
         "## Total time steps over 500 episodes (mean +- sd over seeds)",
         "",
-        "| case | paper (one run) | " + " | ".join(L) + " |",
-        "|---|---:|" + "---:|" * len(L),
     ]
+    totals = []
     for row in rows.values():
         cells = [f"{row['learners'][n]['total_steps_mean']:.0f} +- {row['learners'][n]['total_steps_sd']:.0f}" for n in L]
-        paper = str(row["paper_total_steps"]) if row["paper_total_steps"] else "-"
-        lines.append(f"| {row['title']} | {paper} | " + " | ".join(cells) + " |")
+        totals.append([row["title"], row["paper_total_steps"] or "-", *cells])
+    lines.append(md_table(["case", "paper (one run)", *L], totals, align="lr" + "r" * len(L)))
     lines += [
         "",
     ]
@@ -227,17 +227,16 @@ def _markdown(rows: dict, seeds: list[int], notes: list[str]) -> str:
             "V*(start); optimal-length path: following each action's most likely outcome reaches the goal in as "
             "many moves as value iteration's path; value loss: V*(start) - V_pi(start), median over seeds.",
             "",
-            "| case | V*(start) | optimal moves | " + " | ".join(L) + " |",
-            "|---|---:|---:|" + "---:|" * len(L),
         ]
+        snapshot = []
         for row in rows.values():
             cells = []
             for n in L:
                 st = row["learners"][n]
                 cells.append(f"{st[f'optimal_from_start_{ep}']:.0%} / {st[f'optimal_path_{ep}']:.0%} / "
                              f"{st[f'value_loss_median_{ep}']:.3g}")
-            lines.append(f"| {row['title']} | {row['optimal_value_start']:.2f} | {len(row['optimal_path']) - 1} | "
-                         + " | ".join(cells) + " |")
+            snapshot.append([row["title"], f"{row['optimal_value_start']:.2f}", len(row["optimal_path"]) - 1, *cells])
+        lines.append(md_table(["case", "V*(start)", "optimal moves", *L], snapshot, align="lrr" + "r" * len(L)))
     lines += ["", "## Greedy paths from the start (seed 0, most likely successors; '...' = cycles)", ""]
     for row in rows.values():
         lines.append(f"**{row['title']}**  ")

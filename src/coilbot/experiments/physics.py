@@ -36,6 +36,7 @@ from coilbot.actuation import (
     simulate_path,
     verify_move,
 )
+from coilbot.experiments import md_table
 from coilbot.files import atomic_path, write_json, write_text
 from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, Lattice
 from coilbot.physics.simulator import NOMINAL_NOISE, Simulator, potential_map
@@ -164,14 +165,13 @@ def _gravity_markdown(rows: list[dict], rollouts: int) -> str:
         "",
         "Gravity alone keeps the magnet flat here (tip (gravity) < 1), the issue's literal criterion.",
         "",
-        "| kind | move | success | lift (mN) | tip | tip (gravity) | duration (s) |",
-        "|---|---|---|---|---|---|---|",
+        md_table(
+            ["kind", "move", "success", "lift (mN)", "tip", "tip (gravity)", "duration (s)"],
+            [[r["kind"], r["action"], f"{r['success_rate']:.3f}", f"{r['worst_lift'] * MM:.3f}",
+              f"{r['worst_torque_ratio']:.2f}", f"{r['worst_gravity_torque_ratio']:.2f}", f"{r['duration']:.2f}"]
+             for r in rows],
+        ),
     ]
-    for r in rows:
-        lines.append(
-            f"| {r['kind']} | {r['action']} | {r['success_rate']:.3f} | {r['worst_lift'] * MM:.3f} | "
-            f"{r['worst_torque_ratio']:.2f} | {r['worst_gravity_torque_ratio']:.2f} | {r['duration']:.2f} |"
-        )
     return "\n".join(lines) + "\n"
 
 
@@ -189,20 +189,23 @@ def _actuation_markdown(rows: list[dict], rollouts: int) -> str:
         "waypoint in the interior, ~1 mm beyond the edge at edge corners). Full current 1 A (interior moves) and",
         "0.3 A (edge moves); default drag 0.1 N s/m.",
         "",
-        "| kind | start | move | target | success | reached | lost | median err (mm) | p99 err (mm) | lift (mN) | "
-        "lifted | tip | tip (gravity) | gravity-flat scale | pressed scale | duration (s) | meets bar |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
+    table_rows = []
     for r in rows:
         tq = r["worst_torque_ratio"]
         tq = f"{tq:.2f}" if isinstance(tq, float) else "lifted"
-        lines.append(
-            f"| {r['kind']} | {r['start_state']} {tuple(r['start'])} | {r['action']} | {r['target_state']} | "
-            f"{r['success_rate']:.3f} | {r['reached_rate']:.3f} | {r['lost_rate']:.3f} | {r['median_error'] * MM:.3f} | "
-            f"{r['p99_error'] * MM:.3f} | {r['worst_lift'] * MM:.3f} | {r['lifted_rate']:.3f} | {tq} | "
-            f"{r['worst_gravity_torque_ratio']:.2f} | {r['gravity_flat_scale']:.2f} | {r['pressed_scale']:.2f} | "
-            f"{r['duration']:.2f} | {'yes' if r['meets_bar'] else 'no'} |"
-        )
+        table_rows.append([
+            r["kind"], f"{r['start_state']} {tuple(r['start'])}", r["action"], r["target_state"],
+            f"{r['success_rate']:.3f}", f"{r['reached_rate']:.3f}", f"{r['lost_rate']:.3f}", f"{r['median_error'] * MM:.3f}",
+            f"{r['p99_error'] * MM:.3f}", f"{r['worst_lift'] * MM:.3f}", f"{r['lifted_rate']:.3f}", tq,
+            f"{r['worst_gravity_torque_ratio']:.2f}", f"{r['gravity_flat_scale']:.2f}", f"{r['pressed_scale']:.2f}",
+            f"{r['duration']:.2f}", "yes" if r["meets_bar"] else "no",
+        ])
+    lines.append(md_table(
+        ["kind", "start", "move", "target", "success", "reached", "lost", "median err (mm)", "p99 err (mm)", "lift (mN)",
+         "lifted", "tip", "tip (gravity)", "gravity-flat scale", "pressed scale", "duration (s)", "meets bar"],
+        table_rows,
+    ))
     interior = [r for r in rows if r["kind"].startswith("interior")]
     ok = all(r["meets_bar"] for r in interior)
     lines += [
@@ -312,14 +315,16 @@ def _path_markdown(s: dict) -> str:
         f"Path ({len(s['actions'])} moves): {' '.join(map(str, s['path']))}",
         f"Moves: {' '.join(s['actions'])}; open loop, {s['duration_s']:.2f} s.",
         "",
-        "| measure | value |",
-        "|---|---|",
-        f"| every arrival within 0.5 mm | {s['all_arrivals_within_0.5mm_rate']:.3f} |",
-        f"| final arrival error, median / p99 (mm) | {s['arrival_error_median_mm'][-1]:.3f} / {s['arrival_error_p99_mm'][-1]:.3f} |",
-        f"| worst arrival error p99 along the path (mm) | {max(s['arrival_error_p99_mm'][1:]):.3f} |",
-        f"| largest distance from the planned polyline, median / max (mm) | {s['max_cross_track_median_mm']:.3f} / {s['max_cross_track_max_mm']:.3f} |",
-        f"| pressed to the glass throughout | {s['always_pressed_rate']:.3f} |",
-        f"| never tipped | {s['never_tipped_rate']:.3f} |",
+        md_table(["measure", "value"], [
+            ["every arrival within 0.5 mm", f"{s['all_arrivals_within_0.5mm_rate']:.3f}"],
+            ["final arrival error, median / p99 (mm)",
+             f"{s['arrival_error_median_mm'][-1]:.3f} / {s['arrival_error_p99_mm'][-1]:.3f}"],
+            ["worst arrival error p99 along the path (mm)", f"{max(s['arrival_error_p99_mm'][1:]):.3f}"],
+            ["largest distance from the planned polyline, median / max (mm)",
+             f"{s['max_cross_track_median_mm']:.3f} / {s['max_cross_track_max_mm']:.3f}"],
+            ["pressed to the glass throughout", f"{s['always_pressed_rate']:.3f}"],
+            ["never tipped", f"{s['never_tipped_rate']:.3f}"],
+        ]),
         "",
         "The robot is pulled off each straight diagonal toward the three repelling coils first (the pull phase),",
         "so it crosses the planned line rather than following it; every arrival re-centres it on a waypoint,",
@@ -370,14 +375,12 @@ def _mdp_markdown(s: dict) -> str:
         f"{s['groups']} distinct neighbourhoods rolled out (translation symmetry; interior moves share one per action).",
         "p(target) is the fraction of rollouts ending nearest the intended waypoint; 95 % Wilson interval.",
         "",
-        "| kind | start | move | target | p(target) | 95 % CI | p(off) | rollouts |",
-        "|---|---|---|---|---|---|---|---|",
+        md_table(
+            ["kind", "start", "move", "target", "p(target)", "95 % CI", "p(off)", "rollouts"],
+            [[r["kind"], r["start"], r["action"], r["target"], f"{r['p_target']:.3f}",
+              f"[{r['ci_low']:.3f}, {r['ci_high']:.3f}]", f"{r['p_off']:.3f}", r["trials"]] for r in s["moves"]],
+        ),
     ]
-    for r in s["moves"]:
-        lines.append(
-            f"| {r['kind']} | {r['start']} | {r['action']} | {r['target']} | {r['p_target']:.3f} | "
-            f"[{r['ci_low']:.3f}, {r['ci_high']:.3f}] | {r['p_off']:.3f} | {r['trials']} |"
-        )
     v = s["value_iteration"]
     lines += [
         "",

@@ -26,6 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from coilbot.experiments import md_table
 from coilbot.files import atomic_path, write_json, write_text
 from coilbot.layout import STEPS, Lattice
 from coilbot.mdp.builders import paper_goal, paper_start, waypoint_mdp
@@ -240,14 +241,13 @@ def _paths_markdown(rows: list[dict]) -> str:
         f"Obstacles 'wall': states {', '.join(map(str, wall))} (coil corners of column c = 14, rows 0-16).",
         "Distance cost: Euclidean distance from the predicted state to the goal, in lattice units (half a pitch, 2.52 mm).",
         "",
-        "| obstacles | cost | moves | cost value | Dijkstra cost | paper stop stage | stages to fixed point | path |",
-        "|---|---|---|---|---|---|---|---|",
+        md_table(
+            ["obstacles", "cost", "moves", "cost value", "Dijkstra cost", "paper stop stage", "stages to fixed point",
+             "path"],
+            [[r["obstacles"], r["cost_kind"], r["moves"], f"{r['cost']:.6g}", f"{r['dijkstra_cost']:.6g}",
+              r["first_stage"], r["stages"], " ".join(map(str, r["path"]))] for r in rows],
+        ),
     ]
-    for r in rows:
-        lines.append(
-            f"| {r['obstacles']} | {r['cost_kind']} | {r['moves']} | {r['cost']:.6g} | {r['dijkstra_cost']:.6g} | "
-            f"{r['first_stage']} | {r['stages']} | {' '.join(map(str, r['path']))} |"
-        )
     return "\n".join(lines) + "\n"
 
 
@@ -261,15 +261,14 @@ def _policy_markdown(rows: list[dict]) -> str:
         "'Stay forever' lists the states whose optimal action is STAY: -5 per step forever (-50) beats the",
         "discounted goal reward once the risk of slipping off the board (-500) along the edge is counted.",
         "",
-        "| task | start | goal | sweeps | V(start) | P(goal) | expected moves | deterministic moves | stay forever |",
-        "|---|---|---|---|---|---|---|---|---|",
+        md_table(
+            ["task", "start", "goal", "sweeps", "V(start)", "P(goal)", "expected moves", "deterministic moves",
+             "stay forever"],
+            [[r["task"], r["start"], r["goal"], r["sweeps"], f"{r['V_start']:.6g}", f"{r['p_goal_from_start']:.6f}",
+              f"{r['expected_moves_from_start']:.4g}", r["deterministic_moves"],
+              ", ".join(map(str, r["states_that_stay"])) or "-"] for r in rows],
+        ),
     ]
-    for r in rows:
-        lines.append(
-            f"| {r['task']} | {r['start']} | {r['goal']} | {r['sweeps']} | {r['V_start']:.6g} | "
-            f"{r['p_goal_from_start']:.6f} | {r['expected_moves_from_start']:.4g} | {r['deterministic_moves']} | "
-            f"{', '.join(map(str, r['states_that_stay'])) or '-'} |"
-        )
     return "\n".join(lines) + "\n"
 
 
