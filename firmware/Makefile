@@ -4,6 +4,7 @@
 #   make -C firmware avr             build/coilbot.elf and .hex for the Arduino Uno
 #   make -C firmware simavr-test     run the AVR build under simavr, talk to it over the UART
 #   make -C firmware BUILD=/tmp/x    put every output under /tmp/x
+#   make -C firmware host HOST_DEFS=-DCOILBOT_CEILING_TOTAL_DUTY=5000   host build with other current ceilings
 #
 # Tools (Debian/Ubuntu): apt-get install -y g++ make gcc-avr avr-libc simavr libsimavr-dev libelf-dev pkg-config
 
@@ -12,7 +13,8 @@ CXX ?= g++
 CORE := coilbot/src/core
 CORE_SRC := $(CORE)/coilbot_core.cpp
 CORE_HDR := $(CORE)/coilbot_core.h
-HOST_FLAGS := -std=c++17 -O1 -g -Wall -Wextra -Werror -fsanitize=address,undefined -fno-sanitize-recover=all
+HOST_DEFS ?=
+HOST_FLAGS := -std=c++17 -O1 -g -Wall -Wextra -Werror -fsanitize=address,undefined -fno-sanitize-recover=all $(HOST_DEFS)
 FUZZ_FRAMES ?= 20000
 
 AVR_CXX ?= avr-g++

@@ -8,6 +8,7 @@ libelf-dev pkg-config`` (apt).  They fail when the tools are missing, unless
 import os
 import re
 import shutil
+import struct
 import subprocess
 from pathlib import Path
 
@@ -64,10 +65,10 @@ def _dev_args(board):
     return args
 
 
-def python_trace(board, script: list[tuple[str, object]]) -> list[str]:
-    """What hostsim prints for ``script``, computed by the Python twin."""
+def python_trace(board, script: list[tuple[str, object]], **ceilings) -> list[str]:
+    """What hostsim prints for ``script``, computed by the Python twin (``ceilings``: its compile-time ceilings)."""
     bus, _ = build_bus(board, record=True)
-    core = FirmwareCore(bus)
+    core = FirmwareCore(bus, **ceilings)
     lines, now, seen = [], 0, 0
 
     def flush():
@@ -117,7 +118,10 @@ _ops = st.lists(
     st.one_of(
         st.tuples(st.just("set"), st.lists(st.tuples(st.integers(0, 8), st.integers(0, 16), st.integers(0, 1),
                                                      st.integers(0, 4095)), min_size=1, max_size=5)),
-        st.tuples(st.sampled_from(["apply", "off", "status", "beat", "hello", "read"]), st.integers(0, 8)),
+        st.tuples(st.sampled_from(["apply", "off", "status", "beat", "hello", "read", "limits?"]), st.integers(0, 8)),
+        # Current limits below, at and above the ceilings (4095 per coil, 245700 in total).
+        st.tuples(st.just("limits"), st.tuples(st.integers(0, 4200), st.one_of(st.integers(0, 20_000),
+                                                                                st.integers(245_000, 246_000)))),
         st.tuples(st.just("time"), st.integers(0, 900)),
         st.tuples(st.just("flip"), st.integers(0, 10_000)),
         st.tuples(st.just("cut"), st.integers(0, 10_000)),
@@ -143,6 +147,10 @@ def _script(board, ops):
                           "beat": Cmd.HEARTBEAT, "hello": Cmd.HELLO}[op])
         elif op == "read":
             item = frame(Cmd.READ_UNIT, bytes([arg]))
+        elif op == "limits?":
+            item = frame(Cmd.LIMITS)
+        elif op == "limits":
+            item = frame(Cmd.LIMITS, struct.pack("<HI", *arg))
         elif op == "time":
             now += arg
             script.append(("T", now))
@@ -162,7 +170,7 @@ def _script(board, ops):
                 base = base[: arg % (len(base) - 1)] + b"\x00"
             item = ("R", bytes(base))
         sent.append(item)
-        if op in ("set", "apply", "off", "status", "beat", "hello", "read", "raw"):
+        if op in ("set", "apply", "off", "status", "beat", "hello", "read", "limits?", "limits", "raw"):
             valid.append(item)
         script.append(item)
     return script
@@ -175,6 +183,11 @@ def test_cpp_core_equals_python_twin(build_dir, n, ops):
     board = default_board_map(n)
     script = _script(board, ops)
     assert cpp_trace(_hostsim(build_dir), board, script) == python_trace(board, script)
+
+
+# Patterns average ~74000 duty counts: 60000 in total refuses some APPLYs, 3000 per coil most SET_COILS
+# (before k = 70, where a mis-configured unit 3 makes most later SET_COILS fail).
+_LIMITS_AT = {10: (4095, 60_000), 20: (3000, 245_700), 28: (4095, 245_700)}
 
 
 def test_cpp_core_equals_python_twin_on_a_long_pattern_session(build_dir):
@@ -198,9 +211,56 @@ def test_cpp_core_equals_python_twin_on_a_long_pattern_session(build_dir):
             script.append(frame(Cmd.STATUS))
         if k == 70:  # configure unit 3 at an address nobody answers
             script.append(frame(Cmd.CONFIG_UNIT, P.pack_config_unit(3, 0x74, 0, 0x4F, 0x71, range(16))))
+        if k in _LIMITS_AT:  # lower limits for a while, then the ceilings again
+            script.append(frame(Cmd.LIMITS, P.pack_limits(*_LIMITS_AT[k])))
     cpp = cpp_trace(_hostsim(build_dir), board, script)
     assert cpp == python_trace(board, script)
     assert sum(line.startswith("I ") for line in cpp) > 5000
+    # Both sides of the limits were exercised: some coils over 3000 and some patterns over 60000 refused.
+    naks = [(f.cmd, f.payload) for f in _replies(cpp)]
+    assert naks.count((P.NAK, bytes((Cmd.SET_COILS, P.Err.OVER_LIMIT)))) > 10
+    assert naks.count((P.NAK, bytes((Cmd.APPLY, P.Err.OVER_LIMIT)))) > 5
+    assert naks.count((Cmd.APPLY | P.REPLY_BIT, b"")) > 100
+
+
+def _replies(trace: list[str]) -> list[P.Frame]:
+    """Every reply frame in a hostsim trace."""
+    out = []
+    for line in trace:
+        if line.startswith("O ") and len(line) > 2:
+            out += [P.decode_frame(f) for f in bytes.fromhex(line[2:]).split(b"\x00") if f]
+    return out
+
+
+def test_a_lower_compile_time_ceiling_caps_the_limits_in_both_cores(tmp_path):
+    # The C++ core built with lower ceilings, and the twin given the same: LIMITS cannot go past them,
+    # and a pattern within the ceiling but over the limit it set is refused, identically.
+    defs = "-DCOILBOT_CEILING_COIL_DUTY=2000 -DCOILBOT_CEILING_TOTAL_DUTY=5000"
+    r = _make("host", tmp_path, HOST_DEFS=defs)
+    assert r.returncode == 0, r.stdout + r.stderr
+    board = default_board_map(8)
+    script, frame = _session(board, [])
+    c = [board.coil(1, k) for k in (1, 2, 3)]
+    script += [
+        frame(Cmd.LIMITS),  # reads 2000 / 5000
+        frame(Cmd.LIMITS, P.pack_limits(2001, 5000)),  # over the coil ceiling: BAD_ARG
+        frame(Cmd.LIMITS, P.pack_limits(2000, 5001)),  # over the total ceiling: BAD_ARG
+        frame(Cmd.SET_COILS, P.pack_set_coils([(c[0].unit, c[0].channel, 1, 2001)])),  # over: OVER_LIMIT
+        frame(Cmd.SET_COILS, P.pack_set_coils([(x.unit, x.channel, 1, 2000) for x in c])),  # 6000 in total
+        frame(Cmd.APPLY),  # over 5000: OVER_LIMIT
+        frame(Cmd.SET_COILS, P.pack_set_coils([(c[2].unit, c[2].channel, 0, 1000)])),  # 5000 in total
+        frame(Cmd.APPLY),  # ...but the refused APPLY dropped the staged pattern: 1000 in total, applied
+        frame(Cmd.READ_UNIT, bytes([c[0].unit])),
+    ]
+    cpp = cpp_trace(tmp_path / "hostsim", board, script)
+    assert cpp == python_trace(board, script, ceiling_coil_duty=2000, ceiling_total_duty=5000)
+    replies = _replies(cpp)[-9:]
+    assert P.parse_limits(replies[0].payload) == P.Limits(2000, 5000, 2000, 5000)
+    assert [f.payload for f in replies[1:4]] == [bytes((Cmd.LIMITS, P.Err.BAD_ARG))] * 2 + [
+        bytes((Cmd.SET_COILS, P.Err.OVER_LIMIT))]
+    assert replies[5].payload == bytes((Cmd.APPLY, P.Err.OVER_LIMIT)) and replies[7].cmd == Cmd.APPLY | P.REPLY_BIT
+    readback = P.parse_read_unit(replies[8].payload)
+    assert [readback[x.channel] for x in c] == [(0, 0), (0, 0), (0, 1000)]
 
 
 # -- AVR ---------------------------------------------------------------------------------
@@ -237,6 +297,7 @@ def test_avr_build_runs_under_simavr(build_dir):
     r = _make("simavr-test", build_dir)
     out = r.stdout + r.stderr
     assert r.returncode == 0, out
-    assert out.count("simavr: ok") == 5 and "FAIL" not in out
+    # HELLO, CONFIG_UNIT, LIMITS, SET+APPLY, per-coil NAK, at-limit APPLY, total NAK, watchdog, STATUS.
+    assert out.count("simavr: ok") == 9 and "FAIL" not in out
     ms = float(re.search(r"watchdog switched coils off ([\d.]+) ms", out).group(1))
     assert 499.0 <= ms <= 510.0

@@ -384,6 +384,103 @@ static long fuzz(long n_frames) {
   return done;
 }
 
+// ---- current limits --------------------------------------------------------------------
+
+static uint32_t le(const uint8_t* p, int bytes) {
+  uint32_t v = 0;
+  for (int i = 0; i < bytes; ++i) v |= (uint32_t)p[i] << (8 * i);
+  return v;
+}
+
+static Reply set_limits(Rig& r, uint16_t coil, uint32_t total) {
+  const uint8_t p[6] = {(uint8_t)coil, (uint8_t)(coil >> 8), (uint8_t)total, (uint8_t)(total >> 8),
+                        (uint8_t)(total >> 16), (uint8_t)(total >> 24)};
+  return r.cmd(CMD_LIMITS, p, 6);
+}
+
+static bool limits_reply(const Reply& q, uint16_t coil, uint32_t total) {
+  return q.ok && q.cmd == (CMD_LIMITS | 0x80) && q.len == 12 && le(q.payload, 2) == coil && le(q.payload + 2, 4) == total &&
+         le(q.payload + 6, 2) == CEILING_COIL_DUTY && le(q.payload + 8, 4) == CEILING_TOTAL_DUTY;
+}
+
+static bool is_nak(const Reply& q, uint8_t cmd, uint8_t code) {
+  return q.ok && q.cmd == NAK && q.len == 2 && q.payload[0] == cmd && q.payload[1] == code;
+}
+
+static void test_limit_configuration_stays_under_the_ceiling() {
+  Rig r;
+  // The ceiling is the shipped hardware's 60 A supply at 1 A per full duty: 60 * 4095 counts.
+  CHECK(CEILING_COIL_DUTY == 4095 && CEILING_TOTAL_DUTY == 245700UL);
+  CHECK(limits_reply(r.cmd(CMD_LIMITS), 4095, 245700));  // boot: limits = ceilings
+  CHECK(is_nak(set_limits(r, 4096, 1000), CMD_LIMITS, ERR_BAD_ARG));
+  CHECK(is_nak(set_limits(r, 100, 245701), CMD_LIMITS, ERR_BAD_ARG));
+  CHECK(r.core.max_coil_duty() == 4095 && r.core.max_total_duty() == 245700);  // refused: unchanged
+  CHECK(limits_reply(set_limits(r, 2000, 3000), 2000, 3000));
+  CHECK(limits_reply(r.cmd(CMD_LIMITS), 2000, 3000));
+  CHECK(limits_reply(set_limits(r, 4095, 245700), 4095, 245700));  // back up to the ceiling, not past it
+  CHECK(is_nak(set_limits(r, 4095, 0xFFFFFFFFu), CMD_LIMITS, ERR_BAD_ARG));
+  const uint8_t five[5] = {0};
+  CHECK(is_nak(r.cmd(CMD_LIMITS, five, 5), CMD_LIMITS, ERR_BAD_LENGTH));
+  CHECK(r.core.max_coil_duty() == 4095 && r.core.max_total_duty() == 245700);
+}
+
+static void test_over_limit_frames_change_nothing() {
+  Rig r;
+  r.config(0);
+  r.config(1);
+  CHECK(limits_reply(set_limits(r, 2000, 3000), 2000, 3000));
+  // At both limits (one coil at 2000, total 3000): applied.
+  CHECK(r.set(0, 0, 1, 2000).cmd == (CMD_SET_COILS | 0x80));
+  CHECK(r.set(1, 5, 0, 1000).cmd == (CMD_SET_COILS | 0x80));
+  CHECK(r.cmd(CMD_APPLY).cmd == (CMD_APPLY | 0x80));
+  CHECK(r.pca(0).duty4096(0) == 2000 && r.pca(1).duty4096(5) == 1000 && r.core.energised_count() == 2);
+  // One coil over: the whole frame is refused, its good entry is not staged, no I2C write.
+  long writes = r.bus.writes;
+  const uint8_t p[9] = {2, 0, 1, 0xF4, 0x01, 0, 2, 0xD1, 0x07};  // (0, 1) duty 500, (0, 2) duty 2001
+  CHECK(is_nak(r.cmd(CMD_SET_COILS, p, 9), CMD_SET_COILS, ERR_OVER_LIMIT));
+  CHECK(r.core.staged(0, 1) == 0 && r.core.staged(0, 2) == 0 && r.bus.writes == writes);
+  // Every coil within its limit, but 2000 + 1001 = 3001 in total: APPLY refused before any register write,
+  // the staged pattern dropped, the coils keep the applied one.
+  CHECK(r.set(1, 5, 1, 1001).cmd == (CMD_SET_COILS | 0x80));
+  Snapshot before = snap(r);
+  uint8_t sx_before[256];
+  memcpy(sx_before, r.sxd(1).regs, sizeof sx_before);
+  CHECK(is_nak(r.cmd(CMD_APPLY), CMD_APPLY, ERR_OVER_LIMIT));
+  Snapshot after = snap(r);
+  CHECK(r.bus.writes == writes && memcmp(&before, &after, sizeof before) == 0);
+  CHECK(memcmp(sx_before, r.sxd(1).regs, sizeof sx_before) == 0 && r.sxd(1).level(5) == 0);
+  CHECK(r.core.staged(1, 5) == 1000 && r.core.active(1, 5) == 1000);
+  CHECK(r.cmd(CMD_APPLY).cmd == (CMD_APPLY | 0x80) && r.bus.writes == writes);  // nothing left to write
+  // New limits switch every coil off: what is on was checked against the old ones.
+  CHECK(limits_reply(set_limits(r, 1000, 245700), 1000, 245700));
+  CHECK(r.core.energised_count() == 0 && r.pca(0).duty4096(0) == 0 && r.pca(1).duty4096(5) == 0);
+}
+
+static void test_every_coil_at_full_duty_is_refused() {
+  // The case: all coils at full duty (128 * 4095 counts) on the ceiling's 60 A.
+  Rig r;
+  for (uint8_t u = 0; u < 8; ++u) r.config(u);
+  for (uint8_t u = 0; u < 8; ++u) {
+    uint8_t p[1 + 4 * 16] = {16};
+    for (uint8_t c = 0; c < 16; ++c) {
+      p[1 + 4 * c] = u;
+      p[2 + 4 * c] = c;
+      p[3 + 4 * c] = 0xFF;
+      p[4 + 4 * c] = 0x0F;  // duty 4095, per coil at the ceiling: staged
+    }
+    CHECK(r.cmd(CMD_SET_COILS, p, sizeof p).cmd == (CMD_SET_COILS | 0x80));
+  }
+  long writes = r.bus.writes;
+  CHECK(is_nak(r.cmd(CMD_APPLY), CMD_APPLY, ERR_OVER_LIMIT));
+  CHECK(r.bus.writes == writes && r.core.energised_count() == 0 && r.core.staged(7, 15) == 0);
+  // 60 coils at full duty is exactly the ceiling: applied.
+  for (uint8_t k = 0; k < 60; ++k) r.set((uint8_t)(k / 16), (uint8_t)(k % 16), 1, 4095);
+  CHECK(r.cmd(CMD_APPLY).cmd == (CMD_APPLY | 0x80) && r.core.energised_count() == 60);
+  CHECK(r.pca(3).duty4096(11) == 4096 && r.pca(3).duty4096(12) == 0);
+  r.set(3, 12, 1, 1);  // one count more
+  CHECK(is_nak(r.cmd(CMD_APPLY), CMD_APPLY, ERR_OVER_LIMIT) && r.core.energised_count() == 60);
+}
+
 int main(int argc, char** argv) {
   long n = argc > 1 ? atol(argv[1]) : 20000;
   test_crc_and_cobs();
@@ -395,6 +492,9 @@ int main(int argc, char** argv) {
   test_sequence_window();
   test_i2c_fault_switches_off();
   test_overflow();
+  test_limit_configuration_stays_under_the_ceiling();
+  test_over_limit_frames_change_nothing();
+  test_every_coil_at_full_duty_is_refused();
   fuzz(n);
   printf("%d checks, %d failures\n", checks, failures);
   return failures ? 1 : 0;

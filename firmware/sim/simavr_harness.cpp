@@ -8,7 +8,12 @@
 //   1. HELLO gets the HELLO reply (protocol 1, 8 units, 500 ms watchdog);
 //   2. CONFIG_UNIT unit 0, SET_COILS (unit 0, ch 3, dir 1, duty 1000), APPLY are
 //      acknowledged, and the PCA9685 at 0x40 receives LED3 = [0x12 00 00 e8 03];
-//   3. with no further frames the firmware writes ALL_LED_OFF to 0x40 between
+//   3. LIMITS reports the compile-time ceilings (4095 per coil, 245700 in total),
+//      refuses limits above them, and sets 1500 per coil / 2500 in total;
+//   4. a SET_COILS entry over the per-coil limit and an APPLY over the total
+//      are NAKed OVER_LIMIT with no TWI traffic at all; a pattern at both
+//      limits is applied (LED4 = [0x16 00 00 dc 05]);
+//   5. with no further frames the firmware writes ALL_LED_OFF to 0x40 between
 //      499 and 510 ms after the last frame (the watchdog), and STATUS then
 //      reports the watchdog flag.
 // Prints one "simavr:" line per step and exits 0 when every check passed.
@@ -131,6 +136,18 @@ static bool await_reply(uint8_t* seq, uint8_t* cmd, uint8_t* payload, uint8_t* l
   return false;
 }
 
+static uint32_t le(const uint8_t* p, int bytes) {
+  uint32_t v = 0;
+  for (int i = 0; i < bytes; ++i) v |= (uint32_t)p[i] << (8 * i);
+  return v;
+}
+
+static bool wrote(int from, uint8_t addr, const uint8_t* want, uint8_t len) {
+  for (int i = from; i < twi_n; ++i)
+    if (twi_log[i].addr == addr && twi_log[i].len == len && !memcmp(twi_log[i].data, want, len)) return true;
+  return false;
+}
+
 static int failures = 0;
 static void check(bool ok, const char* what) {
   printf("simavr: %s %s\n", ok ? "ok  " : "FAIL", what);
@@ -180,20 +197,50 @@ int main(int argc, char** argv) {
   if (getenv("SIMAVR_DEBUG")) fprintf(stderr, "config reply got %d cmd %02x p %02x %02x\n", got, cmd, p[0], p[1]);
   check(got && seq == 2 && cmd == (CMD_CONFIG_UNIT | REPLY_BIT), "CONFIG_UNIT 0 (PCA9685 0x40, SX1509 0x3E) acknowledged over TWI");
 
+  const uint8_t query_ok[12] = {0xFF, 0x0F, 0xC4, 0xBF, 0x03, 0x00, 0xFF, 0x0F, 0xC4, 0xBF, 0x03, 0x00};
+  send_frame(3, CMD_LIMITS, 0, 0);
+  bool lim = await_reply(&seq, &cmd, p, &len) && cmd == (CMD_LIMITS | REPLY_BIT) && len == 12 && !memcmp(p, query_ok, 12);
+  const uint8_t too_high[6] = {0x00, 0x10, 0x10, 0x00, 0x00, 0x00};  // 4096 per coil
+  send_frame(4, CMD_LIMITS, too_high, 6);
+  lim = lim && await_reply(&seq, &cmd, p, &len) && cmd == NAK && p[0] == CMD_LIMITS && p[1] == ERR_BAD_ARG;
+  const uint8_t lower[6] = {0xDC, 0x05, 0xC4, 0x09, 0x00, 0x00};  // 1500 per coil, 2500 in total
+  send_frame(5, CMD_LIMITS, lower, 6);
+  lim = lim && await_reply(&seq, &cmd, p, &len) && cmd == (CMD_LIMITS | REPLY_BIT) && len == 12 &&
+        le(p, 2) == 1500 && le(p + 2, 4) == 2500 && le(p + 6, 2) == 4095 && le(p + 8, 4) == 245700;
+  check(lim, "LIMITS: ceilings 4095 / 245700, 4096 per coil refused, 1500 / 2500 set");
+
   uint16_t v = 0x8000 | 1000;
   uint8_t set[5] = {1, 0, 3, (uint8_t)v, (uint8_t)(v >> 8)};
-  send_frame(3, CMD_SET_COILS, set, 5);
+  send_frame(6, CMD_SET_COILS, set, 5);
   bool ok = await_reply(&seq, &cmd, p, &len) && cmd == (CMD_SET_COILS | REPLY_BIT);
   int before = twi_n;
-  send_frame(4, CMD_APPLY, 0, 0);
-  ok = ok && await_reply(&seq, &cmd, p, &len) && seq == 4 && cmd == (CMD_APPLY | REPLY_BIT);
+  send_frame(7, CMD_APPLY, 0, 0);
+  ok = ok && await_reply(&seq, &cmd, p, &len) && seq == 7 && cmd == (CMD_APPLY | REPLY_BIT);
+  const uint8_t led3[5] = {0x12, 0x00, 0x00, 0xE8, 0x03};
+  check(ok && wrote(before, 0x40, led3, 5), "SET_COILS + APPLY -> PCA9685 0x40 LED3 = 12 00 00 e8 03 (duty 1000)");
+
+  before = twi_n;
+  const uint8_t coil_over[5] = {1, 0, 4, 0xDD, 0x05};  // ch 4, duty 1501
+  send_frame(8, CMD_SET_COILS, coil_over, 5);
+  ok = await_reply(&seq, &cmd, p, &len) && cmd == NAK && p[0] == CMD_SET_COILS && p[1] == ERR_OVER_LIMIT;
+  check(ok && twi_n == before, "SET_COILS over the per-coil limit -> NAK OVER_LIMIT, no TWI write");
+
+  const uint8_t at_limit[5] = {1, 0, 4, 0xDC, 0x05};  // ch 4, duty 1500: 2500 in total
+  send_frame(9, CMD_SET_COILS, at_limit, 5);
+  ok = await_reply(&seq, &cmd, p, &len) && cmd == (CMD_SET_COILS | REPLY_BIT);
+  send_frame(10, CMD_APPLY, 0, 0);
+  ok = ok && await_reply(&seq, &cmd, p, &len) && cmd == (CMD_APPLY | REPLY_BIT);
+  const uint8_t led4[5] = {0x16, 0x00, 0x00, 0xDC, 0x05};
+  check(ok && wrote(before, 0x40, led4, 5), "APPLY at both limits -> LED4 = 16 00 00 dc 05 (duty 1500)");
+
+  const uint8_t one_more[5] = {1, 0, 5, 0x01, 0x00};  // ch 5, duty 1: 2501 in total
+  send_frame(11, CMD_SET_COILS, one_more, 5);
+  ok = await_reply(&seq, &cmd, p, &len) && cmd == (CMD_SET_COILS | REPLY_BIT);
+  before = twi_n;
+  send_frame(12, CMD_APPLY, 0, 0);
+  ok = ok && await_reply(&seq, &cmd, p, &len) && cmd == NAK && p[0] == CMD_APPLY && p[1] == ERR_OVER_LIMIT;
+  check(ok && twi_n == before, "APPLY over the total limit -> NAK OVER_LIMIT, no TWI write");
   avr_cycle_count_t last_frame = last_sent_cycle;
-  bool led3 = false;
-  for (int i = before; i < twi_n; ++i) {
-    const uint8_t want[5] = {0x12, 0x00, 0x00, 0xE8, 0x03};
-    if (twi_log[i].addr == 0x40 && twi_log[i].len == 5 && !memcmp(twi_log[i].data, want, 5)) led3 = true;
-  }
-  check(ok && led3, "SET_COILS + APPLY -> PCA9685 0x40 LED3 = 12 00 00 e8 03 (duty 1000)");
 
   int mark = twi_n;
   run_cycles((avr_cycle_count_t)(0.6 * HZ));
@@ -209,7 +256,7 @@ int main(int argc, char** argv) {
   // 1 ms clock: the trip comes 499..501 ms after the frame, plus the loop latency.
   check(off_ms >= 499.0 && off_ms <= 510.0, "watchdog: ALL_LED_OFF 499..510 ms after the last frame");
 
-  send_frame(5, CMD_STATUS, 0, 0);
+  send_frame(13, CMD_STATUS, 0, 0);
   got = await_reply(&seq, &cmd, p, &len);
   check(got && cmd == (CMD_STATUS | REPLY_BIT) && len == 13 && (p[0] & STATUS_WATCHDOG_TRIPPED) && p[1] == 0,
         "STATUS after the watchdog: tripped flag, 0 coils energised");

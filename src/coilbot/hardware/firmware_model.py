@@ -13,12 +13,13 @@ acknowledge), e.g. :class:`coilbot.hardware.chips.I2CBus`.
 
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass, field
 
 from coilbot.hardware import protocol as P
 from coilbot.hardware.protocol import CHANNELS_PER_UNIT, MAX_UNITS, NO_MUX, Cmd, Err
 
-FIRMWARE_VERSION = (1, 0, 0)
+FIRMWARE_VERSION = (1, 1, 0)
 _SX_ADDRESSES = (0x3E, 0x3F, 0x70, 0x71)
 _ALLCALL = 0x70
 _OFF = 0x10  # PCA9685 LEDn_OFF_H full-off bit
@@ -44,9 +45,15 @@ def channel_bytes(duty: int) -> bytes:
 
 @dataclass
 class FirmwareCore:
-    """Protocol, watchdog and register logic of the controller."""
+    """Protocol, watchdog and register logic of the controller.
+
+    ``ceiling_coil_duty`` and ``ceiling_total_duty`` stand for the C++ core's
+    compile-time ceilings (``-DCOILBOT_CEILING_COIL_DUTY``, ``..._TOTAL_DUTY``).
+    """
 
     bus: object
+    ceiling_coil_duty: int = P.CEILING_COIL_DUTY
+    ceiling_total_duty: int = P.CEILING_TOTAL_DUTY
     units: list = field(default_factory=lambda: [None] * MAX_UNITS)
     staged: list = field(default_factory=lambda: [[0] * CHANNELS_PER_UNIT for _ in range(MAX_UNITS)])
     active: list = field(default_factory=lambda: [[0] * CHANNELS_PER_UNIT for _ in range(MAX_UNITS)])
@@ -63,6 +70,8 @@ class FirmwareCore:
         self.last_error = 0
         self.i2c_errors = 0
         self.now_ms = 0
+        self.max_coil_duty = self.ceiling_coil_duty
+        self.max_total_duty = self.ceiling_total_duty
         # Boot: put every PCA9685 on the root bus back to power-on (outputs
         # off) in case the MCU reset while coils were driven.
         self.bus.write(0x00, bytes((0x06,)))
@@ -169,25 +178,17 @@ class FirmwareCore:
         if cmd == Cmd.APPLY:
             if payload:
                 return nak(Err.BAD_LENGTH)
+            if not self._staged_within_limits():
+                # Refused before any register is touched; the pattern is dropped, the coils keep theirs.
+                self.staged = [list(row) for row in self.active]
+                return nak(Err.OVER_LIMIT)
             if self._apply():
                 return ack
             self._all_off()
             return nak(Err.I2C_ERROR)
         if cmd == Cmd.SET_COILS:
-            if not payload or len(payload) != 1 + 4 * payload[0]:
-                return nak(Err.BAD_LENGTH)
-            entries = []
-            for k in range(payload[0]):
-                unit, ch, lo, hi = payload[1 + 4 * k : 5 + 4 * k]
-                value = lo | hi << 8
-                if unit >= MAX_UNITS or ch >= CHANNELS_PER_UNIT or value & 0x7000:
-                    return nak(Err.BAD_ARG)
-                if self.units[unit] is None:
-                    return nak(Err.NOT_CONFIGURED)
-                entries.append((unit, ch, value))
-            for unit, ch, value in entries:
-                self.staged[unit][ch] = value
-            return ack
+            err = self._set_coils(payload)
+            return ack if err is None else nak(err)
         if cmd == Cmd.READ_UNIT:
             if len(payload) != 1:
                 return nak(Err.BAD_LENGTH)
@@ -200,31 +201,75 @@ class FirmwareCore:
                 out += bytes((v & 0xFF, v >> 8))
             return cmd | P.REPLY_BIT, bytes(out)
         if cmd == Cmd.CONFIG_UNIT:
-            if len(payload) != 5 + CHANNELS_PER_UNIT:
-                return nak(Err.BAD_LENGTH)
-            unit, mux, mux_ch, pca, sx = payload[:5]
-            pins = tuple(payload[5:])
-            ok = (
-                unit < MAX_UNITS
-                and 0x40 <= pca <= 0x7F
-                and pca != _ALLCALL
-                and sx in _SX_ADDRESSES
-                and ((mux == NO_MUX and mux_ch == 0) or (0x71 <= mux <= 0x77 and mux_ch < 8))
-                and sorted(pins) == list(range(CHANNELS_PER_UNIT))
-            )
-            if not ok:
-                return nak(Err.BAD_ARG)
-            if self.units[unit] is not None:
-                self._unit_off(unit)
-            self.units[unit] = None
-            self.staged[unit] = [0] * CHANNELS_PER_UNIT
-            self.active[unit] = [0] * CHANNELS_PER_UNIT
-            cfg = UnitConfig(mux, mux_ch, pca, sx, pins)
-            if not self._init_unit(cfg):
-                return nak(Err.I2C_ERROR)
-            self.units[unit] = cfg
-            return ack
+            err = self._config_unit(payload)
+            return ack if err is None else nak(err)
+        if cmd == Cmd.LIMITS:
+            err = self._limits(payload)
+            if err is not None:
+                return nak(err)
+            return cmd | P.REPLY_BIT, struct.pack(P.LIMITS_FORMAT, self.max_coil_duty, self.max_total_duty,
+                                                  self.ceiling_coil_duty, self.ceiling_total_duty)
         return nak(Err.UNKNOWN_CMD)
+
+    # The longer commands; each returns None or the NAK error code.
+
+    def _set_coils(self, payload: bytes) -> Err | None:
+        if not payload or len(payload) != 1 + 4 * payload[0]:
+            return Err.BAD_LENGTH
+        # Validate every entry before staging any: a rejected frame changes nothing.
+        entries = []
+        for k in range(payload[0]):
+            unit, ch, lo, hi = payload[1 + 4 * k : 5 + 4 * k]
+            value = lo | hi << 8
+            if unit >= MAX_UNITS or ch >= CHANNELS_PER_UNIT or value & 0x7000:
+                return Err.BAD_ARG
+            if self.units[unit] is None:
+                return Err.NOT_CONFIGURED
+            if value & 0x0FFF > self.max_coil_duty:
+                return Err.OVER_LIMIT
+            entries.append((unit, ch, value))
+        for unit, ch, value in entries:
+            self.staged[unit][ch] = value
+        return None
+
+    def _config_unit(self, payload: bytes) -> Err | None:
+        if len(payload) != 5 + CHANNELS_PER_UNIT:
+            return Err.BAD_LENGTH
+        unit, mux, mux_ch, pca, sx = payload[:5]
+        pins = tuple(payload[5:])
+        ok = (
+            unit < MAX_UNITS
+            and 0x40 <= pca <= 0x7F
+            and pca != _ALLCALL
+            and sx in _SX_ADDRESSES
+            and ((mux == NO_MUX and mux_ch == 0) or (0x71 <= mux <= 0x77 and mux_ch < 8))
+            and sorted(pins) == list(range(CHANNELS_PER_UNIT))
+        )
+        if not ok:
+            return Err.BAD_ARG
+        if self.units[unit] is not None:
+            self._unit_off(unit)
+        self.units[unit] = None
+        self.staged[unit] = [0] * CHANNELS_PER_UNIT
+        self.active[unit] = [0] * CHANNELS_PER_UNIT
+        cfg = UnitConfig(mux, mux_ch, pca, sx, pins)
+        if not self._init_unit(cfg):
+            return Err.I2C_ERROR
+        self.units[unit] = cfg
+        return None
+
+    def _limits(self, payload: bytes) -> Err | None:
+        if len(payload) not in (0, 6):
+            return Err.BAD_LENGTH
+        if payload:
+            coil, total = struct.unpack("<HI", payload)
+            if coil > self.ceiling_coil_duty or total > self.ceiling_total_duty:
+                return Err.BAD_ARG
+            self.max_coil_duty, self.max_total_duty = coil, total
+            # What is on the coils was checked against the old limits: switch it off.
+            if not self._all_off():
+                return Err.I2C_ERROR
+        return None
 
     # -- I2C sequences -----------------------------------------------------------
 
@@ -276,6 +321,10 @@ class FirmwareCore:
         for u in range(MAX_UNITS):
             ok = self._unit_off(u) and ok
         return ok
+
+    def _staged_within_limits(self) -> bool:
+        duties = [v & 0x0FFF for row in self.staged for v in row]
+        return max(duties) <= self.max_coil_duty and sum(duties) <= self.max_total_duty
 
     def _apply(self) -> bool:
         for u in range(MAX_UNITS):

@@ -50,6 +50,15 @@ NAK = 0xFF
 REPLY_BIT = 0x80
 #: Bit 15 of a coil value: direction (SX1509 pin level) of the current.
 DIRECTION_BIT = 0x8000
+#: Compile-time ceilings of the firmware's current limits, duty counts (per coil; summed over
+#: coils).  The shipped hardware's ratings at its full scale (duty 4095 = 1 A): the DRV8838's
+#: 1 A per coil and the 60 A supply (``board_map.DRIVER_RATED_CURRENT``,
+#: ``SUPPLY_RATED_CURRENT``).  LIMITS lowers the limits, never above these;
+#: ``coilbot_core.h`` holds the same numbers.
+CEILING_COIL_DUTY = 4095
+CEILING_TOTAL_DUTY = 60 * 4095
+#: First firmware version that enforces current limits (the LIMITS command).
+LIMITS_SINCE_FIRMWARE = (1, 1, 0)
 
 
 class Cmd(enum.IntEnum):
@@ -63,6 +72,7 @@ class Cmd(enum.IntEnum):
     HEARTBEAT = 0x06
     STATUS = 0x07
     READ_UNIT = 0x08
+    LIMITS = 0x09
 
 
 class Err(enum.IntEnum):
@@ -77,6 +87,7 @@ class Err(enum.IntEnum):
     STALE_SEQ = 0x07  # sequence number behind the window (old or replayed)
     I2C_ERROR = 0x08  # a chip did not acknowledge; coils were switched off
     TOO_LONG = 0x09  # frame longer than MAX_ENCODED
+    OVER_LIMIT = 0x0A  # a coil or the pattern's total over the current limits; nothing applied
 
 
 #: Errors that say the frame itself was damaged: the host resends at once.
@@ -330,6 +341,34 @@ def parse_status(payload: bytes) -> Status:
     if len(payload) != struct.calcsize(STATUS_FORMAT):
         raise ProtocolError(f"STATUS reply must have 13 bytes, got {len(payload)}", Err.BAD_LENGTH)
     return Status(*struct.unpack(STATUS_FORMAT, payload))
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Reply to LIMITS: the firmware's current limits and their compile-time ceilings, duty counts."""
+
+    max_coil_duty: int
+    max_total_duty: int
+    ceiling_coil_duty: int
+    ceiling_total_duty: int
+
+
+LIMITS_FORMAT = "<HIHI"
+
+
+def pack_limits(max_coil_duty: int, max_total_duty: int) -> bytes:
+    """Payload of LIMITS that sets the limits (6 bytes); an empty payload only reads them."""
+    if not 0 <= max_coil_duty <= MAX_DUTY or not 0 <= max_total_duty <= 0xFFFFFFFF:
+        raise BadInput(f"limits must be 0..{MAX_DUTY} duty counts per coil and 0..2**32-1 in total, "
+                       f"got {max_coil_duty} and {max_total_duty}")
+    return struct.pack("<HI", max_coil_duty, max_total_duty)
+
+
+def parse_limits(payload: bytes) -> Limits:
+    """Decode the LIMITS reply payload (12 bytes)."""
+    if len(payload) != struct.calcsize(LIMITS_FORMAT):
+        raise ProtocolError(f"LIMITS reply must have 12 bytes, got {len(payload)}", Err.BAD_LENGTH)
+    return Limits(*struct.unpack(LIMITS_FORMAT, payload))
 
 
 def parse_read_unit(payload: bytes) -> list[tuple[int, int]]:

@@ -10,6 +10,16 @@ const uint8_t ALLCALL = 0x70;
 const uint8_t FULL = 0x10;  // PCA9685 LEDn_ON_H / LEDn_OFF_H bit 4
 
 bool is_sx_address(uint8_t a) { return a == 0x3E || a == 0x3F || a == 0x70 || a == 0x71; }
+
+void put_le(uint8_t* out, uint32_t v, uint8_t bytes) {
+  for (uint8_t i = 0; i < bytes; ++i) out[i] = (uint8_t)(v >> (8 * i));
+}
+
+uint32_t get_le(const uint8_t* in, uint8_t bytes) {
+  uint32_t v = 0;
+  for (uint8_t i = 0; i < bytes; ++i) v |= (uint32_t)in[i] << (8 * i);
+  return v;
+}
 }  // namespace
 
 uint16_t crc16_ccitt(const uint8_t* data, uint16_t len, uint16_t crc) {
@@ -75,6 +85,8 @@ Core::Core(I2CBus& bus, Output& out) : bus_(bus), out_(out) {
   frames_ok_ = frames_bad_ = 0;
   last_error_ = 0;
   i2c_errors_ = 0;
+  max_coil_duty_ = CEILING_COIL_DUTY;
+  max_total_duty_ = CEILING_TOTAL_DUTY;
 }
 
 void Core::boot() {
@@ -200,6 +212,7 @@ uint8_t Core::execute(uint8_t cmd, const uint8_t* p, uint16_t len, uint8_t* repl
     return NAK;        \
   } while (0)
   const uint8_t ack = (uint8_t)(cmd | REPLY_BIT);
+  uint8_t err = 0;
   *rlen = 0;
   switch (cmd) {
     case CMD_HELLO: {
@@ -237,26 +250,20 @@ uint8_t Core::execute(uint8_t cmd, const uint8_t* p, uint16_t len, uint8_t* repl
       return ack;
     case CMD_APPLY:
       if (len) NAK_WITH(ERR_BAD_LENGTH);
+      if (!staged_within_limits()) {
+        // Refused before any register is touched; the pattern is dropped, the coils keep theirs.
+        for (uint8_t u = 0; u < MAX_UNITS; ++u)
+          for (uint8_t c = 0; c < CHANNELS; ++c) staged_[u][c] = active_[u][c];
+        NAK_WITH(ERR_OVER_LIMIT);
+      }
       if (!apply()) {
         all_off();
         NAK_WITH(ERR_I2C);
       }
       return ack;
-    case CMD_SET_COILS: {
-      if (len == 0 || len != 1u + 4u * p[0]) NAK_WITH(ERR_BAD_LENGTH);
-      // Validate every entry before staging any: a rejected frame changes nothing.
-      for (uint8_t k = 0; k < p[0]; ++k) {
-        const uint8_t* e = p + 1 + 4 * k;
-        uint16_t value = (uint16_t)(e[2] | (e[3] << 8));
-        if (e[0] >= MAX_UNITS || e[1] >= CHANNELS || (value & 0x7000)) NAK_WITH(ERR_BAD_ARG);
-        if (!units_[e[0]].configured) NAK_WITH(ERR_NOT_CONFIGURED);
-      }
-      for (uint8_t k = 0; k < p[0]; ++k) {
-        const uint8_t* e = p + 1 + 4 * k;
-        staged_[e[0]][e[1]] = (uint16_t)(e[2] | (e[3] << 8));
-      }
-      return ack;
-    }
+    case CMD_SET_COILS:
+      err = set_coils(p, len);
+      break;
     case CMD_READ_UNIT: {
       if (len != 1) NAK_WITH(ERR_BAD_LENGTH);
       if (p[0] >= MAX_UNITS) NAK_WITH(ERR_BAD_ARG);
@@ -268,35 +275,80 @@ uint8_t Core::execute(uint8_t cmd, const uint8_t* p, uint16_t len, uint8_t* repl
       *rlen = 2 * CHANNELS;
       return ack;
     }
-    case CMD_CONFIG_UNIT: {
-      if (len != 5u + CHANNELS) NAK_WITH(ERR_BAD_LENGTH);
-      uint8_t unit = p[0], mux = p[1], mux_ch = p[2], pca = p[3], sx = p[4];
-      bool ok = unit < MAX_UNITS && pca >= 0x40 && pca <= 0x7F && pca != ALLCALL && is_sx_address(sx) &&
-                ((mux == NO_MUX && mux_ch == 0) || (mux >= 0x71 && mux <= 0x77 && mux_ch < 8));
-      uint16_t seen = 0;
-      for (uint8_t c = 0; c < CHANNELS && ok; ++c) {
-        if (p[5 + c] >= CHANNELS || (seen & (1u << p[5 + c]))) ok = false;
-        else seen |= (uint16_t)(1u << p[5 + c]);
-      }
-      if (!ok) NAK_WITH(ERR_BAD_ARG);
-      if (units_[unit].configured) unit_off(unit);
-      units_[unit].configured = 0;
-      for (uint8_t c = 0; c < CHANNELS; ++c) staged_[unit][c] = active_[unit][c] = 0;
-      UnitConfig cfg;
-      cfg.configured = 1;
-      cfg.mux_address = mux;
-      cfg.mux_channel = mux_ch;
-      cfg.pca = pca;
-      cfg.sx = sx;
-      for (uint8_t c = 0; c < CHANNELS; ++c) cfg.pins[c] = p[5 + c];
-      if (!init_unit(cfg)) NAK_WITH(ERR_I2C);
-      units_[unit] = cfg;
-      return ack;
-    }
+    case CMD_CONFIG_UNIT:
+      err = config_unit(p, len);
+      break;
+    case CMD_LIMITS:
+      err = limits(p, len, reply, rlen);
+      break;
     default:
-      NAK_WITH(ERR_UNKNOWN_CMD);
+      err = ERR_UNKNOWN_CMD;
   }
+  if (err) NAK_WITH(err);
+  return ack;
 #undef NAK_WITH
+}
+
+uint8_t Core::set_coils(const uint8_t* p, uint16_t len) {
+  if (len == 0 || len != 1u + 4u * p[0]) return ERR_BAD_LENGTH;
+  // Validate every entry before staging any: a rejected frame changes nothing.
+  for (uint8_t k = 0; k < p[0]; ++k) {
+    const uint8_t* e = p + 1 + 4 * k;
+    uint16_t value = (uint16_t)(e[2] | (e[3] << 8));
+    if (e[0] >= MAX_UNITS || e[1] >= CHANNELS || (value & 0x7000)) return ERR_BAD_ARG;
+    if (!units_[e[0]].configured) return ERR_NOT_CONFIGURED;
+    if ((value & 0x0FFF) > max_coil_duty_) return ERR_OVER_LIMIT;
+  }
+  for (uint8_t k = 0; k < p[0]; ++k) {
+    const uint8_t* e = p + 1 + 4 * k;
+    staged_[e[0]][e[1]] = (uint16_t)(e[2] | (e[3] << 8));
+  }
+  return 0;
+}
+
+uint8_t Core::config_unit(const uint8_t* p, uint16_t len) {
+  if (len != 5u + CHANNELS) return ERR_BAD_LENGTH;
+  uint8_t unit = p[0], mux = p[1], mux_ch = p[2], pca = p[3], sx = p[4];
+  bool ok = unit < MAX_UNITS && pca >= 0x40 && pca <= 0x7F && pca != ALLCALL && is_sx_address(sx) &&
+            ((mux == NO_MUX && mux_ch == 0) || (mux >= 0x71 && mux <= 0x77 && mux_ch < 8));
+  uint16_t seen = 0;
+  for (uint8_t c = 0; c < CHANNELS && ok; ++c) {
+    if (p[5 + c] >= CHANNELS || (seen & (1u << p[5 + c]))) ok = false;
+    else seen |= (uint16_t)(1u << p[5 + c]);
+  }
+  if (!ok) return ERR_BAD_ARG;
+  if (units_[unit].configured) unit_off(unit);
+  units_[unit].configured = 0;
+  for (uint8_t c = 0; c < CHANNELS; ++c) staged_[unit][c] = active_[unit][c] = 0;
+  UnitConfig cfg;
+  cfg.configured = 1;
+  cfg.mux_address = mux;
+  cfg.mux_channel = mux_ch;
+  cfg.pca = pca;
+  cfg.sx = sx;
+  for (uint8_t c = 0; c < CHANNELS; ++c) cfg.pins[c] = p[5 + c];
+  if (!init_unit(cfg)) return ERR_I2C;
+  units_[unit] = cfg;
+  return 0;
+}
+
+uint8_t Core::limits(const uint8_t* p, uint16_t len, uint8_t* reply, uint8_t* rlen) {
+  if (len != 0 && len != 6) return ERR_BAD_LENGTH;
+  if (len == 6) {
+    uint16_t coil = (uint16_t)get_le(p, 2);
+    uint32_t total = get_le(p + 2, 4);
+    if (coil > CEILING_COIL_DUTY || total > CEILING_TOTAL_DUTY) return ERR_BAD_ARG;
+    max_coil_duty_ = coil;
+    max_total_duty_ = total;
+    // What is on the coils was checked against the old limits: switch it off.
+    if (!all_off()) return ERR_I2C;
+  }
+  put_le(reply, max_coil_duty_, 2);
+  put_le(reply + 2, max_total_duty_, 4);
+  put_le(reply + 6, CEILING_COIL_DUTY, 2);
+  put_le(reply + 8, CEILING_TOTAL_DUTY, 4);
+  *rlen = 12;
+  return 0;
 }
 
 bool Core::write(uint8_t address, const uint8_t* data, uint8_t len) {
@@ -354,6 +406,17 @@ bool Core::write_channel(uint8_t pca, uint8_t ch, uint16_t duty) {
     d[4] = (uint8_t)(duty >> 8);
   }
   return write(pca, d, 5);
+}
+
+bool Core::staged_within_limits() const {
+  uint32_t total = 0;
+  for (uint8_t u = 0; u < MAX_UNITS; ++u)
+    for (uint8_t c = 0; c < CHANNELS; ++c) {
+      uint16_t duty = staged_[u][c] & 0x0FFF;
+      if (duty > max_coil_duty_) return false;
+      total += duty;
+    }
+  return total <= max_total_duty_;
 }
 
 bool Core::apply() {

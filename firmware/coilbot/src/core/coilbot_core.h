@@ -12,7 +12,7 @@
 namespace coilbot {
 
 const uint8_t PROTOCOL_VERSION = 1;
-const uint8_t FW_MAJOR = 1, FW_MINOR = 0, FW_PATCH = 0;
+const uint8_t FW_MAJOR = 1, FW_MINOR = 1, FW_PATCH = 0;
 const uint16_t MAX_PAYLOAD = 250;
 const uint16_t MAX_FRAME = MAX_PAYLOAD + 4;
 const uint16_t MAX_ENCODED = MAX_FRAME + MAX_FRAME / 254 + 1;
@@ -25,6 +25,24 @@ const uint8_t NAK = 0xFF;
 const uint8_t REPLY_BIT = 0x80;
 const uint16_t DIRECTION_BIT = 0x8000;
 
+// Current limits, in PWM duty counts: per coil, and summed over every coil.
+// The compile-time ceilings are the shipped hardware's ratings at its full
+// scale (duty 4095 = 1 A): the DRV8838's 1 A per coil and the 60 A supply
+// (paper, section II.B), so 60 * 4095 counts in total.  LIMITS lowers the
+// limits at run time (the host sends its board map's), never above these;
+// other hardware rebuilds with -DCOILBOT_CEILING_COIL_DUTY=... and
+// -DCOILBOT_CEILING_TOTAL_DUTY=....
+#ifndef COILBOT_CEILING_COIL_DUTY
+#define COILBOT_CEILING_COIL_DUTY 4095
+#endif
+#ifndef COILBOT_CEILING_TOTAL_DUTY
+#define COILBOT_CEILING_TOTAL_DUTY 245700UL
+#endif
+const uint16_t CEILING_COIL_DUTY = COILBOT_CEILING_COIL_DUTY;
+const uint32_t CEILING_TOTAL_DUTY = COILBOT_CEILING_TOTAL_DUTY;
+static_assert(COILBOT_CEILING_COIL_DUTY <= 4095, "a coil cannot exceed full duty");
+static_assert(COILBOT_CEILING_TOTAL_DUTY <= 4095UL * CHANNELS * MAX_UNITS, "the total ceiling exceeds every coil at full duty");
+
 enum Cmd : uint8_t {
   CMD_HELLO = 0x01,
   CMD_CONFIG_UNIT = 0x02,
@@ -34,6 +52,7 @@ enum Cmd : uint8_t {
   CMD_HEARTBEAT = 0x06,
   CMD_STATUS = 0x07,
   CMD_READ_UNIT = 0x08,
+  CMD_LIMITS = 0x09,
 };
 
 enum Err : uint8_t {
@@ -46,6 +65,7 @@ enum Err : uint8_t {
   ERR_STALE_SEQ = 0x07,
   ERR_I2C = 0x08,
   ERR_TOO_LONG = 0x09,
+  ERR_OVER_LIMIT = 0x0A,
 };
 
 const uint8_t STATUS_ENERGISED = 0x01;
@@ -99,6 +119,8 @@ class Core {
   uint16_t frames_ok() const { return frames_ok_; }
   uint16_t frames_bad() const { return frames_bad_; }
   uint16_t i2c_errors() const { return i2c_errors_; }
+  uint16_t max_coil_duty() const { return max_coil_duty_; }
+  uint32_t max_total_duty() const { return max_total_duty_; }
 
  private:
   void frame(uint16_t len);
@@ -106,12 +128,17 @@ class Core {
   void send(uint8_t seq, uint8_t cmd, const uint8_t* payload, uint8_t len, bool cache);
   // Executes a command; fills reply payload, returns the reply command code.
   uint8_t execute(uint8_t cmd, const uint8_t* payload, uint16_t len, uint8_t* reply, uint8_t* reply_len);
+  // The longer commands; each returns 0 or the NAK error code.
+  uint8_t set_coils(const uint8_t* payload, uint16_t len);
+  uint8_t config_unit(const uint8_t* payload, uint16_t len);
+  uint8_t limits(const uint8_t* payload, uint16_t len, uint8_t* reply, uint8_t* reply_len);
   bool write(uint8_t address, const uint8_t* data, uint8_t len);
   bool select(const UnitConfig& cfg);
   bool init_unit(const UnitConfig& cfg);
   bool unit_off(uint8_t unit);
   bool all_off();
   bool apply();
+  bool staged_within_limits() const;
   bool write_channel(uint8_t pca, uint8_t ch, uint16_t duty);
 
   I2CBus& bus_;
@@ -133,6 +160,8 @@ class Core {
   uint16_t frames_bad_;
   uint8_t last_error_;
   uint16_t i2c_errors_;
+  uint16_t max_coil_duty_;
+  uint32_t max_total_duty_;
 };
 
 }  // namespace coilbot
