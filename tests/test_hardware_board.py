@@ -13,7 +13,9 @@ import pytest
 from coilbot.errors import BadInput, HardwareError
 from coilbot.hardware import protocol as P
 from coilbot.hardware.board import CoilBoard, CurrentLimitError
-from coilbot.hardware.board_map import default_board_map
+from coilbot.hardware import firmware_model
+from coilbot.hardware.board_map import board_map_from_dict, default_board_map
+from coilbot.hardware.firmware_model import FirmwareCore
 from coilbot.hardware.protocol import Cmd
 from coilbot.hardware.virtual_board import VirtualBoard, VirtualBoardServer
 
@@ -56,8 +58,8 @@ class ScriptedTransport:
         self.closed = True
 
 
-def _board(n=8, faults=(), **kw):
-    bm = default_board_map(n)
+def _board(n=8, faults=(), bm=None, **kw):
+    bm = bm or default_board_map(n)
     vb = VirtualBoard(bm)
     t = ScriptedTransport(vb)
     dev = CoilBoard(t, bm, keepalive=None, handle_signals=False, timeout=0.02, **kw)
@@ -85,6 +87,85 @@ def test_limits_are_checked_before_anything_is_sent():
     assert t.frames == []  # nothing reached the wire
     assert isinstance(CurrentLimitError("x"), HardwareError) and isinstance(CurrentLimitError("x"), BadInput)
     np.testing.assert_array_equal(vb.currents(), 0)
+
+
+def _map(n=11, **limits):
+    d = default_board_map(n)
+    units = [{"id": u.id, "pca9685": u.pca9685, "sx1509": u.sx1509, "coils": [list(rc) for rc in u.coils],
+              **({} if u.mux_channel is None else {"mux_channel": u.mux_channel})} for u in d.units]
+    mux = {} if d.mux_address is None else {"mux": {"address": d.mux_address}}
+    return board_map_from_dict({"name": f"{n}x{n} test", "n": n, "units": units, **mux, **limits})
+
+
+def test_configure_hands_the_map_limits_to_the_firmware():
+    dev, vb, t = _board(11)
+    assert dev.firmware_limits == P.Limits(4095, 245700, 4095, 245700)
+    assert (vb.core.max_coil_duty, vb.core.max_total_duty) == (4095, 245700)
+    # Lower limits in the map: 0.5 A -> round(2047.5) = 2048 counts, 2 A -> 8190 counts.
+    dev, vb, t = _board(bm=_map(max_coil_current=0.5, max_total_current=2.0))
+    assert (vb.core.max_coil_duty, vb.core.max_total_duty) == (2048, 8190)
+    assert dev.firmware_limits == P.Limits(2048, 8190, 4095, 245700)
+
+
+def test_firmware_refuses_what_a_host_skipping_its_checks_sends():
+    # Raw frames past CoilBoard's own checks: the firmware is the last line.
+    dev, vb, t = _board(bm=_map(max_coil_current=0.5, max_total_current=2.0))
+    a, b, c = (dev.board.coil(*rc) for rc in ((1, 1), (2, 2), (3, 3)))
+    dev.set_currents({(1, 1): 0.5, (2, 2): 0.5, (3, 3): 0.5})  # 3 x 2048 = 6144 counts: within 8190
+    on = vb.currents().copy()
+    with pytest.raises(HardwareError, match="rejected SET_COILS: OVER_LIMIT"):
+        dev.request(Cmd.SET_COILS, P.pack_set_coils([(a.unit, a.channel, 1, 2049)]))
+    dev.request(Cmd.SET_COILS, P.pack_set_coils([(a.unit, a.channel, 1, 2048), (b.unit, b.channel, 1, 2048),
+                                                 (c.unit, c.channel, 1, 2048), (0, 9, 1, 2047)]))  # 8191 counts
+    with pytest.raises(HardwareError, match="rejected APPLY: OVER_LIMIT"):
+        dev.request(Cmd.APPLY)
+    np.testing.assert_array_equal(vb.currents(), on)
+    # The case: every coil at full duty from a host that checks nothing, on the shipped map.
+    dev, vb, t = _board(11)
+    entries = [(c.unit, c.channel, 1, 4095) for c in dev.board.coils.values()]
+    for k in range(0, len(entries), P.MAX_COILS_PER_FRAME):
+        dev.request(Cmd.SET_COILS, P.pack_set_coils(entries[k : k + P.MAX_COILS_PER_FRAME]))
+    with pytest.raises(HardwareError, match="rejected APPLY: OVER_LIMIT"):
+        dev.request(Cmd.APPLY)
+    assert not np.any(vb.currents())
+
+
+def test_host_checks_duty_counts_after_rounding_like_the_firmware():
+    bm = board_map_from_dict({"name": "tiny", "n": 2, "max_total_current": 0.0003,
+                              "units": [{"id": 0, "pca9685": 0x40, "sx1509": 0x3E, "coils": [[1, 1], [1, 2], [2, 1], [2, 2]]}]})
+    assert bm.duty_limits == (4095, 1)  # 0.0003 A * 4095 = 1.23 -> 1 count in total
+    dev, vb, t = _board(bm=bm)
+    # 0.3 mA in amperes is within the limit, but each 0.15 mA coil rounds up to 1 count (0.61): 2 > 1.
+    with pytest.raises(CurrentLimitError, match="1 duty counts on one coil and 2 in total after rounding"):
+        dev.set_currents({(1, 1): 0.00015, (2, 2): 0.00015})
+    assert t.frames == []
+    dev.set_currents({(1, 1): 0.0003})
+    assert vb.core.active[0][0] == P.DIRECTION_BIT | 1  # positive current, 1 count
+
+
+def test_a_map_over_the_firmware_ceiling_is_refused_at_configure():
+    bm = default_board_map(8)
+    vb = VirtualBoard(bm)
+    vb.core = FirmwareCore(vb.bus, ceiling_total_duty=5000)  # firmware built with a lower ceiling
+    dev = CoilBoard(ScriptedTransport(vb), bm, keepalive=None, handle_signals=False, timeout=0.02)
+    dev.hello()
+    with pytest.raises(HardwareError, match=r"allows 4095 duty counts per coil and 245700 in total, over the "
+                                            r"firmware's compile-time ceiling \(4095 and 5000\) on scripted"):
+        dev.configure()
+    assert vb.core.max_total_duty == 5000 and not any(vb.core.units)  # nothing configured
+
+
+def test_firmware_older_than_limits_gets_no_limits_command(monkeypatch):
+    monkeypatch.setattr(firmware_model, "FIRMWARE_VERSION", (1, 0, 0))
+    bm = default_board_map(8)
+    vb = VirtualBoard(bm)
+    t = ScriptedTransport(vb)
+    dev = CoilBoard(t, bm, keepalive=None, handle_signals=False, timeout=0.02)
+    assert dev.hello().firmware == (1, 0, 0)
+    dev.configure()
+    assert Cmd.LIMITS not in [f.cmd for f in t.frames] and dev.firmware_limits is None
+    dev.set_currents({(1, 1): 0.5})  # host-side checks only, as before
+    assert vb.currents()[0, 0] > 0
 
 
 def test_duties_and_split_frames_for_121_coils():

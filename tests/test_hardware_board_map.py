@@ -3,7 +3,14 @@
 import pytest
 
 from coilbot.errors import BadInput
-from coilbot.hardware.board_map import board_map_from_dict, default_board_map, load_board_map
+from coilbot.hardware import protocol as P
+from coilbot.hardware.board_map import (
+    DRIVER_RATED_CURRENT,
+    SUPPLY_RATED_CURRENT,
+    board_map_from_dict,
+    default_board_map,
+    load_board_map,
+)
 
 
 def test_shipped_maps_cover_every_coil_once():
@@ -47,6 +54,13 @@ def test_valid_small_map():
         (lambda d: d["units"][0].update(mux_channel=0), "no [mux]"),
         (lambda d: d.update(mux={"address": 0x70}), "0x71..0x77"),
         (lambda d: d.update(max_total_current=-1), "max_total_current"),
+        # Limits above the hardware's ratings, and non-finite numbers.
+        (lambda d: d.update(max_coil_current=50), "max_coil_current = 50 A is over the 1.0 A per-coil rating of the DRV8838"),
+        (lambda d: d.update(max_coil_current=1.01), "over the 1.0 A per-coil rating"),
+        (lambda d: d.update(max_total_current=60.5), "max_total_current = 60.5 A is over the 60.0 A rating of the supply"),
+        (lambda d: d.update(max_total_current=float("inf")), "max_total_current must be a positive finite number"),
+        (lambda d: d.update(max_coil_current=float("nan")), "max_coil_current must be a positive finite number"),
+        (lambda d: d.update(full_scale_current=float("inf")), "full_scale_current must be a positive finite number"),
         (lambda d: d.update(colour="red"), "unknown keys"),
         (lambda d: d["units"][0].pop("sx1509"), "lacks the key"),
     ],
@@ -54,8 +68,25 @@ def test_valid_small_map():
 def test_invalid_maps_are_rejected(change, words):
     d = _base()
     change(d)
-    with pytest.raises(BadInput, match=words.replace("[", r"\[").replace("(", r"\(")):
+    with pytest.raises(BadInput, match=words.replace("[", r"\[").replace("(", r"\(")) as info:
         board_map_from_dict(d)
+    assert "\n" not in str(info.value)
+
+
+def test_limits_at_the_ratings_are_accepted_and_give_the_firmware_ceilings():
+    m = board_map_from_dict(_base(max_coil_current=DRIVER_RATED_CURRENT, max_total_current=SUPPLY_RATED_CURRENT))
+    assert (DRIVER_RATED_CURRENT, SUPPLY_RATED_CURRENT) == (1.0, 60.0)  # paper, section II.B
+    # Full scale 1 A: the ratings are 4095 counts per coil and 60 * 4095 = 245700 in total,
+    # the firmware's compile-time ceilings.
+    assert m.duty_limits == (4095, 245700) == (P.CEILING_COIL_DUTY, P.CEILING_TOTAL_DUTY)
+    assert default_board_map(8).duty_limits == default_board_map(11).duty_limits == (4095, 245700)
+
+
+def test_duty_conversion_and_limits_in_counts():
+    m = board_map_from_dict(_base(full_scale_current=2.0, max_coil_current=1.0, max_total_current=30.0))
+    # 1 A of a 2 A full scale: 0.5 * 4095 = 2047.5 -> 2048 (round half to even); 30 A: 15 * 4095 = 61425.
+    assert m.duty_limits == (2048, 61425)
+    assert (m.duty(0.3), m.duty(-0.3), m.duty(5.0), m.duty(0.0)) == (614, 614, 4095, 0)  # 0.15 * 4095 = 614.25
 
 
 def test_address_clash_on_a_mux_channel_and_with_the_mux():

@@ -55,6 +55,8 @@ def test_frames_on_the_wire_match_the_document():
     f = P.decode_frame(wire[:-1])
     assert (f.seq, f.cmd) == (2, Cmd.SET_COILS)
     assert P.unpack_set_coils(f.payload) == [(0, 3, 1, 1000)]
+    # LIMITS seq 3: 4095 per coil (ff 0f), 245700 = 0x0003bfc4 in total; CRC 0x1d09; the zero splits the COBS block.
+    assert P.encode_frame(3, Cmd.LIMITS, P.pack_limits(4095, 245700)).hex(" ") == "08 03 09 ff 0f c4 bf 03 03 1d 09 00"
 
 
 def test_decode_errors_carry_codes():
@@ -106,6 +108,18 @@ def test_status_and_hello_parsers():
     assert s.energised and s.watchdog_tripped
     h = P.parse_hello(bytes([1, 1, 0, 0, 8]) + struct.pack("<H", 500) + b"\x2a")
     assert h == P.Hello(1, (1, 0, 0), 8, 500, 42)
+
+
+def test_limits_payloads():
+    assert P.pack_limits(2000, 3000) == bytes.fromhex("d007") + bytes.fromhex("b80b0000")
+    reply = struct.pack("<HIHI", 2000, 3000, 4095, 245700)
+    assert P.parse_limits(reply) == P.Limits(2000, 3000, 4095, 245700)
+    with pytest.raises(BadInput, match="0..4095 duty counts per coil"):
+        P.pack_limits(4096, 0)
+    with pytest.raises(BadInput):
+        P.pack_limits(0, 2**32)
+    with pytest.raises(P.ProtocolError, match="12 bytes, got 11"):
+        P.parse_limits(reply[:-1])
 
 
 def test_sequence_window():

@@ -1,5 +1,7 @@
 """Chip register models and the virtual board (in-process, pty, TCP)."""
 
+import struct
+
 import numpy as np
 import pytest
 
@@ -142,3 +144,80 @@ def test_vectorised_chip_readout_equals_the_per_channel_rules():
         sx.regs[:] = rng.integers(0, 256, 128)
         np.testing.assert_array_equal(pca.duties(), [pca.duty(c) for c in range(16)])
         np.testing.assert_array_equal(sx.levels().astype(int), [sx.level(k) for k in range(16)])
+
+
+# -- current limits in the firmware twin ----------------------------------------------------
+
+
+def _registers(vb):
+    return [(pca.regs.copy(), sx.regs.copy()) for pca, sx in vb.chips.values()]
+
+
+def _same_registers(a, b):
+    return all(np.array_equal(p, q) and np.array_equal(s, t) for (p, s), (q, t) in zip(a, b))
+
+
+def _limits_board():
+    """The 11x11 virtual board, configured, with limits of 2000 counts per coil and 3000 in total."""
+    board = default_board_map(11)
+    vb = VirtualBoard(board)
+    for seq, u in enumerate(board.units, start=1):
+        assert _frame(vb, seq, Cmd.CONFIG_UNIT, P.pack_config_unit(u.id, *board.config_fields(u))).cmd == 0x82
+    reply = _frame(vb, 9, Cmd.LIMITS, P.pack_limits(2000, 3000))
+    assert P.parse_limits(reply.payload) == P.Limits(2000, 3000, 4095, 60 * 4095)
+    return board, vb
+
+
+def test_twin_applies_a_pattern_at_both_limits_and_refuses_one_count_more_without_a_register_write():
+    board, vb = _limits_board()
+    a, b, c = board.coil(1, 1), board.coil(11, 11), board.coil(6, 6)
+    at_limit = [(a.unit, a.channel, 1, 2000), (b.unit, b.channel, 0, 1000)]  # 2000 on one coil, 3000 in total
+    assert _frame(vb, 10, Cmd.SET_COILS, P.pack_set_coils(at_limit)).cmd == 0x83
+    assert _frame(vb, 11, Cmd.APPLY).cmd == 0x84
+    want = np.zeros((11, 11))
+    want[0, 0], want[10, 10] = 2000 / 4096, -1000 / 4096
+    np.testing.assert_array_equal(vb.currents(), want)
+    before = _registers(vb)
+    # A frame with one coil over 2000: NAK, and its good entry is not staged either.
+    over = [(c.unit, c.channel, 1, 10), (a.unit, a.channel, 1, 2001)]
+    assert _frame(vb, 12, Cmd.SET_COILS, P.pack_set_coils(over)) == P.Frame(12, P.NAK, bytes((Cmd.SET_COILS, P.Err.OVER_LIMIT)))
+    assert vb.core.staged[c.unit][c.channel] == 0
+    # Every coil within 2000 but 3001 in total: APPLY refused, the staged pattern dropped.
+    assert _frame(vb, 13, Cmd.SET_COILS, P.pack_set_coils([(c.unit, c.channel, 1, 1)])).cmd == 0x83
+    assert _frame(vb, 14, Cmd.APPLY) == P.Frame(14, P.NAK, bytes((Cmd.APPLY, P.Err.OVER_LIMIT)))
+    assert _same_registers(before, _registers(vb)) and vb.core.staged == vb.core.active
+    np.testing.assert_array_equal(vb.currents(), want)
+
+
+def test_twin_limits_cannot_exceed_the_ceiling_and_new_limits_switch_the_coils_off():
+    board, vb = _limits_board()
+    a = board.coil(3, 3)
+    _frame(vb, 10, Cmd.SET_COILS, P.pack_set_coils([(a.unit, a.channel, 1, 1500)]))
+    _frame(vb, 11, Cmd.APPLY)
+    assert vb.currents()[2, 2] > 0
+    for seq, (coil, total) in enumerate([(4096, 100), (100, 60 * 4095 + 1), (0xFFFF, 0xFFFFFFFF)], start=12):
+        reply = _frame(vb, seq, Cmd.LIMITS, struct.pack("<HI", coil, total))
+        assert reply.payload == bytes((Cmd.LIMITS, P.Err.BAD_ARG))
+    assert (vb.core.max_coil_duty, vb.core.max_total_duty) == (2000, 3000) and vb.currents()[2, 2] > 0
+    reply = _frame(vb, 15, Cmd.LIMITS, P.pack_limits(4095, 60 * 4095))  # up to the ceiling again
+    assert P.parse_limits(reply.payload) == P.Limits(4095, 245700, 4095, 245700)
+    assert not np.any(vb.currents())  # the pattern was checked against the old limits: off
+    assert _frame(vb, 16, Cmd.LIMITS, b"\x00" * 5).payload == bytes((Cmd.LIMITS, P.Err.BAD_LENGTH))
+
+
+def test_twin_refuses_every_coil_at_full_duty():
+    # The issue's case: 121 coils at full duty ask 121 A of the 60 A supply.
+    board = default_board_map(11)
+    vb = VirtualBoard(board)
+    for seq, u in enumerate(board.units, start=1):
+        _frame(vb, seq, Cmd.CONFIG_UNIT, P.pack_config_unit(u.id, *board.config_fields(u)))
+    entries = [(c.unit, c.channel, 1, 4095) for c in board.coils.values()]
+    before = _registers(vb)
+    for seq, k in enumerate(range(0, 121, P.MAX_COILS_PER_FRAME), start=9):
+        assert _frame(vb, seq, Cmd.SET_COILS, P.pack_set_coils(entries[k : k + P.MAX_COILS_PER_FRAME])).cmd == 0x83
+    assert _frame(vb, 11, Cmd.APPLY).payload == bytes((Cmd.APPLY, P.Err.OVER_LIMIT))
+    assert _same_registers(before, _registers(vb)) and not np.any(vb.currents())
+    # 60 coils at full duty is exactly the 60 A ceiling: applied.
+    assert _frame(vb, 12, Cmd.SET_COILS, P.pack_set_coils(entries[:60])).cmd == 0x83
+    assert _frame(vb, 13, Cmd.APPLY).cmd == 0x84
+    assert np.count_nonzero(vb.currents()) == 60 and vb.currents().sum() == 60.0

@@ -8,7 +8,9 @@ over a *transport*: anything with ``write(data)``, ``read(n, timeout)`` and
 
 Safety, in order of defence:
 
-1. Current limits (per coil, total) are checked before anything is sent.
+1. Current limits (per coil, total) are checked before anything is sent,
+   and :meth:`CoilBoard.configure` hands them to the firmware (LIMITS),
+   which refuses any frame over them even if the host is wrong.
 2. Every exit path sends ALL_OFF: ``with CoilBoard(...)``, an ``atexit``
    hook, and SIGTERM turned into ``SystemExit`` (SIGINT already raises
    ``KeyboardInterrupt``) so both unwind through the same path.
@@ -147,6 +149,7 @@ class CoilBoard:
         self._keepalive_thread = None
         self._old_sigterm = None
         self.hello_info: P.Hello | None = None
+        self.firmware_limits: P.Limits | None = None
         _OPEN_BOARDS.add(self)
         if handle_signals and threading.current_thread() is threading.main_thread():
             self._old_sigterm = signal.signal(signal.SIGTERM, _sigterm_to_exit)
@@ -229,13 +232,29 @@ class CoilBoard:
         return info
 
     def configure(self) -> None:
-        """Send CONFIG_UNIT for every unit of the board map."""
+        """Hand the board map's current limits to the firmware, then send CONFIG_UNIT for every unit."""
+        self.firmware_limits = self._configure_limits()
         for u in self.board.units:
             mux, ch, pca, sx, pins = self.board.config_fields(u)
             try:
                 self.request(Cmd.CONFIG_UNIT, P.pack_config_unit(u.id, mux, ch, pca, sx, pins))
             except HardwareError as exc:
                 raise HardwareError(f"{exc} while configuring unit {u.id} (PCA9685 {pca:#04x}, SX1509 {sx:#04x}); check its I2C wiring and address jumpers") from None
+
+    def _configure_limits(self) -> P.Limits | None:
+        """Send LIMITS from the board map; None for firmware older than the command (host checks only)."""
+        if self.hello_info is not None and self.hello_info.firmware < P.LIMITS_SINCE_FIRMWARE:
+            return None
+        coil, total = self.board.duty_limits
+        fw = P.parse_limits(self.request(Cmd.LIMITS))
+        if coil > fw.ceiling_coil_duty or total > fw.ceiling_total_duty:
+            raise HardwareError(
+                f"board map {self.board.name!r} allows {coil} duty counts per coil and {total} in total, over the "
+                f"firmware's compile-time ceiling ({fw.ceiling_coil_duty} and {fw.ceiling_total_duty}) on {self.port}; "
+                "lower max_coil_current / max_total_current in the map, or rebuild the firmware with higher "
+                "COILBOT_CEILING_COIL_DUTY / COILBOT_CEILING_TOTAL_DUTY"
+            )
+        return P.parse_limits(self.request(Cmd.LIMITS, P.pack_limits(coil, total)))
 
     def heartbeat(self) -> None:
         self.request(Cmd.HEARTBEAT)
@@ -289,8 +308,16 @@ class CoilBoard:
         out = []
         for (row, col), coil in sorted(b.coils.items(), key=lambda kv: (kv[1].unit, kv[1].channel)):
             amps = table[row - 1, col - 1]
-            duty = int(round(min(abs(amps) / b.full_scale_current, 1.0) * P.MAX_DUTY))
-            out.append((coil.unit, coil.channel, 1 if amps > 0 else 0, duty))
+            out.append((coil.unit, coil.channel, 1 if amps > 0 else 0, b.duty(amps)))
+        # The firmware counts duty, not amperes: rounding each coil can add up to half a count.
+        coil_limit, total_limit = b.duty_limits
+        duties = [duty for *_, duty in out]
+        if max(duties) > coil_limit or sum(duties) > total_limit:
+            raise CurrentLimitError(
+                f"pattern needs {max(duties)} duty counts on one coil and {sum(duties)} in total after rounding to "
+                f"the PWM's {P.MAX_DUTY} steps, over the limits of {coil_limit} and {total_limit} counts of board "
+                f"{b.name!r} on {self.port}; nothing was sent"
+            )
         return out
 
     def set_currents(self, currents) -> None:

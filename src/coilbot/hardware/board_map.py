@@ -22,8 +22,8 @@ Maps are TOML (read with the standard library's ``tomllib``)::
     name = "coilbot 8x8"
     n = 8                       # coils per side
     full_scale_current = 1.0    # A through a coil at duty 4095
-    max_coil_current = 1.0      # A, DRV8838 limit
-    max_total_current = 60.0    # A, supply limit
+    max_coil_current = 1.0      # A, at most DRIVER_RATED_CURRENT
+    max_total_current = 60.0    # A, at most SUPPLY_RATED_CURRENT
     [mux]                       # optional
     address = 0x74
     [[units]]
@@ -37,6 +37,7 @@ Maps are TOML (read with the standard library's ``tomllib``)::
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass
 from functools import cached_property
@@ -44,7 +45,17 @@ from importlib import resources
 from pathlib import Path
 
 from coilbot.errors import BadInput
-from coilbot.hardware.protocol import CHANNELS_PER_UNIT, MAX_UNITS, NO_MUX
+from coilbot.hardware.protocol import CHANNELS_PER_UNIT, MAX_DUTY, MAX_UNITS, NO_MUX
+
+#: Per-coil current rating, A: "The motor driver [DRV8838] provides currents up to 1 A to
+#: each coil" (paper, section II.B); the shipped maps' full scale and per-coil limit.
+DRIVER_RATED_CURRENT = 1.0
+#: Supply rating, A: "the external current supply can supply up to 60 A of current to the
+#: system" (paper, section II.B).
+SUPPLY_RATED_CURRENT = 60.0
+#: What a map may not exceed, and the part that sets it.
+_RATINGS = {"max_coil_current": (DRIVER_RATED_CURRENT, "per-coil rating of the DRV8838 drivers"),
+            "max_total_current": (SUPPLY_RATED_CURRENT, "rating of the supply")}
 
 SX1509_ADDRESSES = (0x3E, 0x3F, 0x70, 0x71)
 TCA9548A_ADDRESSES = tuple(range(0x70, 0x78))
@@ -114,6 +125,18 @@ class BoardMap:
                 return u
         raise BadInput(f"board {self.name!r} has no control unit {uid}; units are {[u.id for u in self.units]}")
 
+    def duty(self, amps: float) -> int:
+        """PWM duty counts (0..4095) that drive ``|amps|`` (A) through a coil, saturating at full scale."""
+        return int(round(min(abs(amps) / self.full_scale_current, 1.0) * MAX_DUTY))
+
+    @property
+    def duty_limits(self) -> tuple[int, int]:
+        """The current limits in duty counts, ``(per coil, summed over every coil)``, as the firmware enforces them.
+
+        Rounded like :meth:`duty`, so a coil within ``max_coil_current`` is within the per-coil count.
+        """
+        return self.duty(self.max_coil_current), int(round(self.max_total_current / self.full_scale_current * MAX_DUTY))
+
     def config_fields(self, u: Unit) -> tuple[int, int, int, int, tuple[int, ...]]:
         """``(mux_address, mux_channel, pca9685, sx1509, sx_pins)`` as sent by CONFIG_UNIT."""
         if u.mux_channel is None:
@@ -131,8 +154,11 @@ def _validate(m: BoardMap) -> None:
         raise BadInput(f"{where}: n must be a positive integer, got {m.n!r}")
     for key in ("full_scale_current", "max_coil_current", "max_total_current"):
         value = getattr(m, key)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
-            raise BadInput(f"{where}: {key} must be a positive number of amperes, got {value!r}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not value > 0:
+            raise BadInput(f"{where}: {key} must be a positive finite number of amperes, got {value!r}")
+        rating, part = _RATINGS.get(key, (math.inf, ""))
+        if value > rating:
+            raise BadInput(f"{where}: {key} = {value} A is over the {rating} A {part}; set it to at most {rating}")
     if not m.units:
         raise BadInput(f"{where}: no [[units]]; add one per control unit")
     if len(m.units) > MAX_UNITS:
