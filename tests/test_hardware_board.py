@@ -260,7 +260,8 @@ _CHILD = textwrap.dedent("""
 
 
 @pytest.mark.parametrize("mode, sig", [("with", signal.SIGTERM), ("with", signal.SIGINT), ("bare", signal.SIGTERM),
-                                       ("atexit", None)])
+                                       ("with", signal.SIGHUP), ("bare", signal.SIGHUP), ("with", signal.SIGQUIT),
+                                       ("bare", signal.SIGQUIT), ("atexit", None)])
 def test_every_exit_path_of_the_host_sends_all_off(mode, sig):
     bm = default_board_map(8)
     vb = VirtualBoard(bm)
@@ -283,6 +284,6 @@ def test_every_exit_path_of_the_host_sends_all_off(mode, sig):
         # Off, and by the host's ALL_OFF (the watchdog never had to act).
         assert not np.any(vb.currents())
         assert not (vb.core.flags & P.STATUS_WATCHDOG_TRIPPED)
-    # SIGTERM -> SystemExit(143); an unhandled KeyboardInterrupt makes Python die by SIGINT (-2).
-    expected = {signal.SIGTERM: 128 + signal.SIGTERM, signal.SIGINT: -signal.SIGINT, None: 0}[sig]
+    # SIGTERM, SIGHUP, SIGQUIT -> SystemExit(128 + signum); an unhandled KeyboardInterrupt makes Python die by SIGINT (-2).
+    expected = {signal.SIGINT: -signal.SIGINT, None: 0}.get(sig, 128 + (sig or 0))
     assert child.returncode == expected

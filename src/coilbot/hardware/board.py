@@ -12,8 +12,8 @@ Safety, in order of defence:
    and :meth:`CoilBoard.configure` hands them to the firmware (LIMITS),
    which refuses any frame over them even if the host is wrong.
 2. Every exit path sends ALL_OFF: ``with CoilBoard(...)``, an ``atexit``
-   hook, and SIGTERM turned into ``SystemExit`` (SIGINT already raises
-   ``KeyboardInterrupt``) so both unwind through the same path.
+   hook, and SIGTERM, SIGHUP and SIGQUIT turned into ``SystemExit`` (SIGINT
+   already raises ``KeyboardInterrupt``) so all unwind through the same path.
 3. A keep-alive thread sends HEARTBEAT while coils are on; if the host dies,
    the firmware watchdog switches every coil off 500 ms after the last frame.
 """
@@ -108,7 +108,12 @@ def _all_off_at_exit() -> None:
 atexit.register(_all_off_at_exit)
 
 
-def _sigterm_to_exit(signum, frame) -> None:
+#: Signals whose default action would end the process without unwinding (SIGINT raises
+#: KeyboardInterrupt already); while a board is open they raise SystemExit instead.
+EXIT_SIGNALS = (signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT)
+
+
+def _signal_to_exit(signum, frame) -> None:
     # Unwind through context managers and atexit, which send ALL_OFF.
     raise SystemExit(128 + signum)
 
@@ -130,7 +135,8 @@ class CoilBoard:
         Heartbeat period in seconds while coils are on (must be well under
         the 0.5 s watchdog); None disables it.
     handle_signals : bool
-        Turn SIGTERM into SystemExit while the board is open (main thread only).
+        Turn SIGTERM, SIGHUP and SIGQUIT into SystemExit while the board is
+        open (main thread only).
     """
 
     def __init__(self, transport: Transport, board: BoardMap, *, timeout: float = 0.25, retries: int = 3,
@@ -147,12 +153,12 @@ class CoilBoard:
         self._closed = False
         self._stop = threading.Event()
         self._keepalive_thread = None
-        self._old_sigterm = None
+        self._old_handlers: dict = {}
         self.hello_info: P.Hello | None = None
         self.firmware_limits: P.Limits | None = None
         _OPEN_BOARDS.add(self)
         if handle_signals and threading.current_thread() is threading.main_thread():
-            self._old_sigterm = signal.signal(signal.SIGTERM, _sigterm_to_exit)
+            self._old_handlers = {sig: signal.signal(sig, _signal_to_exit) for sig in EXIT_SIGNALS}
         if keepalive is not None:
             if not 0 < keepalive < P.WATCHDOG_MS / 1000 / 2:
                 raise BadInput(f"keepalive must be in (0, {P.WATCHDOG_MS / 2000}) s to beat the watchdog, got {keepalive}")
@@ -354,9 +360,10 @@ class CoilBoard:
             self._closed = True
             self.transport.close()
         _OPEN_BOARDS.discard(self)
-        if self._old_sigterm is not None and threading.current_thread() is threading.main_thread():
-            signal.signal(signal.SIGTERM, self._old_sigterm)
-            self._old_sigterm = None
+        if self._old_handlers and threading.current_thread() is threading.main_thread():
+            for sig, handler in self._old_handlers.items():
+                signal.signal(sig, handler)
+            self._old_handlers = {}
         if error is not None:
             raise HardwareError(f"could not switch the coils off on {self.port}: {error}; the firmware watchdog switches them off 0.5 s after the last frame")
 
