@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -10,7 +11,7 @@ from pathlib import Path
 import typer
 
 from coilbot.cli import app
-from coilbot.errors import CoilbotError, HardwareError
+from coilbot.errors import BadInput, CoilbotError, HardwareError
 
 hw = typer.Typer(help="Coil controller: virtual board and self-test.", no_args_is_help=True)
 app.add_typer(hw, name="hw")
@@ -51,26 +52,43 @@ def virtual(
         server.stop()
 
 
+def _test_duty(board_map, test_current: float) -> int:
+    """Duty counts of the self-test current; BadInput unless it is a current the board may drive, above zero."""
+    from coilbot.hardware.protocol import MAX_DUTY
+
+    limit, full_scale = board_map.max_coil_current, board_map.full_scale_current
+    if not (math.isfinite(test_current) and 0 < test_current <= limit):
+        raise BadInput(f"--current must be a number of amperes in (0, {limit}] (the per-coil limit of board "
+                       f"{board_map.name!r}), got {test_current}")
+    duty = board_map.duty(test_current)
+    if duty == 0:
+        raise BadInput(f"--current {test_current} A rounds to duty 0 of {MAX_DUTY} at the {full_scale} A full "
+                       f"scale; use more than {full_scale / (2 * MAX_DUTY):.3g} A")
+    return duty
+
+
 def self_test(port: str, board: str, *, test_current: float = 0.2) -> list[dict]:
-    """Run the self-test; return one row per step ``{"step", "ok", "detail"}``."""
+    """Run the self-test; return one row per step ``{"step", "ok", "detail"}``.
+
+    Bad input (the map, ``test_current``) and a port that cannot be opened raise
+    :class:`~coilbot.errors.CoilbotError`; a board that fails a step gives a row with ``ok`` false.
+    """
     from coilbot.hardware import protocol as P
     from coilbot.hardware.board import CoilBoard, SerialTransport
     from coilbot.hardware.board_map import load_board_map
 
     board_map = load_board_map(board)
+    duty = _test_duty(board_map, test_current)
     rows: list[dict] = []
 
     def row(step: str, ok: bool, detail: str) -> bool:
         rows.append({"step": step, "ok": bool(ok), "detail": detail})
         return ok
 
-    try:
-        transport = SerialTransport(port)
-    except HardwareError as exc:
-        row("open", False, str(exc))
-        return rows
+    transport = SerialTransport(port)
     row("open", True, port)
-    dev = CoilBoard(transport, board_map, keepalive=None, handle_signals=False)
+    # handle_signals: SIGTERM, SIGHUP or SIGQUIT mid-test unwind through `finally`, which sends ALL_OFF.
+    dev = CoilBoard(transport, board_map, keepalive=None)
     try:
         try:
             info = dev.hello()
@@ -81,11 +99,13 @@ def self_test(port: str, board: str, *, test_current: float = 0.2) -> list[dict]
             return rows
         try:
             dev.configure()
-            row("configure", True, f"{len(board_map.units)} units")
+            lim = dev.firmware_limits
+            row("configure", True, f"{len(board_map.units)} units; " + (
+                f"firmware limits {lim.max_coil_duty} duty counts per coil, {lim.max_total_duty} in total"
+                if lim else f"firmware {'.'.join(map(str, info.firmware))} enforces no current limits (host only)"))
         except HardwareError as exc:
             row("configure", False, str(exc))
             return rows
-        duty = int(round(test_current / board_map.full_scale_current * P.MAX_DUTY))
         bad = []
         for (r, c), coil in sorted(board_map.coils.items()):
             sign = 1 if (r + c) % 2 == 0 else -1
@@ -125,9 +145,13 @@ def check(
     current: float = typer.Option(0.2, help="Test current per coil, A."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
 ):
-    """Self-test a controller: hello, configure, each coil, all-off, watchdog.  Exit 0 if all pass, 2 if not."""
+    """Self-test a controller: hello, configure, each coil, all-off, watchdog.
+
+    Exit 0 if every step passed, 1 if the board failed one (summary on stderr), 2 on bad input.
+    """
     rows = self_test(port, board, test_current=current)
-    ok = all(r["ok"] for r in rows) and any(r["step"] == "watchdog" for r in rows)
+    failed = [r for r in rows if not r["ok"]]
+    ok = not failed and any(r["step"] == "watchdog" for r in rows)
     if as_json:
         typer.echo(json.dumps({"port": port, "board": board, "passed": ok, "steps": rows}))
     else:
@@ -137,4 +161,8 @@ def check(
             typer.echo(f"{r['step']:<{width}}  {'PASS' if r['ok'] else 'FAIL':<6}  {r['detail']}")
         typer.echo("self-test passed" if ok else "self-test FAILED")
     if not ok:
-        raise typer.Exit(code=2)
+        # A board that fails is not bad input: exit 1, the table above, one line here.
+        first = f"first {failed[0]['step']!r}: {failed[0]['detail']}" if failed else "the watchdog step never ran"
+        summary = f"coilbot: hw check failed on {port}: {len(failed)} of {len(rows)} steps failed, {first}"
+        typer.echo(" ".join(summary.split()), err=True)
+        raise typer.Exit(code=1)
