@@ -8,9 +8,10 @@ the block finishes without an exception.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
-import tempfile
+import secrets
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -26,19 +27,31 @@ def atomic_path(target: str | os.PathLike) -> Iterator[Path]:
     """
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix, dir=target.parent)
-    os.close(fd)
-    tmp_path = Path(tmp)
-    # mkstemp makes the file private (0600); give it the mode a plain open() would.
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp_path, 0o666 & ~umask)
+    tmp_path = _create_temp(target)
     try:
         yield tmp_path
         os.replace(tmp_path, target)
     except BaseException:
         tmp_path.unlink(missing_ok=True)
         raise
+
+
+def _create_temp(target: Path) -> Path:
+    """Create an empty ``.<stem>.XXXXXXXX<suffix>`` beside ``target``; return its path.
+
+    Created with mode 0o666 like a plain ``open()``, so the kernel applies the umask (and a
+    directory's default ACL).  Reading the umask instead means setting it (``os.umask``), which
+    for a moment gives every other thread's new files the wrong mode.
+    """
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+    for _ in range(100):
+        tmp = target.parent / f".{target.stem}.{secrets.token_hex(4)}{target.suffix}"
+        try:
+            os.close(os.open(tmp, flags, 0o666))
+            return tmp
+        except FileExistsError:
+            continue
+    raise FileExistsError(errno.EEXIST, "no free temporary file name after 100 tries", str(target.parent))
 
 
 def write_text(target: str | os.PathLike, text: str) -> Path:
