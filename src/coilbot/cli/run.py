@@ -32,6 +32,19 @@ def load_policy(spec: str, n: int, goal: int):
     return policy_from_mapping(mapping, Lattice(n))
 
 
+def load_intrinsics(path: str | None):
+    """``(K (3, 3), dist)`` of a real camera from its JSON file (``--intrinsics``)."""
+    import numpy as np
+
+    if path is None:
+        raise BadInput("a real camera needs --intrinsics FILE.json with its 'K' (3x3) and 'dist' (OpenCV order)")
+    try:
+        cal = json.loads(Path(path).read_text(encoding="utf-8"))
+        return np.asarray(cal["K"], float).reshape(3, 3), np.asarray(cal["dist"], float).ravel()
+    except (OSError, KeyError, TypeError, ValueError) as exc:
+        raise BadInput(f"--intrinsics {path}: need a JSON file with 'K' and 'dist' ({exc})") from None
+
+
 def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal: int | None, size: int,
                 board_map: str | None, max_steps: int, seed: int, intrinsics: str | None, log_dir: Path | None):
     """Run the loop from the CLI arguments; return ``(LoopResult, written paths)``."""
@@ -59,21 +72,13 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
     else:
         import time
 
-        import numpy as np
-
         from coilbot.control.loop import run_loop
         from coilbot.hardware.board import CoilBoard
         from coilbot.hardware.board_map import default_board_map, load_board_map
         from coilbot.hardware.camera import OpenCVCamera
         from coilbot.hardware.tracker import Tracker
 
-        if intrinsics is None:
-            raise BadInput("a real camera needs --intrinsics FILE.json with its 'K' (3x3) and 'dist' (OpenCV order)")
-        try:
-            cal = json.loads(Path(intrinsics).read_text(encoding="utf-8"))
-            K, dist = np.asarray(cal["K"], float).reshape(3, 3), np.asarray(cal["dist"], float).ravel()
-        except (OSError, KeyError, ValueError) as exc:
-            raise BadInput(f"--intrinsics {intrinsics}: need a JSON file with 'K' and 'dist' ({exc})") from None
+        K, dist = load_intrinsics(intrinsics)
         bm = load_board_map(board_map) if board_map else default_board_map(size)
         cam = OpenCVCamera(camera)
         try:

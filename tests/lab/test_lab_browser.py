@@ -1,0 +1,154 @@
+"""The dashboard in a real browser (Debian's chromium through Playwright) on the virtual rig.
+
+One session, one server and one browser for the whole module; the tests run
+in file order and the server restart comes last.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import pytest
+from lab_helpers import energised, far_waypoint, moves_away, settle, wait_for
+
+from coilbot.lab.browser import claim_control, click_waypoint, open_page, wait_until
+
+
+@pytest.fixture(scope="module")
+def page(browser, server):
+    return open_page(browser, server.url)
+
+
+def status_cell(page) -> str:
+    return page.locator("#robot-0 td.status").inner_text()
+
+
+def test_clicking_a_waypoint_sets_the_goal_and_the_robot_reaches_it(session, page):
+    lat = session.rig.lattice
+    claim_control(page)
+    start = session.snapshot()["robots"][0]["state"]
+    goal = moves_away(lat, start, ["NW", "NW"])
+    click_waypoint(page, goal)
+    # The click reached the server: the session's goal is the clicked waypoint, and the page draws it.
+    wait_until(page, f"window.coilbotLab.state.robots[0].goal === {goal}")
+    assert page.evaluate("() => window.coilbotLab.lastAck.command") == "goal"
+    assert page.locator("#robot-0 td").nth(2).inner_text() == str(goal)
+    page.click("#start")
+    # The run ends when the loop observes the robot on its goal: the page shows the run reached ...
+    wait_until(page, "document.querySelector('#mode').textContent === 'reached'", timeout=60)
+    assert page.locator("#message").inner_text() == f"robot 0 reached state {goal}"
+    # ... and the robot's row says so.
+    assert status_cell(page) == "reached"
+    assert page.locator("#robot-0 td").nth(1).inner_text() == str(goal)
+    # The simulated magnet itself sits on the goal, not only the tracker's estimate.
+    true_xy = session.rig.truth()
+    assert lat.waypoint_number(*lat.nearest_waypoint(true_xy)) == goal
+    assert np.linalg.norm(true_xy - lat.position(*lat.waypoint_point(goal))) < 0.5e-3
+    # The run's CSV has one row per observation, from the start to the goal.
+    rows = session.run_csv().splitlines()
+    assert rows[0].startswith("step,time_s,state")
+    assert rows[1].split(",")[2] == str(start) and rows[-1].split(",")[2] == str(goal)
+    assert not energised(session)  # the loop switched the coils off at the goal
+
+
+def test_a_second_viewer_sees_the_same_state_and_cannot_control(session, browser, server, page):
+    settle(session)
+    claim_control(page)
+    second = open_page(browser, server.url)
+    try:
+        first_id, second_id = page.evaluate("() => window.coilbotLab.you"), second.evaluate("() => window.coilbotLab.you")
+        assert first_id != second_id
+        wait_until(second, f"window.coilbotLab.controller === {first_id} && window.coilbotLab.viewers === 2")
+        # Same state: an idle rig, so both pages hold the same robot, goal and mode.
+        seq = session.snapshot()["seq"]
+        for p in (page, second):
+            wait_until(p, f"window.coilbotLab.state.seq > {seq}")
+        keys = "s => [s.mode, s.robots[0].state, s.robots[0].goal, s.robots[0].status, s.run.id]"
+        a, b = (p.evaluate(f"() => ({keys})(window.coilbotLab.state)") for p in (page, second))
+        assert a == b
+        assert second.locator("#robot-0 td").nth(1).inner_text() == page.locator("#robot-0 td").nth(1).inner_text()
+        # Cannot control: its controls are disabled, and what it can still send is refused by the server.
+        assert second.locator("#start").is_disabled() and second.locator("[data-action=NE]").is_disabled()
+        goal_before = session.snapshot()["robots"][0]["goal"]
+        other = moves_away(session.rig.lattice, session.snapshot()["robots"][0]["state"], ["SE"])
+        click_waypoint(second, other)
+        wait_until(second, "window.coilbotLab.lastError && window.coilbotLab.lastError.command === 'goal'")
+        assert "claim control first" in second.evaluate("() => window.coilbotLab.lastError.error")
+        second.click("#claim")
+        wait_until(second, "window.coilbotLab.lastError.command === 'claim'")
+        assert f"viewer {first_id} holds control" in second.evaluate("() => window.coilbotLab.lastError.error")
+        time.sleep(0.3)
+        assert session.snapshot()["robots"][0]["goal"] == goal_before
+        assert server.hub.controller == first_id
+    finally:
+        second.context.close()
+    # The viewer left: one page watches again.
+    wait_until(page, "window.coilbotLab.viewers === 1")
+
+
+def test_the_emergency_stop_switches_every_coil_off_within_100_ms(session, page):
+    settle(session)
+    lat = session.rig.lattice
+    claim_control(page)
+    far = far_waypoint(lat, session.snapshot()["robots"][0]["state"])
+    click_waypoint(page, far)
+    wait_until(page, f"window.coilbotLab.state.robots[0].goal === {far}")
+    # Every change of the coil currents, as the virtual board reads them from its chip registers.
+    changes: list[tuple[float, bool]] = []
+    board = session.rig.virtual
+    forward = board.on_change
+    lock = threading.Lock()
+
+    def record(currents):
+        with lock:
+            changes.append((time.time(), not np.any(currents)))
+        forward(currents)
+
+    board.on_change = record
+    try:
+        page.click("#start")
+        wait_for(lambda: energised(session), what="the coils to carry current")
+        before = time.time()
+        page.click("#estop")
+        wait_for(lambda: page.evaluate("() => window.coilbotLab.estopReply"), what="the stop's reply")
+        clicked = page.evaluate("() => window.coilbotLab.estopClickedAt") / 1e3  # epoch seconds, as time.time()
+        with lock:
+            off = [t for t, all_off in changes if all_off and t >= before]
+        assert off, "the registers never showed every coil off"
+        delay = off[0] - clicked
+        print(f"\nemergency stop: {delay * 1e3:.1f} ms from the click to every coil off in the registers; "
+              f"ALL_OFF acknowledged {page.evaluate('() => window.coilbotLab.estopReply.ack_ms')} ms after the server got it")
+        assert -0.005 < delay < 0.100, f"{delay * 1e3:.1f} ms from the click to every coil off"
+        assert not energised(session)
+        reply = page.evaluate("() => window.coilbotLab.estopReply")
+        assert reply["acked"] is True and reply["energised_coils"] == 0
+        assert "ALL_OFF acknowledged by the board" in page.locator("#estop-info").inner_text()
+        assert "0 coils energised" in page.locator("#estop-info").inner_text()
+        # Latched: the loop does not switch anything back on.
+        time.sleep(0.6)
+        assert not energised(session) and session.snapshot()["mode"] == "stopped"
+        wait_until(page, "window.coilbotLab.state.mode === 'stopped'")
+    finally:
+        board.on_change = forward
+        session.reset()
+
+
+def test_the_page_reconnects_by_itself_after_the_server_restarts(session, page, server):
+    from coilbot.lab.server import LabServer
+
+    page.evaluate("() => { window.sameDocument = true; }")  # gone if the page reloaded
+    first = page.evaluate("() => window.coilbotLab.instance")
+    server.stop()
+    wait_until(page, "!window.coilbotLab.connected", timeout=15)
+    restarted = LabServer(session, server.token, port=server.port).start()
+    try:
+        wait_until(page, f"window.coilbotLab.connected && window.coilbotLab.instance !== {first!r}", timeout=20)
+        frames = page.evaluate("() => window.coilbotLab.framesDrawn")
+        wait_until(page, f"window.coilbotLab.framesDrawn > {frames + 3}")
+        assert page.evaluate("() => window.sameDocument") is True
+        assert page.evaluate("() => window.coilbotLab.instance") == restarted.hub.instance
+        assert page.locator("#conn").inner_text() == "connected"
+    finally:
+        restarted.stop()
