@@ -69,3 +69,18 @@ def far_waypoint(lattice, state: int) -> int:
     corners = [lattice.coil_centre(1, 1), lattice.coil_centre(lattice.n, lattice.n)]
     far = max(corners, key=lambda p: max(abs(p[0] - r), abs(p[1] - c)))
     return lattice.waypoint_number(*far)
+
+
+def straight_line(lattice, state: int, k: int) -> tuple[str, int]:
+    """A diagonal action and the waypoint ``k`` such moves from ``state``, off the outer ring of the lattice."""
+    r, c = lattice.waypoint_point(state)
+    for action in ("NW", "NE", "SE", "SW"):
+        dr, dc = {"NW": (-1, -1), "NE": (-1, 1), "SE": (1, 1), "SW": (1, -1)}[action]
+        if 1 <= r + k * dr <= lattice.size - 2 and 1 <= c + k * dc <= lattice.size - 2:
+            return action, lattice.waypoint_number(r + k * dr, c + k * dc)
+    raise AssertionError(f"no waypoint {k} moves from {state} in a straight line")
+
+
+def waypoint_moves_away(lattice, state: int, k: int) -> int:
+    """A waypoint ``k`` diagonal moves from ``state`` in one direction, off the outer ring of the lattice."""
+    return straight_line(lattice, state, k)[1]

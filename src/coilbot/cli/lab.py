@@ -34,7 +34,7 @@ def lab(
     port: str = typer.Option("virtual", "--port", help="'virtual' or the controller's serial port / socket:// URL."),
     camera: str = typer.Option("sim", "--camera", help="'sim', a camera index, or a video file / URL."),
     host: str = typer.Option("127.0.0.1", "--host", help="Address to serve on (another than 127.0.0.1 exposes it)."),
-    http_port: int = typer.Option(8765, "--http-port", help="TCP port of the page."),
+    http_port: int = typer.Option(8765, "--http-port", help="TCP port of the page (0: any free port)."),
     token: str = typer.Option(None, "--token", help="Access token (default: a random one, printed at start)."),
     board_map: str = typer.Option(None, "--map", help="Board map TOML (default: the shipped map for --board)."),
     intrinsics: str = typer.Option(None, "--intrinsics", help="Camera intrinsics JSON (real camera only)."),
@@ -52,21 +52,31 @@ def lab(
     from coilbot.lab.session import LabSession
 
     token = check_token(token) if token is not None else secrets.token_urlsafe(24)
-    if not 0 < http_port < 65536:
-        raise BadInput(f"--http-port must be in 1..65535, got {http_port}")
+    if not 0 <= http_port < 65536:
+        raise BadInput(f"--http-port must be in 0..65535, got {http_port}")
     sock = bind_socket(host, http_port)
     try:
-        session = LabSession(open_rig(board=board, port=port, camera=camera, board_map=board_map,
-                                      intrinsics=intrinsics, start=start, seed=seed), fps=fps)
-        with session:
+        rig = open_rig(board=board, port=port, camera=camera, board_map=board_map, intrinsics=intrinsics,
+                       start=start, seed=seed)
+        try:
+            session = LabSession(rig, fps=fps)
+        except BaseException:
+            rig.close()
+            raise
+        try:
+            session.open()
             server_app, _hub = create_app(session, token)
             shown = f"[{host}]" if ":" in host else host
-            typer.echo(f"coilbot lab: http://{shown}:{http_port}/?token={token}")
+            typer.echo(f"coilbot lab: http://{shown}:{sock.getsockname()[1]}/?token={token}")
             typer.echo(f"token: {token}")
             if host not in ("127.0.0.1", "localhost", "::1"):
                 typer.echo(f"warning: serving on {host}: anyone who can reach it and has the token can drive the coils",
                            err=True)
+            # uvicorn stops on Ctrl-C or SIGTERM, then re-raises the signal: KeyboardInterrupt or
+            # SystemExit unwinds through the `finally` below like any other exit.
             uvicorn_server(server_app).run(sockets=[sock])
+        finally:
+            session.close()  # raises HardwareError when ALL_OFF could not be confirmed
+            typer.echo("coilbot lab: stopped, every coil off", err=True)
     finally:
         sock.close()
-    typer.echo("coilbot lab: stopped, every coil off")

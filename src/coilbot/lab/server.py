@@ -8,7 +8,8 @@ handshake is refused with 401, before any route runs):
   build step, nothing fetched from elsewhere);
 - ``WS /ws``: on connect a ``hello`` (config, your viewer id, the server
   instance), then per published frame a JSON ``state`` text message and the
-  JPEG as a binary message; a slow viewer skips frames, never delays the
+  JPEG as a binary message (a state without a frame when the camera fails
+  or the stop is pressed); a slow viewer skips frames, never delays the
   others or the loop.  Commands are JSON text, checked against a schema:
   ``claim``, ``release``, ``goal`` (robot, waypoint), ``start``, ``pause``,
   ``jog`` (robot, action), ``reset``; each gets an ``ack`` or an ``error``;
@@ -228,10 +229,11 @@ class Hub:
             while client.outbox:
                 await client.ws.send_text(client.outbox.popleft())
             seq, state, jpeg = self.session.latest()
-            if seq > client.last_seq and jpeg:
+            if seq > client.last_seq:
                 client.last_seq = seq
                 await client.ws.send_text(state)
-                await client.ws.send_bytes(jpeg)
+                if jpeg:
+                    await client.ws.send_bytes(jpeg)
 
     # -- commands ----------------------------------------------------------------------
 

@@ -137,6 +137,7 @@ class LabSession:
         n = rig.lattice.n
         self._lock = threading.Lock()  # session state; never held while taking _board_lock
         self._board_lock = threading.Lock()  # every coil write and the emergency stop
+        self._publish_lock = threading.Lock()
         self._closing = threading.Event()
         self._latched = False
         self._board_closed = False
@@ -308,6 +309,7 @@ class LabSession:
             self._mode = "stopped"
             self._message = ("emergency stop: ALL_OFF acknowledged by the board" if acked else
                              "emergency stop: NO acknowledgement; link closed, the watchdog switches the coils off")
+        self._publish(b"")  # every viewer sees the stop now, not at the next frame
         return info
 
     # -- what the web side reads ---------------------------------------------------------
@@ -376,6 +378,7 @@ class LabSession:
                 except Exception as exc:  # noqa: BLE001 - the loop outlives any one failure
                     with self._lock:
                         self._mode, self._message = "failed", f"{type(exc).__name__}: {exc}"
+                    self._publish(b"")  # the state goes out even when no frame can
                     self._closing.wait(0.5)
         finally:
             try:
@@ -537,13 +540,15 @@ class LabSession:
         self._robots[0] = view
 
     def _publish(self, jpeg: bytes) -> None:
-        doc = self._state_doc()
-        self._seq += 1
-        doc["seq"] = self._seq
-        self._published = (self._seq, json.dumps(doc, allow_nan=False), jpeg)
+        """Publish the state, with ``jpeg`` (b"": the state alone); the loop thread or the stop's thread."""
+        with self._publish_lock:
+            doc = self._state_doc()
+            self._seq += 1
+            doc["seq"] = seq = self._seq
+            self._published = (seq, json.dumps(doc, allow_nan=False), jpeg)
         for callback in self._subscribers:
             try:
-                callback(self._seq)
+                callback(seq)
             except Exception:  # noqa: BLE001 - a viewer's failure must not reach the loop
                 pass
 
