@@ -6,8 +6,10 @@ STAMP := $(VENV)/.installed
 
 # Debian packages the firmware tests need: host g++ plus the AVR toolchain and simavr.
 FIRMWARE_DEBS := g++ make gcc-avr avr-libc simavr libsimavr-dev libelf-dev pkg-config
+# The browser the lab dashboard's tests drive through Playwright (its own download cannot work offline).
+BROWSER_DEBS := chromium
 
-.PHONY: demo test install firmware-tools bench clean
+.PHONY: demo test install firmware-tools browser-tools bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -16,7 +18,7 @@ $(BIN)/python:
 # torch is pinned and installed in the same command as the rest, so pip never
 # resolves an unpinned torch (which would be a multi-GB CUDA download).
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/pip install --quiet "torch==2.13.0" -e ".[test,peers]"
+	$(BIN)/pip install --quiet "torch==2.13.0" -e ".[test,peers,lab]"
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -34,7 +36,17 @@ firmware-tools:
 		echo "firmware tests need: $(FIRMWARE_DEBS) (apt-get install as root), or set COILBOT_SKIP_AVR=1"; \
 	fi
 
-test: $(STAMP) firmware-tools
+# Installs Debian's chromium with apt when it is missing (root, Debian).
+browser-tools:
+	@if [ -x /usr/bin/chromium ]; then :; \
+	elif command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ]; then \
+		echo "installing the browser for the lab tests: $(BROWSER_DEBS)"; \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(BROWSER_DEBS) >/dev/null; \
+	else \
+		echo "lab browser tests need: $(BROWSER_DEBS) (apt-get install as root), or set COILBOT_SKIP_BROWSER=1"; \
+	fi
+
+test: $(STAMP) firmware-tools browser-tools
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)

@@ -66,6 +66,12 @@ class Rig:
             self.closers.pop()()
 
 
+def _same_size(board_map, n: int) -> None:
+    if board_map is not None and board_map.n != n:
+        raise BadInput(f"the board map {board_map.name!r} is a {board_map.n}x{board_map.n} board but --board is {n}; "
+                       "give the same size")
+
+
 def simulated_camera(lattice: Lattice, *, seed: int = 0, scale: float = SIM_CAMERA_SCALE):
     """The simulated overhead camera at ``scale`` of its sensor size, without sensor noise.
 
@@ -98,6 +104,7 @@ def virtual_rig(n: int = 11, start: int | None = None, *, seed: int = 0, board_m
     from coilbot.control.loop import VirtualRig
     from coilbot.mdp.builders import paper_start
 
+    _same_size(board_map, n)
     lattice = Lattice(n)
     start = lattice.waypoint_number(*paper_start(n)) if start is None else start
     lattice.waypoint_point(start)  # BadInput when out of range
@@ -122,10 +129,9 @@ def hardware_rig(port: str, camera: str, K, dist, *, n: int = 11, board_map=None
     from coilbot.hardware.camera import OpenCVCamera
     from coilbot.hardware.tracker import Tracker
 
+    _same_size(board_map, n)
     lattice = Lattice(n)
     bm = board_map or default_board_map(n)
-    if bm.n != n:
-        raise BadInput(f"--map {bm.name!r} is a {bm.n}x{bm.n} board but --board is {n}; give the same size")
     cam = OpenCVCamera(camera)
     closers = [cam.close]
     try:

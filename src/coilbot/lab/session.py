@@ -46,6 +46,8 @@ from coilbot.layout import WAYPOINT_ACTIONS
 
 #: Modes of a session, in the order an operator meets them.
 MODES = ("idle", "running", "paused", "reached", "stopped", "failed")
+#: Seconds between frames while nobody watches: the robot is still tracked, at less cost.
+UNWATCHED_PERIOD = 0.5
 #: Moves a jog may make (STAY moves nothing).
 JOG_ACTIONS = tuple(a for a in WAYPOINT_ACTIONS if a != "STAY")
 
@@ -473,9 +475,13 @@ class LabSession:
 
     # -- time and frames -------------------------------------------------------------------
 
+    def _frame_period(self) -> float:
+        """Seconds between frames: ``1 / fps`` while someone watches, else :data:`UNWATCHED_PERIOD`."""
+        return 1.0 / self.fps if self._subscribers else max(1.0 / self.fps, UNWATCHED_PERIOD)
+
     def _wait(self, seconds: float) -> None:
         """``run_loop``'s wait: let ``seconds`` of rig time pass in frame-period slices, publishing frames."""
-        period = 1.0 / self.fps
+        period = self._frame_period()
         left = float(seconds)
         while left > 1e-12:
             if self._latched or self._closing.is_set():
@@ -487,7 +493,7 @@ class LabSession:
                 self._view_tick()
 
     def _idle(self) -> None:
-        self._pass(self.speed / self.fps)
+        self._pass(self.speed * self._frame_period())
         self._view_tick()
 
     def _pass(self, dt: float) -> None:

@@ -1,0 +1,74 @@
+"""``coilbot lab`` from the command line: bad input is one line and exit 2; a signal stops it cleanly."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import urllib.request
+
+import pytest
+from lab_helpers import need_lab_extra
+
+from coilbot.cli import main
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--token", "short"], "--token must be 16 to 256 characters"),
+    (["--token", "a" * 15 + "/"], "--token must be 16 to 256 characters"),
+    (["--port", "/dev/ttyUSB7"], "--camera sim shows the simulated robot, which only --port virtual moves"),
+    (["--camera", "0"], "--camera sim shows the simulated robot, which only --port virtual moves"),
+    (["--http-port", "70000"], "--http-port must be in 0..65535"),
+    (["--board", "7"], "shipped board maps exist for 8x8 and 11x11 boards, got n=7"),
+    (["--board", "8", "--map", "11x11"], "is a 11x11 board but --board is 8"),
+    (["--fps", "0"], "fps must be in (0, 60]"),
+])
+def test_bad_input_is_one_line_and_exit_2(capsys, args, message):
+    need_lab_extra()
+    assert main(["lab", "--http-port", "0", *args] if "--http-port" not in args else ["lab", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("coilbot: error: ") and message in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_port_in_use_is_bad_input(capsys):
+    need_lab_extra()
+    from coilbot.lab.server import bind_socket
+
+    busy = bind_socket("127.0.0.1", 0)
+    try:
+        assert main(["lab", "--http-port", str(busy.getsockname()[1])]) == 2
+    finally:
+        busy.close()
+    assert "cannot listen on 127.0.0.1" in capsys.readouterr().err
+
+
+def test_the_command_serves_the_page_and_stops_on_sigterm_with_the_coils_off():
+    need_lab_extra()
+    token = "cli-test-token-0123456789"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen([sys.executable, "-m", "coilbot.cli", "lab", "--http-port", "0", "--token", token,
+                             "--board", "8", "--start", "41"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env)
+    try:
+        first = proc.stdout.readline()
+        assert first.startswith("coilbot lab: http://127.0.0.1:") and first.strip().endswith(f"/?token={token}")
+        assert proc.stdout.readline().strip() == f"token: {token}"
+        base = first.split()[-1].split("/?")[0]
+        with urllib.request.urlopen(f"{base}/api/state?token={token}", timeout=10) as resp:
+            state = json.loads(resp.read())
+        assert state["mode"] == "idle" and state["robots"][0]["state"] == 41
+        with urllib.request.urlopen(f"{base}/api/config?token={token}", timeout=10) as resp:
+            assert json.loads(resp.read())["n"] == 8
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    # uvicorn shuts down, re-raises SIGTERM, the board driver turns it into SystemExit(128 + 15):
+    # the session closes on the way out and says so.
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert "coilbot lab: stopped, every coil off" in err
+    assert "Traceback" not in err
