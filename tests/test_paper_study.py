@@ -12,7 +12,7 @@ from coilbot.planning import value_iteration
 
 def test_drop_action_keeps_the_other_moves():
     mdp = waypoint_mdp(2, "stochastic")
-    four = paper.drop_action(mdp, "STAY")
+    four = mdp.without_action("STAY")
     assert four.actions == ("NE", "SE", "SW", "NW")
     for s in range(mdp.n_states):
         for a in range(4):

@@ -156,7 +156,7 @@ def learn(
                       f"{np.mean(r.lengths[-tail:]):.4g}")
     Console().print(table)
     if start is not None:
-        from coilbot.tabular.common import greedy_path
+        from coilbot.mdp.policy import greedy_path
 
         path, reached = greedy_path(problem, results[0].policy, problem.state_index(start))
         labels = " ".join(str(problem.states[k]) for k in path) + ("" if reached else " ...")

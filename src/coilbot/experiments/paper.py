@@ -38,9 +38,9 @@ from coilbot.files import atomic_path, write_json, write_text
 from coilbot.layout import STEPS, Lattice
 from coilbot.mdp.builders import paper_start, waypoint_mdp
 from coilbot.mdp.model import TabularMDP
+from coilbot.mdp.policy import greedy_from_q, greedy_path
 from coilbot.planning import evaluate_exact, value_iteration
 from coilbot.tabular import expected_sarsa, paper_alpha, paper_epsilon, paper_sarsa, q_learning
-from coilbot.tabular.common import greedy_path
 
 EPISODES, WINDOW, GAMMA = 500, 5, 0.9
 SEEDS, QUICK_SEEDS = 20, 5
@@ -93,21 +93,6 @@ LEARNERS = {"paper-sarsa": _paper, "q-learning": _q, "expected-sarsa": _expected
 NO_STAY = ("paper-sarsa, no STAY",)
 
 
-def drop_action(mdp: TabularMDP, label) -> TabularMDP:
-    """The same MDP without one action (its rows removed, later actions renumbered)."""
-    A, k = mdp.n_actions, mdp.action_index(label)
-    T = mdp.transitions
-    rows = np.repeat(np.arange(T.shape[0]), np.diff(T.indptr))
-    s, a = np.divmod(rows, A)
-    keep = a != k
-    a2 = a[keep] - (a[keep] > k)
-    return TabularMDP.from_transitions(
-        mdp.n_states, A - 1, s[keep], a2, T.indices[keep], T.data[keep], mdp.rewards[keep], gamma=mdp.gamma,
-        terminal=mdp.terminal, states=mdp.states, actions=[x for x in mdp.actions if x != label],
-        name=f"{mdp.name} without {label}",
-    )
-
-
 def physics_case():
     """(title, mdp, start label) of the physics-estimated MDP, or a note why there is none."""
     try:
@@ -134,7 +119,7 @@ def study_case(title: str, mdp: TabularMDP, start_label, seeds: list[int], paper
     }
     keep = {}
     for name, fn in LEARNERS.items():
-        model = drop_action(mdp, "STAY") if name in NO_STAY else mdp
+        model = mdp.without_action("STAY") if name in NO_STAY else mdp
         runs = fn(model, episodes=EPISODES, seeds=seeds, start=start_label, snapshots=SNAPSHOTS)
         totals = np.array([r.total_steps for r in runs], dtype=float)
         R = np.array([r.returns for r in runs])
@@ -147,7 +132,7 @@ def study_case(title: str, mdp: TabularMDP, start_label, seeds: list[int], paper
             "curve_p90": [float(x) for x in np.percentile(R, 90, axis=0)],
         }
         for ep in SNAPSHOTS:
-            pols = [np.argmax(r.snapshots[ep], axis=1) for r in runs]
+            pols = [greedy_from_q(r.snapshots[ep], model.terminal, tol=0.0)[0] for r in runs]
             values = np.array([evaluate_exact(model, p).V[s0] for p in pols])
             paths = [greedy_path(model, p, s0) for p in pols]
             stats[f"optimal_from_start_{ep}"] = float(np.mean(values >= vi.V[s0] - VALUE_TOL * max(1.0, abs(vi.V[s0]))))

@@ -39,6 +39,7 @@ from coilbot.actuation import (
 from coilbot.experiments import md_table
 from coilbot.files import atomic_path, write_json, write_text
 from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, Lattice
+from coilbot.mdp.policy import greedy_path
 from coilbot.physics.simulator import NOMINAL_NOISE, Simulator, potential_map
 
 BOARD, START, GOAL = 11, 138, 85
@@ -352,19 +353,11 @@ def mdp_summary(n: int, *, rollouts: int, seed: int = 0) -> dict:
         })
     vi = value_iteration(est.mdp)
     mdp = est.mdp
-    s = mdp.state_index(START)
-    path = [START]
-    for _ in range(4 * n * n):
-        a = int(vi.policy[s])
-        succ, prob, _ = mdp.successors(s, a)
-        s = int(succ[np.argmax(prob)])
-        path.append(mdp.states[s])
-        if mdp.terminal[s]:
-            break
+    path, _ = greedy_path(mdp, vi.policy, mdp.state_index(START), cap=4 * n * n)
     return {
         "board": n, "rollouts_per_group": rollouts, "groups": est.groups, "moves": rows,
         "value_iteration": {"sweeps": int(vi.iterations), "V_start": float(vi.V[mdp.state_index(START)]),
-                            "most_likely_path": path},
+                            "most_likely_path": [mdp.states[k] for k in path]},
     }
 
 

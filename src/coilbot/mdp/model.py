@@ -178,8 +178,7 @@ class TabularMDP:
         """
         S, A = self.n_states, self.n_actions
         out = np.zeros((A, S, S))
-        rows = np.repeat(np.arange(S * A), np.diff(self.transitions.indptr))
-        s, a = np.divmod(rows, A)
+        s, a = np.divmod(_entry_rows(self.transitions), A)
         out[a, s, self.transitions.indices] = self.rewards
         return out
 
@@ -188,6 +187,34 @@ class TabularMDP:
         row = s * self.n_actions + a
         lo, hi = self.transitions.indptr[row], self.transitions.indptr[row + 1]
         return self.transitions.indices[lo:hi], self.transitions.data[lo:hi], self.rewards[lo:hi]
+
+    # -- sampling ----------------------------------------------------------------
+
+    @cached_property
+    def cumprob(self) -> np.ndarray:
+        """Cumulative probability within each row of ``transitions``, shape (nnz,), read-only.
+
+        Aligned with ``transitions.data``: entry ``j`` of row ``s * A + a`` is
+        ``P(s_0|s,a) + ... + P(s_j|s,a)``, summed left to right as
+        ``np.cumsum`` sums a row, so every sampler (the reference loops, the
+        compiled kernels, the environments) sees the same numbers.
+        """
+        P = self.transitions
+        out = np.array(P.data, dtype=np.float64)
+        pos = np.arange(P.nnz) - np.repeat(P.indptr[:-1], np.diff(P.indptr))  # position within the row
+        # Position by position, each entry adds its row's running sum so far:
+        # the same additions in the same order as a per-row cumsum.
+        for k in range(1, int(pos.max(initial=0)) + 1):
+            at = np.flatnonzero(pos == k)
+            out[at] = out[at - 1] + out[at]
+        return _frozen(out)
+
+    def sample(self, s: int, a: int, u: float) -> tuple[int, float]:
+        """Next state and reward of ``(s, a)`` for one uniform draw ``u`` in [0, 1)."""
+        row = s * self.n_actions + a
+        indptr = self.transitions.indptr
+        j = sample_index(self.cumprob, indptr[row], indptr[row + 1], u)
+        return int(self.transitions.indices[j]), float(self.rewards[j])
 
     def state_index(self, label) -> int:
         """Index of a state label (str labels also match int labels by text)."""
@@ -208,6 +235,20 @@ class TabularMDP:
     def with_gamma(self, gamma: float) -> "TabularMDP":
         """The same MDP with another discount factor."""
         return TabularMDP(self.transitions, self.rewards, self.terminal, gamma, self.states, self.actions, self.name)
+
+    def without_action(self, label) -> "TabularMDP":
+        """The same MDP without action ``label``: its rows removed, later actions renumbered down by one."""
+        A, k = self.n_actions, self.action_index(label)
+        if A == 1:
+            raise BadInput(f"cannot remove action {label!r}: it is the MDP's only action")
+        T = self.transitions
+        s, a = np.divmod(_entry_rows(T), A)
+        keep = a != k
+        return TabularMDP.from_transitions(
+            self.n_states, A - 1, s[keep], a[keep] - (a[keep] > k), T.indices[keep], T.data[keep],
+            self.rewards[keep], gamma=self.gamma, terminal=self.terminal, states=self.states,
+            actions=[x for i, x in enumerate(self.actions) if i != k], name=f"{self.name} without {label}",
+        )
 
     # -- constructors ----------------------------------------------------------
 
@@ -382,10 +423,28 @@ def _compact(P: sp.csr_array) -> sp.csr_array:
     )
 
 
+def sample_index(cum: np.ndarray, lo: int, hi: int, u: float) -> int:
+    """The entry a uniform draw ``u`` picks from the cumulative probabilities ``cum[lo:hi]``.
+
+    The first ``j`` in ``lo..hi-1`` with ``u < cum[j]``, or ``hi - 1`` when
+    rounding leaves ``u`` at or above the row's last sum.  Every Python-side
+    sampler uses this (rows of :attr:`TabularMDP.cumprob`, start
+    distributions, policy rows); the compiled kernels inline the same loop.
+    """
+    j = lo
+    while j < hi - 1 and u >= cum[j]:
+        j += 1
+    return j
+
+
+def _entry_rows(P: sp.csr_array) -> np.ndarray:
+    """Row index of every stored entry of ``P``, shape (nnz,)."""
+    return np.repeat(np.arange(P.shape[0]), np.diff(P.indptr))
+
+
 def _row_sums(P: sp.csr_array, values: np.ndarray) -> np.ndarray:
     """Sum of ``values`` (aligned with ``P.data``) over each row of ``P``."""
-    rows = np.repeat(np.arange(P.shape[0]), np.diff(P.indptr))
-    return np.bincount(rows, weights=values, minlength=P.shape[0])
+    return np.bincount(_entry_rows(P), weights=values, minlength=P.shape[0])
 
 
 def _terminal_mask(terminal, S: int) -> np.ndarray:

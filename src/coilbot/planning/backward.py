@@ -8,7 +8,7 @@ import numpy as np
 
 from coilbot.errors import BadInput
 from coilbot.mdp.model import TabularMDP
-from coilbot.planning.result import greedy_from_q
+from coilbot.mdp.policy import greedy_from_q
 
 
 @dataclass(frozen=True, eq=False)

@@ -14,14 +14,13 @@ import scipy.sparse.linalg as spla
 
 from coilbot.errors import BadInput
 from coilbot.mdp.model import TabularMDP
+from coilbot.mdp.policy import as_policy_matrix, greedy_from_q
 from coilbot.planning import _kernels
 from coilbot.planning.result import (
     PlanningResult,
-    as_policy_matrix,
     check_max_iter,
     check_sweep,
     check_terminates,
-    greedy_from_q,
     initial_values,
     iterate_sweeps,
     q_from_v,
@@ -64,7 +63,7 @@ def policy_evaluation(
     trace : bool
         Keep the values after every sweep in ``result.trace``.
     """
-    pi = as_policy_matrix(mdp, policy)
+    pi = as_policy_matrix(policy, mdp)
     sweep, max_iter = check_sweep(sweep), check_max_iter(max_iter)
     if mdp.gamma == 1.0 and max_iter is None:
         check_terminates(mdp, pi, "the policy")
@@ -97,7 +96,7 @@ def evaluate_exact(mdp: TabularMDP, policy) -> PlanningResult:
     the policy must reach a terminal state from every state (else the system
     is singular and a BadInput says where).
     """
-    pi = as_policy_matrix(mdp, policy)
+    pi = as_policy_matrix(policy, mdp)
     if mdp.gamma == 1.0:
         check_terminates(mdp, pi, "the policy")
     S, A = mdp.n_states, mdp.n_actions

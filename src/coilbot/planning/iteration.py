@@ -22,15 +22,14 @@ import numpy as np
 
 from coilbot.errors import BadInput
 from coilbot.mdp.model import TabularMDP
+from coilbot.mdp.policy import as_policy_matrix, greedy_from_q
 from coilbot.planning import _kernels
 from coilbot.planning.evaluation import _arrays, evaluate_exact, policy_evaluation
 from coilbot.planning.result import (
     PlanningResult,
-    as_policy_matrix,
     check_max_iter,
     check_sweep,
     check_terminates,
-    greedy_from_q,
     initial_values,
     iterate_sweeps,
     proper_policy,
@@ -196,7 +195,7 @@ def policy_iteration(
     else:
         # A stochastic start (e.g. Sutton & Barto's equiprobable policy) is
         # evaluated as given in the first round; improvement makes it greedy.
-        evaluated = as_policy_matrix(mdp, policy0)
+        evaluated = as_policy_matrix(policy0, mdp)
         if np.ndim(policy0) == 1:
             evaluated = np.argmax(evaluated, axis=1)
     policy = evaluated if evaluated.ndim == 1 else np.argmax(evaluated, axis=1)

@@ -9,10 +9,6 @@ import numpy as np
 from coilbot.errors import BadInput
 from coilbot.mdp.model import TabularMDP
 
-#: Two action values closer than this (relative to their size) are a tie.
-TIE_TOL = 1e-9
-
-
 @dataclass(frozen=True, eq=False)
 class PlanningResult:
     """What every infinite-horizon planner returns.
@@ -62,48 +58,6 @@ def q_from_v(mdp: TabularMDP, V: np.ndarray) -> np.ndarray:
     Q = mdp.R + mdp.gamma * (mdp.transitions @ V).reshape(mdp.n_states, mdp.n_actions)
     Q[mdp.terminal] = 0.0
     return Q
-
-
-def greedy_from_q(Q: np.ndarray, terminal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Greedy policy (first action on ties) and the tie mask of an action-value table."""
-    best = Q.max(axis=1, keepdims=True)
-    ties = Q >= best - TIE_TOL * np.maximum(1.0, np.abs(best))
-    ties[terminal] = False
-    policy = np.argmax(ties, axis=1)
-    policy[terminal] = 0
-    return policy, ties
-
-
-def as_policy_matrix(mdp: TabularMDP, policy) -> np.ndarray:
-    """A policy as an (S, A) matrix of action probabilities.
-
-    Parameters
-    ----------
-    policy : array_like
-        Action indices, shape (S,), or probabilities, shape (S, A), whose
-        rows sum to 1 at non-terminal states.
-    """
-    S, A = mdp.n_states, mdp.n_actions
-    pol = np.asarray(policy)
-    if pol.shape == (S,):
-        idx = pol.astype(np.int64)
-        if np.any(idx != pol) or np.any((idx < 0) | (idx >= A)):
-            raise BadInput(f"a deterministic policy must give an action index in 0..{A - 1} per state")
-        pi = np.zeros((S, A))
-        pi[np.arange(S), idx] = 1.0
-        return pi
-    if pol.shape == (S, A):
-        pi = pol.astype(np.float64)
-        if np.any(pi < 0) or not np.all(np.isfinite(pi)):
-            raise BadInput("policy probabilities must be finite and non-negative")
-        sums = pi.sum(axis=1)
-        bad = np.flatnonzero((np.abs(sums - 1) > 1e-9) & ~mdp.terminal)
-        if bad.size:
-            raise BadInput(
-                f"policy probabilities at state {mdp.states[bad[0]]!r} sum to {sums[bad[0]]:.12g}, expected 1"
-            )
-        return pi
-    raise BadInput(f"policy must have shape (S,) = ({S},) or (S, A) = ({S}, {A}), got {pol.shape}")
 
 
 def states_not_terminating(mdp: TabularMDP, pi: np.ndarray | None = None) -> np.ndarray:

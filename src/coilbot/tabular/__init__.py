@@ -7,7 +7,7 @@ returns and lengths).  Compiled kernels and readable reference loops give
 the same numbers bit for bit for the same seed.
 """
 
-from coilbot.tabular.common import DEFAULT_MAX_STEPS, LearnResult, greedy_from_q, greedy_path, resolve
+from coilbot.tabular.common import DEFAULT_MAX_STEPS, LearnResult, resolve
 from coilbot.tabular.monte_carlo import (
     MCPrediction,
     episode_returns,
@@ -58,7 +58,7 @@ CONTROL = {
 __all__ = [
     "CONTROL", "DEFAULT_MAX_STEPS", "LearnResult", "MCPrediction", "Schedule", "constant", "episode_returns",
     "epsilon_greedy", "epsilon_greedy_probs", "expected_sarsa", "expected_sarsa_error", "exponential",
-    "greedy_from_q", "greedy_path", "inverse_episode", "inverse_step", "inverse_visits", "linear", "mc_exploring_starts",
+    "inverse_episode", "inverse_step", "inverse_visits", "linear", "mc_exploring_starts",
     "mc_off_policy", "mc_on_policy", "mc_prediction", "mc_prediction_from_episodes", "paper_alpha",
     "paper_epsilon", "paper_sarsa", "q_learning", "q_learning_error", "replay", "resolve", "sarsa", "sarsa_error",
     "td0_error", "td0_prediction", "visit_returns",

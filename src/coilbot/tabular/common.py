@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from coilbot.errors import BadInput
-from coilbot.mdp.model import TabularMDP
+from coilbot.mdp.model import TabularMDP, sample_index
+from coilbot.mdp.policy import as_policy_matrix, greedy_from_q
 from coilbot.tabular.rng import stream_key
 
 #: Step cap of one episode unless the caller gives ``max_steps``.
@@ -74,14 +75,6 @@ class LearnResult:
         return {s: self.actions[int(a)] for s, a in zip(self.states, self.policy)}
 
 
-def greedy_from_q(Q: np.ndarray, terminal: np.ndarray | None = None) -> np.ndarray:
-    """Greedy action per state (first action on ties; 0 in terminal states)."""
-    pol = np.argmax(Q, axis=1).astype(np.int64)
-    if terminal is not None:
-        pol[terminal] = 0
-    return pol
-
-
 def make_result(algo, Q, V, returns, lengths, seed, problem, snapshots=None) -> LearnResult:
     """Freeze the arrays of one run into a :class:`LearnResult`."""
     terminal = problem.terminal
@@ -89,7 +82,8 @@ def make_result(algo, Q, V, returns, lengths, seed, problem, snapshots=None) -> 
         Q = np.array(Q, dtype=np.float64)
         V = Q.max(axis=1)
         V[terminal] = 0.0
-        policy = greedy_from_q(Q, terminal)
+        # Exact first maximum (tol=0): near-ties of a learned table are noise, not ties.
+        policy = greedy_from_q(Q, terminal, tol=0.0)[0]
     else:
         V = np.array(V, dtype=np.float64)
         policy = np.zeros(problem.n_states, dtype=np.int64)
@@ -135,6 +129,10 @@ class Problem:
     def start_cum(self) -> np.ndarray:
         """Cumulative start distribution (S,) for one-uniform sampling."""
         return np.cumsum(self.start_p)
+
+    def policy_matrix(self, policy) -> np.ndarray:
+        """``policy`` as (S, A) probabilities, by :func:`~coilbot.mdp.policy.as_policy_matrix`."""
+        return as_policy_matrix(policy, self.mdp if self.mdp is not None else (self.n_states, self.n_actions))
 
 
 def resolve(problem, *, gamma: float | None = None, start=None) -> Problem:
@@ -211,47 +209,21 @@ def _start_p(start, mdp, S, init) -> np.ndarray:
     return p
 
 
-def row_cumsum(mdp: TabularMDP) -> np.ndarray:
-    """Cumulative probabilities within each CSR row of ``mdp.transitions`` (nnz,)."""
-    P = mdp.transitions
-    out = np.empty(P.nnz)
-    ptr = P.indptr
-    data = P.data
-    for row in np.flatnonzero(np.diff(ptr) > 1):
-        out[ptr[row]:ptr[row + 1]] = np.cumsum(data[ptr[row]:ptr[row + 1]])
-    single = np.diff(ptr) == 1
-    out[ptr[:-1][single]] = data[ptr[:-1][single]]
-    return out
-
-
-def pick(cum: np.ndarray, lo: int, hi: int, u: float) -> int:
-    """First index ``j`` in ``lo..hi-1`` with ``u < cum[j]`` (``hi-1`` if none)."""
-    j = lo
-    while j < hi - 1 and u >= cum[j]:
-        j += 1
-    return j
-
-
 class MDPModel:
     """Samples a TabularMDP one step at a time from uniforms (the reference's world)."""
 
     def __init__(self, problem: Problem) -> None:
         self.mdp = problem.mdp
-        self.cum = row_cumsum(problem.mdp)
         self.start_cum = problem.start_cum
-        self.A = problem.n_actions
 
     def reset(self, u: float) -> int:
         """Start state from one uniform."""
-        return pick(self.start_cum, 0, len(self.start_cum), u)
+        return sample_index(self.start_cum, 0, len(self.start_cum), u)
 
     def step(self, s: int, a: int, u: float) -> tuple[int, float, bool, bool]:
         """``(s', r, terminated, truncated)`` of action ``a`` in ``s`` from one uniform."""
-        P = self.mdp.transitions
-        row = s * self.A + a
-        j = pick(self.cum, P.indptr[row], P.indptr[row + 1], u)
-        s2 = int(P.indices[j])
-        return s2, float(self.mdp.rewards[j]), bool(self.mdp.terminal[s2]), False
+        s2, r = self.mdp.sample(s, a, u)
+        return s2, r, bool(self.mdp.terminal[s2]), False
 
 
 class EnvModel:
@@ -304,57 +276,3 @@ def check_engine(engine: str, problem: Problem) -> str:
             raise BadInput("this environment has no transition table P; use engine='reference' (it steps the env)")
         return "reference"
     return "reference" if engine == "reference" else "compiled"
-
-
-def policy_matrix(policy, problem: Problem) -> np.ndarray:
-    """A policy as probabilities (S, A).
-
-    Accepts an (S, A) probability array, an (S,) array of action indices,
-    or a dict ``{state label: action label | {action label: probability}}``.
-    """
-    S, A = problem.n_states, problem.n_actions
-    if isinstance(policy, dict):
-        if problem.mdp is None:
-            raise BadInput("a policy given as a dict needs an MDP with labels")
-        pi = np.zeros((S, A))
-        pi[:, 0] = 1.0
-        for lab, act in policy.items():
-            s = problem.mdp.state_index(lab)
-            pi[s] = 0.0
-            if isinstance(act, dict):
-                for al, p in act.items():
-                    pi[s, problem.mdp.action_index(al)] = float(p)
-            else:
-                pi[s, problem.mdp.action_index(act)] = 1.0
-        policy = pi
-    arr = np.asarray(policy)
-    if arr.shape == (S,) and arr.dtype.kind in "iu":
-        if np.any((arr < 0) | (arr >= A)):
-            raise BadInput(f"policy actions must be indices in 0..{A - 1}")
-        pi = np.zeros((S, A))
-        pi[np.arange(S), arr] = 1.0
-        arr = pi
-    if arr.shape != (S, A):
-        raise BadInput(f"policy must be (S, A) = {(S, A)} probabilities, (S,) action indices or a dict, got shape {arr.shape}")
-    arr = np.asarray(arr, dtype=np.float64)
-    if np.any(arr < 0) or not np.allclose(arr.sum(axis=1), 1.0):
-        raise BadInput("policy rows must be non-negative probabilities summing to 1")
-    return arr
-
-
-def greedy_path(mdp: TabularMDP, policy: np.ndarray, start: int, cap: int = 200) -> tuple[list[int], bool]:
-    """Follow ``policy`` (S,) from state index ``start`` along each action's most likely successor.
-
-    Returns the visited state indices and whether a terminal state was
-    reached (False when the path cycles or hits ``cap`` steps).
-    """
-    s = int(start)
-    path, seen = [s], {s}
-    while not mdp.terminal[s] and len(path) <= cap:
-        nxt, p, _ = mdp.successors(s, int(policy[s]))
-        s = int(nxt[np.argmax(p)])
-        path.append(s)
-        if s in seen and not mdp.terminal[s]:
-            return path, False
-        seen.add(s)
-    return path, bool(mdp.terminal[s])

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from coilbot.errors import BadInput
+from coilbot.mdp.model import sample_index
 from coilbot.tabular import _kernels as K
 from coilbot.tabular.common import (
     DEFAULT_MAX_STEPS,
@@ -38,9 +39,7 @@ from coilbot.tabular.common import (
     check_count,
     check_engine,
     make_result,
-    policy_matrix,
     resolve,
-    row_cumsum,
     seed_keys,
 )
 from coilbot.tabular.rng import CounterStream
@@ -148,11 +147,7 @@ def mc_prediction_reference(model, pi: np.ndarray, V: np.ndarray, *, n_episodes,
     returns, lengths = np.zeros(n_episodes), np.zeros(n_episodes, dtype=np.int64)
 
     def choose(s, t):
-        u = rng.uniform()
-        j = 0
-        while j < A - 1 and u >= pi_cum[s, j]:
-            j += 1
-        return j
+        return sample_index(pi_cum[s], 0, A, rng.uniform())
 
     for e in range(n_episodes):
         steps = generate_episode(model, choose, rng, max_steps)
@@ -265,7 +260,7 @@ def mc_prediction(problem, policy, *, episodes: int, first_visit: bool = True, g
     max_steps = check_count(max_steps, "max_steps")
     prob = resolve(problem, gamma=gamma, start=start)
     engine = check_engine(engine, prob)
-    pi = policy_matrix(policy, prob)
+    pi = prob.policy_matrix(policy)
     plain, keys = seed_keys(seed, seeds)
     S, A = prob.n_states, prob.n_actions
     algo = "mc-first-visit" if first_visit else "mc-every-visit"
@@ -276,7 +271,7 @@ def mc_prediction(problem, policy, *, episodes: int, first_visit: bool = True, g
         V = np.zeros((len(keys), S))
         returns = np.zeros((len(keys), E))
         lengths = np.zeros((len(keys), E), dtype=np.int64)
-        K.mc_prediction_many(keys, P.indptr, P.indices, row_cumsum(mdp), mdp.rewards, mdp.terminal, S, A,
+        K.mc_prediction_many(keys, P.indptr, P.indices, mdp.cumprob, mdp.rewards, mdp.terminal, S, A,
                              np.cumsum(pi, axis=1), bool(first_visit), E, float(prob.gamma), max_steps,
                              prob.start_cum, V, returns, lengths)
         for k, sd in enumerate(plain):
@@ -314,7 +309,7 @@ def _mc_control(algo, problem, *, episodes, epsilon, gamma, start, max_steps, se
         Q = np.zeros((len(keys), S, A))
         returns = np.zeros((len(keys), E))
         lengths = np.zeros((len(keys), E), dtype=np.int64)
-        K.mc_control_many(keys, P.indptr, P.indices, row_cumsum(mdp), mdp.rewards, mdp.terminal, S, A,
+        K.mc_control_many(keys, P.indptr, P.indices, mdp.cumprob, mdp.rewards, mdp.terminal, S, A,
                           _MC_METHODS[algo], eps_ep, float(prob.gamma), max_steps, prob.start_cum, nonterminal, Q,
                           returns, lengths)
         for k, sd in enumerate(plain):

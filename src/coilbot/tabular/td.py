@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from coilbot.errors import BadInput
+from coilbot.mdp.model import sample_index
 from coilbot.tabular import _kernels as K
 from coilbot.tabular.common import (
     DEFAULT_MAX_STEPS,
@@ -30,9 +31,7 @@ from coilbot.tabular.common import (
     check_count,
     check_engine,
     make_result,
-    policy_matrix,
     resolve,
-    row_cumsum,
     seed_keys,
 )
 from coilbot.tabular.rng import CounterStream
@@ -178,7 +177,7 @@ def td0_reference(model, pi: np.ndarray, V: np.ndarray, *, alpha: Schedule, n_ep
         s = model.reset(rng.uniform())
         G, t = 0.0, 0
         while t < max_steps:
-            a = _pick_row(pi_cum[s], rng.uniform())
+            a = sample_index(pi_cum[s], 0, A, rng.uniform())
             s2, r, terminated, truncated = model.step(s, a, rng.uniform())
             G += r
             step = _step_size(alpha, alpha_ep, e, t, visits, s, None)
@@ -189,13 +188,6 @@ def td0_reference(model, pi: np.ndarray, V: np.ndarray, *, alpha: Schedule, n_ep
                 break
         returns[e], lengths[e] = G, t
     return returns, lengths
-
-
-def _pick_row(cum_row: np.ndarray, u: float) -> int:
-    j = 0
-    while j < len(cum_row) - 1 and u >= cum_row[j]:
-        j += 1
-    return j
 
 
 # -- public learners -------------------------------------------------------------------
@@ -234,7 +226,7 @@ def _td_control(algo, problem, *, episodes, alpha, epsilon, gamma, start, max_st
         returns = np.zeros((K_, E))
         lengths = np.zeros((K_, E), dtype=np.int64)
         Q_snap = np.zeros((K_, len(snap_at), S, A))
-        K.td_control_many(keys, P.indptr, P.indices, row_cumsum(mdp), mdp.rewards, mdp.terminal, S, A,
+        K.td_control_many(keys, P.indptr, P.indices, mdp.cumprob, mdp.rewards, mdp.terminal, S, A,
                           METHODS[algo], alpha.mode, alpha.per_episode(E), eps_ep, float(prob.gamma), max_steps,
                           window, prob.start_cum, Q, returns, lengths, snap_at, Q_snap)
         for k, sd in enumerate(plain):
@@ -343,7 +335,7 @@ def td0_prediction(problem, policy, *, episodes: int, alpha=0.1, gamma=None, sta
     prob = resolve(problem, gamma=gamma, start=start)
     engine = check_engine(engine, prob)
     alpha = as_schedule(alpha, "alpha")
-    pi = policy_matrix(policy, prob)
+    pi = prob.policy_matrix(policy)
     plain, keys = seed_keys(seed, seeds)
     S, A = prob.n_states, prob.n_actions
     V0 = np.array(np.broadcast_to(np.asarray(v_init, dtype=np.float64), (S,)))
@@ -355,7 +347,7 @@ def td0_prediction(problem, policy, *, episodes: int, alpha=0.1, gamma=None, sta
         V = np.repeat(V0[None], len(keys), axis=0)
         returns = np.zeros((len(keys), E))
         lengths = np.zeros((len(keys), E), dtype=np.int64)
-        K.td0_many(keys, P.indptr, P.indices, row_cumsum(mdp), mdp.rewards, mdp.terminal, S, A, np.cumsum(pi, axis=1),
+        K.td0_many(keys, P.indptr, P.indices, mdp.cumprob, mdp.rewards, mdp.terminal, S, A, np.cumsum(pi, axis=1),
                    alpha.mode, alpha.per_episode(E), float(prob.gamma), max_steps, prob.start_cum, V, returns, lengths)
         for k, sd in enumerate(plain):
             results.append(make_result("td0", None, V[k], returns[k], lengths[k], sd, prob))
