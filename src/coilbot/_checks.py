@@ -1,0 +1,136 @@
+"""Checks of user input shared by every entry point: one rule and one wording each.
+
+Each check takes the value and the name the user knows it by, returns the
+value in canonical form (a Python ``int`` or ``float``) and otherwise raises
+:class:`~coilbot.errors.BadInput` worded as
+
+    ``<name> must be <what was expected>, got <what was received>[; <fix>]``
+
+so that every function, env and command refuses the same things with the
+same words.  The rules:
+
+* an integer is a Python or NumPy integer, never a bool (``True`` is not a
+  step count) and never a float (``5.0`` is refused, not truncated);
+* a number is a real Python or NumPy number, never a bool or a string, and
+  must be finite (NaN and ±inf are refused);
+* bounds are inclusive unless a check says open.
+"""
+
+from __future__ import annotations
+
+import numbers
+from collections.abc import Sequence
+from typing import NoReturn
+
+import numpy as np
+
+from coilbot.errors import BadInput
+
+
+def fail(name: str, expected: str, value, fix: str = "") -> NoReturn:
+    """Raise the BadInput every check raises: ``<name> must be <expected>, got <value>[; <fix>]``."""
+    raise BadInput(f"{name} must be {expected}, got {value!r}" + (f"; {fix}" if fix else ""))
+
+
+def is_integer(value) -> bool:
+    """Whether ``value`` is a Python or NumPy integer (bools are not)."""
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+
+
+def integer(value, name: str, *, minimum: int | None = None, maximum: int | None = None, fix: str = "") -> int:
+    """An integer within ``minimum..maximum`` (either bound optional), as a Python int."""
+    if minimum is not None and maximum is not None:
+        expected = f"an integer in {minimum}..{maximum}"
+    elif minimum == 1:
+        expected = "a positive integer"
+    elif minimum == 0:
+        expected = "a non-negative integer"
+    elif minimum is not None:
+        expected = f"an integer >= {minimum}"
+    elif maximum is not None:
+        expected = f"an integer <= {maximum}"
+    else:
+        expected = "an integer"
+    if not is_integer(value):
+        fail(name, expected, value, fix)
+    if (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
+        fail(name, expected, value, fix)
+    return int(value)
+
+
+def positive_int(value, name: str, fix: str = "") -> int:
+    """An integer >= 1."""
+    return integer(value, name, minimum=1, fix=fix)
+
+
+def non_negative_int(value, name: str, fix: str = "") -> int:
+    """An integer >= 0."""
+    return integer(value, name, minimum=0, fix=fix)
+
+
+def _real(value) -> bool:
+    return isinstance(value, (numbers.Real, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
+def finite_float(value, name: str, fix: str = "") -> float:
+    """A finite real number, as a Python float."""
+    if not _real(value) or not np.isfinite(float(value)):
+        fail(name, "a finite number", value, fix)
+    return float(value)
+
+
+def in_range(value, name: str, lo: float | None = None, hi: float | None = None, *, lo_open: bool = False,
+             hi_open: bool = False, unit: str = "", fix: str = "") -> float:
+    """A finite number between ``lo`` and ``hi`` (either optional; closed unless ``lo_open``/``hi_open``).
+
+    ``unit`` (e.g. ``"m"``, ``"A"``) is named in the message after the range.
+    """
+    if lo is not None and hi is not None:
+        expected = f"a number in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+    elif lo is not None:
+        expected = f"a number {'>' if lo_open else '>='} {lo:g}"
+    elif hi is not None:
+        expected = f"a number {'<' if hi_open else '<='} {hi:g}"
+    else:
+        expected = "a finite number"
+    if lo == 0 and hi is None:
+        expected = "a positive number" if lo_open else "a non-negative number"
+    if unit:
+        expected += f" ({unit})"
+    if not _real(value) or not np.isfinite(float(value)):
+        fail(name, expected, value, fix)
+    x = float(value)
+    below = lo is not None and (x <= lo if lo_open else x < lo)
+    above = hi is not None and (x >= hi if hi_open else x > hi)
+    if below or above:
+        fail(name, expected, value, fix)
+    return x
+
+
+def positive_float(value, name: str, unit: str = "", fix: str = "") -> float:
+    """A finite number > 0."""
+    return in_range(value, name, 0.0, lo_open=True, unit=unit, fix=fix)
+
+
+def non_negative_float(value, name: str, unit: str = "", fix: str = "") -> float:
+    """A finite number >= 0."""
+    return in_range(value, name, 0.0, unit=unit, fix=fix)
+
+
+def probability(value, name: str, fix: str = "") -> float:
+    """A number in [0, 1]."""
+    return in_range(value, name, 0.0, 1.0, fix=fix)
+
+
+def choice(value, name: str, options: Sequence, fix: str = ""):
+    """One of ``options`` (compared with ``==``; a bool never matches an int option), returned as given."""
+    for option in options:
+        if isinstance(value, (bool, np.bool_)) != isinstance(option, bool):
+            continue
+        try:
+            same = bool(value == option)
+        except (TypeError, ValueError):  # e.g. an array compared with a string
+            same = False
+        if same:
+            return value
+    fail(name, "one of " + ", ".join(repr(o) for o in options), value, fix)
