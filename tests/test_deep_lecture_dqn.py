@@ -13,11 +13,11 @@ from coilbot.mdp.examples import q_learning_grid_3x3
 def _greedy_path_lengths(env, policy, max_t=50):
     """Steps to the goal from every non-terminal state (None if the greedy policy never gets there)."""
     out = {}
-    for s0 in np.flatnonzero(~env.table.terminal):
+    for s0 in np.flatnonzero(~env.mdp.terminal):
         s = int(s0)
         for t in range(1, max_t + 1):
-            s = env.table.sample(s, int(policy[s]), 0.0)[0]
-            if env.table.terminal[s]:
+            s = env.mdp.sample(s, int(policy[s]), 0.0)[0]
+            if env.mdp.terminal[s]:
                 break
         out[int(s0)] = t if s in env.success else None
     return out

@@ -9,11 +9,11 @@ from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import coilbot.envs  # noqa: F401
-from coilbot.envs.discrete import TransitionTable
-from coilbot.envs.pixels import PixelsEnv, motion_table
+from coilbot.envs.pixels import PixelsEnv
 from coilbot.errors import BadInput
 from coilbot.layout import LATTICE_ACTIONS, Lattice
-from coilbot.mdp.builders import lattice_mdp, waypoint_mdp
+from coilbot.mdp.builders import lattice_mdp, motion_mdp, waypoint_mdp
+from coilbot.mdp.task import BoardTask
 
 IDS = [
     ("coilbot/Waypoint-v0", {"n": 4}),
@@ -54,13 +54,12 @@ def test_deterministic_under_seed(env_id, kwargs):
     assert a != c
 
 
-def test_transition_table_samples_the_mdp_distribution():
+def test_mdp_sample_draws_the_row_distribution():
     mdp = lattice_mdp(3, "stochastic")
-    table = TransitionTable.from_mdp(mdp)
     lat = Lattice(3)
     s, a = lat.point_index(3, 3), LATTICE_ACTIONS.index("N")
     u = np.random.default_rng(0).random(40_000)
-    draws = np.array([table.sample(s, a, x)[0] for x in u])
+    draws = np.array([mdp.sample(s, a, x)[0] for x in u])
     succ, probs, _ = mdp.successors(s, a)
     for s2, p in zip(succ, probs):
         assert abs(np.mean(draws == s2) - p) < 0.01
@@ -93,18 +92,19 @@ def test_lattice_env_edge_is_terminal_failure():
     assert obs == 81 and r == -1.0 and term and not info["is_success"]
 
 
-def test_motion_table_matches_lattice_mdp_away_from_the_goal():
+def test_motion_mdp_matches_lattice_mdp_away_from_the_goal():
     for case in ("deterministic", "stochastic"):
-        mt = motion_table(4, case)
-        mdp = TransitionTable.from_mdp(lattice_mdp(4, case, goal=(1, 1)))
+        mt = motion_mdp(BoardTask(4, case, "lattice"))
+        mdp = lattice_mdp(4, case, goal=(1, 1))
         goal = Lattice(4).point_index(1, 1)
         for s in range(81):
             for a in range(9):
                 if s == goal:
-                    # The merged table still moves from (1,1): N goes to (0,1) deterministically.
+                    # The goal-free motion still moves from (1,1): N goes to (0,1) deterministically.
                     continue
-                assert np.array_equal(mt.successors(s, a), mdp.successors(s, a))
-        assert np.array_equal(mt.successors(goal, LATTICE_ACTIONS.index("N"))[:1], [1]) or case == "stochastic"
+                assert np.array_equal(mt.successors(s, a)[0], mdp.successors(s, a)[0])
+                assert np.array_equal(mt.successors(s, a)[1], mdp.successors(s, a)[1])
+        assert np.array_equal(mt.successors(goal, LATTICE_ACTIONS.index("N"))[0][:1], [1]) or case == "stochastic"
         assert not mt.terminal[:81].any() and mt.terminal[81]
 
 
@@ -171,7 +171,7 @@ def test_symmetries_map_frames_and_dynamics_exactly():
         assert sorted(perm.tolist()) == list(range(9)) and perm[LATTICE_ACTIONS.index("STAY")] == 8
         for _ in range(30):
             s, g, a = int(rng.integers(L * L)), int(rng.integers(L * L)), int(rng.integers(9))
-            s2 = env.table.sample(s, a, 0.0)[0]
+            s2 = env.motion.sample(s, a, 0.0)[0]
             env.s, env.goal = s, g
             f0 = env._frame()
             env.s = s2
@@ -189,7 +189,7 @@ def test_symmetries_map_frames_and_dynamics_exactly():
                 return r * L + c
             env.s, env.goal = move(s), move(g)
             assert np.array_equal(env._frame(), b["obs"][0])
-            assert env.table.sample(move(s), int(b["action"][0]), 0.0)[0] == move(s2)
+            assert env.motion.sample(move(s), int(b["action"][0]), 0.0)[0] == move(s2)
             env.s = move(s2)
             assert np.array_equal(env._frame(), b["next_obs"][0])
     # A fixed goal at (1, 1) keeps the identity and the transpose only.

@@ -1,84 +1,22 @@
 """Sampling a TabularMDP step by step, Gymnasium toy-text style.
 
-The transition table is built once from the MDP's CSR arrays and ``step``
-only looks a row up and draws one uniform number: a row ``s * A + a`` holds
-the successors ``s'`` of ``(s, a)`` with their cumulative probabilities and
-rewards ``r(s, a, s')``.
+The MDP's CSR arrays are the transition table: ``step`` draws one uniform
+number and :meth:`~coilbot.mdp.model.TabularMDP.sample` looks the successor
+up in the row ``s * A + a`` of its cached cumulative probabilities.
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from coilbot import _checks
 from coilbot.envs.rendering import COLOURS
 from coilbot.errors import BadInput
+from coilbot.mdp.builders import board_mdp
 from coilbot.mdp.model import TabularMDP
-
-
-@dataclass(frozen=True, eq=False)
-class TransitionTable:
-    """The arrays of a TabularMDP arranged for sampling.
-
-    Attributes
-    ----------
-    n_states, n_actions : int
-    indptr : ndarray of int64, shape (S * A + 1,)
-        Row ``s * A + a`` spans ``indptr[row]:indptr[row + 1]``.
-    next_state : ndarray of int64, shape (nnz,)
-    cumprob : ndarray of float, shape (nnz,)
-        Cumulative probability within each row (the last entry is 1).
-    reward : ndarray of float, shape (nnz,)
-    terminal : ndarray of bool, shape (S,)
-    """
-
-    n_states: int
-    n_actions: int
-    indptr: np.ndarray
-    next_state: np.ndarray
-    cumprob: np.ndarray
-    reward: np.ndarray
-    terminal: np.ndarray
-
-    @classmethod
-    def from_mdp(cls, mdp: TabularMDP) -> "TransitionTable":
-        P = mdp.transitions
-        indptr = np.asarray(P.indptr, dtype=np.int64)
-        data = np.asarray(P.data, dtype=float)
-        cum = np.cumsum(data)
-        # Per-row cumulative sums: subtract the running total before each row.
-        starts = np.repeat(np.concatenate([[0.0], cum])[indptr[:-1]], np.diff(indptr))
-        cum = cum - starts
-        last = indptr[1:] - 1
-        cum[last[np.diff(indptr) > 0]] = 1.0  # exact 1 so a draw u < 1 always lands in the row
-        return cls(
-            n_states=mdp.n_states,
-            n_actions=mdp.n_actions,
-            indptr=indptr,
-            next_state=np.asarray(P.indices, dtype=np.int64),
-            cumprob=cum,
-            reward=np.asarray(mdp.rewards, dtype=float),
-            terminal=np.asarray(mdp.terminal, dtype=bool).copy(),
-        )
-
-    def sample(self, s: int, a: int, u: float) -> tuple[int, float]:
-        """Successor and reward of ``(s, a)`` for a uniform draw ``u`` in [0, 1)."""
-        row = s * self.n_actions + a
-        lo, hi = self.indptr[row], self.indptr[row + 1]
-        if hi - lo == 1:
-            k = lo
-        else:
-            k = lo + int(np.searchsorted(self.cumprob[lo:hi], u, side="right"))
-            k = min(k, hi - 1)
-        return int(self.next_state[k]), float(self.reward[k])
-
-    def successors(self, s: int, a: int) -> np.ndarray:
-        """All possible successors of ``(s, a)``."""
-        row = s * self.n_actions + a
-        return self.next_state[self.indptr[row] : self.indptr[row + 1]]
+from coilbot.mdp.task import RANDOM, BoardTask
 
 
 class TabularEnv(gym.Env):
@@ -110,30 +48,32 @@ class TabularEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
     def __init__(self, mdp: TabularMDP, points, n: int, *, start, success, max_steps: int, render_mode=None):
-        if render_mode not in (None, "rgb_array"):
-            raise BadInput(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
-        if not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
-            raise BadInput(f"max_steps must be a positive integer, got {max_steps!r}")
+        self.render_mode = _checks.choice(render_mode, "render_mode", self.metadata["render_modes"] + [None])
+        self.max_steps = _checks.positive_int(max_steps, "max_steps")
         self.mdp = mdp
-        self.table = TransitionTable.from_mdp(mdp)
         self.points = np.asarray(points, dtype=np.int64)
         self.n = int(n)
         self.success = frozenset(int(s) for s in success)
-        self.max_steps = int(max_steps)
-        self.render_mode = render_mode
         self.observation_space = spaces.Discrete(mdp.n_states)
         self.action_space = spaces.Discrete(mdp.n_actions)
-        self._starts = np.flatnonzero(~self.table.terminal)
-        if isinstance(start, str) and start == "random":
+        self._starts = np.flatnonzero(~mdp.terminal)
+        if isinstance(start, str) and start == RANDOM:
             self._start = None
         else:
             s0 = int(start)
-            if not 0 <= s0 < mdp.n_states or self.table.terminal[s0]:
+            if not 0 <= s0 < mdp.n_states or mdp.terminal[s0]:
                 raise BadInput(f"start must be a non-terminal state index in 0..{mdp.n_states - 1} or 'random', got {start!r}")
             self._start = s0
         self._renderer = None
         self.s = int(self._starts[0])
         self.t = 0
+
+    def _init_task(self, task: BoardTask, max_steps, render_mode) -> None:
+        """Initialise on the MDP of a board task (Waypoint-v0, Lattice-v0): start and success from the task."""
+        self.task = task
+        start = RANDOM if task.start == RANDOM else task.start_index
+        TabularEnv.__init__(self, board_mdp(task), task.points, task.n, start=start, success=[task.goal_index],
+                            max_steps=max_steps, render_mode=render_mode)
 
     def _obs(self):
         return self.s
@@ -147,10 +87,10 @@ class TabularEnv(gym.Env):
     def step(self, action):
         if not self.action_space.contains(action):
             raise BadInput(f"action must be an integer in 0..{self.action_space.n - 1}, got {action!r}")
-        s2, r = self.table.sample(self.s, int(action), float(self.np_random.random()))
+        s2, r = self.mdp.sample(self.s, int(action), float(self.np_random.random()))
         self.s = s2
         self.t += 1
-        terminated = bool(self.table.terminal[s2])
+        terminated = bool(self.mdp.terminal[s2])
         truncated = not terminated and self.t >= self.max_steps
         info = {"is_success": terminated and s2 in self.success}
         return self._obs(), r, terminated, truncated, info

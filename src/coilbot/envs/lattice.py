@@ -2,26 +2,8 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from coilbot.envs.discrete import TabularEnv
-from coilbot.errors import BadInput
-from coilbot.layout import Lattice
-from coilbot.mdp.builders import PAPER_SLIP, lattice_mdp, paper_start
-
-
-def _point(spec, what: str) -> tuple[int, int]:
-    if isinstance(spec, str):
-        try:
-            r, c = (int(x) for x in spec.split(","))
-        except ValueError:
-            raise BadInput(f"{what} must be a lattice point 'r,c' or (r, c), got {spec!r}") from None
-        return r, c
-    try:
-        r, c = spec
-    except (TypeError, ValueError):
-        raise BadInput(f"{what} must be a lattice point 'r,c' or (r, c), got {spec!r}") from None
-    return int(r), int(c)
+from coilbot.mdp.task import PAPER_SLIP, BoardTask
 
 
 class LatticeEnv(TabularEnv):
@@ -78,16 +60,6 @@ class LatticeEnv(TabularEnv):
         max_steps: int = 100,
         render_mode=None,
     ):
-        lat = Lattice(n)
-        g = (1, 1) if goal is None else _point(goal, "goal")
-        mdp = lattice_mdp(
-            n, case, step_reward=step_reward, goal_reward=goal_reward, edge_reward=edge_reward, goal=g, slip=slip
-        )
-        if isinstance(start, str) and start == "random":
-            s0 = "random"
-        else:
-            s0 = lat.point_index(*(paper_start(n) if start is None else _point(start, "start")))
-        points = np.array([(r, c) for r in range(lat.size) for c in range(lat.size)], dtype=np.int64)
-        super().__init__(
-            mdp, points, n, start=s0, success=[lat.point_index(*g)], max_steps=max_steps, render_mode=render_mode
-        )
+        task = BoardTask(n, case, "lattice", step_reward=step_reward, goal_reward=goal_reward,
+                         edge_reward=edge_reward, slip=slip, goal=goal, start=start)
+        self._init_task(task, max_steps, render_mode)

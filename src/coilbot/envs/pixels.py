@@ -6,50 +6,12 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from coilbot.envs.discrete import TransitionTable
-from coilbot.envs.lattice import _point
+from coilbot import _checks
 from coilbot.envs.rendering import BoardRenderer
 from coilbot.errors import BadInput
-from coilbot.layout import LATTICE_ACTIONS, STEPS, Lattice
-from coilbot.mdp.builders import PAPER_SLIP, lattice_mdp
-
-
-def motion_table(n: int, case: str = "deterministic", slip=PAPER_SLIP) -> TransitionTable:
-    """Goal-independent motion of the whole lattice: successors of every point and action.
-
-    :func:`~coilbot.mdp.builders.lattice_mdp` makes its goal absorbing, so the
-    goal's own rows carry no motion.  Two MDPs with different goals are
-    merged: every row comes from the first, except the first goal's rows,
-    which come from the second.  Rewards of the table are not used (the env
-    scores against its current goal); ``"off"`` (index ``size**2``) stays
-    absorbing.
-    """
-    lat = Lattice(n)
-    g_a, g_b = (0, 0), (lat.size - 1, lat.size - 1)
-    a = TransitionTable.from_mdp(lattice_mdp(n, case, goal=g_a, slip=slip))
-    b = TransitionTable.from_mdp(lattice_mdp(n, case, goal=g_b, slip=slip))
-    A = a.n_actions
-    ka = lat.point_index(*g_a)
-    rows = range(a.n_states * A)
-    src = [b if row // A == ka else a for row in rows]
-    nxt, cum, indptr = [], [], [0]
-    for row, t in zip(rows, src):
-        lo, hi = t.indptr[row], t.indptr[row + 1]
-        nxt.append(t.next_state[lo:hi])
-        cum.append(t.cumprob[lo:hi])
-        indptr.append(indptr[-1] + hi - lo)
-    terminal = np.zeros(a.n_states, dtype=bool)
-    terminal[-1] = True
-    next_state = np.concatenate(nxt)
-    return TransitionTable(
-        n_states=a.n_states,
-        n_actions=A,
-        indptr=np.asarray(indptr, dtype=np.int64),
-        next_state=next_state,
-        cumprob=np.concatenate(cum),
-        reward=np.zeros(len(next_state)),
-        terminal=terminal,
-    )
+from coilbot.layout import LATTICE_ACTIONS, STEPS
+from coilbot.mdp.builders import motion_mdp
+from coilbot.mdp.task import PAPER_SLIP, RANDOM, BoardTask
 
 
 class PixelsEnv(gym.Env):
@@ -122,29 +84,23 @@ class PixelsEnv(gym.Env):
         frame_stack: int = 1,
         render_mode=None,
     ):
-        if render_mode not in (None, "rgb_array"):
-            raise BadInput(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
-        if not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
-            raise BadInput(f"max_steps must be a positive integer, got {max_steps!r}")
-        if not isinstance(frame_stack, (int, np.integer)) or frame_stack < 1:
-            raise BadInput(f"frame_stack must be a positive integer, got {frame_stack!r}")
-        self.lattice = Lattice(n)
-        self.n = int(n)
-        self.table = motion_table(n, case, slip)
-        self.rewards = (float(step_reward), float(goal_reward), float(edge_reward))
-        self.random_goal = isinstance(goal, str) and goal == "random"
-        self._goal = None if self.random_goal else self.lattice.point_index(*_point(goal, "goal"))
-        self.random_start = isinstance(start, str) and start == "random"
-        self._start = None if self.random_start else self.lattice.point_index(*_point(start, "start"))
-        if self._start is not None and self._start == self._goal:
-            raise BadInput("start and goal are the same lattice point; choose another start or start='random'")
-        self.max_steps = int(max_steps)
-        self.renderer = BoardRenderer(n, pixels=pixels, grayscale=grayscale)
-        self.frame_stack = int(frame_stack)
+        self.render_mode = _checks.choice(render_mode, "render_mode", self.metadata["render_modes"] + [None])
+        self.max_steps = _checks.positive_int(max_steps, "max_steps")
+        self.frame_stack = _checks.positive_int(frame_stack, "frame_stack")
+        self.task = BoardTask(n, case, "lattice", step_reward=step_reward, goal_reward=goal_reward,
+                              edge_reward=edge_reward, slip=slip, goal=goal, start=start)
+        self.lattice = self.task.lattice
+        self.n = self.task.n
+        self.motion = motion_mdp(self.task)
+        self.rewards = (self.task.step_reward, self.task.goal_reward, self.task.edge_reward)
+        self.random_goal = self.task.goal == RANDOM
+        self._goal = self.task.goal_index
+        self.random_start = self.task.start == RANDOM
+        self._start = self.task.start_index
+        self.renderer = BoardRenderer(self.n, pixels=pixels, grayscale=grayscale)
         H, W, C = self.renderer.shape
         self.observation_space = spaces.Box(0, 255, (H, W, C * self.frame_stack), dtype=np.uint8)
-        self.action_space = spaces.Discrete(self.table.n_actions)
-        self.render_mode = render_mode
+        self.action_space = spaces.Discrete(self.motion.n_actions)
         self.off = self.lattice.n_points
         self.s = 0
         self.goal = self._goal if self._goal is not None else 0
@@ -201,7 +157,7 @@ class PixelsEnv(gym.Env):
     def step(self, action):
         if not self.action_space.contains(action):
             raise BadInput(f"action must be an integer in 0..{self.action_space.n - 1}, got {action!r}")
-        s2, _ = self.table.sample(self.s, int(action), float(self.np_random.random()))
+        s2, _ = self.motion.sample(self.s, int(action), float(self.np_random.random()))
         self.s = s2
         self.t += 1
         reward, terminated, success = self.outcome(s2, self.goal)

@@ -2,12 +2,8 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from coilbot.envs.discrete import TabularEnv
-from coilbot.errors import BadInput
-from coilbot.layout import Lattice
-from coilbot.mdp.builders import PAPER_SLIP, paper_start, waypoint_mdp
+from coilbot.mdp.task import PAPER_SLIP, BoardTask
 
 
 class WaypointEnv(TabularEnv):
@@ -69,22 +65,6 @@ class WaypointEnv(TabularEnv):
         max_steps: int = 200,
         render_mode=None,
     ):
-        lat = Lattice(n)
-        mdp = waypoint_mdp(
-            n, case, step_reward=step_reward, goal_reward=goal_reward, edge_reward=edge_reward, goal=goal, slip=slip
-        )
-        if isinstance(goal, (list, np.ndarray)):
-            goal = tuple(int(x) for x in goal)
-        g = lat.coil_centre(1, 1) if goal is None else goal
-        goal_index = lat.waypoint_number(*g) - 1 if isinstance(g, tuple) else int(g) - 1
-        if start is None:
-            start = paper_start(n)
-        if isinstance(start, str):
-            if start != "random":
-                raise BadInput(f"start must be a paper state number, a lattice point (r, c) or 'random', got {start!r}")
-            s0 = start
-        elif isinstance(start, (tuple, list)):
-            s0 = lat.waypoint_number(int(start[0]), int(start[1])) - 1
-        else:
-            s0 = int(start) - 1
-        super().__init__(mdp, lat.waypoints, n, start=s0, success=[goal_index], max_steps=max_steps, render_mode=render_mode)
+        task = BoardTask(n, case, "waypoint", step_reward=step_reward, goal_reward=goal_reward,
+                         edge_reward=edge_reward, slip=slip, goal=goal, start=start)
+        self._init_task(task, max_steps, render_mode)

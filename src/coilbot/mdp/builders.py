@@ -1,9 +1,12 @@
 """MDPs of the coil board: the paper's waypoint problem and the whole lattice.
 
-Both builders share one assembly routine, :func:`_assemble`, that turns a
-per-move outcome model ``(r, c, action) -> [(point or None, probability)]``
-into a :class:`~coilbot.mdp.model.TabularMDP`.  The slip model of DESIGN.md is
-one such outcome model; the physics-estimated MDP passes its own.
+Every board MDP is built by :func:`board_mdp` from a
+:class:`~coilbot.mdp.task.BoardTask` (the board, states, goal, obstacles,
+rewards, dynamics; validated once) and a per-move outcome model
+``(r, c, action) -> [(point or None, probability)]``.  The slip model of
+DESIGN.md is one such outcome model; the physics-estimated MDP passes its
+own.  :func:`waypoint_mdp` and :func:`lattice_mdp` make the task from keyword
+arguments.
 
 Modelling choices (the paper leaves them open; see DESIGN.md):
 
@@ -35,18 +38,28 @@ from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
-from coilbot.layout import LATTICE_ACTIONS, WAYPOINT_ACTIONS, Lattice
+from coilbot.layout import Lattice
 from coilbot.mdp.model import TabularMDP
+from coilbot.mdp.task import (
+    CASES,
+    PAPER_SLIP,
+    RANDOM,
+    BoardTask,
+    check_slip,
+    lattice_label,
+    paper_goal,
+    paper_start,
+)
+
+__all__ = [
+    "CASES", "OFF", "PAPER_SLIP", "BoardTask", "Outcomes", "board_mdp", "lattice_label", "lattice_mdp", "motion_mdp",
+    "paper_goal", "paper_start", "slip_outcomes", "waypoint_label", "waypoint_mdp",
+]
 
 #: Label of the absorbing terminal state "robot lost at the edge".
 OFF = "off"
-
-#: Default slip model: (intended move, no motion, each neighbouring direction).
-PAPER_SLIP: tuple[float, float, float] = (0.8, 0.1, 0.05)
-
-#: Cases understood by the builders.
-CASES: tuple[str, ...] = ("deterministic", "stochastic")
 
 #: An outcome model: ``(r, c, action) -> [((r2, c2) or None, probability), ...]``;
 #: ``None`` (or a point off the lattice) means the robot leaves the board.
@@ -57,43 +70,9 @@ _RING = ("N", "NE", "E", "SE", "S", "SW", "W", "NW")
 _WAYPOINT_RING = ("NE", "SE", "SW", "NW")
 
 
-def paper_start(n: int) -> tuple[int, int]:
-    """Lattice point of the paper's default start, the centre of coil ``(n, n)``."""
-    return Lattice(n).coil_centre(n, n)
-
-
-def paper_goal(n: int) -> tuple[int, int]:
-    """Lattice point of the paper's default goal, the centre of coil ``(1, 1)``."""
-    return Lattice(n).coil_centre(1, 1)
-
-
 def waypoint_label(n: int, r: int, c: int) -> int:
     """Paper state number (the waypoint MDP's state label) of lattice point ``(r, c)``."""
     return Lattice(n).waypoint_number(r, c)
-
-
-def lattice_label(r: int, c: int) -> str:
-    """State label ``"r,c"`` of a lattice point in :func:`lattice_mdp`."""
-    return f"{int(r)},{int(c)}"
-
-
-def _check_slip(slip) -> tuple[float, float, float]:
-    try:
-        p_move, p_none, p_side = (float(x) for x in slip)
-    except (TypeError, ValueError):
-        raise BadInput(f"slip must be three probabilities (intended, no motion, each neighbour), got {slip!r}") from None
-    if min(p_move, p_none, p_side) < 0 or abs(p_move + p_none + 2 * p_side - 1.0) > 1e-9:
-        raise BadInput(
-            f"slip probabilities must be >= 0 with intended + none + 2*neighbour = 1, got {slip!r} "
-            f"(sum {p_move + p_none + 2 * p_side:g}); the paper's is (0.8, 0.1, 0.05)"
-        )
-    return p_move, p_none, p_side
-
-
-def _check_case(case: str) -> str:
-    if case not in CASES:
-        raise BadInput(f"case must be one of {', '.join(CASES)}, got {case!r}")
-    return case
 
 
 def slip_outcomes(lattice: Lattice, ring: Sequence[str], case: str, slip=PAPER_SLIP) -> Outcomes:
@@ -117,8 +96,8 @@ def slip_outcomes(lattice: Lattice, ring: Sequence[str], case: str, slip=PAPER_S
     callable
         ``(r, c, action) -> [((r2, c2) or None, p), ...]``; STAY always stays.
     """
-    _check_case(case)
-    p_move, p_none, p_side = _check_slip(slip)
+    _checks.choice(case, "case", CASES)
+    p_move, p_none, p_side = check_slip(slip)
     ring = tuple(ring)
 
     def dest(r: int, c: int, action: str):
@@ -142,29 +121,54 @@ def slip_outcomes(lattice: Lattice, ring: Sequence[str], case: str, slip=PAPER_S
     return outcomes
 
 
-def _assemble(
-    lattice: Lattice,
-    points: np.ndarray,
-    labels: list,
-    actions: Sequence[str],
-    outcomes: Outcomes,
-    goal: int,
-    blocked: set[int],
-    *,
-    step_reward: float,
-    goal_reward: float,
-    edge_reward: float,
-    gamma: float,
-    name: str,
-) -> TabularMDP:
-    """Build the MDP from an outcome model (see the module docstring for the rules).
+def board_mdp(task: BoardTask, outcomes: Outcomes | None = None) -> TabularMDP:
+    """The MDP of a task (see the module docstring for the rules).
 
-    ``points`` (K, 2) are the board states in order, ``goal`` and ``blocked``
-    are indices into them; state ``K`` is ``"off"``.
+    Parameters
+    ----------
+    task : BoardTask
+        Board, states, goal, obstacles, rewards, slip model and discount.
+    outcomes : callable, optional
+        ``(r, c, action) -> [((r2, c2) or None, p), ...]`` replacing the slip
+        model, called for every non-terminal board point and every action
+        (STAY included).  Outcomes must be states of the task, ``None`` or
+        off-lattice points (off the board).
+
+    Returns
+    -------
+    TabularMDP
+        ``K + 1`` states: the task's points in order (paper numbers ``1..W``
+        on the waypoint board, ``"r,c"`` at index ``r * size + c`` on the
+        whole lattice), then ``"off"``.  Terminal: the goal, ``"off"`` and
+        the obstacles.
     """
+    if task.goal == RANDOM:
+        raise BadInput("a task with a random goal has no single MDP; give the goal point")
+    return _assemble(task, outcomes, task.goal_index)
+
+
+def motion_mdp(task: BoardTask) -> TabularMDP:
+    """The task's motion with no goal: every board point moves, only ``"off"`` (and obstacles) absorb.
+
+    The goal of a task is absorbing, so its own rows carry no motion; an env
+    whose goal changes between episodes (Pixels-v0 with ``goal="random"``)
+    samples this MDP and scores against its current goal itself.
+    Rewards: ``step_reward`` and ``edge_reward`` (entering the goal is not special).
+    """
+    return _assemble(task, None, None)
+
+
+def _assemble(task: BoardTask, outcomes: Outcomes | None, goal: int | None) -> TabularMDP:
+    """Build the MDP of ``task`` from an outcome model; ``goal`` is a state index or None (no goal)."""
+    lattice, points = task.lattice, task.points
+    actions = task.actions
+    model = outcomes if outcomes is not None else slip_outcomes(
+        lattice, _WAYPOINT_RING if task.states == "waypoint" else _RING, task.case, task.slip
+    )
     K = len(points)
     off = K
     index = {(int(r), int(c)): k for k, (r, c) in enumerate(points)}
+    blocked = {task.index(o) for o in task.obstacles}
     s_l, a_l, n_l, p_l, r_l = [], [], [], [], []
     for s, (r, c) in enumerate(points):
         r, c = int(r), int(c)
@@ -172,37 +176,44 @@ def _assemble(
             _self_loops(s, len(actions), s_l, a_l, n_l, p_l, r_l)
             continue
         for a, act in enumerate(actions):
-            acc: dict[int, float] = {}
-            for dest, p in outcomes(r, c, act):
-                p = float(p)
-                if p == 0.0:
-                    continue
-                if dest is None or not lattice.contains(int(dest[0]), int(dest[1])):
-                    s2 = off
-                else:
-                    key = (int(dest[0]), int(dest[1]))
-                    if key not in index:
-                        raise BadInput(
-                            f"outcome {key} of action {act} from ({r}, {c}) is not a state of this MDP "
-                            f"(waypoint MDPs only reach centres and corners); map it to a state or None"
-                        )
-                    s2 = index[key]
-                    if s2 in blocked:
-                        s2 = s  # the obstacle stops the robot where it was
-                acc[s2] = acc.get(s2, 0.0) + p
-            for s2, p in acc.items():
+            for s2, p in _outcome_states(model, lattice, index, blocked, r, c, s, act, off).items():
                 s_l.append(s)
                 a_l.append(a)
                 n_l.append(s2)
                 p_l.append(p)
-                r_l.append(edge_reward if s2 == off else goal_reward if s2 == goal else step_reward)
+                r_l.append(task.edge_reward if s2 == off else task.goal_reward if s2 == goal else task.step_reward)
     _self_loops(off, len(actions), s_l, a_l, n_l, p_l, r_l)
     terminal = np.zeros(K + 1, dtype=bool)
-    terminal[[goal, off, *sorted(blocked)]] = True
+    terminal[[off, *sorted(blocked)] + ([] if goal is None else [goal])] = True
+    label = "custom" if outcomes is not None else task.case
     return TabularMDP.from_transitions(
         K + 1, len(actions), s_l, a_l, n_l, p_l, r_l,
-        gamma=gamma, terminal=terminal, states=[*labels, OFF], actions=tuple(actions), name=name,
+        gamma=task.gamma, terminal=terminal, states=[*(task.label(pt) for pt in points), OFF], actions=actions,
+        name=f"{task.states}-{task.n}x{task.n}-{label}",
     )
+
+
+def _outcome_states(model, lattice, index, blocked, r, c, s, act, off) -> dict[int, float]:
+    """Next-state index -> probability of action ``act`` from state ``s`` at ``(r, c)`` (zero outcomes dropped)."""
+    acc: dict[int, float] = {}
+    for dest, p in model(r, c, act):
+        p = float(p)
+        if p == 0.0:
+            continue
+        if dest is None or not lattice.contains(int(dest[0]), int(dest[1])):
+            s2 = off
+        else:
+            key = (int(dest[0]), int(dest[1]))
+            if key not in index:
+                raise BadInput(
+                    f"outcome {key} of action {act} from ({r}, {c}) is not a state of this MDP "
+                    f"(waypoint MDPs only reach centres and corners); map it to a state or None"
+                )
+            s2 = index[key]
+            if s2 in blocked:
+                s2 = s  # the obstacle stops the robot where it was
+        acc[s2] = acc.get(s2, 0.0) + p
+    return acc
 
 
 def _self_loops(s: int, A: int, *lists) -> None:
@@ -214,24 +225,6 @@ def _self_loops(s: int, A: int, *lists) -> None:
     n_l.extend([s] * A)
     p_l.extend([1.0] * A)
     r_l.extend([0.0] * A)
-
-
-def _as_int(x, what: str) -> int:
-    if isinstance(x, bool) or not isinstance(x, (int, np.integer)):
-        raise BadInput(f"{what} must be an integer paper state number, got {x!r}")
-    return int(x)
-
-
-def _waypoint_index(lattice: Lattice, spec, what: str) -> int:
-    """0-based waypoint index of a paper number or an ``(r, c)`` pair."""
-    if isinstance(spec, (tuple, list, np.ndarray)) and len(spec) == 2:
-        return lattice.waypoint_number(int(spec[0]), int(spec[1])) - 1
-    number = _as_int(spec, what)
-    if not 1 <= number <= lattice.n_waypoints:
-        raise BadInput(
-            f"{what} must be a waypoint state in 1..{lattice.n_waypoints} on a {lattice.n}x{lattice.n} board, got {number}"
-        )
-    return number - 1
 
 
 def waypoint_mdp(
@@ -266,10 +259,8 @@ def waypoint_mdp(
     obstacles : iterable of int or (int, int)
         Blocked waypoints (paper numbers or lattice points).
     outcomes : callable, optional
-        ``(r, c, action) -> [((r2, c2) or None, p), ...]`` replacing the slip
-        model, called for every non-terminal waypoint and every action
-        (STAY included).  Outcomes must be waypoints, ``None`` or off-lattice
-        points (off the board).
+        Replaces the slip model, as in :func:`board_mdp`; outcomes must be
+        waypoints, ``None`` or off-lattice points.
     slip : (float, float, float)
         Intended move, no motion, each neighbouring diagonal.
 
@@ -280,33 +271,10 @@ def waypoint_mdp(
         then ``"off"``; actions ``WAYPOINT_ACTIONS`` by name.  Terminal: the
         goal, ``"off"`` and the obstacles.
     """
-    lat = Lattice(n)
-    _check_case(case)
-    goal_k = _waypoint_index(lat, lat.coil_centre(1, 1) if goal is None else goal, "goal")
-    blocked = {_waypoint_index(lat, o, "obstacle") for o in obstacles}
-    if goal_k in blocked:
-        raise BadInput(f"goal state {goal_k + 1} is also listed as an obstacle; remove one of them")
-    model = outcomes if outcomes is not None else slip_outcomes(lat, _WAYPOINT_RING, case, slip)
-    label = "custom" if outcomes is not None else case
-    return _assemble(
-        lat, lat.waypoints, [int(k) for k in range(1, lat.n_waypoints + 1)], WAYPOINT_ACTIONS, model, goal_k, blocked,
-        step_reward=step_reward, goal_reward=goal_reward, edge_reward=edge_reward, gamma=gamma,
-        name=f"waypoint-{n}x{n}-{label}",
-    )
-
-
-def _lattice_index(lattice: Lattice, spec, what: str) -> int:
-    """Row-major index of a lattice point given as ``(r, c)`` or ``"r,c"``."""
-    if isinstance(spec, str):
-        try:
-            r, c = (int(x) for x in spec.split(","))
-        except ValueError:
-            raise BadInput(f"{what} must be a lattice point 'r,c' or (r, c), got {spec!r}") from None
-    elif isinstance(spec, (tuple, list, np.ndarray)) and len(spec) == 2:
-        r, c = int(spec[0]), int(spec[1])
-    else:
-        raise BadInput(f"{what} must be a lattice point 'r,c' or (r, c), got {spec!r}")
-    return lattice.point_index(r, c)
+    # An MDP has no start of its own: the learner or the env picks it.
+    task = BoardTask(n, case, "waypoint", step_reward=step_reward, goal_reward=goal_reward, edge_reward=edge_reward,
+                     slip=slip, gamma=gamma, goal=goal, start=RANDOM, obstacles=tuple(obstacles))
+    return board_mdp(task, outcomes)
 
 
 def lattice_mdp(
@@ -344,7 +312,7 @@ def lattice_mdp(
     obstacles : iterable of (int, int) or "r,c"
         Blocked lattice points.
     outcomes : callable, optional
-        Replaces the slip model, as in :func:`waypoint_mdp`.
+        Replaces the slip model, as in :func:`board_mdp`.
     slip : (float, float, float)
         Intended move, no motion, each neighbouring direction.
 
@@ -354,17 +322,6 @@ def lattice_mdp(
         ``size**2 + 1`` states: ``"r,c"`` at index ``r * size + c``, then
         ``"off"``; actions ``LATTICE_ACTIONS`` by name.
     """
-    lat = Lattice(n)
-    _check_case(case)
-    goal_k = _lattice_index(lat, (1, 1) if goal is None else goal, "goal")
-    blocked = {_lattice_index(lat, o, "obstacle") for o in obstacles}
-    if goal_k in blocked:
-        raise BadInput(f"goal {lattice_label(*lat.index_point(goal_k))} is also listed as an obstacle; remove one of them")
-    points = np.array([(r, c) for r in range(lat.size) for c in range(lat.size)], dtype=np.int64)
-    model = outcomes if outcomes is not None else slip_outcomes(lat, _RING, case, slip)
-    label = "custom" if outcomes is not None else case
-    return _assemble(
-        lat, points, [lattice_label(r, c) for r, c in points], LATTICE_ACTIONS, model, goal_k, blocked,
-        step_reward=step_reward, goal_reward=goal_reward, edge_reward=edge_reward, gamma=gamma,
-        name=f"lattice-{n}x{n}-{label}",
-    )
+    task = BoardTask(n, case, "lattice", step_reward=step_reward, goal_reward=goal_reward, edge_reward=edge_reward,
+                     slip=slip, gamma=gamma, goal=goal, start=RANDOM, obstacles=tuple(obstacles))
+    return board_mdp(task, outcomes)
