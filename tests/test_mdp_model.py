@@ -58,7 +58,7 @@ def test_terminal_rows_get_self_loops_and_zero_reward():
     [
         (dict(p=[0.5, 0.4]), r"state 0, action 0 sum to 0.9"),
         (dict(p=[1.2, -0.2]), r"negative probability -0.2 for state 0, action 0"),
-        (dict(gamma=1.5), r"gamma must lie in \[0, 1\], got 1.5"),
+        (dict(gamma=1.5), r"discount gamma must be a number in \[0, 1\], got 1.5"),
         (dict(s_next=[0, 0]), r"given more than once"),
         (dict(s_next=[0, 2]), r"next-state index 2 of transition 1 is outside 0..1"),
         (dict(states=["u", "u"]), r"duplicate state label 'u'"),

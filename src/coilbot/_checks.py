@@ -37,24 +37,30 @@ def is_integer(value) -> bool:
     return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
 
+def _expected(noun: str, lo=None, hi=None, lo_open: bool = False, hi_open: bool = False) -> str:
+    """The words for what a check expects: 'a positive integer', 'an integer in 1..9', 'a number in (0, 4]', ..."""
+    article = "an integer" if noun == "integer" else "a number"
+    if lo is not None and hi is not None:
+        span = f"{lo}..{hi}" if noun == "integer" else f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        return f"{article} in {span}"
+    if lo is not None:
+        positive = (noun == "integer" and lo == 1 and not lo_open) or (lo == 0 and lo_open)
+        if positive or lo == 0:
+            return f"a {'positive' if positive else 'non-negative'} {noun}"
+        return f"{article} {'>' if lo_open else '>='} {lo:g}"
+    if hi is not None:
+        return f"{article} {'<' if hi_open else '<='} {hi:g}"
+    return article if noun == "integer" else "a finite number"
+
+
+def _outside(x, lo, hi, lo_open: bool = False, hi_open: bool = False) -> bool:
+    return (lo is not None and (x <= lo if lo_open else x < lo)) or (hi is not None and (x >= hi if hi_open else x > hi))
+
+
 def integer(value, name: str, *, minimum: int | None = None, maximum: int | None = None, fix: str = "") -> int:
     """An integer within ``minimum..maximum`` (either bound optional), as a Python int."""
-    if minimum is not None and maximum is not None:
-        expected = f"an integer in {minimum}..{maximum}"
-    elif minimum == 1:
-        expected = "a positive integer"
-    elif minimum == 0:
-        expected = "a non-negative integer"
-    elif minimum is not None:
-        expected = f"an integer >= {minimum}"
-    elif maximum is not None:
-        expected = f"an integer <= {maximum}"
-    else:
-        expected = "an integer"
-    if not is_integer(value):
-        fail(name, expected, value, fix)
-    if (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
-        fail(name, expected, value, fix)
+    if not is_integer(value) or _outside(value, minimum, maximum):
+        fail(name, _expected("integer", minimum, maximum), value, fix)
     return int(value)
 
 
@@ -68,43 +74,25 @@ def non_negative_int(value, name: str, fix: str = "") -> int:
     return integer(value, name, minimum=0, fix=fix)
 
 
-def _real(value) -> bool:
+def is_number(value) -> bool:
+    """Whether ``value`` is a real Python or NumPy number (bools and strings are not; NaN is)."""
     return isinstance(value, (numbers.Real, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
 
 
 def finite_float(value, name: str, fix: str = "") -> float:
     """A finite real number, as a Python float."""
-    if not _real(value) or not np.isfinite(float(value)):
-        fail(name, "a finite number", value, fix)
-    return float(value)
+    return in_range(value, name, fix=fix)
 
 
 def in_range(value, name: str, lo: float | None = None, hi: float | None = None, *, lo_open: bool = False,
              hi_open: bool = False, unit: str = "", fix: str = "") -> float:
-    """A finite number between ``lo`` and ``hi`` (either optional; closed unless ``lo_open``/``hi_open``).
+    """A finite number between ``lo`` and ``hi`` (either optional; closed unless ``lo_open``/``hi_open``), as a float.
 
     ``unit`` (e.g. ``"m"``, ``"A"``) is named in the message after the range.
     """
-    if lo is not None and hi is not None:
-        expected = f"a number in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
-    elif lo is not None:
-        expected = f"a number {'>' if lo_open else '>='} {lo:g}"
-    elif hi is not None:
-        expected = f"a number {'<' if hi_open else '<='} {hi:g}"
-    else:
-        expected = "a finite number"
-    if lo == 0 and hi is None:
-        expected = "a positive number" if lo_open else "a non-negative number"
-    if unit:
-        expected += f" ({unit})"
-    if not _real(value) or not np.isfinite(float(value)):
-        fail(name, expected, value, fix)
-    x = float(value)
-    below = lo is not None and (x <= lo if lo_open else x < lo)
-    above = hi is not None and (x >= hi if hi_open else x > hi)
-    if below or above:
-        fail(name, expected, value, fix)
-    return x
+    if not is_number(value) or not np.isfinite(float(value)) or _outside(float(value), lo, hi, lo_open, hi_open):
+        fail(name, _expected("number", lo, hi, lo_open, hi_open) + (f" ({unit})" if unit else ""), value, fix)
+    return float(value)
 
 
 def positive_float(value, name: str, unit: str = "", fix: str = "") -> float:

@@ -27,6 +27,7 @@ from functools import cached_property
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 
 #: Default coil pitch of the paper's PCB, metres.
@@ -68,10 +69,8 @@ class Lattice:
     pitch: float = PITCH
 
     def __post_init__(self) -> None:
-        if not isinstance(self.n, (int, np.integer)) or isinstance(self.n, bool) or self.n < 1:
-            raise BadInput(f"board size must be a positive integer number of coils per side, got {self.n!r}")
-        if not self.pitch > 0:
-            raise BadInput(f"coil pitch must be positive (metres), got {self.pitch!r}")
+        _checks.positive_int(self.n, "board size (coils per side)")
+        _checks.positive_float(self.pitch, "coil pitch", unit="m")
 
     @property
     def size(self) -> int:
@@ -144,10 +143,8 @@ class Lattice:
 
     def waypoint_point(self, number: int) -> tuple[int, int]:
         """Lattice point ``(r, c)`` of paper state ``number`` (1-based)."""
-        if not isinstance(number, (int, np.integer)) or not 1 <= number <= self.n_waypoints:
-            raise BadInput(
-                f"waypoint state must be an integer in 1..{self.n_waypoints} for a {self.n}x{self.n} board, got {number!r}"
-            )
+        _checks.integer(number, "waypoint state", minimum=1, maximum=self.n_waypoints,
+                        fix=f"paper state numbers of a {self.n}x{self.n} board")
         r, c = self.waypoints[int(number) - 1]
         return int(r), int(c)
 
@@ -161,8 +158,7 @@ class Lattice:
 
     def index_point(self, k: int) -> tuple[int, int]:
         """Lattice point of row-major index ``k``."""
-        if not 0 <= k < self.n_points:
-            raise BadInput(f"lattice index must be in 0..{self.n_points - 1}, got {k}")
+        _checks.integer(k, "lattice index", minimum=0, maximum=self.n_points - 1)
         return divmod(int(k), self.size)
 
     # -- coordinates ---------------------------------------------------------
@@ -268,13 +264,11 @@ class CoilArray:
 
     def __post_init__(self) -> None:
         Lattice(self.n, self.pitch)  # validates n and pitch
-        if not isinstance(self.turns, (int, np.integer)) or isinstance(self.turns, bool) or self.turns < 1:
-            raise BadInput(f"coil turns must be a positive integer, got {self.turns!r}")
-        if not (self.trace_width > 0 and self.trace_gap >= 0 and self.coil_size > 0 and self.max_current > 0):
-            raise BadInput(
-                "coil_size, trace_width and max_current must be positive and trace_gap non-negative, got "
-                f"{self.coil_size!r}, {self.trace_width!r}, {self.max_current!r}, {self.trace_gap!r}"
-            )
+        _checks.positive_int(self.turns, "coil turns")
+        _checks.positive_float(self.coil_size, "coil_size", unit="m")
+        _checks.positive_float(self.trace_width, "trace_width", unit="m")
+        _checks.non_negative_float(self.trace_gap, "trace_gap", unit="m")
+        _checks.positive_float(self.max_current, "max_current", unit="A")
         if self.coil_size > self.pitch * (1 + 1e-9):
             raise BadInput(f"coil_size {self.coil_size!r} m exceeds the pitch {self.pitch!r} m: coils would overlap")
         if self.turn_half_sides[-1] <= self.trace_width / 2:

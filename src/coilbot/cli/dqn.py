@@ -8,6 +8,7 @@ from typing import Optional
 
 import typer
 
+from coilbot import _checks
 from coilbot.cli import app
 from coilbot.errors import BadInput
 
@@ -123,8 +124,7 @@ def evaluate(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
     """Greedy success rate, mean steps and mean return of a trained checkpoint on its env."""
-    if episodes < 1:
-        raise BadInput(f"--episodes must be a positive integer, got {episodes}")
+    _checks.positive_int(episodes, "--episodes")
     path = checkpoint.parent if checkpoint.is_file() else checkpoint
     cfg_file = path / "config.json"
     if not cfg_file.is_file():

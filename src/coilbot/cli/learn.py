@@ -8,6 +8,7 @@ from enum import Enum
 
 import typer
 
+from coilbot import _checks
 from coilbot.cli import app
 from coilbot.errors import BadInput
 
@@ -130,10 +131,8 @@ def learn(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object: algo, episodes, total_steps, returns, policy, Q."),
 ) -> None:
     """Learn a policy with a tabular model-free method; board runs start at the centre of coil (N, N)."""
-    if seeds < 1:
-        raise BadInput(f"--seeds must be at least 1, got {seeds}")
-    if seed < 0:
-        raise BadInput(f"--seed must be non-negative, got {seed}")
+    _checks.positive_int(seeds, "--seeds")
+    _checks.non_negative_int(seed, "--seed")
     problem, start = build_problem(board, case.value, step_reward, env, mdp)
     kwargs = learner_kwargs(algo.value, alpha, epsilon, max_steps)
     seed_list = list(range(seed, seed + seeds))

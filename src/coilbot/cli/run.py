@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 
+from coilbot import _checks
 from coilbot.cli import app
 from coilbot.errors import BadInput
 
@@ -113,8 +114,7 @@ def run(
     as_json: bool = typer.Option(False, "--json", help='Print {"reached", "steps", "path", "final_error_mm", ...}.'),
 ) -> None:
     """Closed loop: camera -> waypoint state -> policy -> coil pattern -> board, until the goal or a stop."""
-    if max_steps < 1:
-        raise BadInput(f"--max-steps must be at least 1, got {max_steps}")
+    _checks.positive_int(max_steps, "--max-steps")
     result, paths = closed_loop(policy=policy, board=board, camera=camera, start=start, goal=goal, size=size,
                                 board_map=board_map, max_steps=max_steps, seed=seed, intrinsics=intrinsics,
                                 log_dir=log_dir)

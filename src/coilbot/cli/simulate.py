@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 
+from coilbot import _checks
 from coilbot.cli import app
 from coilbot.errors import BadInput
 
@@ -102,10 +103,9 @@ def simulate(
     from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE, Simulator
 
     states = _parse_path(path, ctx.args)
-    if noise not in ("nominal", "none"):
-        raise BadInput(f"--noise must be 'nominal' or 'none', got {noise!r}")
-    if fps < 1 or not speed > 0:
-        raise BadInput(f"--fps must be >= 1 and --speed > 0, got {fps} and {speed}")
+    _checks.choice(noise, "--noise", ("nominal", "none"))
+    _checks.positive_int(fps, "--fps")
+    _checks.positive_float(speed, "--speed")
     if out.suffix.lower() != ".gif":
         raise BadInput(f"--out must name a .gif file, got {str(out)!r}")
     lat = Lattice(board)

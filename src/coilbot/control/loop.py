@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, Lattice
 
@@ -130,9 +131,7 @@ def policy_from_mapping(mapping: Mapping, lattice: Lattice) -> Callable[[int], s
             continue  # e.g. the MDP's "off" state
         if isinstance(a, Mapping):  # stochastic {action: p}: take the most likely
             a = max(a.items(), key=lambda kv: kv[1])[0]
-        if a not in WAYPOINT_ACTIONS:
-            raise BadInput(f"policy action for state {s} must be one of {', '.join(WAYPOINT_ACTIONS)}, got {a!r}")
-        table[s] = a
+        table[s] = _checks.choice(a, f"policy action for state {s}", WAYPOINT_ACTIONS)
     missing = [s for s in range(1, lattice.n_waypoints + 1) if s not in table]
     if len(missing) == lattice.n_waypoints:
         raise BadInput(f"the policy names none of the waypoint states 1..{lattice.n_waypoints}")

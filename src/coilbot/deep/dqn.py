@@ -54,6 +54,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.deep.replay import HindsightEpisodes, NStep, ReplayBuffer
 from coilbot.errors import BadInput
 from coilbot.files import atomic_path, write_json, write_text
@@ -158,17 +159,11 @@ class DQNConfig:
         positive = ("total_steps", "n_step", "batch_size", "buffer_size", "train_freq", "gradient_steps",
                     "target_update", "eval_every", "eval_episodes", "checkpoint_every", "threads")
         for name in positive:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise BadInput(f"DQN config {name} must be a positive integer, got {v!r}")
-        if self.optimizer not in ("adam", "rmsprop"):
-            raise BadInput(f"optimizer must be 'adam' or 'rmsprop', got {self.optimizer!r}")
-        if self.loss not in ("huber", "mse"):
-            raise BadInput(f"loss must be 'huber' or 'mse', got {self.loss!r}")
-        if not 0.0 <= self.gamma <= 1.0:
-            raise BadInput(f"gamma must be in [0, 1], got {self.gamma!r}")
-        if not 0.0 <= self.her < 1.0:
-            raise BadInput(f"her must be a fraction in [0, 1), got {self.her!r}")
+            _checks.positive_int(getattr(self, name), f"DQN config {name}")
+        _checks.choice(self.optimizer, "optimizer", ("adam", "rmsprop"))
+        _checks.choice(self.loss, "loss", ("huber", "mse"))
+        _checks.in_range(self.gamma, "discount gamma", 0.0, 1.0)
+        _checks.in_range(self.her, "her (hindsight fraction)", 0.0, 1.0, hi_open=True)
         if not (0.0 <= self.eps_end <= self.eps_start <= 1.0):
             raise BadInput(f"need 0 <= eps_end <= eps_start <= 1, got {self.eps_end!r}, {self.eps_start!r}")
 
@@ -273,8 +268,7 @@ def evaluate_policy(act, env, episodes: int, seed: int, batch: int = 50) -> dict
         ``episodes``, ``success_rate``, ``mean_steps``, ``mean_return``
         (over all episodes).
     """
-    if episodes < 1:
-        raise BadInput(f"episodes must be a positive integer, got {episodes!r}")
+    _checks.positive_int(episodes, "episodes")
     envs = [copy.deepcopy(env) for _ in range(min(batch, episodes))]
     next_ep = 0
     live: dict[int, tuple[int, float, int]] = {}  # env slot -> (episode, return, steps)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.deep.mlp import MLP
 from coilbot.errors import BadInput
 
@@ -94,8 +95,7 @@ def train_lecture_dqn(
 
     if not isinstance(env.observation_space, spaces.Discrete) or not isinstance(env.action_space, spaces.Discrete):
         raise BadInput("the lecture DQN needs Discrete observation and action spaces (a tabular env)")
-    if not reward_scale > 0:
-        raise BadInput(f"reward_scale must be positive, got {reward_scale!r}")
+    _checks.positive_float(reward_scale, "reward_scale")
     rng = np.random.default_rng(seed)
     S, A = int(env.observation_space.n), int(env.action_space.n)
     sizes = (S, *hidden, A)

@@ -14,6 +14,7 @@ from collections import deque
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 
 
@@ -28,9 +29,7 @@ class ReplayBuffer:
     """
 
     def __init__(self, capacity: int, obs_shape: tuple[int, ...], obs_dtype):
-        if not isinstance(capacity, (int, np.integer)) or capacity < 1:
-            raise BadInput(f"replay capacity must be a positive integer, got {capacity!r}")
-        self.capacity = int(capacity)
+        self.capacity = _checks.positive_int(capacity, "replay capacity")
         self.obs = np.zeros((self.capacity, *obs_shape), dtype=obs_dtype)
         self.next_obs = np.zeros((self.capacity, *obs_shape), dtype=obs_dtype)
         self.action = np.zeros(self.capacity, dtype=np.int64)
@@ -83,12 +82,8 @@ class NStep:
     """
 
     def __init__(self, n: int, gamma: float):
-        if not isinstance(n, (int, np.integer)) or n < 1:
-            raise BadInput(f"n-step length must be a positive integer, got {n!r}")
-        if not 0.0 <= gamma <= 1.0:
-            raise BadInput(f"gamma must be in [0, 1], got {gamma!r}")
-        self.n = int(n)
-        self.gamma = float(gamma)
+        self.n = _checks.positive_int(n, "n-step length")
+        self.gamma = _checks.in_range(gamma, "discount gamma", 0.0, 1.0)
         self.queue: deque = deque()
 
     def _emit(self, o_next, done: bool):
@@ -131,9 +126,7 @@ class HindsightEpisodes:
     """
 
     def __init__(self, capacity: int):
-        if not isinstance(capacity, (int, np.integer)) or capacity < 1:
-            raise BadInput(f"hindsight capacity must be a positive integer, got {capacity!r}")
-        self.capacity = int(capacity)
+        self.capacity = _checks.positive_int(capacity, "hindsight capacity")
         self.episodes: deque = deque()
         self.size = 0
 

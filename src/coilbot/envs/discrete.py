@@ -19,6 +19,16 @@ from coilbot.mdp.model import TabularMDP
 from coilbot.mdp.task import RANDOM, BoardTask
 
 
+def sample_move(env: gym.Env, mdp: TabularMDP, action) -> tuple[int, float]:
+    """Check ``action`` against ``env.action_space``, then draw ``(s', r)`` of ``(env.s, action)`` from ``mdp``.
+
+    One uniform from ``env.np_random`` per step, as every board env draws it.
+    """
+    if not env.action_space.contains(action):
+        raise BadInput(f"action must be an integer in 0..{env.action_space.n - 1}, got {action!r}")
+    return mdp.sample(env.s, int(action), float(env.np_random.random()))
+
+
 class TabularEnv(gym.Env):
     """A Gymnasium env that samples a :class:`TabularMDP` (base of Waypoint-v0 and Lattice-v0).
 
@@ -85,9 +95,7 @@ class TabularEnv(gym.Env):
         return self._obs(), {}
 
     def step(self, action):
-        if not self.action_space.contains(action):
-            raise BadInput(f"action must be an integer in 0..{self.action_space.n - 1}, got {action!r}")
-        s2, r = self.mdp.sample(self.s, int(action), float(self.np_random.random()))
+        s2, r = sample_move(self, self.mdp, action)
         self.s = s2
         self.t += 1
         terminated = bool(self.mdp.terminal[s2])

@@ -6,10 +6,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from coilbot.envs.lattice import _point
+from coilbot import _checks
 from coilbot.envs.rendering import BoardRenderer
 from coilbot.errors import BadInput
 from coilbot.layout import WAYPOINT_ACTIONS, CoilArray
+from coilbot.mdp.task import RANDOM, BoardTask
 
 
 class PhysicsEnv(gym.Env):
@@ -92,36 +93,27 @@ class PhysicsEnv(gym.Env):
     ):
         from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE, Simulator
 
-        if actions not in ("patterns", "currents"):
-            raise BadInput(f"actions must be 'patterns' or 'currents', got {actions!r}")
-        if render_mode not in (None, "rgb_array"):
-            raise BadInput(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
-        if not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
-            raise BadInput(f"max_steps must be a positive integer, got {max_steps!r}")
-        if not dt_action > 0 or not goal_radius > 0:
-            raise BadInput(f"dt_action and goal_radius must be positive, got {dt_action!r}, {goal_radius!r}")
+        self.mode = _checks.choice(actions, "actions", ("patterns", "currents"))
+        self.render_mode = _checks.choice(render_mode, "render_mode", self.metadata["render_modes"] + [None])
+        self.max_steps = _checks.positive_int(max_steps, "max_steps")
+        self.dt_action = _checks.positive_float(dt_action, "dt_action", unit="s")
+        self.goal_radius = _checks.positive_float(goal_radius, "goal_radius", unit="m")
+        self.task = BoardTask(n, states="lattice", step_reward=step_reward, goal_reward=goal_reward,
+                              edge_reward=edge_reward, goal=goal, start=start)
+        if self.task.goal == RANDOM:
+            raise BadInput("Physics-v0 needs a fixed goal lattice point, got 'random'")
         self.board = CoilArray(n)
         self.lattice = self.board.lattice
         self.n = int(n)
         self.sim = Simulator(self.board)
         self.noise = NOMINAL_NOISE if noise else NO_NOISE
-        self.mode = actions
-        self.goal_rc = _point(goal, "goal")
-        if not self.lattice.contains(*self.goal_rc):
-            raise BadInput(f"goal {self.goal_rc} is off the {self.lattice.size}x{self.lattice.size} lattice")
+        self.goal_rc = self.task.goal
         self.goal_xy = self.lattice.position(*self.goal_rc)
-        self.random_start = isinstance(start, str) and start == "random"
-        if self.random_start:
-            self._start_rc = None
-        else:
-            self._start_rc = self.board.lattice.coil_centre(n, n) if start is None else _point(start, "start")
-            if not self.lattice.is_waypoint(*self._start_rc):
-                raise BadInput(f"start must be a waypoint (coil centre or corner), got {self._start_rc}")
-        self.rewards = (float(step_reward), float(goal_reward), float(edge_reward))
-        self.goal_radius = float(goal_radius)
-        self.dt_action = float(dt_action)
-        self.max_steps = int(max_steps)
-        self.render_mode = render_mode
+        self.random_start = self.task.start == RANDOM
+        self._start_rc = None if self.random_start else self.task.start
+        if self._start_rc is not None and not self.lattice.is_waypoint(*self._start_rc):
+            raise BadInput(f"start must be a waypoint (coil centre or corner), got {self._start_rc}")
+        self.rewards = (self.task.step_reward, self.task.goal_reward, self.task.edge_reward)
         h = 1e3 * (self.n * self.board.pitch / 2 + self.board.pitch)
         self.observation_space = spaces.Box(-h, h, (4,), dtype=np.float32)
         if actions == "patterns":

@@ -7,8 +7,8 @@ import numpy as np
 from gymnasium import spaces
 
 from coilbot import _checks
+from coilbot.envs.discrete import sample_move
 from coilbot.envs.rendering import BoardRenderer
-from coilbot.errors import BadInput
 from coilbot.layout import LATTICE_ACTIONS, STEPS
 from coilbot.mdp.builders import motion_mdp
 from coilbot.mdp.task import PAPER_SLIP, RANDOM, BoardTask
@@ -155,9 +155,7 @@ class PixelsEnv(gym.Env):
         return self._obs(), {"state": self.s, "goal": self.goal}
 
     def step(self, action):
-        if not self.action_space.contains(action):
-            raise BadInput(f"action must be an integer in 0..{self.action_space.n - 1}, got {action!r}")
-        s2, _ = self.motion.sample(self.s, int(action), float(self.np_random.random()))
+        s2, _ = sample_move(self, self.motion, action)
         self.s = s2
         self.t += 1
         reward, terminated, success = self.outcome(s2, self.goal)

@@ -26,6 +26,7 @@ from functools import cached_property
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 
 #: RGB colours of the frame elements (uint8).
@@ -85,14 +86,10 @@ class BoardRenderer:
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.n, (int, np.integer)) or self.n < 1:
-            raise BadInput(f"board size must be a positive integer, got {self.n!r}")
-        if not isinstance(self.pixels, (int, np.integer)) or self.pixels < 2 * self.n + 1:
-            raise BadInput(
-                f"image side must be an integer >= 2n+1 = {2 * self.n + 1} pixels for a {self.n}x{self.n} board, got {self.pixels!r}"
-            )
-        if not 0 < self.robot_size <= 4:
-            raise BadInput(f"robot_size must be in (0, 4] lattice steps, got {self.robot_size!r}")
+        n = _checks.positive_int(self.n, "board size (coils per side)")
+        _checks.integer(self.pixels, "image side (pixels)", minimum=2 * n + 1,
+                        fix=f"a {n}x{n} board needs at least 2n+1 = {2 * n + 1} pixels")
+        _checks.in_range(self.robot_size, "robot_size", 0, 4, lo_open=True, unit="lattice steps")
 
     # -- geometry -----------------------------------------------------------
 

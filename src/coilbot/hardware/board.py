@@ -28,6 +28,7 @@ from typing import Protocol
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput, HardwareError
 from coilbot.hardware import protocol as P
 from coilbot.hardware.board_map import BoardMap
@@ -151,8 +152,8 @@ class CoilBoard:
         if handle_signals and threading.current_thread() is threading.main_thread():
             self._old_sigterm = signal.signal(signal.SIGTERM, _sigterm_to_exit)
         if keepalive is not None:
-            if not 0 < keepalive < P.WATCHDOG_MS / 1000 / 2:
-                raise BadInput(f"keepalive must be in (0, {P.WATCHDOG_MS / 2000}) s to beat the watchdog, got {keepalive}")
+            _checks.in_range(keepalive, "keepalive", 0.0, P.WATCHDOG_MS / 2000, lo_open=True, hi_open=True, unit="s",
+                             fix="the heartbeat must beat the firmware watchdog")
             self._keepalive_thread = threading.Thread(target=self._keepalive, args=(keepalive,), daemon=True)
             self._keepalive_thread.start()
 

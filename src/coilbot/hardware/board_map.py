@@ -43,6 +43,7 @@ from functools import cached_property
 from importlib import resources
 from pathlib import Path
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.hardware.protocol import CHANNELS_PER_UNIT, MAX_UNITS, NO_MUX
 
@@ -127,12 +128,9 @@ def _hex(a: int) -> str:
 
 def _validate(m: BoardMap) -> None:
     where = f"board map {m.name!r}"
-    if not isinstance(m.n, int) or isinstance(m.n, bool) or m.n < 1:
-        raise BadInput(f"{where}: n must be a positive integer, got {m.n!r}")
+    _checks.positive_int(m.n, f"{where}: n")
     for key in ("full_scale_current", "max_coil_current", "max_total_current"):
-        value = getattr(m, key)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
-            raise BadInput(f"{where}: {key} must be a positive number of amperes, got {value!r}")
+        _checks.positive_float(getattr(m, key), f"{where}: {key}", unit="A")
     if not m.units:
         raise BadInput(f"{where}: no [[units]]; add one per control unit")
     if len(m.units) > MAX_UNITS:
@@ -150,8 +148,7 @@ def _validate(m: BoardMap) -> None:
         if u.mux_channel is not None:
             if m.mux_address is None:
                 raise BadInput(f"{uw}: mux_channel given but the map has no [mux] section")
-            if not isinstance(u.mux_channel, int) or not 0 <= u.mux_channel < 8:
-                raise BadInput(f"{uw}: mux_channel must be 0..7, got {u.mux_channel!r}")
+            _checks.integer(u.mux_channel, f"{uw}: mux_channel", minimum=0, maximum=7)
         if not isinstance(u.pca9685, int) or not 0x40 <= u.pca9685 <= 0x7F or u.pca9685 == PCA9685_ALLCALL:
             raise BadInput(f"{uw}: PCA9685 address must be 0x40..0x7F except the All-Call address 0x70, got {u.pca9685!r}")
         if u.sx1509 not in SX1509_ADDRESSES:

@@ -20,7 +20,8 @@ from typing import Protocol
 
 import numpy as np
 
-from coilbot.errors import BadInput, HardwareError
+from coilbot import _checks
+from coilbot.errors import HardwareError
 from coilbot.layout import Lattice
 
 #: Colours (BGR, 0..255) of the simulated scene.
@@ -176,8 +177,9 @@ class SimulatedCamera:
     def __init__(self, lattice: Lattice, position: Callable[[], object] | None = None, *,
                  model: CameraModel | None = None, seed=0, noise: float = 3.0, blur: float = 1.0,
                  lighting: float = 0.3, robot_top: float = ROBOT_TOP):
-        if noise < 0 or blur < 0 or not 0 <= lighting < 1:
-            raise BadInput(f"noise and blur must be >= 0 and lighting in [0, 1), got {noise}, {blur}, {lighting}")
+        _checks.non_negative_float(noise, "camera noise")
+        _checks.non_negative_float(blur, "camera blur")
+        _checks.in_range(lighting, "lighting", 0.0, 1.0, hi_open=True)
         self.lattice = lattice
         self.position = position
         self.model = model or CameraModel()

@@ -22,6 +22,7 @@ import enum
 import struct
 from dataclasses import dataclass
 
+from coilbot import _checks
 from coilbot.errors import BadInput, HardwareError
 
 #: Protocol revision reported by HELLO; bump on any incompatible change.
@@ -174,8 +175,8 @@ class Frame:
 
 def encode_frame(seq: int, cmd: int, payload: bytes = b"") -> bytes:
     """Bytes on the wire for one frame, delimiter included."""
-    if not 0 <= seq <= 255 or not 0 <= cmd <= 255:
-        raise BadInput(f"sequence number and command must be bytes 0..255, got seq={seq}, cmd={cmd}")
+    _checks.integer(seq, "sequence number", minimum=0, maximum=255)
+    _checks.integer(cmd, "command", minimum=0, maximum=255)
     if len(payload) > MAX_PAYLOAD:
         raise BadInput(f"payload must be at most {MAX_PAYLOAD} bytes, got {len(payload)}; split the command")
     body = bytes((seq, cmd)) + bytes(payload)
@@ -232,10 +233,8 @@ class FrameSplitter:
 
 def coil_value(direction: int, duty: int) -> int:
     """16-bit coil value: bit 15 direction, bits 0..11 duty."""
-    if direction not in (0, 1):
-        raise BadInput(f"coil direction must be 0 or 1, got {direction!r}")
-    if not 0 <= duty <= MAX_DUTY:
-        raise BadInput(f"coil duty must be in 0..{MAX_DUTY}, got {duty!r}")
+    _checks.choice(direction, "coil direction", (0, 1))
+    duty = _checks.integer(duty, "coil duty", minimum=0, maximum=MAX_DUTY)
     return (DIRECTION_BIT if direction else 0) | int(duty)
 
 
@@ -246,8 +245,8 @@ def pack_set_coils(entries) -> bytes:
         raise BadInput(f"at most {MAX_COILS_PER_FRAME} coils per SET_COILS frame, got {len(entries)}")
     out = bytearray([len(entries)])
     for unit, channel, direction, duty in entries:
-        if not 0 <= unit < MAX_UNITS or not 0 <= channel < CHANNELS_PER_UNIT:
-            raise BadInput(f"unit must be 0..{MAX_UNITS - 1} and channel 0..15, got unit {unit}, channel {channel}")
+        _checks.integer(unit, "unit", minimum=0, maximum=MAX_UNITS - 1)
+        _checks.integer(channel, "channel", minimum=0, maximum=CHANNELS_PER_UNIT - 1)
         out += struct.pack("<BBH", unit, channel, coil_value(direction, duty))
     return bytes(out)
 

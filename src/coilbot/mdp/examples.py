@@ -26,6 +26,7 @@ from collections.abc import Hashable, Sequence
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.mdp.model import TabularMDP
 
@@ -35,13 +36,6 @@ GRID_ACTIONS: tuple[str, ...] = ("up", "right", "down", "left")
 _DELTA = {"up": (-1, 0), "right": (0, 1), "down": (1, 0), "left": (0, -1)}
 # Perpendicular slips of each move (the two neighbours in the clockwise ring).
 _PERP = {"up": ("left", "right"), "right": ("up", "down"), "down": ("right", "left"), "left": ("down", "up")}
-
-
-def _check_prob(value: float, what: str) -> float:
-    value = float(value)
-    if not (0.0 <= value <= 1.0) or not np.isfinite(value):
-        raise BadInput(f"{what} must be a probability in [0, 1], got {value!r}")
-    return value
 
 
 def _build(
@@ -128,7 +122,7 @@ def cleaning_robot(
         Rewards for reaching state 5 and state 0.
     """
     if stochastic:
-        probs = [_check_prob(x, n) for x, n in ((p_intended, "p_intended"), (p_stay, "p_stay"), (p_back, "p_back"))]
+        probs = [_checks.probability(x, n) for x, n in ((p_intended, "p_intended"), (p_stay, "p_stay"), (p_back, "p_back"))]
         if abs(sum(probs) - 1.0) > 1e-12:
             raise BadInput(f"p_intended + p_stay + p_back must be 1, got {sum(probs):.12g}; adjust one of them")
     else:
@@ -240,15 +234,29 @@ def grid_world_4x3(
         instead of ``step_reward`` (the Monte Carlo chapter's episodes:
         −0.04 a step, +1 on the step into 12, γ = 0.9).
     """
-    noise = _check_prob(noise, "noise")
+    noise = _checks.probability(noise, "noise")
     labels: list = sorted(_GRID43)
     if exit_action:
         labels.append(EXIT)
     index = {lab: k for k, lab in enumerate(labels)}
-    cell_of = {v: k for k, v in _GRID43.items()}
     S = len(labels)
     special = {12: float(goal_reward), 8: float(pit_reward)}
+    out = _grid43_moves(index, noise, float(step_reward), special, exit_action)
+    if exit_action:
+        _add(out, index[EXIT], 0, index[EXIT], 1.0, 0.0)
+        terminal = (index[EXIT],)
+    else:
+        terminal = (index[8], index[12])
+    for s in terminal:
+        for ai in range(4):
+            out.setdefault((s, ai, s), [1.0, 0.0])
+    return _build(S, 4, out, gamma=gamma, terminal=terminal, states=labels, actions=GRID_ACTIONS,
+                  name="grid world 4x3")
 
+
+def _grid43_moves(index: dict, noise: float, step_reward: float, special: dict, exit_action: bool) -> dict:
+    """Transitions ``(s, a, s') -> [p, r]`` of every cell of the 4x3 grid (see :func:`grid_world_4x3`)."""
+    cell_of = {v: k for k, v in _GRID43.items()}
     out: dict = {}
     for lab in sorted(_GRID43):
         s = index[lab]
@@ -265,18 +273,9 @@ def grid_world_4x3(
                     continue
                 dr, dc = _DELTA[move]
                 dest = cell_of.get((r + dr, c + dc), lab)  # wall and edges bounce back
-                reward = special[dest] if (dest in special and not exit_action) else float(step_reward)
+                reward = special[dest] if (dest in special and not exit_action) else step_reward
                 _add(out, s, ai, index[dest], p, reward)
-    if exit_action:
-        _add(out, index[EXIT], 0, index[EXIT], 1.0, 0.0)
-        terminal = (index[EXIT],)
-    else:
-        terminal = (index[8], index[12])
-    for s in terminal:
-        for ai in range(4):
-            out.setdefault((s, ai, s), [1.0, 0.0])
-    return _build(S, 4, out, gamma=gamma, terminal=terminal, states=labels, actions=GRID_ACTIONS,
-                  name="grid world 4x3")
+    return out
 
 
 def q_learning_grid_3x3(*, gamma: float = 0.9, goal_reward: float = 1.0, step_reward: float = 0.0) -> TabularMDP:

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.files import write_json, write_npz
 from coilbot.mdp.model import TabularMDP
@@ -45,9 +46,7 @@ def mdp_from_json(obj, *, source: str = "MDP JSON") -> TabularMDP:
     missing = [k for k in _REQUIRED_JSON if k not in obj]
     if missing:
         raise BadInput(f"{source}: missing field(s) {', '.join(repr(m) for m in missing)}; see the MDP file format in the README")
-    gamma = obj["gamma"]
-    if isinstance(gamma, bool) or not isinstance(gamma, (int, float)):
-        raise BadInput(f"{source}: 'gamma' must be a number in [0, 1], got {gamma!r}")
+    gamma = _checks.in_range(obj["gamma"], f"{source}: 'gamma'", 0.0, 1.0)
     for key in ("states", "actions"):
         if not isinstance(obj[key], list) or not obj[key]:
             raise BadInput(f"{source}: '{key}' must be a non-empty list of labels")
@@ -70,9 +69,7 @@ def mdp_from_json(obj, *, source: str = "MDP JSON") -> TabularMDP:
         a[k] = _lookup(a_idx, row[1], "action", source, k)
         s2[k] = _lookup(s_idx, row[2], "state", source, k)
         for val, arr, what in ((row[3], p, "probability"), (row[4], r, "reward")):
-            if isinstance(val, bool) or not isinstance(val, (int, float)):
-                raise BadInput(f"{source}: transition {k} has a non-numeric {what} {val!r}")
-            arr[k] = val
+            arr[k] = _checks.finite_float(val, f"{source}: transition {k} {what}")
     terminal = obj.get("terminal", [])
     if not isinstance(terminal, list):
         raise BadInput(f"{source}: 'terminal' must be a list of state labels")
@@ -102,8 +99,7 @@ def policy_from_json(obj, mdp: TabularMDP, *, source: str = "MDP JSON") -> np.nd
         given[s] = True
         if isinstance(choice, dict):
             for act, prob in choice.items():
-                if isinstance(prob, bool) or not isinstance(prob, (int, float)):
-                    raise BadInput(f"{source}: policy probability for state {key!r}, action {act!r} must be a number")
+                prob = _checks.finite_float(prob, f"{source}: policy probability for state {key!r}, action {act!r}")
                 pi[s, _policy_action(mdp, act, source)] += prob
         elif choice is None:
             if not mdp.terminal[s]:
@@ -221,8 +217,8 @@ def _read_npz(path: Path) -> TabularMDP:
 def _index_table(labels: list, what: str, source: str) -> dict:
     table: dict = {}
     for k, lab in enumerate(labels):
-        if isinstance(lab, bool) or not isinstance(lab, (str, int)):
-            raise BadInput(f"{source}: {what} labels must be strings or integers, got {lab!r}")
+        if not (isinstance(lab, str) or _checks.is_integer(lab)):
+            _checks.fail(f"{source}: {what} label", "a string or an integer", lab)
         if lab in table:
             raise BadInput(f"{source}: duplicate {what} label {lab!r}")
         table[lab] = k
@@ -230,7 +226,7 @@ def _index_table(labels: list, what: str, source: str) -> dict:
 
 
 def _lookup(table: dict, label, what: str, source: str, k: int | None) -> int:
-    if isinstance(label, bool) or label not in table:
+    if not (isinstance(label, str) or _checks.is_integer(label)) or label not in table:
         where = f" in transition {k}" if k is not None else ""
         raise BadInput(f"{source}: unknown {what} label {label!r}{where}; it must be listed in 'states'/'actions'")
     return table[label]

@@ -22,6 +22,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 
 #: Rows of P must sum to 1 within this tolerance.
@@ -34,8 +35,8 @@ def _check_labels(labels: Sequence[Hashable], what: str, n: int) -> tuple:
         raise BadInput(f"expected {n} {what} labels, got {len(labels)}")
     seen: dict = {}
     for k, lab in enumerate(labels):
-        if isinstance(lab, bool) or not isinstance(lab, (str, int, np.integer)):
-            raise BadInput(f"{what} labels must be strings or integers, got {lab!r} at position {k}")
+        if not (isinstance(lab, str) or _checks.is_integer(lab)):
+            _checks.fail(f"{what} label at position {k}", "a string or an integer", lab)
         if lab in seen:
             raise BadInput(f"duplicate {what} label {lab!r} at positions {seen[lab]} and {k}")
         seen[lab] = k
@@ -98,9 +99,7 @@ class TabularMDP:
         if A == 0 or S == 0 or n_sa != S * A:
             raise BadInput(f"transitions must have shape (S*A, S) with S, A >= 1, got {P.shape} with {A} actions")
         actions = _check_labels(actions, "action", A)
-        gamma = float(self.gamma)
-        if not (0.0 <= gamma <= 1.0) or not np.isfinite(gamma):
-            raise BadInput(f"discount gamma must lie in [0, 1], got {self.gamma!r}")
+        gamma = _checks.in_range(self.gamma, "discount gamma", 0.0, 1.0)
 
         rewards = np.asarray(self.rewards, dtype=np.float64).reshape(-1)
         if rewards.shape != P.data.shape:

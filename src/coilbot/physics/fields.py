@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.constants import mu_0
 
-from coilbot.errors import BadInput
+from coilbot import _checks
 from coilbot.layout import CoilArray
 from coilbot.physics.robot import Robot
 
@@ -48,8 +48,7 @@ def coil_loops(coil: CoilArray, filaments: int = 3) -> tuple[np.ndarray, np.ndar
     weights : ndarray, shape (L,)
         Fraction of the coil current each loop carries.
     """
-    if not isinstance(filaments, (int, np.integer)) or filaments < 1:
-        raise BadInput(f"filaments per turn must be a positive integer, got {filaments!r}")
+    filaments = _checks.positive_int(filaments, "filaments per turn")
     offsets = ((np.arange(filaments) + 0.5) / filaments - 0.5) * coil.trace_width
     halves = (coil.turn_half_sides[:, None] + offsets[None, :]).ravel()
     unit = np.array([[1, -1], [1, 1], [-1, 1], [-1, -1], [1, -1]], dtype=float)

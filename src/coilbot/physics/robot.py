@@ -14,6 +14,7 @@ import numpy as np
 from scipy.constants import g as G_ACC
 from scipy.constants import mu_0
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 
 #: Density of sintered NdFeB, kg/m^3.
@@ -54,8 +55,7 @@ class DiscMagnet:
 
     def __post_init__(self) -> None:
         for name in ("diameter", "thickness", "remanence", "density"):
-            if not getattr(self, name) > 0:
-                raise BadInput(f"magnet {name} must be positive, got {getattr(self, name)!r}")
+            _checks.positive_float(getattr(self, name), f"magnet {name}")
 
     @property
     def radius(self) -> float:
@@ -107,10 +107,9 @@ class Robot:
     fluid_density: float = SILICONE_OIL_DENSITY
 
     def __post_init__(self) -> None:
-        if not self.gap > 0:
-            raise BadInput(f"magnet gap above the copper must be positive (m), got {self.gap!r}")
-        if not 0 <= self.fluid_density < self.magnet.density:
-            raise BadInput(f"fluid density must be in [0, magnet density), got {self.fluid_density!r}")
+        _checks.positive_float(self.gap, "magnet gap above the copper", unit="m")
+        _checks.in_range(self.fluid_density, "fluid density", 0.0, self.magnet.density, hi_open=True,
+                         unit="kg/m^3, below the magnet's")
 
     @property
     def height(self) -> float:

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.layout import CoilArray
 from coilbot.physics.robot import Robot
@@ -66,8 +67,7 @@ class Noise:
 
     def __post_init__(self) -> None:
         for name in ("start_sigma", "current_sigma", "moment_sigma", "diffusion"):
-            if not getattr(self, name) >= 0:
-                raise BadInput(f"noise {name} must be non-negative, got {getattr(self, name)!r}")
+            _checks.non_negative_float(getattr(self, name), f"noise {name}")
 
 
 #: The issue's nominal noise: 0.2 mm start offset per axis, 5 % per-coil current, 5 % moment.
@@ -145,12 +145,9 @@ class Simulator:
     table: CoilTable = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        if not self.drag > 0:
-            raise BadInput(f"drag must be positive (N s/m), got {self.drag!r}")
-        if not self.friction >= 0:
-            raise BadInput(f"friction coefficient must be non-negative, got {self.friction!r}")
-        if not self.dt > 0:
-            raise BadInput(f"time step must be positive (s), got {self.dt!r}")
+        _checks.positive_float(self.drag, "drag", unit="N s/m")
+        _checks.non_negative_float(self.friction, "friction coefficient")
+        _checks.positive_float(self.dt, "time step dt", unit="s")
         object.__setattr__(self, "table", coil_table(self.coils, self.robot, self.spec))
 
     def force_torque(self, pos, coil_xy, currents, moment=None) -> tuple[np.ndarray, np.ndarray]:

@@ -30,7 +30,7 @@ from numba import njit
 from scipy import ndimage
 from scipy.constants import mu_0
 
-from coilbot.errors import BadInput
+from coilbot import _checks
 from coilbot.files import write_npz
 from coilbot.layout import CoilArray
 from coilbot.physics import fields
@@ -70,8 +70,8 @@ class TableSpec:
     n_z: int = 3
 
     def __post_init__(self) -> None:
-        if not (self.step > 0 and self.extent >= 4 * self.step):
-            raise BadInput(f"table step must be positive and extent >= 4 steps, got {self.step!r}, {self.extent!r}")
+        _checks.positive_float(self.step, "table step", unit="m")
+        _checks.in_range(self.extent, "table extent", 4 * self.step, unit="m, at least 4 steps")
 
 
 def table_key(coil: CoilArray, robot: Robot, spec: TableSpec) -> str:

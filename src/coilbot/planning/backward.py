@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.mdp.model import TabularMDP
 from coilbot.mdp.policy import greedy_from_q
@@ -55,9 +56,8 @@ def backward_induction(mdp: TabularMDP, horizon: int, *, terminal_values=None) -
     terminal_values : array_like, shape (S,), optional
         Values of the non-terminal states after the last decision (default 0).
     """
-    if isinstance(horizon, bool) or int(horizon) != horizon or horizon < 0:
-        raise BadInput(f"horizon must be a non-negative integer number of stages, got {horizon!r}")
-    T, S, A = int(horizon), mdp.n_states, mdp.n_actions
+    T = _checks.non_negative_int(horizon, "horizon (number of decision stages)")
+    S, A = mdp.n_states, mdp.n_actions
     V = np.zeros((T + 1, S))
     if terminal_values is not None:
         tv = np.asarray(terminal_values, dtype=np.float64).reshape(-1)

@@ -33,6 +33,28 @@ def _arrays(mdp: TabularMDP):
     return T.indptr, T.indices, T.data, np.ascontiguousarray(mdp.R.reshape(-1)), mdp.terminal
 
 
+def _sweeper(mdp: TabularMDP, sweep: str, max_iter: int | None, sync, in_place):
+    """``sweep_once(V) -> (V, change)`` for :func:`~coilbot.planning.result.iterate_sweeps`.
+
+    ``sync(backup, V, out)`` writes one synchronous sweep of ``V`` into
+    ``out`` with a :class:`~coilbot.planning._kernels.SyncBackup`;
+    ``in_place(arrays, V)`` updates ``V`` in state order (Gauss-Seidel).
+    """
+    arrays = _arrays(mdp)
+    backup = _kernels.SyncBackup(*arrays, sweeps=max_iter) if sweep == "sync" else None
+    V_new = np.empty(mdp.n_states)
+
+    def sweep_once(V):
+        if sweep == "sync":
+            sync(backup, V, V_new)
+            return V_new.copy(), V_new - V
+        V_old = V.copy()
+        in_place(arrays, V)
+        return V, V - V_old
+
+    return sweep_once
+
+
 def policy_evaluation(
     mdp: TabularMDP,
     policy,
@@ -67,18 +89,8 @@ def policy_evaluation(
     sweep, max_iter = check_sweep(sweep), check_max_iter(max_iter)
     if mdp.gamma == 1.0 and max_iter is None:
         check_terminates(mdp, pi, "the policy")
-    arrays = indptr, indices, data, R, terminal = _arrays(mdp)
-    backup = _kernels.SyncBackup(*arrays, sweeps=max_iter) if sweep == "sync" else None
-    V_new = np.empty(mdp.n_states)
-
-    def sweep_once(V):
-        if sweep == "sync":
-            backup.policy(pi, V, mdp.gamma, V_new)
-            return V_new.copy(), V_new - V
-        V_old = V.copy()
-        _kernels.bellman_policy_inplace(indptr, indices, data, R, terminal, pi, V, mdp.gamma)
-        return V, V - V_old
-
+    sweep_once = _sweeper(mdp, sweep, max_iter, lambda backup, V, out: backup.policy(pi, V, mdp.gamma, out),
+                          lambda arrays, V: _kernels.bellman_policy_inplace(*arrays, pi, V, mdp.gamma))
     V, deltas, converged, history = iterate_sweeps(
         initial_values(mdp, V0), sweep_once, stopping_rule(mdp, theta, None), max_iter, trace
     )

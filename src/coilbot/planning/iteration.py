@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.mdp.model import TabularMDP
 from coilbot.mdp.policy import as_policy_matrix, greedy_from_q
 from coilbot.planning import _kernels
-from coilbot.planning.evaluation import _arrays, evaluate_exact, policy_evaluation
+from coilbot.planning.evaluation import _arrays, _sweeper, evaluate_exact, policy_evaluation
 from coilbot.planning.result import (
     PlanningResult,
     check_max_iter,
@@ -78,19 +79,9 @@ def value_iteration(
     sweep, max_iter = check_sweep(sweep), check_max_iter(max_iter)
     done = stopping_rule(mdp, theta, epsilon)
     _guard_undiscounted(mdp, max_iter)
-    arrays = indptr, indices, data, R, terminal = _arrays(mdp)
-    backup = _kernels.SyncBackup(*arrays, sweeps=max_iter) if sweep == "sync" else None
-    V_new = np.empty(mdp.n_states)
     arg = np.empty(mdp.n_states, dtype=np.int64)
-
-    def sweep_once(V):
-        if sweep == "sync":
-            backup.max(V, mdp.gamma, V_new, arg)
-            return V_new.copy(), V_new - V
-        V_old = V.copy()
-        _kernels.bellman_max_inplace(indptr, indices, data, R, terminal, V, mdp.gamma)
-        return V, V - V_old
-
+    sweep_once = _sweeper(mdp, sweep, max_iter, lambda backup, V, out: backup.max(V, mdp.gamma, out, arg),
+                          lambda arrays, V: _kernels.bellman_max_inplace(*arrays, V, mdp.gamma))
     V, deltas, converged, history = iterate_sweeps(initial_values(mdp, V0), sweep_once, done, max_iter, trace)
     Q = q_from_v(mdp, V)
     policy, ties = greedy_from_q(Q, mdp.terminal)
@@ -186,8 +177,7 @@ def policy_iteration(
         the final policy, which is greedy with respect to its own ``Q``.
     """
     max_iter = check_max_iter(max_iter)
-    if evaluation not in ("exact", "iterative"):
-        raise BadInput(f"evaluation must be 'exact' or 'iterative', got {evaluation!r}")
+    _checks.choice(evaluation, "evaluation", ("exact", "iterative"))
     if policy0 is None and mdp.gamma == 1.0:
         evaluated = proper_policy(mdp)
     elif policy0 is None:
@@ -237,8 +227,7 @@ def modified_policy_iteration(
     ``m`` approaches policy iteration.
     """
     max_iter = check_max_iter(max_iter)
-    if isinstance(m, bool) or int(m) != m or m < 0:
-        raise BadInput(f"m (evaluation sweeps per round) must be a non-negative integer, got {m!r}")
+    m = _checks.non_negative_int(m, "m (evaluation sweeps per round)")
     done = stopping_rule(mdp, theta, epsilon)
     _guard_undiscounted(mdp, max_iter)
     backup = _kernels.SyncBackup(*_arrays(mdp), sweeps=max_iter)

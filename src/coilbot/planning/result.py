@@ -6,8 +6,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.mdp.model import TabularMDP
+
 
 @dataclass(frozen=True, eq=False)
 class PlanningResult:
@@ -124,24 +126,11 @@ def check_terminates(mdp: TabularMDP, pi: np.ndarray | None, what: str) -> None:
 
 
 def check_sweep(sweep: str) -> str:
-    if sweep not in ("sync", "in-place"):
-        raise BadInput(f"sweep must be 'sync' or 'in-place', got {sweep!r}")
-    return sweep
-
-
-def check_theta(theta: float) -> float:
-    theta = float(theta)
-    if not theta > 0:
-        raise BadInput(f"threshold theta must be positive, got {theta!r}")
-    return theta
+    return _checks.choice(sweep, "sweep", ("sync", "in-place"))
 
 
 def check_max_iter(max_iter: int | None) -> int | None:
-    if max_iter is None:
-        return None
-    if isinstance(max_iter, bool) or int(max_iter) != max_iter or max_iter < 0:
-        raise BadInput(f"max_iter must be a non-negative integer, got {max_iter!r}")
-    return int(max_iter)
+    return None if max_iter is None else _checks.non_negative_int(max_iter, "max_iter")
 
 
 def stopping_rule(mdp: TabularMDP, theta: float, epsilon: float | None):
@@ -151,11 +140,9 @@ def stopping_rule(mdp: TabularMDP, theta: float, epsilon: float | None):
     span(change) < ε (1 - γ) / γ (or ε when γ = 1 or 0).
     """
     if epsilon is None:
-        theta = check_theta(theta)
+        theta = _checks.positive_float(theta, "threshold theta")
         return lambda change: float(np.max(np.abs(change))) < theta
-    epsilon = float(epsilon)
-    if not epsilon > 0:
-        raise BadInput(f"epsilon must be positive, got {epsilon!r}")
+    epsilon = _checks.positive_float(epsilon, "epsilon")
     g = mdp.gamma
     thresh = epsilon * (1 - g) / g if 0 < g < 1 else epsilon
     return lambda change: float(np.max(change) - np.min(change)) < thresh

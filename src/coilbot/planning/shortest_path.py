@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.layout import STEPS, WAYPOINT_ACTIONS, Lattice
 
@@ -77,14 +78,8 @@ class WaypointGraph:
 
 
 def _state_number(lattice: Lattice, value, what: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise BadInput(f"{what} must be an integer waypoint state (paper numbering), got {value!r}")
-    if not 1 <= int(value) <= lattice.n_waypoints:
-        raise BadInput(
-            f"{what} {value} is not a waypoint state of a {lattice.n}x{lattice.n} board: "
-            f"expected 1..{lattice.n_waypoints} (paper numbering, centres and corners)"
-        )
-    return int(value)
+    return _checks.integer(value, what, minimum=1, maximum=lattice.n_waypoints,
+                           fix=f"paper state numbers of a {lattice.n}x{lattice.n} board (centres and corners)")
 
 
 def waypoint_graph(n: int, goal: int, *, cost: str = "distance", obstacles: Iterable[int] = ()) -> WaypointGraph:
@@ -103,8 +98,7 @@ def waypoint_graph(n: int, goal: int, *, cost: str = "distance", obstacles: Iter
         Blocked states, paper numbering.
     """
     lat = Lattice(n)
-    if cost not in COSTS:
-        raise BadInput(f"cost must be one of {', '.join(COSTS)}, got {cost!r}")
+    _checks.choice(cost, "cost", COSTS)
     goal = _state_number(lat, goal, "goal")
     blocked = sorted({_state_number(lat, o, "obstacle") for o in obstacles})
     if goal in blocked:

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.mdp.model import TabularMDP, sample_index
 from coilbot.mdp.policy import as_policy_matrix, greedy_from_q
@@ -248,6 +249,17 @@ class EnvModel:
         return int(obs), float(r), bool(terminated), bool(truncated)
 
 
+def reference_world(problem: Problem, seed: int | None, key: int):
+    """What a reference loop learns in for one run: the MDP sampled from uniforms, or the env stepped.
+
+    A stepped environment is seeded from ``seed`` (the stream ``key`` when the
+    run's seed was a Generator).
+    """
+    if problem.mdp is not None:
+        return MDPModel(problem)
+    return EnvModel(problem, seed if seed is not None else int(key))
+
+
 def seed_keys(seed, seeds) -> tuple[list, np.ndarray]:
     """Seeds of the runs and their stream keys (uint64 array)."""
     if seeds is None:
@@ -260,17 +272,9 @@ def seed_keys(seed, seeds) -> tuple[list, np.ndarray]:
     return plain, np.array(keys, dtype=np.uint64)
 
 
-def check_count(value, what: str, minimum: int = 1) -> int:
-    """A positive integer count from user input."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or int(value) < minimum:
-        raise BadInput(f"{what} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
 def check_engine(engine: str, problem: Problem) -> str:
     """``"compiled"`` or ``"reference"``; a stepped environment always uses the reference."""
-    if engine not in ("auto", "compiled", "reference"):
-        raise BadInput(f"engine must be 'auto', 'compiled' or 'reference', got {engine!r}")
+    _checks.choice(engine, "engine", ("auto", "compiled", "reference"))
     if problem.mdp is None:
         if engine == "compiled":
             raise BadInput("this environment has no transition table P; use engine='reference' (it steps the env)")

@@ -29,19 +29,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.mdp.model import sample_index
 from coilbot.tabular import _kernels as K
-from coilbot.tabular.common import (
-    DEFAULT_MAX_STEPS,
-    EnvModel,
-    MDPModel,
-    check_count,
-    check_engine,
-    make_result,
-    resolve,
-    seed_keys,
-)
+from coilbot.tabular.common import DEFAULT_MAX_STEPS, check_engine, make_result, reference_world, resolve, seed_keys
 from coilbot.tabular.rng import CounterStream
 from coilbot.tabular.schedules import argmax_random, as_schedule, epsilon_greedy, epsilon_greedy_probs
 
@@ -106,8 +98,7 @@ def mc_prediction_from_episodes(episodes: Sequence[Sequence[tuple]], *, gamma: f
     ``episodes`` is a sequence of episodes, each a sequence of
     ``(S_t, A_t, R_{t+1})``.  States never visited are absent.
     """
-    if not 0.0 <= gamma <= 1.0:
-        raise BadInput(f"discount gamma must lie in [0, 1], got {gamma!r}")
+    gamma = _checks.in_range(gamma, "discount gamma", 0.0, 1.0)
     lists: dict = {}
     for j, ep in enumerate(episodes):
         _check_episode(ep, j)
@@ -256,8 +247,8 @@ def mc_prediction(problem, policy, *, episodes: int, first_visit: bool = True, g
     -------
     LearnResult (``V`` holds the estimate, ``Q`` is None), or a tuple for ``seeds``.
     """
-    E = check_count(episodes, "episodes")
-    max_steps = check_count(max_steps, "max_steps")
+    E = _checks.positive_int(episodes, "episodes")
+    max_steps = _checks.positive_int(max_steps, "max_steps")
     prob = resolve(problem, gamma=gamma, start=start)
     engine = check_engine(engine, prob)
     pi = prob.policy_matrix(policy)
@@ -278,7 +269,7 @@ def mc_prediction(problem, policy, *, episodes: int, first_visit: bool = True, g
             results.append(make_result(algo, None, V[k], returns[k], lengths[k], sd, prob))
     else:
         for k, sd in enumerate(plain):
-            model = MDPModel(prob) if prob.mdp is not None else EnvModel(prob, sd if sd is not None else int(keys[k]))
+            model = reference_world(prob, sd, keys[k])
             V = np.zeros(S)
             rets, lens = mc_prediction_reference(model, pi, V, n_episodes=E, first_visit=bool(first_visit),
                                                  gamma=prob.gamma, max_steps=max_steps, key=int(keys[k]))
@@ -290,8 +281,8 @@ _MC_METHODS = {"mc-es": K.MC_ES, "mc-soft": K.MC_SOFT, "mc-off-policy": K.MC_OFF
 
 
 def _mc_control(algo, problem, *, episodes, epsilon, gamma, start, max_steps, seed, seeds, engine):
-    E = check_count(episodes, "episodes")
-    max_steps = check_count(max_steps, "max_steps")
+    E = _checks.positive_int(episodes, "episodes")
+    max_steps = _checks.positive_int(max_steps, "max_steps")
     prob = resolve(problem, gamma=gamma, start=start)
     engine = check_engine(engine, prob)
     eps_ep = as_schedule(epsilon, "epsilon", allow_step=False).per_episode(E)
@@ -316,7 +307,7 @@ def _mc_control(algo, problem, *, episodes, epsilon, gamma, start, max_steps, se
             results.append(make_result(algo, Q[k], None, returns[k], lengths[k], sd, prob))
     else:
         for k, sd in enumerate(plain):
-            model = MDPModel(prob) if prob.mdp is not None else EnvModel(prob, sd if sd is not None else int(keys[k]))
+            model = reference_world(prob, sd, keys[k])
             Q = np.zeros((S, A))
             rets, lens = mc_control_reference(model, algo, Q, epsilon=eps_ep, gamma=prob.gamma, max_steps=max_steps,
                                               key=int(keys[k]), nonterminal=nonterminal)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from coilbot.errors import BadInput
+from coilbot import _checks
 
 MASK64 = (1 << 64) - 1
 GOLDEN = 0x9E3779B97F4A7C15
@@ -42,8 +42,8 @@ def stream_key(seed) -> int:
     """
     if isinstance(seed, np.random.Generator):
         seed = int(seed.integers(0, 2**63))
-    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or int(seed) < 0:
-        raise BadInput(f"seed must be a non-negative integer or a numpy Generator, got {seed!r}")
+    if not (_checks.is_integer(seed) and seed >= 0):
+        _checks.fail("seed", "a non-negative integer or a numpy Generator", seed)
     return mix64((int(seed) + GOLDEN) & MASK64)
 
 

@@ -15,11 +15,11 @@ both see identical numbers.  Two step-size kinds depend on the step instead:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 
 #: Kinds that evaluate per episode, and the two step-dependent kinds.
@@ -54,12 +54,9 @@ class Schedule:
     fraction: float = 1.0
 
     def __post_init__(self) -> None:
-        if self.kind not in EPISODE_KINDS + STEP_KINDS:
-            raise BadInput(f"schedule kind must be one of {', '.join(EPISODE_KINDS + STEP_KINDS)}, got {self.kind!r}")
+        _checks.choice(self.kind, "schedule kind", EPISODE_KINDS + STEP_KINDS)
         for name in ("start", "end", "rate", "floor", "fraction"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise BadInput(f"schedule {name} must be a finite number, got {v!r}")
+            _checks.finite_float(getattr(self, name), f"schedule {name}")
         if self.kind == "linear" and not self.fraction > 0:
             raise BadInput(f"a linear schedule needs fraction > 0, got {self.fraction!r}")
 
@@ -148,8 +145,8 @@ def as_schedule(value, what: str, *, allow_step: bool = True) -> Schedule:
     """A Schedule from a Schedule or a number (constant), checked for range."""
     sched = value if isinstance(value, Schedule) else None
     if sched is None:
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-            raise BadInput(f"{what} must be a number or a Schedule, got {value!r}")
+        if not _checks.is_number(value):
+            _checks.fail(what, "a number or a Schedule", value)
         sched = constant(float(value))
     if not allow_step and sched.kind in STEP_KINDS:
         raise BadInput(f"{what} cannot use the step-dependent schedule {sched.kind!r}; use a per-episode kind")

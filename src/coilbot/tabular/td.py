@@ -21,19 +21,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.mdp.model import sample_index
 from coilbot.tabular import _kernels as K
-from coilbot.tabular.common import (
-    DEFAULT_MAX_STEPS,
-    EnvModel,
-    MDPModel,
-    check_count,
-    check_engine,
-    make_result,
-    resolve,
-    seed_keys,
-)
+from coilbot.tabular.common import DEFAULT_MAX_STEPS, check_engine, make_result, reference_world, resolve, seed_keys
 from coilbot.tabular.rng import CounterStream
 from coilbot.tabular.schedules import (
     MODE_EPISODE,
@@ -194,7 +186,7 @@ def td0_reference(model, pi: np.ndarray, V: np.ndarray, *, alpha: Schedule, n_ep
 
 
 def _check_common(episodes, max_steps):
-    return check_count(episodes, "episodes"), check_count(max_steps, "max_steps")
+    return _checks.positive_int(episodes, "episodes"), _checks.positive_int(max_steps, "max_steps")
 
 
 def _q_init(q_init, S, A, terminal) -> np.ndarray:
@@ -212,10 +204,11 @@ def _td_control(algo, problem, *, episodes, alpha, epsilon, gamma, start, max_st
     engine = check_engine(engine, prob)
     alpha = as_schedule(alpha, "alpha")
     eps_ep = as_schedule(epsilon, "epsilon", allow_step=False).per_episode(E)
-    window = check_count(window, "window")
+    window = _checks.positive_int(window, "window")
     plain, keys = seed_keys(seed, seeds)
     S, A = prob.n_states, prob.n_actions
-    snap_at = np.array(sorted({check_count(int(m), "snapshot episode") for m in snapshots if int(m) <= E}), dtype=np.int64)
+    snap_at = np.array(sorted({m for m in (_checks.positive_int(m, "snapshot episode") for m in snapshots) if m <= E}),
+                       dtype=np.int64)
     Q0 = _q_init(q_init, S, A, prob.terminal)
     results = []
     if engine == "compiled":
@@ -234,7 +227,7 @@ def _td_control(algo, problem, *, episodes, alpha, epsilon, gamma, start, max_st
             results.append(make_result(algo, Q[k], None, returns[k], lengths[k], sd, prob, snaps))
     else:
         for k, sd in enumerate(plain):
-            model = MDPModel(prob) if prob.mdp is not None else EnvModel(prob, sd if sd is not None else int(keys[k]))
+            model = reference_world(prob, sd, keys[k])
             Q = Q0.copy()
             rets, lens, snaps = td_control_reference(model, algo, Q, alpha=alpha, epsilon=eps_ep, gamma=prob.gamma,
                                                      max_steps=max_steps, window=window, key=int(keys[k]),
@@ -353,7 +346,7 @@ def td0_prediction(problem, policy, *, episodes: int, alpha=0.1, gamma=None, sta
             results.append(make_result("td0", None, V[k], returns[k], lengths[k], sd, prob))
     else:
         for k, sd in enumerate(plain):
-            model = MDPModel(prob) if prob.mdp is not None else EnvModel(prob, sd if sd is not None else int(keys[k]))
+            model = reference_world(prob, sd, keys[k])
             V = V0.copy()
             rets, lens = td0_reference(model, pi, V, alpha=alpha, n_episodes=E, gamma=prob.gamma, max_steps=max_steps,
                                        key=int(keys[k]))
@@ -390,8 +383,7 @@ def replay(episodes, Q: np.ndarray, *, rule: str = "q-learning", alpha=None, gam
     """
     from coilbot.tabular.schedules import inverse_step
 
-    if rule not in ("q-learning", "sarsa", "expected-sarsa"):
-        raise BadInput(f"rule must be 'q-learning', 'sarsa' or 'expected-sarsa', got {rule!r}")
+    _checks.choice(rule, "rule", ("q-learning", "sarsa", "expected-sarsa"))
     alpha = as_schedule(inverse_step() if alpha is None else alpha, "alpha")
     episodes = [list(ep) for ep in episodes]
     alpha_ep = alpha.per_episode(max(len(episodes), 1))
