@@ -219,6 +219,29 @@ class Lattice:
                     best, best_d = (r_i, c_i), d
         return best
 
+    def parse_point(self, spec, what: str = "point") -> tuple[int, int]:
+        """A lattice point given as ``"r,c"`` or ``(r, c)``, checked to lie on this lattice.
+
+        Parameters
+        ----------
+        spec : str or sequence of two ints
+            ``"r,c"`` (as on a command line) or ``(r, c)``.
+        what : str
+            What the point is (``"goal"``, ``"start"``), for the error message.
+
+        Returns
+        -------
+        (int, int)
+        """
+        try:
+            r, c = spec.split(",") if isinstance(spec, str) else spec
+            r, c = int(r), int(c)
+        except (TypeError, ValueError):
+            raise BadInput(f"{what} must be a lattice point 'r,c' or (r, c), got {spec!r}") from None
+        if not self.contains(r, c):
+            raise BadInput(f"{what} ({r}, {c}) is off the {self.size}x{self.size} lattice")
+        return r, c
+
     def step(self, r: int, c: int, action: str) -> tuple[int, int]:
         """Lattice point reached from ``(r, c)`` by a named move (may be off the board)."""
         try:
@@ -299,16 +322,39 @@ class CoilArray:
         outer = self.coil_size / 2 - self.trace_width / 2
         return outer - np.arange(self.turns) * (self.trace_width + self.trace_gap)
 
+    def has_coil(self, i: int, j: int) -> bool:
+        """Whether coil ``(i, j)`` (1-based) lies on the board: ``1 <= i, j <= n``."""
+        return 1 <= i <= self.n and 1 <= j <= self.n
+
     def coil_index(self, i: int, j: int) -> int:
         """Flat index ``(i-1)*n + (j-1)`` of coil ``(i, j)`` (1-based)."""
-        if not (1 <= i <= self.n and 1 <= j <= self.n):
+        if not self.has_coil(i, j):
             raise BadInput(f"coil (i, j) must have 1 <= i, j <= {self.n}, got ({i}, {j})")
         return (i - 1) * self.n + (j - 1)
+
+    def coil_xy(self, i, j) -> np.ndarray:
+        """Board coordinates of the centres of coils ``(i, j)`` (1-based), lattice ``(2i-1, 2j-1)``.
+
+        Parameters
+        ----------
+        i, j : array_like of int, shape (...)
+            Coil rows and columns, each in ``1..n``.
+
+        Returns
+        -------
+        ndarray, shape (..., 2)
+            ``(x, y)`` in metres.
+        """
+        i = np.asarray(i, dtype=np.int64)
+        j = np.asarray(j, dtype=np.int64)
+        if np.any((i < 1) | (i > self.n) | (j < 1) | (j > self.n)):
+            raise BadInput(f"coil (i, j) must have 1 <= i, j <= {self.n}, got i = {i.tolist()}, j = {j.tolist()}")
+        return self.lattice.position(2 * i - 1, 2 * j - 1)
 
     @cached_property
     def coil_centres(self) -> np.ndarray:
         """Board coordinates of every coil centre, shape (n*n, 2), m, in flat-index order."""
         i, j = np.divmod(np.arange(self.n_coils), self.n)
-        out = self.lattice.position(2 * i + 1, 2 * j + 1)
+        out = self.coil_xy(i + 1, j + 1)
         out.setflags(write=False)
         return out
