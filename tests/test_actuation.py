@@ -3,13 +3,9 @@
 import numpy as np
 import pytest
 
-from coilbot.actuation import (
-    DEFAULT_PARAMS,
-    pattern_for_move,
-    representative_moves,
-    simulate_pattern,
-    verify_move,
-)
+from coilbot.actuation.paths import rest_positions, simulate_pattern
+from coilbot.actuation.patterns import DEFAULT_PARAMS, pattern_for_move
+from coilbot.actuation.verify import representative_moves, verify_move
 from coilbot.errors import BadInput
 from coilbot.layout import CoilArray, Lattice
 from coilbot.physics.simulator import NO_NOISE, Simulator
@@ -110,8 +106,6 @@ def test_mirror_coils_bring_the_robot_onto_an_edge_corner():
 
 
 def test_rest_positions_are_the_waypoints_inside_and_beyond_the_edge_at_edge_corners():
-    from coilbot.actuation import rest_positions
-
     lat = BOARD.lattice
     pts = [(5, 5), (6, 6), (0, 4), (4, 0), (0, 0)]
     off = rest_positions(SIM, pts) - lat.position(*np.array(pts).T)

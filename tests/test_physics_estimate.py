@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
+from coilbot.actuation.estimate import wilson_interval
 from coilbot.layout import WAYPOINT_ACTIONS, Lattice
-from coilbot.physics.estimate import physics_mdp, wilson_interval
+from coilbot.mdp.physics import physics_mdp
 
 
 @pytest.fixture(scope="module")
@@ -18,17 +19,17 @@ def test_rows_sum_to_one_and_shapes(est):
     assert mdp.actions == WAYPOINT_ACTIONS
     sums = np.asarray(mdp.transitions.sum(axis=1)).ravel()
     np.testing.assert_allclose(sums, 1.0, atol=1e-12)
-    assert est.counts.shape == (42, 5, 42)
-    p = est.probabilities
+    assert est.outcomes.counts.shape == (42, 5, 42)
+    p = est.outcomes.probabilities
     np.testing.assert_allclose(p[:41].sum(axis=2), 1.0, atol=1e-12)
-    assert np.all(est.trials[est.simulated] == 20)
+    assert np.all(est.outcomes.trials[est.outcomes.simulated] == 20)
 
 
 def test_counts_reproduce_with_the_same_seed(est):
     again = physics_mdp(4, rollouts=20, seed=3)
-    np.testing.assert_array_equal(again.counts, est.counts)
+    np.testing.assert_array_equal(again.outcomes.counts, est.outcomes.counts)
     other = physics_mdp(4, rollouts=20, seed=4)
-    assert other.counts.sum() == est.counts.sum()
+    assert other.outcomes.counts.sum() == est.outcomes.counts.sum()
 
 
 def test_estimated_rows_match_the_mdp_and_the_interval_brackets_them(est):
@@ -40,10 +41,10 @@ def test_estimated_rows_match_the_mdp_and_the_interval_brackets_them(est):
         if s == goal:
             continue
         for a in range(5):
-            if est.simulated[s, a]:
-                np.testing.assert_allclose(P[a, s], est.probabilities[s, a], atol=1e-12)
-    p = est.probabilities
-    assert np.all(est.ci_low <= p + 1e-12) and np.all(p <= est.ci_high + 1e-12)
+            if est.outcomes.simulated[s, a]:
+                np.testing.assert_allclose(P[a, s], est.outcomes.probabilities[s, a], atol=1e-12)
+    p = est.outcomes.probabilities
+    assert np.all(est.outcomes.ci_low <= p + 1e-12) and np.all(p <= est.outcomes.ci_high + 1e-12)
 
 
 def test_interior_moves_succeed_and_off_lattice_moves_are_lost_by_rule(est):
@@ -51,11 +52,11 @@ def test_interior_moves_succeed_and_off_lattice_moves_are_lost_by_rule(est):
     s = lat.waypoint_number(3, 3) - 1  # centre of coil (2, 2)
     for a, target in (("NE", (2, 4)), ("SW", (4, 2)), ("STAY", (3, 3))):
         ai = WAYPOINT_ACTIONS.index(a)
-        assert est.counts[s, ai, lat.waypoint_number(*target) - 1] == 20
+        assert est.outcomes.counts[s, ai, lat.waypoint_number(*target) - 1] == 20
     k = lat.waypoint_number(0, 0) - 1
     ai = WAYPOINT_ACTIONS.index("NW")
-    assert not est.simulated[k, ai] and est.trials[k, ai] == 0
-    assert est.probabilities[k, ai, 41] == 1.0 and est.ci_low[k, ai, 41] == 1.0
+    assert not est.outcomes.simulated[k, ai] and est.outcomes.trials[k, ai] == 0
+    assert est.outcomes.probabilities[k, ai, 41] == 1.0 and est.outcomes.ci_low[k, ai, 41] == 1.0
 
 
 def test_wilson_interval_by_hand():
@@ -79,7 +80,7 @@ def test_obstacles_and_goal_pass_through_to_the_builder():
     succ, prob, _ = mdp.successors(s, a)
     assert list(succ) == [s] and list(prob) == [1.0]
     # counts are physics only: the rollouts still land on the blocked waypoint
-    assert est.counts[s, a, blocked - 1] == 5
+    assert est.outcomes.counts[s, a, blocked - 1] == 5
 
 
 def test_edge_moves_have_their_own_schedules_and_succeed(est):
@@ -89,4 +90,4 @@ def test_edge_moves_have_their_own_schedules_and_succeed(est):
     for start, action, target in (((0, 2), "SW", (1, 1)), ((8, 8), "NW", (7, 7)), ((1, 1), "NW", (0, 0))):
         s = lat.waypoint_number(*start) - 1
         a = WAYPOINT_ACTIONS.index(action)
-        assert est.counts[s, a, lat.waypoint_number(*target) - 1] == 20
+        assert est.outcomes.counts[s, a, lat.waypoint_number(*target) - 1] == 20

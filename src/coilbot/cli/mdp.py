@@ -57,7 +57,7 @@ def build_mdp(
         return builders.waypoint_mdp(board, case or "deterministic", gamma=gamma, obstacles=obs, **kw)
     if case is not None:
         raise BadInput("--case does not apply to the physics MDP: its transitions are estimated from simulated rollouts")
-    from coilbot.physics.estimate import physics_mdp
+    from coilbot.mdp.physics import physics_mdp
 
     return physics_mdp(
         board, rollouts=200 if rollouts is None else rollouts, seed=0 if seed is None else seed, gamma=gamma,

@@ -18,7 +18,7 @@ schedules, Q-learning and Expected SARSA, over 20 seeds (5 with
 * the fraction of seeds whose greedy policy is optimal from the start:
   its exact value there (policy evaluation on the model) equals V*(start).
 
-The physics-estimated MDP (``coilbot.physics.estimate.physics_mdp``) is
+The physics-estimated MDP (``coilbot.mdp.physics.physics_mdp``) is
 studied the same way when that module exists.
 
 Writes ``paper_sarsa_study.md`` / ``.json``, ``paper_learning_curves.png``
@@ -110,14 +110,11 @@ def drop_action(mdp: TabularMDP, label) -> TabularMDP:
 
 def physics_case():
     """(title, mdp, start label) of the physics-estimated MDP, or a note why there is none."""
-    try:
-        from coilbot.physics.estimate import physics_mdp
-    except ImportError:
-        return None, "coilbot.physics.estimate.physics_mdp does not exist yet; row skipped"
+    from coilbot.mdp.physics import physics_mdp
+
     n = 4
     est = physics_mdp(n, step_reward=-5.0, gamma=GAMMA)
-    mdp = getattr(est, "mdp", est)  # an EstimatedMDP carries its TabularMDP and the rollout counts
-    return ("4x4 physics-estimated MDP", mdp, Lattice(n).waypoint_number(*paper_start(n))), None
+    return ("4x4 physics-estimated MDP", est.mdp, Lattice(n).waypoint_number(*paper_start(n))), None
 
 
 def study_case(title: str, mdp: TabularMDP, start_label, seeds: list[int], paper_total=None) -> dict:

@@ -18,7 +18,7 @@ Writes under ``out``:
   trajectories against the planned waypoints and the arrival error per
   waypoint (paper Fig. 2);
 * ``physics_mdp.md`` / ``.json`` — the physics-estimated waypoint MDP
-  (:func:`coilbot.physics.estimate.physics_mdp`): how many neighbourhoods
+  (:func:`coilbot.mdp.physics.physics_mdp`): how many neighbourhoods
   were rolled out, the estimated success of interior and edge moves with
   Wilson intervals, and value iteration on it for 138 → 85.
 """
@@ -61,14 +61,14 @@ def plot_equilibria(sim: Simulator, path: Path) -> Path:
     lat = arr.lattice
     p = arr.pitch
     mid = (arr.n + 1) // 2
-    centre = arr.coil_centres[arr.coil_index(mid, mid)]
+    centre = arr.coil_xy(mid, mid)
     corner = lat.position(2 * mid, 2 * mid)
     cases = [
-        ("one coil attracting (+1 A)", centre, [arr.coil_centres[arr.coil_index(mid, mid)]], [1.0]),
+        ("one coil attracting (+1 A)", centre, [centre], [1.0]),
         (
             "four coils repelling (-1 A) around a corner",
             corner,
-            [arr.coil_centres[arr.coil_index(i, j)] for i in (mid, mid + 1) for j in (mid, mid + 1)],
+            arr.coil_xy([mid, mid, mid + 1, mid + 1], [mid, mid + 1, mid, mid + 1]),
             [-1.0] * 4,
         ),
     ]
@@ -334,12 +334,13 @@ def _path_markdown(s: dict) -> str:
 
 def mdp_summary(n: int, *, rollouts: int, seed: int = 0) -> dict:
     """Physics-estimated MDP: move success by neighbourhood and value iteration 138 → 85."""
-    from coilbot.physics.estimate import physics_mdp
+    from coilbot.mdp.physics import physics_mdp
     from coilbot.planning import value_iteration
 
     lat = Lattice(n)
     est = physics_mdp(n, rollouts=rollouts, seed=seed, goal=GOAL)
-    P = est.probabilities
+    stats = est.outcomes
+    P = stats.probabilities
     rows = []
     for kind, start, action in representative_moves(n):
         s = lat.waypoint_number(*start) - 1
@@ -347,8 +348,8 @@ def mdp_summary(n: int, *, rollouts: int, seed: int = 0) -> dict:
         t = lat.waypoint_number(*lat.step(*start, action)) - 1
         rows.append({
             "kind": kind, "start": s + 1, "action": action, "target": t + 1, "p_target": float(P[s, a, t]),
-            "ci_low": float(est.ci_low[s, a, t]), "ci_high": float(est.ci_high[s, a, t]),
-            "p_off": float(P[s, a, -1]), "trials": int(est.trials[s, a]),
+            "ci_low": float(stats.ci_low[s, a, t]), "ci_high": float(stats.ci_high[s, a, t]),
+            "p_off": float(P[s, a, -1]), "trials": int(stats.trials[s, a]),
         })
     vi = value_iteration(est.mdp)
     mdp = est.mdp
@@ -362,7 +363,7 @@ def mdp_summary(n: int, *, rollouts: int, seed: int = 0) -> dict:
         if mdp.terminal[s]:
             break
     return {
-        "board": n, "rollouts_per_group": rollouts, "groups": est.groups, "moves": rows,
+        "board": n, "rollouts_per_group": rollouts, "groups": stats.groups, "moves": rows,
         "value_iteration": {"sweeps": int(vi.iterations), "V_start": float(vi.V[mdp.state_index(START)]),
                             "most_likely_path": path},
     }

@@ -7,5 +7,8 @@
   ampere, cached on disk, and board-wide superposition.
 * :mod:`coilbot.physics.simulator` — overdamped motion of many robots with
   noise, driven by phases of coil currents.
-* :mod:`coilbot.physics.estimate` — the physics-estimated waypoint MDP.
+
+The physics-estimated waypoint MDP lives above this layer:
+:mod:`coilbot.actuation.estimate` (outcome statistics) and
+:mod:`coilbot.mdp.physics` (the MDP).
 """

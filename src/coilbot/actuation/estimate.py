@@ -1,10 +1,12 @@
-"""The waypoint MDP with transition probabilities estimated from the physics.
+"""How reliably each waypoint move succeeds, estimated from physics rollouts.
 
 The paper had to guess how reliably a move succeeds; here every move's
-actuation pattern (:mod:`coilbot.actuation`) is rolled out under the nominal
-noise, and each rollout is classified by the waypoint it ends nearest to
-(or "off" when the robot left the board).  The counts become the outcome
-model of :func:`coilbot.mdp.builders.waypoint_mdp`.
+actuation pattern (:mod:`coilbot.actuation.patterns`) is rolled out under the
+nominal noise, and each rollout is classified by the waypoint it ends nearest
+to (or "off" when the robot left the board).  The result is plain statistics
+(:class:`MoveOutcomes`: counts, probabilities, Wilson intervals); the MDP
+layer turns it into the physics-estimated waypoint MDP
+(:func:`coilbot.mdp.physics.physics_mdp`).
 
 **Translation symmetry.**  All coils are identical, so two moves with the
 same action from the same kind of waypoint (centre or corner) whose
@@ -16,7 +18,8 @@ outcome *offsets* ``(dr, dc)`` apply to every member.  On an 11×11 board
 this turns 1,325 moves into 318 groups (one per distinct edge distance);
 every interior move shares one group per action.  Groups whose patterns
 share a phase schedule are simulated together in one vectorised run (each
-robot with its own coils), one child seed per schedule.
+robot with its own coils, :func:`~coilbot.actuation.patterns.batch_patterns`),
+one child seed per schedule.
 
 Moves whose target lies off the lattice have no coil pattern and are not
 simulated: they keep the paper's rule, the robot is lost (``"off"``,
@@ -29,11 +32,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from coilbot.actuation import DEFAULT_PARAMS, PatternParams, pattern_slots, rest_positions
+from coilbot.actuation.paths import rest_positions
+from coilbot.actuation.patterns import (
+    DEFAULT_PARAMS,
+    ActuationPattern,
+    PatternParams,
+    batch_patterns,
+    coil_array,
+    pattern_for_move,
+)
 from coilbot.errors import BadInput
-from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, Lattice
-from coilbot.mdp.builders import OFF, waypoint_mdp
-from coilbot.mdp.model import TabularMDP
+from coilbot.layout import WAYPOINT_ACTIONS, Lattice
 from coilbot.physics.simulator import NOMINAL_NOISE, Noise, Simulator
 
 #: Coils within this many lattice steps (Chebyshev) of the start define a move's neighbourhood.
@@ -69,20 +78,20 @@ def wilson_interval(k, n, z: float = 1.959963984540054) -> tuple[np.ndarray, np.
 
 
 @dataclass(frozen=True, eq=False)
-class EstimatedMDP:
-    """A waypoint MDP whose transitions come from Monte Carlo rollouts of the physics.
+class MoveOutcomes:
+    """Where every waypoint move ends, counted over Monte Carlo rollouts of the physics.
+
+    Outcome index ``s2`` is a waypoint's paper number minus one, ``0..W-1``,
+    and ``W`` is "off" (the robot left the board); ``S = W + 1``.
 
     Attributes
     ----------
-    mdp : TabularMDP
-        The MDP (states: paper numbers ``1..W`` then ``"off"``; actions
-        ``WAYPOINT_ACTIONS``), built by :func:`~coilbot.mdp.builders.waypoint_mdp`
-        with the estimated outcomes; goal, obstacles and "off" are terminal.
+    lattice : Lattice
+        The board's lattice.
     counts : ndarray of int, shape (S, A, S)
-        ``counts[s, a, s2]``: rollouts of action ``a`` from waypoint ``s``
-        that ended nearest waypoint ``s2`` (index ``W`` = off).  Pure physics:
-        every waypoint has counts, the task's goal and obstacles do not enter.
-        Row ``[s, a]`` is zero when the move was not simulated.
+        ``counts[s, a, s2]``: rollouts of action ``a`` (``WAYPOINT_ACTIONS``) from
+        waypoint ``s`` that ended nearest waypoint ``s2``.  Row ``[s, a]`` is
+        zero when the move was not simulated; row ``W`` ("off") is always zero.
     trials : ndarray of int, shape (S, A)
         Rollouts behind each row (0 where not simulated).
     ci_low, ci_high : ndarray, shape (S, A, S)
@@ -90,12 +99,12 @@ class EstimatedMDP:
         rule rather than an estimate.
     simulated : ndarray of bool, shape (S, A)
         Whether the row was estimated (False: target off the lattice, lost by rule;
-        and the "off" state's row).
+        and the "off" row).
     groups : int
         Distinct neighbourhoods rolled out.
     """
 
-    mdp: TabularMDP
+    lattice: Lattice
     counts: np.ndarray
     trials: np.ndarray
     ci_low: np.ndarray
@@ -108,16 +117,33 @@ class EstimatedMDP:
         """Estimated ``p(s2 | s, a)``, shape (S, A, S) (rule rows included; "off" row empty)."""
         with np.errstate(invalid="ignore", divide="ignore"):
             p = self.counts / np.maximum(self.trials, 1)[:, :, None]
-        return p + self._rule_rows
+        return p + _rule_rows(self.simulated)
 
-    @property
-    def _rule_rows(self) -> np.ndarray:
-        S, A = self.trials.shape
-        out = np.zeros((S, A, S))
-        rule = ~self.simulated
-        rule[S - 1] = False
-        out[rule, S - 1] = 1.0
-        return out
+    def distribution(self, r: int, c: int, action: str) -> list:
+        """Outcomes of one move as ``[(waypoint (r2, c2) or None for off, probability), ...]``.
+
+        In paper order, "off" last; a move that was not simulated is lost by
+        rule, ``[(None, 1.0)]``.  This is the outcome model that
+        :func:`coilbot.mdp.builders.waypoint_mdp` takes.
+        """
+        s, a = self.lattice.waypoint_number(r, c) - 1, WAYPOINT_ACTIONS.index(action)
+        if not self.simulated[s, a]:
+            return [(None, 1.0)]
+        W = self.lattice.n_waypoints
+        row, total = self.counts[s, a], int(self.trials[s, a])
+        return [
+            (None if k == W else self.lattice.waypoint_point(k + 1), int(row[k]) / total) for k in np.flatnonzero(row)
+        ]
+
+
+def _rule_rows(simulated: np.ndarray) -> np.ndarray:
+    # (S, A, S): probability 1 of "off" (the last index) for every move lost by rule
+    S, A = simulated.shape
+    out = np.zeros((S, A, S))
+    rule = ~simulated
+    rule[S - 1] = False
+    out[rule, S - 1] = 1.0
+    return out
 
 
 def _neighbourhood(lat: Lattice, r: int, c: int, action: str) -> tuple:
@@ -137,6 +163,36 @@ def _group_of(lat: Lattice, r: int, c: int, action: str) -> str:
     return "centre-corner" if lat.is_centre(r, c) else "corner-centre"
 
 
+def _roll_batch(
+    sim: Simulator, patterns: list[ActuationPattern], durations: np.ndarray, *, rollouts: int, noise: Noise,
+    rng: np.random.Generator, rest: np.ndarray | None,
+) -> list[dict]:
+    # One simulator run for patterns sharing a phase schedule, `rollouts` robots each; per pattern
+    # a histogram of outcome offsets (dr, dc) from its start, None for lost.
+    lat = sim.coils.lattice
+    xy, amps = batch_patterns(sim.coils, patterns)
+    starts = [lat.position(*p.start) if rest is None else rest[k] for k, p in enumerate(patterns)]
+    # robot k * rollouts + m is rollout m of pattern k
+    roll = sim.run(
+        np.repeat(starts, rollouts, axis=0), np.repeat(xy, rollouts, axis=0), np.repeat(amps, rollouts, axis=1),
+        durations, noise=noise, seed=rng,
+    )
+    hists = []
+    for k, pat in enumerate(patterns):
+        r, c = pat.start
+        sl = slice(k * rollouts, (k + 1) * rollouts)
+        hist: dict = {}
+        for xy_end, lost in zip(roll.final[sl], roll.lost[sl]):
+            if lost:
+                off = None
+            else:
+                r2, c2 = lat.nearest_waypoint(xy_end)
+                off = (r2 - r, c2 - c)
+            hist[off] = hist.get(off, 0) + 1
+        hists.append(hist)
+    return hists
+
+
 def move_outcome_counts(
     board, *, rollouts: int = 200, seed=0, noise: Noise = NOMINAL_NOISE, sim: Simulator | None = None,
     params: PatternParams = DEFAULT_PARAMS, from_rest: bool = True,
@@ -145,7 +201,7 @@ def move_outcome_counts(
 
     Each rollout starts (before the start offset) where the start
     waypoint's hold pattern leaves the robot (``from_rest``, see
-    :func:`coilbot.actuation.rest_positions`): on the waypoint in the
+    :func:`coilbot.actuation.paths.rest_positions`): on the waypoint in the
     interior, about 1 mm beyond the board at edge corners.
 
     Returns
@@ -156,7 +212,7 @@ def move_outcome_counts(
     groups : int
         Distinct neighbourhoods simulated.
     """
-    arr = board if isinstance(board, CoilArray) else CoilArray(board.n, board.pitch)
+    arr = coil_array(board)
     lat = arr.lattice
     sim = sim if sim is not None else Simulator(arr)
     if not isinstance(rollouts, (int, np.integer)) or rollouts < 1:
@@ -169,48 +225,21 @@ def move_outcome_counts(
                 members.setdefault(_neighbourhood(lat, r, c, a), []).append((r, c, a))
     # Batch the neighbourhoods whose patterns share a phase schedule (one simulator run each), in a
     # fixed order, each batch with its own child seed.
-    slots = {key: pattern_slots(arr, mem[0][:2], mem[0][2], params=params) for key, mem in members.items()}
+    patterns = {key: pattern_for_move(arr, mem[0][:2], mem[0][2], params=params) for key, mem in members.items()}
     batches: dict[tuple, list] = {}
     for key in members:
-        sched = (_group_of(lat, *members[key][0]), tuple(np.round(slots[key][3], 12)))
+        sched = (_group_of(lat, *members[key][0]), tuple(np.round(patterns[key].durations, 12)))
         batches.setdefault(sched, []).append(key)
     order = sorted(batches)
-    seeds = np.random.SeedSequence(seed).spawn(len(order))
     offsets: dict[tuple, dict] = {}
-    for sched, b_seed in zip(order, seeds):
+    for sched, b_seed in zip(order, np.random.SeedSequence(seed).spawn(len(order))):
         keys = batches[sched]
-        durations = np.array(sched[1])
-        starts, coil_xy, cur = [], [], []
-        J = max(len(slots[key][1]) for key in keys)  # pad every pattern to J coils with idle ones
-        rest = rest_positions(sim, [members[key][0][:2] for key in keys], params=params) if from_rest else None
-        for k, key in enumerate(keys):
-            r, c, _ = members[key][0]
-            _, coils, rows, _, _ = slots[key]
-            xy = np.zeros((J, 2))
-            xy[: len(coils)] = [lat.position(2 * i - 1, 2 * j - 1) for i, j in coils]
-            amps = np.zeros((rows.shape[0], J))
-            present = np.array([1 <= i <= arr.n and 1 <= j <= arr.n for i, j in coils], dtype=float)
-            amps[:, : len(coils)] = rows * present
-            starts.append(np.broadcast_to(lat.position(r, c) if rest is None else rest[k], (rollouts, 2)))
-            coil_xy.append(np.broadcast_to(xy, (rollouts, J, 2)))
-            cur.append(np.broadcast_to(amps[:, None, :], (amps.shape[0], rollouts, J)))
-        roll = sim.run(
-            np.concatenate(starts), np.concatenate(coil_xy), np.concatenate(cur, axis=1), durations,
-            noise=noise, seed=np.random.default_rng(b_seed),
+        pats = [patterns[key] for key in keys]
+        rest = rest_positions(sim, [p.start for p in pats], params=params) if from_rest else None
+        hists = _roll_batch(
+            sim, pats, np.array(sched[1]), rollouts=rollouts, noise=noise, rng=np.random.default_rng(b_seed), rest=rest
         )
-        for k, key in enumerate(keys):
-            r, c, a = members[key][0]
-            sl = slice(k * rollouts, (k + 1) * rollouts)
-            hist: dict = {}
-            for xy, lost in zip(roll.final[sl], roll.lost[sl]):
-                if lost:
-                    off = None
-                else:
-                    r2, c2 = lat.nearest_waypoint(xy)
-                    off = (r2 - r, c2 - c)
-                hist[off] = hist.get(off, 0) + 1
-            offsets[key] = hist
-
+        offsets.update(zip(keys, hists))
     out = {}
     for key, mem in members.items():
         for r, c, a in mem:
@@ -220,27 +249,24 @@ def move_outcome_counts(
     return out, len(members)
 
 
-def physics_mdp(
-    n: int, *, rollouts: int = 200, seed=0, step_reward: float = -5.0, gamma: float = 0.9, goal=None,
-    obstacles=(), goal_reward: float = 500.0, edge_reward: float = -500.0, noise: Noise = NOMINAL_NOISE,
-    sim: Simulator | None = None, params: PatternParams = DEFAULT_PARAMS, from_rest: bool = True,
-) -> EstimatedMDP:
-    """The waypoint MDP with transition probabilities estimated from physics rollouts.
+def estimate_outcomes(
+    board, *, rollouts: int = 200, seed=0, noise: Noise = NOMINAL_NOISE, sim: Simulator | None = None,
+    params: PatternParams = DEFAULT_PARAMS, from_rest: bool = True,
+) -> MoveOutcomes:
+    """Outcome counts, probabilities and Wilson intervals of every waypoint move.
 
     Parameters
     ----------
-    n : int
-        Coils per side.
+    board : CoilArray or Lattice
+        The board.
     rollouts : int
         Noisy rollouts per distinct move neighbourhood.
     seed : int or SeedSequence entropy
         Randomness; the same seed gives the same counts.
-    step_reward, gamma, goal, obstacles, goal_reward, edge_reward
-        Task, as in :func:`coilbot.mdp.builders.waypoint_mdp`.
     noise : Noise
         Disturbances (default: nominal).
     sim : Simulator, optional
-        Physics (default: the default simulator for an ``n``×``n`` board).
+        Physics (default: the default simulator for ``board``).
     params : PatternParams
         Actuation pattern numbers.
     from_rest : bool
@@ -248,24 +274,11 @@ def physics_mdp(
 
     Returns
     -------
-    EstimatedMDP
+    MoveOutcomes
     """
-    arr = CoilArray(n)
-    lat = arr.lattice
+    lat = coil_array(board).lattice
     counts_by_move, groups = move_outcome_counts(
-        arr, rollouts=rollouts, seed=seed, noise=noise, sim=sim, params=params, from_rest=from_rest
-    )
-
-    def outcomes(r, c, action):
-        hist = counts_by_move.get((r, c, action))
-        if hist is None:
-            return [(None, 1.0)]
-        total = sum(hist.values())
-        return [(pt, cnt / total) for pt, cnt in sorted(hist.items(), key=lambda kv: (kv[0] is None, kv[0] or (0, 0)))]
-
-    mdp = waypoint_mdp(
-        n, "deterministic", step_reward=step_reward, goal_reward=goal_reward, edge_reward=edge_reward, gamma=gamma,
-        goal=goal, obstacles=obstacles, outcomes=outcomes,
+        board, rollouts=rollouts, seed=seed, noise=noise, sim=sim, params=params, from_rest=from_rest
     )
     W = lat.n_waypoints
     S, A = W + 1, len(WAYPOINT_ACTIONS)
@@ -279,12 +292,10 @@ def physics_mdp(
             counts[s, ai, W if pt is None else lat.waypoint_number(*pt) - 1] += cnt
     trials = counts.sum(axis=2)
     low, high = wilson_interval(counts, trials[:, :, None])
-    rule = np.zeros((S, A, S))
-    rule_rows = ~simulated
-    rule_rows[W] = False
-    rule[rule_rows, W] = 1.0
+    rule = _rule_rows(simulated)
+    rule_rows = rule.any(axis=2)
     low = np.where(rule_rows[:, :, None], rule, low)
     high = np.where(rule_rows[:, :, None], rule, high)
-    if mdp.states[-1] != OFF or mdp.n_states != S:
-        raise BadInput(f"waypoint_mdp returned {mdp.n_states} states ending {mdp.states[-1]!r}; expected {S} ending 'off'")
-    return EstimatedMDP(mdp=mdp, counts=counts, trials=trials, ci_low=low, ci_high=high, simulated=simulated, groups=groups)
+    return MoveOutcomes(
+        lattice=lat, counts=counts, trials=trials, ci_low=low, ci_high=high, simulated=simulated, groups=groups
+    )

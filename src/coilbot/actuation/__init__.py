@@ -1,0 +1,54 @@
+"""Coil patterns for waypoint moves, found with the simulator and verified under noise.
+
+* :mod:`coilbot.actuation.patterns` — the currents: :class:`PatternParams`,
+  :class:`ActuationPattern` (every coil slot with a ``present`` mask), one
+  function per kind of move, :func:`pattern_for_move`, :func:`batch_patterns`.
+* :mod:`coilbot.actuation.paths` — moves in the simulator: one pattern, a
+  planned waypoint path, the rest position of each waypoint's hold.
+* :mod:`coilbot.actuation.verify` — Monte Carlo verification: :class:`MoveReport`,
+  :func:`verify_move`, :func:`representative_moves`.
+* :mod:`coilbot.actuation.estimate` — outcome statistics of every move from
+  rollouts (counts, probabilities, Wilson intervals); the MDP built from them
+  is :func:`coilbot.mdp.physics.physics_mdp`.
+
+The layer sits above :mod:`coilbot.physics` and below :mod:`coilbot.mdp`.
+"""
+
+from coilbot.actuation.estimate import MoveOutcomes, estimate_outcomes, move_outcome_counts, wilson_interval
+from coilbot.actuation.paths import REST_TIME, PathRun, path_actions, rest_positions, simulate_path, simulate_pattern
+from coilbot.actuation.patterns import (
+    DEFAULT_PARAMS,
+    GRAVITY_SAFE_PARAMS,
+    SUCCESS_RADIUS,
+    ActuationPattern,
+    PatternParams,
+    batch_patterns,
+    coil_array,
+    pattern_for_move,
+)
+from coilbot.actuation.verify import MoveReport, report_from_rollout, representative_moves, verify_move
+
+__all__ = [
+    "DEFAULT_PARAMS",
+    "GRAVITY_SAFE_PARAMS",
+    "REST_TIME",
+    "SUCCESS_RADIUS",
+    "ActuationPattern",
+    "MoveOutcomes",
+    "MoveReport",
+    "PathRun",
+    "PatternParams",
+    "batch_patterns",
+    "coil_array",
+    "estimate_outcomes",
+    "move_outcome_counts",
+    "path_actions",
+    "pattern_for_move",
+    "report_from_rollout",
+    "representative_moves",
+    "rest_positions",
+    "simulate_path",
+    "simulate_pattern",
+    "verify_move",
+    "wilson_interval",
+]

@@ -1,0 +1,83 @@
+"""The waypoint MDP with transition probabilities estimated from the physics.
+
+:func:`coilbot.actuation.estimate.estimate_outcomes` rolls every move's coil
+pattern out under noise and counts where the robot ends; this module turns
+those counts into the outcome model of
+:func:`coilbot.mdp.builders.waypoint_mdp`.  It sits in the MDP layer, above
+the actuation layer it calls, so that the physics never imports the MDP.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from coilbot.actuation.estimate import MoveOutcomes, estimate_outcomes
+from coilbot.actuation.patterns import DEFAULT_PARAMS, PatternParams
+from coilbot.errors import BadInput
+from coilbot.layout import CoilArray
+from coilbot.mdp.builders import OFF, waypoint_mdp
+from coilbot.mdp.model import TabularMDP
+from coilbot.physics.simulator import NOMINAL_NOISE, Noise, Simulator
+
+
+@dataclass(frozen=True, eq=False)
+class EstimatedMDP:
+    """A waypoint MDP whose transitions come from Monte Carlo rollouts of the physics.
+
+    Attributes
+    ----------
+    mdp : TabularMDP
+        The MDP (states: paper numbers ``1..W`` then ``"off"``; actions
+        ``WAYPOINT_ACTIONS``), built by :func:`~coilbot.mdp.builders.waypoint_mdp`
+        with the estimated outcomes; goal, obstacles and "off" are terminal.
+    outcomes : MoveOutcomes
+        The rollout statistics behind it, indexed like the MDP's states and
+        actions.  Pure physics: every waypoint has counts, the task's goal and
+        obstacles do not enter.
+    """
+
+    mdp: TabularMDP
+    outcomes: MoveOutcomes
+
+
+def physics_mdp(
+    n: int, *, rollouts: int = 200, seed=0, step_reward: float = -5.0, gamma: float = 0.9, goal=None,
+    obstacles=(), goal_reward: float = 500.0, edge_reward: float = -500.0, noise: Noise = NOMINAL_NOISE,
+    sim: Simulator | None = None, params: PatternParams = DEFAULT_PARAMS, from_rest: bool = True,
+) -> EstimatedMDP:
+    """The waypoint MDP with transition probabilities estimated from physics rollouts.
+
+    Parameters
+    ----------
+    n : int
+        Coils per side.
+    rollouts : int
+        Noisy rollouts per distinct move neighbourhood.
+    seed : int or SeedSequence entropy
+        Randomness; the same seed gives the same counts.
+    step_reward, gamma, goal, obstacles, goal_reward, edge_reward
+        Task, as in :func:`coilbot.mdp.builders.waypoint_mdp`.
+    noise : Noise
+        Disturbances (default: nominal).
+    sim : Simulator, optional
+        Physics (default: the default simulator for an ``n``×``n`` board).
+    params : PatternParams
+        Actuation pattern numbers.
+    from_rest : bool
+        Start each rollout where the start waypoint's hold leaves the robot.
+
+    Returns
+    -------
+    EstimatedMDP
+    """
+    stats = estimate_outcomes(
+        CoilArray(n), rollouts=rollouts, seed=seed, noise=noise, sim=sim, params=params, from_rest=from_rest
+    )
+    mdp = waypoint_mdp(
+        n, "deterministic", step_reward=step_reward, goal_reward=goal_reward, edge_reward=edge_reward, gamma=gamma,
+        goal=goal, obstacles=obstacles, outcomes=stats.distribution,
+    )
+    S = stats.counts.shape[0]
+    if mdp.states[-1] != OFF or mdp.n_states != S:
+        raise BadInput(f"waypoint_mdp returned {mdp.n_states} states ending {mdp.states[-1]!r}; expected {S} ending 'off'")
+    return EstimatedMDP(mdp=mdp, outcomes=stats)
