@@ -71,7 +71,7 @@ class PhysicsPlant:
         arr: CoilArray = self.sim.coils
         on = np.argwhere(self.currents != 0)
         if len(on):
-            coil_xy = np.array([arr.coil_centres[arr.coil_index(i + 1, j + 1)] for i, j in on])
+            coil_xy = arr.coil_xy(on[:, 0] + 1, on[:, 1] + 1)
             cur = self.currents[on[:, 0], on[:, 1]][None, :]
             roll = self.sim.run(self.xy, coil_xy, cur, [duration], noise=self.noise or NO_NOISE, seed=self.rng)
             self.xy = roll.final[0].copy()
@@ -85,13 +85,7 @@ class PhysicsPlant:
 
 def pattern_currents(pattern, n: int) -> list[tuple[np.ndarray, float]]:
     """The phases of an ActuationPattern as ``(currents (n, n) A, duration s)``."""
-    out = []
-    for row, dur in zip(pattern.currents, pattern.durations):
-        table = np.zeros((n, n))
-        for (i, j), amps in zip(pattern.coils, row):
-            table[i - 1, j - 1] = amps
-        out.append((table, float(dur)))
-    return out
+    return [(grid, float(dur)) for grid, dur in zip(pattern.as_grid(n), pattern.durations)]
 
 
 @dataclass(frozen=True)

@@ -5,23 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from coilbot.envs.discrete import TabularEnv
-from coilbot.errors import BadInput
 from coilbot.layout import Lattice
 from coilbot.mdp.builders import PAPER_SLIP, lattice_mdp, paper_start
-
-
-def _point(spec, what: str) -> tuple[int, int]:
-    if isinstance(spec, str):
-        try:
-            r, c = (int(x) for x in spec.split(","))
-        except ValueError:
-            raise BadInput(f"{what} must be a lattice point 'r,c' or (r, c), got {spec!r}") from None
-        return r, c
-    try:
-        r, c = spec
-    except (TypeError, ValueError):
-        raise BadInput(f"{what} must be a lattice point 'r,c' or (r, c), got {spec!r}") from None
-    return int(r), int(c)
 
 
 class LatticeEnv(TabularEnv):
@@ -79,14 +64,14 @@ class LatticeEnv(TabularEnv):
         render_mode=None,
     ):
         lat = Lattice(n)
-        g = (1, 1) if goal is None else _point(goal, "goal")
+        g = (1, 1) if goal is None else lat.parse_point(goal, "goal")
         mdp = lattice_mdp(
             n, case, step_reward=step_reward, goal_reward=goal_reward, edge_reward=edge_reward, goal=g, slip=slip
         )
         if isinstance(start, str) and start == "random":
             s0 = "random"
         else:
-            s0 = lat.point_index(*(paper_start(n) if start is None else _point(start, "start")))
+            s0 = lat.point_index(*(paper_start(n) if start is None else lat.parse_point(start, "start")))
         points = np.array([(r, c) for r in range(lat.size) for c in range(lat.size)], dtype=np.int64)
         super().__init__(
             mdp, points, n, start=s0, success=[lat.point_index(*g)], max_steps=max_steps, render_mode=render_mode

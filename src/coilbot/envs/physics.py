@@ -6,7 +6,6 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from coilbot.envs.lattice import _point
 from coilbot.envs.rendering import BoardRenderer
 from coilbot.errors import BadInput
 from coilbot.layout import WAYPOINT_ACTIONS, CoilArray
@@ -106,15 +105,13 @@ class PhysicsEnv(gym.Env):
         self.sim = Simulator(self.board)
         self.noise = NOMINAL_NOISE if noise else NO_NOISE
         self.mode = actions
-        self.goal_rc = _point(goal, "goal")
-        if not self.lattice.contains(*self.goal_rc):
-            raise BadInput(f"goal {self.goal_rc} is off the {self.lattice.size}x{self.lattice.size} lattice")
+        self.goal_rc = self.lattice.parse_point(goal, "goal")
         self.goal_xy = self.lattice.position(*self.goal_rc)
         self.random_start = isinstance(start, str) and start == "random"
         if self.random_start:
             self._start_rc = None
         else:
-            self._start_rc = self.board.lattice.coil_centre(n, n) if start is None else _point(start, "start")
+            self._start_rc = self.lattice.coil_centre(n, n) if start is None else self.lattice.parse_point(start, "start")
             if not self.lattice.is_waypoint(*self._start_rc):
                 raise BadInput(f"start must be a waypoint (coil centre or corner), got {self._start_rc}")
         self.rewards = (float(step_reward), float(goal_reward), float(edge_reward))
@@ -169,10 +166,7 @@ class PhysicsEnv(gym.Env):
             else:
                 pat = pattern_for_move(self.board, here, name)
                 self.xy, lost = self._run(pat.coil_xy(self.board), pat.currents, pat.durations)
-                levels = np.zeros((self.n, self.n))
-                for (i, j), cur in zip(pat.coils, pat.currents[-1]):
-                    levels[i - 1, j - 1] = cur / self.board.max_current
-                self.last_levels = levels
+                self.last_levels = pat.as_grid(self.n)[-1] / self.board.max_current
         else:
             levels = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
             self.last_levels = levels.reshape(self.n, self.n)

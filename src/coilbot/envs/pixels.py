@@ -7,7 +7,6 @@ import numpy as np
 from gymnasium import spaces
 
 from coilbot.envs.discrete import TransitionTable
-from coilbot.envs.lattice import _point
 from coilbot.envs.rendering import BoardRenderer
 from coilbot.errors import BadInput
 from coilbot.layout import LATTICE_ACTIONS, STEPS, Lattice
@@ -133,9 +132,9 @@ class PixelsEnv(gym.Env):
         self.table = motion_table(n, case, slip)
         self.rewards = (float(step_reward), float(goal_reward), float(edge_reward))
         self.random_goal = isinstance(goal, str) and goal == "random"
-        self._goal = None if self.random_goal else self.lattice.point_index(*_point(goal, "goal"))
+        self._goal = None if self.random_goal else self.lattice.point_index(*self.lattice.parse_point(goal, "goal"))
         self.random_start = isinstance(start, str) and start == "random"
-        self._start = None if self.random_start else self.lattice.point_index(*_point(start, "start"))
+        self._start = None if self.random_start else self.lattice.point_index(*self.lattice.parse_point(start, "start"))
         if self._start is not None and self._start == self._goal:
             raise BadInput("start and goal are the same lattice point; choose another start or start='random'")
         self.max_steps = int(max_steps)

@@ -297,16 +297,7 @@ def waypoint_mdp(
 
 def _lattice_index(lattice: Lattice, spec, what: str) -> int:
     """Row-major index of a lattice point given as ``(r, c)`` or ``"r,c"``."""
-    if isinstance(spec, str):
-        try:
-            r, c = (int(x) for x in spec.split(","))
-        except ValueError:
-            raise BadInput(f"{what} must be a lattice point 'r,c' or (r, c), got {spec!r}") from None
-    elif isinstance(spec, (tuple, list, np.ndarray)) and len(spec) == 2:
-        r, c = int(spec[0]), int(spec[1])
-    else:
-        raise BadInput(f"{what} must be a lattice point 'r,c' or (r, c), got {spec!r}")
-    return lattice.point_index(r, c)
+    return lattice.point_index(*lattice.parse_point(spec, what))
 
 
 def lattice_mdp(
