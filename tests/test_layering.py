@@ -62,7 +62,9 @@ MAY_IMPORT = {
 
 
 #: Layers bottom to top, for messages.
-ORDER = ["leaf", "layout", "physics", "actuation", "mdp", "solvers", "deep", "hardware", "control", "experiments", "cli"]
+ORDER = [
+    "leaf", "layout", "physics", "actuation", "mdp", "solvers", "deep", "hardware", "control", "experiments", "cli",
+]
 
 
 def module_name(path: Path) -> str:
@@ -107,9 +109,10 @@ def violations(edges) -> list[str]:
         if there is None:
             out.append(f"{module}:{line} imports {imported}, which has no layer in LAYER_OF")
         elif there not in MAY_IMPORT[here]:
+            allowed = ", ".join(x for x in ORDER if x in MAY_IMPORT[here])
             out.append(
                 f"{module}:{line} imports {imported}: layer {here!r} may not import layer {there!r} "
-                f"(it may import {', '.join(x for x in ORDER if x in MAY_IMPORT[here])}); move the code down or the caller up"
+                f"(it may import {allowed}); move the code down or the caller up"
             )
     return out
 

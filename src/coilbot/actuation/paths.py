@@ -175,7 +175,10 @@ def simulate_path(
         actions=tuple(actions),
         arrivals=arr,
         arrival_error=np.linalg.norm(arr - ideal[:, None, :], axis=-1),
-        cross_track=np.max(_polyline_distance(path, ideal), axis=0) if len(ideal) > 1 else np.linalg.norm(path - ideal[0], axis=-1).max(axis=0),
+        cross_track=(
+            np.max(_polyline_distance(path, ideal), axis=0) if len(ideal) > 1
+            else np.linalg.norm(path - ideal[0], axis=-1).max(axis=0)
+        ),
         path=path,
         times=np.concatenate(times),
         max_lift=lift,

@@ -62,7 +62,7 @@ drag and inversely with the current scale.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -140,26 +140,12 @@ class PatternParams:
     edge_settle_time: float = 0.4
 
     def scaled(self, current: float) -> "PatternParams":
-        """The same pattern at another full current: durations scale as ``1 / current``."""
+        """The same pattern at another full current: durations (the ``*_time`` fields) scale as ``1 / current``."""
         k = self.current / current
-        return PatternParams(
-            current=current,
-            pull_time=self.pull_time * k,
-            ramp=self.ramp,
-            ramp_time=self.ramp_time * k,
-            hold_time=self.hold_time * k,
-            push_time=self.push_time * k,
-            attract_ramp=self.attract_ramp,
-            attract_time=self.attract_time * k,
-            attract_others=self.attract_others,
-            stay_time=self.stay_time * k,
-            edge_pull=self.edge_pull,
-            edge_pull_time=self.edge_pull_time * k,
-            edge_current=self.edge_current,
-            edge_slide_time=self.edge_slide_time * k,
-            edge_enter=self.edge_enter,
-            edge_enter_time=tuple(t * k for t in self.edge_enter_time),
-            edge_settle_time=self.edge_settle_time * k,
+        times = {f.name: getattr(self, f.name) for f in fields(self) if f.name.endswith("_time")}
+        return replace(
+            self, current=current,
+            **{name: tuple(t * k for t in v) if isinstance(v, tuple) else v * k for name, v in times.items()},
         )
 
 
@@ -297,25 +283,26 @@ def _corner_coils(K: tuple[int, int]) -> list[tuple[int, int]]:
 
 def _hold(lat: Lattice, r: int, c: int, params: PatternParams) -> _Phases:
     # STAY: a centre attracts its own coil; a corner repels the (up to) four coils around it.
-    I = params.current
+    full = params.current
     if lat.is_centre(r, c):
-        return _Phases([_coil_of(r, c)], np.array([[I]], dtype=float), [params.stay_time], ["hold: attract own coil"])
-    rows = np.array([[-I] * 4], dtype=float)
+        rows = np.array([[full]], dtype=float)
+        return _Phases([_coil_of(r, c)], rows, [params.stay_time], ["hold: attract own coil"])
+    rows = np.array([[-full] * 4], dtype=float)
     return _Phases(_corner_coils((r, c)), rows, [params.stay_time], ["hold: repel the corner's coils"])
 
 
 def _centre_to_corner(own: tuple[int, int], corner: tuple[int, int], params: PatternParams) -> _Phases:
     # pull (own coil off, the corner's other three repel), ramp own coil's repulsion, hold (all four repel)
-    I = params.current
+    full = params.current
     others = [ij for ij in _corner_coils(corner) if ij != own]
-    rows = [[0.0, -I, -I, -I]]
+    rows = [[0.0, -full, -full, -full]]
     names = ["pull: other corner coils repel"]
     durs = [params.pull_time]
     for f in params.ramp:
-        rows.append([-f * I, -I, -I, -I])
+        rows.append([-f * full, -full, -full, -full])
         names.append(f"ramp: own coil repels at {f:g}")
         durs.append(params.ramp_time)
-    rows.append([-I, -I, -I, -I])
+    rows.append([-full, -full, -full, -full])
     names.append("hold: all four corner coils repel")
     durs.append(params.hold_time)
     return _Phases([own, *others], np.array(rows, dtype=float), durs, names)
@@ -324,7 +311,7 @@ def _centre_to_corner(own: tuple[int, int], corner: tuple[int, int], params: Pat
 def _with_mirror_pushers(move: _Phases, arr: CoilArray, params: PatternParams) -> _Phases:
     # Centre -> corner at the edge: mirror each off-board corner coil through the robot's coil
     # (slot 0); the mirrors attract, pushing the robot toward the edge corner.
-    I = params.current
+    full = params.current
     pivot = move.coils[0]
     support = []
     n = arr.n
@@ -337,7 +324,7 @@ def _with_mirror_pushers(move: _Phases, arr: CoilArray, params: PatternParams) -
             support.append((mi, mj))
     if not support:
         return move
-    col = np.full((move.currents.shape[0], len(support)), params.edge_pull * I)
+    col = np.full((move.currents.shape[0], len(support)), params.edge_pull * full)
     col[-1] = 0.0  # the hold needs no push
     # With coils on one side only the magnet is pressed down weakly: run the whole move at
     # edge_current of full current (same path, durations / edge_current) so it never tips.
@@ -349,9 +336,9 @@ def _with_mirror_pushers(move: _Phases, arr: CoilArray, params: PatternParams) -
 
 def _corner_to_centre(own: tuple[int, int], others: list, params: PatternParams) -> _Phases:
     # push (target off, the corner's other three repel), then the target attracts, the others repel weakly
-    I = params.current
+    full = params.current
     q = params.attract_others
-    rows = [[0.0, -I, -I, -I]] + [[f * I, -q * I, -q * I, -q * I] for f in params.attract_ramp]
+    rows = [[0.0, -full, -full, -full]] + [[f * full, -q * full, -q * full, -q * full] for f in params.attract_ramp]
     names = ["push: other corner coils repel"] + [f"attract: target coil at {f:g}" for f in params.attract_ramp]
     durs = [params.push_time] + [params.attract_time] * len(params.attract_ramp)
     return _Phases([own, *others], np.array(rows, dtype=float), durs, names)
@@ -362,12 +349,13 @@ def _edge_corner_to_centre(own: tuple[int, int], others: list, params: PatternPa
     # along the edge with the target and the mirrors (through the target) of the two
     # corner coils beside it repelling, then let the target attract gently (a weak
     # pull from outside a coil lifts less than the weight), then fully.
-    I = params.current
+    full = params.current
     side = [ij for ij in others if ij[0] == own[0] or ij[1] == own[1]]
     mirrors = [(2 * own[0] - i, 2 * own[1] - j) for i, j in side]
     zeros = [0.0] * len(mirrors)
     k = params.edge_current
-    rows = [[-k * I] + [-k * I] * len(mirrors)] + [[a * I] + zeros for a in params.edge_enter] + [[I] + zeros]
+    rows = [[-k * full] + [-k * full] * len(mirrors)]
+    rows += [[a * full] + zeros for a in params.edge_enter] + [[full] + zeros]
     names = ["slide: target and mirrored side coils repel"]
     names += [f"enter: target attracts at {a:g}" for a in params.edge_enter] + ["settle: target attracts"]
     durs = [params.edge_slide_time / k, *params.edge_enter_time, params.edge_settle_time]
@@ -415,7 +403,9 @@ def pattern_for_move(board, start, action: str, *, params: PatternParams = DEFAU
     lat = arr.lattice
     r, c = (int(v) for v in start)
     if not lat.contains(r, c) or not lat.is_waypoint(r, c):
-        raise BadInput(f"start must be a waypoint (centre or corner) of the {lat.size}x{lat.size} lattice, got {start!r}")
+        raise BadInput(
+            f"start must be a waypoint (centre or corner) of the {lat.size}x{lat.size} lattice, got {start!r}"
+        )
     if action not in WAYPOINT_ACTIONS:
         raise BadInput(f"unknown waypoint move {action!r}; expected one of {', '.join(WAYPOINT_ACTIONS)}")
     target = lat.step(r, c, action)

@@ -111,7 +111,9 @@ class PhysicsEnv(gym.Env):
         if self.random_start:
             self._start_rc = None
         else:
-            self._start_rc = self.lattice.coil_centre(n, n) if start is None else self.lattice.parse_point(start, "start")
+            self._start_rc = (
+                self.lattice.coil_centre(n, n) if start is None else self.lattice.parse_point(start, "start")
+            )
             if not self.lattice.is_waypoint(*self._start_rc):
                 raise BadInput(f"start must be a waypoint (coil centre or corner), got {self._start_rc}")
         self.rewards = (float(step_reward), float(goal_reward), float(edge_reward))

@@ -51,20 +51,11 @@ def physics_mdp(
     ----------
     n : int
         Coils per side.
-    rollouts : int
-        Noisy rollouts per distinct move neighbourhood.
-    seed : int or SeedSequence entropy
-        Randomness; the same seed gives the same counts.
     step_reward, gamma, goal, obstacles, goal_reward, edge_reward
         Task, as in :func:`coilbot.mdp.builders.waypoint_mdp`.
-    noise : Noise
-        Disturbances (default: nominal).
-    sim : Simulator, optional
-        Physics (default: the default simulator for an ``n``×``n`` board).
-    params : PatternParams
-        Actuation pattern numbers.
-    from_rest : bool
-        Start each rollout where the start waypoint's hold leaves the robot.
+    rollouts, seed, noise, sim, params, from_rest
+        Rollouts, as in :func:`coilbot.actuation.estimate.estimate_outcomes`
+        (``sim`` defaults to the default simulator for an ``n``×``n`` board).
 
     Returns
     -------
@@ -79,5 +70,7 @@ def physics_mdp(
     )
     S = stats.counts.shape[0]
     if mdp.states[-1] != OFF or mdp.n_states != S:
-        raise BadInput(f"waypoint_mdp returned {mdp.n_states} states ending {mdp.states[-1]!r}; expected {S} ending 'off'")
+        raise BadInput(
+            f"waypoint_mdp returned {mdp.n_states} states ending {mdp.states[-1]!r}; expected {S} ending 'off'"
+        )
     return EstimatedMDP(mdp=mdp, outcomes=stats)
