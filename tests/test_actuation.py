@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from coilbot.actuation.paths import rest_positions, simulate_pattern
-from coilbot.actuation.patterns import DEFAULT_PARAMS, pattern_for_move
+from coilbot.actuation.patterns import DEFAULT_PARAMS, batch_patterns, pattern_for_move
 from coilbot.actuation.verify import representative_moves, verify_move
 from coilbot.errors import BadInput
 from coilbot.layout import CoilArray, Lattice
@@ -56,6 +56,35 @@ def test_edge_patterns_list_missing_coils_and_off_board_moves_are_refused():
         pattern_for_move(BOARD, (1, 2), "NE")  # edge midpoint, not a waypoint
     with pytest.raises(BadInput):
         pattern_for_move(BOARD, (5, 5), "N")
+
+
+def test_a_pattern_keeps_every_coil_slot_with_a_present_mask():
+    pat = pattern_for_move(BOARD, (1, 5), "NE")  # corner (0, 6) on the top edge
+    # own coil, the corner's other three coils (two in the missing row 0), then the two mirrors
+    assert pat.slots == ((1, 3), (0, 3), (0, 4), (1, 4), (2, 3), (2, 4))
+    np.testing.assert_array_equal(pat.present, [True, False, False, True, True, True])
+    assert pat.coils == ((1, 3), (1, 4), (2, 3), (2, 4)) and pat.missing == ((0, 3), (0, 4)) and not pat.interior
+    np.testing.assert_array_equal(pat.currents, pat.slot_currents[:, [0, 3, 4, 5]])
+    grid = pat.as_grid(5)  # (P, 5, 5): row i-1, column j-1 for coil (i, j)
+    assert grid.shape == (len(pat.durations), 5, 5)
+    np.testing.assert_array_equal(grid[:, 0, 2], pat.currents[:, 0])  # coil (1, 3)
+    np.testing.assert_array_equal(grid[:, 1, 3], pat.currents[:, 3])  # coil (2, 4)
+    # pull: own coil off, (1, 4) repels, both mirrors attract; hold: own and (1, 4) repel, the mirrors rest
+    assert np.count_nonzero(grid[0]) == 3 and np.count_nonzero(grid[-1]) == 2
+    with pytest.raises(BadInput, match="outside a 1x1 board"):
+        pat.as_grid(1)
+
+
+def test_batch_patterns_pads_and_idles_missing_coils():
+    centre = pattern_for_move(BOARD, (5, 5), "STAY")  # one slot: coil (3, 3) attracts
+    edge = pattern_for_move(BOARD, (0, 4), "STAY")  # slots (0, 2), (0, 3) missing; (1, 2), (1, 3) repel
+    xy, amps = batch_patterns(BOARD, [centre, edge])
+    assert xy.shape == (2, 4, 2) and amps.shape == (1, 2, 4)
+    np.testing.assert_array_equal(amps[0], [[1, 0, 0, 0], [0, 0, -1, -1]])
+    np.testing.assert_array_equal(xy[0, 0], BOARD.coil_xy(3, 3))
+    np.testing.assert_array_equal(xy[1, 2:], BOARD.coil_xy([1, 1], [2, 3]))
+    with pytest.raises(BadInput, match="same number of phases"):
+        batch_patterns(BOARD, [centre, pattern_for_move(BOARD, (5, 5), "NE")])
 
 
 def test_interior_moves_quick_check():

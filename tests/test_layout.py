@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from coilbot.errors import BadInput
-from coilbot.layout import LATTICE_ACTIONS, STEPS, WAYPOINT_ACTIONS, Lattice
+from coilbot.layout import LATTICE_ACTIONS, STEPS, WAYPOINT_ACTIONS, CoilArray, Lattice
 
 
 def test_paper_board_has_265_waypoints_numbered_row_by_row():
@@ -70,3 +70,29 @@ def test_bad_points():
         lat.waypoint_number(0, 1)
     with pytest.raises(BadInput, match="1..13"):
         lat.waypoint_point(14)
+
+
+def test_parse_point_reads_text_and_pairs_and_refuses_points_off_the_lattice():
+    lat = Lattice(2)  # 5x5 lattice
+    assert lat.parse_point("3,4") == (3, 4) and lat.parse_point((0, 4)) == (0, 4)
+    assert lat.parse_point(np.array([2, 1])) == (2, 1)
+    with pytest.raises(BadInput, match="goal must be a lattice point 'r,c'"):
+        lat.parse_point("3;4", "goal")
+    with pytest.raises(BadInput, match="start must be a lattice point"):
+        lat.parse_point((1, 2, 3), "start")
+    with pytest.raises(BadInput, match=r"goal \(5, 0\) is off the 5x5 lattice"):
+        lat.parse_point("5,0", "goal")
+
+
+def test_coil_geometry_has_coil_and_coil_xy():
+    arr = CoilArray(3)
+    assert arr.has_coil(1, 1) and arr.has_coil(3, 3)
+    assert not arr.has_coil(0, 2) and not arr.has_coil(2, 4)
+    # coil (i, j) sits at lattice (2i-1, 2j-1): coil (1, 3) of a 3x3 board is one pitch up and right
+    np.testing.assert_allclose(arr.coil_xy(1, 3), [5.04e-3, 5.04e-3])
+    np.testing.assert_allclose(arr.coil_xy(2, 2), [0.0, 0.0])
+    xy = arr.coil_xy([1, 3], [1, 2])  # vectorised: shape (2, 2)
+    np.testing.assert_allclose(xy, [[-5.04e-3, 5.04e-3], [0.0, -5.04e-3]])
+    np.testing.assert_array_equal(arr.coil_centres[arr.coil_index(3, 2)], xy[1])
+    with pytest.raises(BadInput, match="1 <= i, j <= 3"):
+        arr.coil_xy([1, 4], [1, 1])

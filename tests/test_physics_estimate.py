@@ -91,3 +91,19 @@ def test_edge_moves_have_their_own_schedules_and_succeed(est):
         s = lat.waypoint_number(*start) - 1
         a = WAYPOINT_ACTIONS.index(action)
         assert est.outcomes.counts[s, a, lat.waypoint_number(*target) - 1] == 20
+
+
+def test_distribution_is_the_counts_in_paper_order_with_off_last(est):
+    stats = est.outcomes
+    lat = Lattice(4)
+    assert stats.distribution(3, 3, "NE") == [((2, 4), 1.0)]  # all 20 interior rollouts reach the corner
+    assert stats.distribution(0, 0, "NW") == [(None, 1.0)]  # off the lattice: lost by rule, not simulated
+    for r, c in lat.waypoints[::7]:
+        for action in WAYPOINT_ACTIONS:
+            dist = stats.distribution(int(r), int(c), action)
+            assert sum(p for _, p in dist) == pytest.approx(1.0)
+            s, a = lat.waypoint_number(r, c) - 1, WAYPOINT_ACTIONS.index(action)
+            if stats.simulated[s, a]:
+                cols = [41 if pt is None else lat.waypoint_number(*pt) - 1 for pt, _ in dist]
+                assert cols == sorted(cols) and cols == list(np.flatnonzero(stats.counts[s, a]))
+                np.testing.assert_allclose([p for _, p in dist], stats.probabilities[s, a, cols], rtol=0, atol=0)
