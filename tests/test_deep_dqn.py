@@ -1,5 +1,6 @@
 """DQN pieces: n-step returns, replay, targets, checkpoints, evaluation, and learning small boards."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -210,3 +211,112 @@ def test_her_and_augmentation_train_end_to_end(tmp_path):
     with pytest.raises(BadInput):
         train(DQNConfig(env_id="coilbot/Lattice-v0", env_kwargs={"n": 2}, her=0.5, total_steps=10), tmp_path / "x",
               progress=False)
+
+
+class _RecordingWriter:
+    """Stands in for TensorBoard's SummaryWriter: keeps every scalar (tag, value, step)."""
+
+    scalars: list = []
+
+    def __init__(self, logdir):
+        self.logdir = logdir
+
+    def add_scalar(self, tag, value, step):
+        _RecordingWriter.scalars.append((tag, float(value), int(step)))
+
+    def close(self):
+        pass
+
+
+@pytest.fixture
+def recorded_scalars(monkeypatch):
+    import sys
+    import types
+
+    mod = types.ModuleType("torch.utils.tensorboard")
+    mod.SummaryWriter = _RecordingWriter
+    monkeypatch.setitem(sys.modules, "torch.utils.tensorboard", mod)
+    _RecordingWriter.scalars = []
+    return _RecordingWriter.scalars
+
+
+# Captured by running main at commit 4bab288 (the 211-line train loop, before it was split into Learner /
+# update_step / Replay / RunLog) on this config, with the same recording writer; the split must not change
+# a single update.  Losses are TensorBoard's train/loss (every 1000 steps), weights the final online network.
+PRE_SPLIT_RUNS = {
+    "coilbot": {"episodes": 509, "successes": 186, "returns_sum": -150.88, "abs_weight_sum": 106.00513458251953,
+                "losses": [(1000, 0.15249840915203094), (2000, 0.15156005322933197)],
+                "final_eval": {"episodes": 20, "success_rate": 0.55, "mean_steps": 2.0, "mean_return": 0.09}},
+    "paper": {"episodes": 292, "successes": 23, "returns_sum": -259.99, "abs_weight_sum": 96.09107971191406,
+              "losses": [(1000, 0.2210334837436676), (2000, 0.2394605427980423)],
+              "final_eval": {"episodes": 20, "success_rate": 0.0, "mean_steps": 60.5, "mean_return": -1.001}},
+}
+
+
+@pytest.mark.parametrize("variant", ["coilbot", "paper"])
+def test_training_reproduces_the_pre_split_loop(tmp_path, recorded_scalars, variant):
+    cfg = DQNConfig.from_variant(variant, env_id="coilbot/Lattice-v0", env_kwargs={"n": 2}, total_steps=2000,
+                                 learning_starts=200, eps_steps=1000, eval_every=1000, eval_episodes=20,
+                                 target_update=100, buffer_size=2000, hidden=[16, 16])
+    res = train(cfg, tmp_path, progress=False)
+    want = PRE_SPLIT_RUNS[variant]
+    rows = [line.split(",") for line in (tmp_path / "train.csv").read_text().splitlines()[1:]]
+    assert res["episodes"] == len(rows) == want["episodes"]
+    assert sum(int(r[4]) for r in rows) == want["successes"]
+    assert sum(float(r[2]) for r in rows) == pytest.approx(want["returns_sum"], rel=1e-9)
+    assert res["final_eval"] == pytest.approx(want["final_eval"], rel=1e-9)
+    losses = [(step, v) for tag, v, step in recorded_scalars if tag == "train/loss"]
+    assert [s for s, _ in losses] == [s for s, _ in want["losses"]]
+    assert [v for _, v in losses] == pytest.approx([v for _, v in want["losses"]], rel=1e-5)
+    _, q, _ = load_checkpoint(tmp_path)
+    assert float(sum(p.detach().abs().sum() for p in q.parameters())) == pytest.approx(want["abs_weight_sum"], rel=1e-5)
+    # TensorBoard gets one return and one success per episode, the loss, and every evaluation.
+    tags = [t for t, _, _ in recorded_scalars]
+    assert tags.count("train/return") == tags.count("train/success") == want["episodes"]
+    assert tags.count("eval/success_rate") == 2
+
+
+def _train_state_equal(a, b) -> bool:
+    if isinstance(a, torch.Tensor):
+        return isinstance(b, torch.Tensor) and torch.equal(a, b)
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_train_state_equal(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)):
+        return len(a) == len(b) and all(_train_state_equal(x, y) for x, y in zip(a, b))
+    return a == b
+
+
+def test_resume_restores_everything_the_checkpoint_saved(tmp_path):
+    cfg = _small_cfg(total_steps=600, stop_success=None, eval_every=300, checkpoint_every=300, learning_starts=100)
+    train(cfg, tmp_path, progress=False)
+    saved = {name: (tmp_path / name).read_bytes() for name in ("model.safetensors", "train.csv", "eval.csv")}
+    before = torch.load(tmp_path / "train_state.pt", weights_only=True)
+    # Nothing left to train: the resumed session only restores the state and writes it back.
+    res = train(cfg, tmp_path, resume=True, progress=False)
+    assert res["steps"] == 600 and res["final_eval"] is None
+    after = torch.load(tmp_path / "train_state.pt", weights_only=True)
+    assert before.keys() == after.keys()
+    assert _train_state_equal({k: v for k, v in before.items() if k != "wall_s"},
+                              {k: v for k, v in after.items() if k != "wall_s"})
+    assert {name: (tmp_path / name).read_bytes() for name in saved} == saved
+
+
+def test_resumed_run_continues_a_fresh_run_step_for_step(tmp_path):
+    """Split at an episode boundary and before any update, a resumed run is the same run as an unbroken one.
+
+    The replay buffer is not saved, so only the part of a run that does not learn can continue exactly: the
+    ε-greedy actions (the restored RNG), the episode counter (reset seeds) and the logs read back and extended.
+    """
+    cfg = _small_cfg(total_steps=900, stop_success=None, eval_every=300, checkpoint_every=300, learning_starts=5_000)
+    train(cfg, tmp_path / "whole", progress=False)
+    rows = (tmp_path / "whole" / "train.csv").read_text().splitlines()
+    split = int(rows[len(rows) // 2].split(",")[0])  # the step at which an episode ended mid-run
+    assert 0 < split < 900
+    first = dataclasses.replace(cfg, total_steps=split)
+    train(first, tmp_path / "split", progress=False)
+    res = train(cfg, tmp_path / "split", resume=True, progress=False)
+    assert res["steps"] == 900
+    assert (tmp_path / "split" / "train.csv").read_text() == (tmp_path / "whole" / "train.csv").read_text()
+    st_whole = torch.load(tmp_path / "whole" / "train_state.pt", weights_only=True)
+    st_split = torch.load(tmp_path / "split" / "train_state.pt", weights_only=True)
+    assert st_whole["rng"] == st_split["rng"] and st_whole["episode"] == st_split["episode"]

@@ -2,8 +2,11 @@
 
 The training loop (:func:`train`) reads top to bottom, CleanRL-style: one
 config dataclass, one seeding block, then act → store → learn → sync target
-→ evaluate → checkpoint.  Networks come from :mod:`coilbot.deep.networks`,
-the buffer from :mod:`coilbot.deep.replay`.
+→ evaluate → checkpoint.  The pieces it calls: :class:`Learner` (networks,
+optimizer, loss) and :func:`update_step`; :class:`Replay` (n-step buffer,
+hindsight relabelling, symmetry augmentation); :func:`resume_training`; and
+:class:`RunLog`, the only writer of the run's files.  Networks come from
+:mod:`coilbot.deep.networks`, the buffer from :mod:`coilbot.deep.replay`.
 
 Variants (:data:`VARIANTS`, the CLI's ``--variant``):
 
@@ -40,7 +43,9 @@ Checkpoints are a directory: ``model.safetensors`` (online network),
 ``train_state.pt`` (target network, optimizer, counters; loaded with
 ``weights_only=True``).  Logs: ``train.csv`` (one row per episode),
 ``eval.csv`` (one row per evaluation), TensorBoard when installed.  The
-network of the best greedy evaluation so far is kept in ``best/``.
+network of the best greedy evaluation so far is kept in ``best/``.  All of
+them are written by :class:`RunLog` through :mod:`coilbot.files`
+(temporary file, then rename).
 """
 
 from __future__ import annotations
@@ -372,6 +377,187 @@ def evaluate_checkpoint(path, *, episodes: int = 500, seed: int = 10_000, thread
 # -- training ------------------------------------------------------------------------
 
 
+@dataclass(frozen=True)
+class Learner:
+    """What an update changes: the online network, its target copy, the optimizer and the loss.
+
+    Built with :meth:`build`; :func:`update_step` takes one gradient step,
+    :func:`training_state` / :func:`resume_training` save and restore it.
+    """
+
+    q: object
+    target: object
+    optimizer: object
+    loss_fn: object
+    double: bool
+    max_grad_norm: float
+
+    @classmethod
+    def build(cls, cfg: DQNConfig, env) -> "Learner":
+        """A fresh learner for ``env``'s spaces (draws the initial weights from torch's seeded RNG)."""
+        import torch
+
+        q = build_network(cfg, env)
+        target = copy.deepcopy(q)
+        for p in target.parameters():
+            p.requires_grad_(False)
+        if cfg.optimizer == "adam":
+            # fused: one kernel for the whole update, ~15 % off a Pixels-v0 training step on CPU.
+            opt = torch.optim.Adam(q.parameters(), lr=cfg.lr, eps=1.5e-4, fused=True)
+        else:
+            opt = torch.optim.RMSprop(q.parameters(), lr=cfg.lr, alpha=0.95, eps=0.01)
+        loss_fn = torch.nn.functional.smooth_l1_loss if cfg.loss == "huber" else torch.nn.functional.mse_loss
+        return cls(q, target, opt, loss_fn, cfg.double, cfg.max_grad_norm)
+
+    def act(self, obs) -> int:
+        """The greedy action of the online network for one observation."""
+        import torch
+
+        with torch.inference_mode():
+            return int(self.q(torch.as_tensor(np.asarray(obs)[None])).argmax(dim=1)[0])
+
+    def sync_target(self) -> None:
+        """Hard copy of the online network into the target network."""
+        self.target.load_state_dict(self.q.state_dict())
+
+
+def update_step(learner: Learner, batch: dict) -> float:
+    """One gradient step on a minibatch (dict of arrays, see :meth:`ReplayBuffer.sample`); returns the loss.
+
+    ``loss(Q(o_tm1, a_tm1), G + discount * (1 - done) * Q_target(o_t, a*))``
+    with :func:`td_targets`, gradients clipped to ``max_grad_norm``.
+    """
+    import torch
+
+    B = len(batch["action"])
+    with torch.no_grad():
+        next_t = torch.as_tensor(batch["next_obs"])
+        q_t_target = learner.target(next_t)
+    if learner.double:
+        # One online pass over [o_tm1; o_t]: the o_t half picks a*, the o_tm1 half is trained.
+        both = learner.q(torch.cat([torch.as_tensor(batch["obs"]), next_t]))
+        q_tm1, q_t_online = both[:B], both[B:].detach()
+    else:
+        q_tm1, q_t_online = learner.q(torch.as_tensor(batch["obs"])), None
+    y = td_targets(
+        q_t_target, q_t_online, torch.as_tensor(batch["reward"]), torch.as_tensor(batch["done"]),
+        torch.as_tensor(batch["discount"]), double=learner.double,
+    )
+    q_a = q_tm1.gather(1, torch.as_tensor(batch["action"])[:, None]).squeeze(1)
+    loss = learner.loss_fn(q_a, y)
+    learner.optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(learner.q.parameters(), learner.max_grad_norm)
+    learner.optimizer.step()
+    return loss.item()
+
+
+def training_state(learner: Learner, rng: np.random.Generator, *, step: int, episode: int, wall_s: float) -> dict:
+    """What ``train_state.pt`` holds: both networks, the optimizer, the counters and the RNG state."""
+    return {
+        "q": learner.q.state_dict(), "target": learner.target.state_dict(),
+        "optimizer": learner.optimizer.state_dict(),
+        "step": step, "episode": episode, "wall_s": wall_s,
+        "rng": json.dumps(rng.bit_generator.state),
+    }
+
+
+def resume_training(out: Path, learner: Learner, rng: np.random.Generator) -> tuple[int, int, float]:
+    """Restore ``learner`` and ``rng`` from ``out/train_state.pt``; return (step, episode, wall_s) saved there.
+
+    The inverse of :func:`training_state`.  The replay buffer is not saved:
+    it refills for ``learning_starts`` steps before updates resume.
+    """
+    import torch
+
+    state_file = Path(out) / "train_state.pt"
+    if not state_file.is_file():
+        raise BadInput(f"--resume needs {state_file}; train without --resume first")
+    st = torch.load(state_file, weights_only=True)
+    learner.q.load_state_dict(st["q"])
+    learner.target.load_state_dict(st["target"])
+    learner.optimizer.load_state_dict(st["optimizer"])
+    rng.bit_generator.state = json.loads(st["rng"])
+    return int(st["step"]), int(st["episode"]), float(st["wall_s"])
+
+
+@dataclass(frozen=True)
+class Replay:
+    """Where minibatches come from: n-step transitions in a replay buffer, hindsight episodes, board symmetries.
+
+    ``her`` is None unless ``cfg.her > 0``; ``symmetries`` is None unless
+    ``cfg.augment`` (then the env's ``symmetries()`` list).
+    """
+
+    buffer: ReplayBuffer
+    nstep: NStep
+    her: HindsightEpisodes | None
+    symmetries: list | None
+    batch_size: int
+    n_her: int
+    gamma: float
+
+    @classmethod
+    def build(cls, cfg: DQNConfig, env) -> "Replay":
+        """An empty replay for ``env``; refuses ``augment`` / ``her`` on an env that cannot support them."""
+        space = env.observation_space
+        obs_shape = () if space.shape is None or space.shape == () else space.shape
+        buffer = ReplayBuffer(cfg.buffer_size, obs_shape, np.int64 if not obs_shape else space.dtype)
+        symmetries = env.symmetries() if cfg.augment and hasattr(env, "symmetries") else None
+        if cfg.augment and symmetries is None:
+            raise BadInput(f"augment=True needs an env with symmetries() (coilbot/Pixels-v0), got {cfg.env_id}")
+        her = None
+        if cfg.her > 0:
+            if not (hasattr(env, "frame_of") and hasattr(env, "outcome")) or getattr(env, "frame_stack", 1) != 1:
+                raise BadInput(f"her > 0 needs a goal env with frame_of/outcome and frame_stack=1 (coilbot/Pixels-v0), got {cfg.env_id}")
+            her = HindsightEpisodes(cfg.buffer_size)
+        return cls(buffer, NStep(cfg.n_step, cfg.gamma), her, symmetries, cfg.batch_size,
+                   int(round(cfg.her * cfg.batch_size)), cfg.gamma)
+
+    def store(self, obs, action: int, reward: float, next_obs, terminated: bool, truncated: bool) -> None:
+        """Add one env step; the n-step returns it completes enter the buffer."""
+        for tr in self.nstep.push(obs, action, reward, next_obs, terminated, truncated):
+            self.buffer.add(*tr)
+
+    def end_episode(self, states: list, actions: list) -> None:
+        """Keep a finished episode's states and actions for hindsight relabelling (if ``her``)."""
+        if self.her is not None:
+            self.her.add(states, actions)
+
+    def sample(self, env, rng: np.random.Generator) -> dict:
+        """One minibatch: replayed rows, ``n_her`` of them relabelled with hindsight goals, one random symmetry."""
+        use_her = self.her is not None and self.her.size > 0 and self.n_her > 0
+        h = hindsight_batch(env, self.her, self.n_her, rng, self.gamma) if use_her else None
+        b = self.buffer.sample(self.batch_size - (0 if h is None else len(h["action"])), rng)
+        if h is not None:
+            b = {key: np.concatenate([b[key], h[key]]) for key in b}
+        if self.symmetries is not None:
+            b = apply_symmetry(b, *self.symmetries[int(rng.integers(len(self.symmetries)))])
+        return b
+
+
+@dataclass
+class _Episode:
+    """The episode under way: states visited (for hindsight), actions taken, return so far."""
+
+    states: list
+    actions: list = field(default_factory=list)
+    ret: float = 0.0
+
+    def add(self, info: dict, action: int, reward: float) -> None:
+        self.states.append(info.get("state", 0))
+        self.actions.append(action)
+        self.ret += reward
+
+
+def evaluate_greedy(q, env, episodes: int, seed: int) -> dict:
+    """:func:`evaluate_policy` of the greedy policy of a network being trained (eval mode during the roll-outs)."""
+    q.eval()
+    result = evaluate_policy(greedy_actor(q), env, episodes, seed=seed)
+    q.train()
+    return result
+
+
 def _write_csv(path: Path, header: list[str], rows: list[list]) -> None:
     lines = [",".join(header)] + [",".join(f"{v:.6g}" if isinstance(v, float) else str(v) for v in r) for r in rows]
     write_text(path, "\n".join(lines) + "\n")
@@ -390,217 +576,180 @@ TRAIN_HEADER = ["step", "episode", "return", "length", "success"]
 EVAL_HEADER = ["step", "episodes", "success_rate", "mean_steps", "mean_return", "wall_s"]
 
 
-def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -> dict:
-    """Train a DQN; write checkpoints and logs under ``out``.
+def _tensorboard(out: Path):
+    """A TensorBoard ``SummaryWriter`` on ``out/tb``, or None when TensorBoard is not installed."""
+    try:
+        from torch.utils.tensorboard import SummaryWriter
 
-    Parameters
-    ----------
-    cfg : DQNConfig
-    out : path
-        Run directory.
-    resume : bool
-        Continue from ``out/train_state.pt`` (network, target, optimizer,
-        step and episode counters, RNG state).  The replay buffer is not
-        saved; it refills for ``learning_starts`` steps before updates resume.
-    progress : bool
-        Show a rich progress bar with the rolling success rate.
+        return SummaryWriter(str(out / "tb"))
+    except Exception:  # TensorBoard is optional: CSV logs are always written
+        return None
+
+
+class RunLog:
+    """The record of one training run: every file it writes under ``out``, and its progress bar.
+
+    ``train`` writes nothing itself; each file goes through
+    :mod:`coilbot.files` (temporary name, then rename):
+
+    * ``model.safetensors``, ``config.json``, ``train_state.pt``: the
+      checkpoint (:meth:`checkpoint`, every ``checkpoint_every`` steps and
+      at the end), with ``train.csv`` (one row per episode,
+      :data:`TRAIN_HEADER`) rewritten beside it;
+    * ``eval.csv`` (one row per greedy evaluation, :data:`EVAL_HEADER`),
+      rewritten after each :meth:`evaluation`;
+    * ``best/``: ``model.safetensors`` + ``config.json`` of the best greedy
+      evaluation of this session (ties: the later one);
+    * ``tb/``: TensorBoard scalars when TensorBoard is installed
+      (train/return, train/success, train/loss every 1000 steps,
+      eval/success_rate).
+
+    A resumed run reads its ``train.csv`` and ``eval.csv`` back and extends
+    them.  Use as a context manager: leaving it closes TensorBoard and the bar.
+    """
+
+    def __init__(self, out, cfg: DQNConfig, *, resume: bool, step: int, wall_s: float, progress: bool):
+        self.out, self.cfg = Path(out), cfg
+        self.train_rows = _read_csv(self.out / "train.csv") if resume else []
+        self.eval_rows = _read_csv(self.out / "eval.csv") if resume else []
+        self.recent: list[int] = []  # success of the last 100 episodes, for the bar
+        self.best_success = -1.0
+        self.wall0 = wall_s
+        self.writer = _tensorboard(self.out)
+        self.bar = _Progress(cfg.total_steps, step, enabled=progress)
+        self.t0 = time.perf_counter()
+
+    def __enter__(self) -> "RunLog":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.bar.close()
+        if self.writer is not None:
+            self.writer.close()
+
+    def elapsed_s(self) -> float:
+        """Wall seconds of this session."""
+        return time.perf_counter() - self.t0
+
+    def wall_s(self) -> float:
+        """Wall seconds of the whole run, earlier sessions included."""
+        return self.wall0 + self.elapsed_s()
+
+    def episode(self, step: int, episode: int, ep: _Episode, success: int) -> None:
+        """Record a finished episode (a ``train.csv`` row)."""
+        self.train_rows.append([step, episode, ep.ret, len(ep.actions), success])
+        self.recent = (self.recent + [success])[-100:]
+        if self.writer is not None:
+            self.writer.add_scalar("train/return", ep.ret, step)
+            self.writer.add_scalar("train/success", success, step)
+
+    def loss(self, step: int, loss: float) -> None:
+        """Record the loss of the last update (TensorBoard, every 1000 steps)."""
+        if self.writer is not None and step % 1000 == 0:
+            self.writer.add_scalar("train/loss", loss, step)
+
+    def evaluation(self, step: int, episode: int, result: dict, q) -> None:
+        """Record a greedy evaluation (``eval.csv``); keep ``q`` in ``best/`` if it is the best so far."""
+        wall = self.wall_s()
+        self.eval_rows.append([step, result["episodes"], result["success_rate"], result["mean_steps"],
+                               result["mean_return"], wall])
+        if self.writer is not None:
+            self.writer.add_scalar("eval/success_rate", result["success_rate"], step)
+        self.bar.note(f"eval {result['success_rate']:.0%}")
+        _write_csv(self.out / "eval.csv", EVAL_HEADER, self.eval_rows)
+        if result["success_rate"] >= self.best_success:
+            self.best_success = result["success_rate"]
+            save_checkpoint(self.out / "best", self.cfg, q,
+                            meta={"step": step, "episode": episode, "wall_s": wall, "final_eval": result})
+
+    def checkpoint(self, learner: Learner, rng: np.random.Generator, step: int, episode: int, final_eval) -> None:
+        """Write the checkpoint (with the train state for ``--resume``) and both CSV logs."""
+        wall = self.wall_s()
+        meta = {"step": step, "episode": episode, "wall_s": wall, "final_eval": final_eval}
+        state = training_state(learner, rng, step=step, episode=episode, wall_s=wall)
+        save_checkpoint(self.out, self.cfg, learner.q, meta=meta, train_state=state)
+        _write_csv(self.out / "train.csv", TRAIN_HEADER, self.train_rows)
+        _write_csv(self.out / "eval.csv", EVAL_HEADER, self.eval_rows)
+
+    def progress(self, step: int) -> None:
+        """Advance the progress bar (rolling success of the last 100 episodes)."""
+        self.bar.update(step, np.mean(self.recent) if self.recent else 0.0)
+
+
+def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -> dict:
+    """Train a DQN; write checkpoints and logs under ``out`` (see :class:`RunLog`).
+
+    ``resume`` continues from ``out/train_state.pt`` (:func:`resume_training`);
+    ``progress`` shows a rich progress bar with the rolling success rate.
 
     Returns
     -------
     dict
-        ``steps``, ``episodes``, ``wall_s``, ``steps_per_s`` (training steps
-        per second of wall time, evaluation time excluded), ``eval_s``, ``final_eval``
-        (the last greedy evaluation) and ``first_step_at_target`` (first
-        evaluation step reaching ``stop_success``, or None).
+        ``steps``, ``episodes``, ``wall_s``, ``steps_per_s`` (training steps per second of
+        wall time, evaluation time excluded), ``eval_s``, ``final_eval`` (the last greedy
+        evaluation) and ``first_step_at_target`` (first evaluation step reaching
+        ``stop_success``, or None).
     """
     import torch
 
-    out = Path(out)
     # -- seeding block ------------------------------------------------------
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
     rng = np.random.default_rng(cfg.seed)
-    env = make_env(cfg)
-    eval_env = make_env(cfg)
+    env, eval_env = make_env(cfg), make_env(cfg)
     env.action_space.seed(cfg.seed)
 
-    q = build_network(cfg, env)
-    target = copy.deepcopy(q)
-    for p in target.parameters():
-        p.requires_grad_(False)
-    if cfg.optimizer == "adam":
-        # fused: one kernel for the whole update, ~15 % off a Pixels-v0 training step on CPU.
-        opt = torch.optim.Adam(q.parameters(), lr=cfg.lr, eps=1.5e-4, fused=True)
-    else:
-        opt = torch.optim.RMSprop(q.parameters(), lr=cfg.lr, alpha=0.95, eps=0.01)
-    loss_fn = torch.nn.functional.smooth_l1_loss if cfg.loss == "huber" else torch.nn.functional.mse_loss
-
-    step, episode, wall0 = 0, 0, 0.0
-    train_rows: list[list] = []
-    eval_rows: list[list] = []
-    if resume:
-        state_file = out / "train_state.pt"
-        if not state_file.is_file():
-            raise BadInput(f"--resume needs {state_file}; train without --resume first")
-        st = torch.load(state_file, weights_only=True)
-        q.load_state_dict(st["q"])
-        target.load_state_dict(st["target"])
-        opt.load_state_dict(st["optimizer"])
-        step, episode, wall0 = int(st["step"]), int(st["episode"]), float(st["wall_s"])
-        rng.bit_generator.state = json.loads(st["rng"])
-        train_rows, eval_rows = _read_csv(out / "train.csv"), _read_csv(out / "eval.csv")
-    obs_space = env.observation_space
-    obs_shape = () if obs_space.shape is None or obs_space.shape == () else obs_space.shape
-    obs_dtype = np.int64 if not obs_shape else obs_space.dtype
-    buffer = ReplayBuffer(cfg.buffer_size, obs_shape, obs_dtype)
-    nstep = NStep(cfg.n_step, cfg.gamma)
-    A = int(env.action_space.n)
-    symmetries = env.symmetries() if cfg.augment and hasattr(env, "symmetries") else None
-    if cfg.augment and symmetries is None:
-        raise BadInput(f"augment=True needs an env with symmetries() (coilbot/Pixels-v0), got {cfg.env_id}")
-
-    her = None
-    if cfg.her > 0:
-        if not (hasattr(env, "frame_of") and hasattr(env, "outcome")) or getattr(env, "frame_stack", 1) != 1:
-            raise BadInput(f"her > 0 needs a goal env with frame_of/outcome and frame_stack=1 (coilbot/Pixels-v0), got {cfg.env_id}")
-        her = HindsightEpisodes(cfg.buffer_size)
-    n_her = int(round(cfg.her * cfg.batch_size))
-
-    writer = None
-    try:
-        from torch.utils.tensorboard import SummaryWriter
-
-        writer = SummaryWriter(str(out / "tb"))
-    except Exception:  # TensorBoard is optional: CSV logs are always written
-        writer = None
-
-    def checkpoint(final_eval=None):
-        meta = {"step": step, "episode": episode, "wall_s": wall0 + time.perf_counter() - t0, "final_eval": final_eval}
-        state = {
-            "q": q.state_dict(), "target": target.state_dict(), "optimizer": opt.state_dict(),
-            "step": step, "episode": episode, "wall_s": meta["wall_s"],
-            "rng": json.dumps(rng.bit_generator.state),
-        }
-        save_checkpoint(out, cfg, q, meta=meta, train_state=state)
-        _write_csv(out / "train.csv", TRAIN_HEADER, train_rows)
-        _write_csv(out / "eval.csv", EVAL_HEADER, eval_rows)
-
-    obs, info0 = env.reset(seed=cfg.seed + episode)
-    ep_states, ep_actions = [info0.get("state", 0)], []
-    ep_ret, ep_len = 0.0, 0
-    recent: list[int] = []
-    first_at_target = None
-    last_eval = None
-    start_step = step
-    eval_s = 0.0
-    best_success = -1.0
-    t0 = time.perf_counter()
-    bar = _Progress(cfg.total_steps, step, enabled=progress)
-    try:
+    learner = Learner.build(cfg, env)
+    step, episode, wall0 = resume_training(out, learner, rng) if resume else (0, 0, 0.0)
+    replay = Replay.build(cfg, env)
+    n_actions = int(env.action_space.n)
+    start_step, last_eval, first_at_target, eval_s = step, None, None, 0.0
+    obs, info = env.reset(seed=cfg.seed + episode)
+    ep = _Episode([info.get("state", 0)])
+    with RunLog(out, cfg, resume=resume, step=step, wall_s=wall0, progress=progress) as log:
         while step < cfg.total_steps:
             # -- act ----------------------------------------------------------
             if rng.random() < epsilon(step, cfg):
-                action = int(rng.integers(A))
+                action = int(rng.integers(n_actions))
             else:
-                with torch.inference_mode():
-                    action = int(q(torch.as_tensor(np.asarray(obs)[None])).argmax(dim=1)[0])
+                action = learner.act(obs)
             next_obs, reward, terminated, truncated, info = env.step(action)
             step += 1
-            ep_states.append(info.get("state", 0))
-            ep_actions.append(action)
-            ep_ret += float(reward)
-            ep_len += 1
+            ep.add(info, action, float(reward))
             # -- store --------------------------------------------------------
-            for tr in nstep.push(obs, action, float(reward), next_obs, terminated, truncated):
-                buffer.add(*tr)
+            replay.store(obs, action, float(reward), next_obs, terminated, truncated)
             obs = next_obs
             if terminated or truncated:
                 episode += 1
-                success = int(bool(info.get("is_success", False)))
-                train_rows.append([step, episode, ep_ret, ep_len, success])
-                recent = (recent + [success])[-100:]
-                if writer is not None:
-                    writer.add_scalar("train/return", ep_ret, step)
-                    writer.add_scalar("train/success", success, step)
-                if her is not None:
-                    her.add(ep_states, ep_actions)
-                obs, info0 = env.reset(seed=cfg.seed + episode)
-                ep_states, ep_actions = [info0.get("state", 0)], []
-                ep_ret, ep_len = 0.0, 0
+                log.episode(step, episode, ep, success=int(bool(info.get("is_success", False))))
+                replay.end_episode(ep.states, ep.actions)
+                obs, info = env.reset(seed=cfg.seed + episode)
+                ep = _Episode([info.get("state", 0)])
             # -- learn --------------------------------------------------------
             if step >= start_step + cfg.learning_starts and step % cfg.train_freq == 0:
                 for _ in range(cfg.gradient_steps):
-                    h = hindsight_batch(env, her, n_her, rng, cfg.gamma) if her is not None and her.size > 0 and n_her > 0 else None
-                    b = buffer.sample(cfg.batch_size - (0 if h is None else len(h["action"])), rng)
-                    if h is not None:
-                        b = {key: np.concatenate([b[key], h[key]]) for key in b}
-                    if symmetries is not None:
-                        b = apply_symmetry(b, *symmetries[int(rng.integers(len(symmetries)))])
-                    B = len(b["action"])
-                    with torch.no_grad():
-                        next_t = torch.as_tensor(b["next_obs"])
-                        q_t_target = target(next_t)
-                    if cfg.double:
-                        # One online pass over [o_tm1; o_t]: the o_t half picks a*, the o_tm1 half is trained.
-                        both = q(torch.cat([torch.as_tensor(b["obs"]), next_t]))
-                        q_tm1, q_t_online = both[:B], both[B:].detach()
-                    else:
-                        q_tm1, q_t_online = q(torch.as_tensor(b["obs"])), None
-                    y = td_targets(
-                        q_t_target, q_t_online, torch.as_tensor(b["reward"]), torch.as_tensor(b["done"]),
-                        torch.as_tensor(b["discount"]), double=cfg.double,
-                    )
-                    q_a = q_tm1.gather(1, torch.as_tensor(b["action"])[:, None]).squeeze(1)
-                    loss = loss_fn(q_a, y)
-                    opt.zero_grad(set_to_none=True)
-                    loss.backward()
-                    torch.nn.utils.clip_grad_norm_(q.parameters(), cfg.max_grad_norm)
-                    opt.step()
-                if writer is not None and step % 1000 == 0:
-                    writer.add_scalar("train/loss", float(loss), step)
+                    loss = update_step(learner, replay.sample(env, rng))
+                log.loss(step, loss)
             # -- sync target --------------------------------------------------
             if step % cfg.target_update == 0:
-                target.load_state_dict(q.state_dict())
-            # -- evaluate / checkpoint ---------------------------------------------
+                learner.sync_target()
+            # -- evaluate / checkpoint ----------------------------------------
             if step % cfg.eval_every == 0 or step == cfg.total_steps:
                 te = time.perf_counter()
-                q.eval()
-                last_eval = evaluate_policy(greedy_actor(q), eval_env, cfg.eval_episodes, seed=1_000_000 + step)
-                q.train()
+                last_eval = evaluate_greedy(learner.q, eval_env, cfg.eval_episodes, seed=1_000_000 + step)
                 eval_s += time.perf_counter() - te
-                wall = wall0 + time.perf_counter() - t0
-                eval_rows.append([step, last_eval["episodes"], last_eval["success_rate"], last_eval["mean_steps"],
-                                  last_eval["mean_return"], wall])
-                if writer is not None:
-                    writer.add_scalar("eval/success_rate", last_eval["success_rate"], step)
-                bar.note(f"eval {last_eval['success_rate']:.0%}")
-                _write_csv(out / "eval.csv", EVAL_HEADER, eval_rows)
-                if last_eval["success_rate"] >= best_success:
-                    # Keep the best greedy network seen so far (ties: the later one) in out/best.
-                    best_success = last_eval["success_rate"]
-                    save_checkpoint(out / "best", cfg, q, meta={"step": step, "episode": episode, "wall_s": wall,
-                                                                "final_eval": last_eval})
+                log.evaluation(step, episode, last_eval, learner.q)
                 if cfg.stop_success is not None and last_eval["success_rate"] >= cfg.stop_success:
-                    first_at_target = step if first_at_target is None else first_at_target
+                    first_at_target = step
                     break
             if step % cfg.checkpoint_every == 0:
-                checkpoint(last_eval)
-            bar.update(step, np.mean(recent) if recent else 0.0)
-    finally:
-        bar.close()
-        if writer is not None:
-            writer.close()
-    checkpoint(last_eval)
-    wall = time.perf_counter() - t0
-    return {
-        "steps": step,
-        "episodes": episode,
-        "wall_s": wall0 + wall,
-        "steps_per_s": (step - start_step) / (wall - eval_s) if wall > eval_s else 0.0,
-        "eval_s": eval_s,
-        "final_eval": last_eval,
-        "first_step_at_target": first_at_target,
-    }
+                log.checkpoint(learner, rng, step, episode, last_eval)
+            log.progress(step)
+        log.checkpoint(learner, rng, step, episode, last_eval)
+        elapsed = log.elapsed_s()
+    return {"steps": step, "episodes": episode, "wall_s": wall0 + elapsed,
+            "steps_per_s": (step - start_step) / (elapsed - eval_s) if elapsed > eval_s else 0.0,
+            "eval_s": eval_s, "final_eval": last_eval, "first_step_at_target": first_at_target}
 
 
 class _Progress:
