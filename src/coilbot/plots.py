@@ -1,8 +1,27 @@
-"""Figures shared by the experiments: value heatmaps and policy arrows on grids.
+"""Figures: the one place that sets up matplotlib, draws the board, and saves.
 
-Only experiments call these (nothing below ``experiments/`` plots).  Every
-function draws on a given matplotlib ``Axes``; :func:`save` writes a figure
-atomically.
+Importing this module selects the non-interactive ``Agg`` backend before
+``pyplot`` is loaded; modules that draw use ``plots.plt`` rather than
+importing matplotlib themselves (the experiments import this module inside
+their plotting functions, so loading them does not load matplotlib).
+Every figure is written through :func:`save` (or :func:`save_animation`),
+atomically via :mod:`coilbot.files`.
+
+Two kinds of picture:
+
+* **The coil board**, in *board coordinates*: millimetres, origin at the
+  board centre, x to the right, y up — :meth:`Lattice.position
+  <coilbot.layout.Lattice.position>` times 1000.  Lattice row r grows
+  downwards (−y), column c to the right (+x), half a pitch per step, so a
+  move ``(dr, dc)`` of :data:`coilbot.layout.STEPS` points along
+  ``(dc, −dr)``.  :func:`board_axes` draws the coil cells and waypoints,
+  :func:`board_policy` one arrow per waypoint, :func:`mark_start_goal` the
+  start and goal; :func:`board_xy` converts lattice points.
+* **Grid worlds** of the lecture (not boards), in cell coordinates (row r
+  down, column c right, one unit per cell): :func:`value_heatmap` and
+  :func:`policy_arrows`.
+
+Only experiments and the CLI draw (nothing below ``experiments/`` plots).
 """
 
 from __future__ import annotations
@@ -16,6 +35,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from coilbot.files import atomic_path  # noqa: E402
+from coilbot.layout import STEPS, Lattice  # noqa: E402
+
+#: Millimetres per metre: board figures are drawn in mm, the model is in m.
+MM = 1e3
 
 #: Arrow direction (dx, dy) in plot coordinates (y grows upwards) of named moves.
 ARROWS: dict[str, tuple[float, float]] = {
@@ -23,6 +46,121 @@ ARROWS: dict[str, tuple[float, float]] = {
     "N": (0, 1), "S": (0, -1), "W": (-1, 0), "E": (1, 0),
     "NE": (1, 1), "SE": (1, -1), "SW": (-1, -1), "NW": (-1, 1),
 }
+
+
+# -- the coil board, in board coordinates (mm) -----------------------------------------------------
+
+
+def board_xy(lattice: Lattice, points) -> np.ndarray:
+    """Board coordinates (mm) of lattice points.
+
+    Parameters
+    ----------
+    points : array_like of int, shape (k, 2)
+        Lattice ``(r, c)`` rows.
+
+    Returns
+    -------
+    ndarray, shape (k, 2)
+        ``(x, y)`` in mm.
+    """
+    pts = np.asarray(points).reshape(-1, 2)
+    return lattice.position(pts[:, 0], pts[:, 1]) * MM
+
+
+def board_axes(ax, lattice: Lattice, *, window=None, waypoints: bool = True, obstacles=(), ticks: bool = True,
+               grid: dict | None = None) -> None:
+    """Set ``ax`` up as the board: coil cells, waypoints, obstacles, equal aspect, mm labels.
+
+    Parameters
+    ----------
+    lattice : Lattice
+    window : (xmin, xmax, ymin, ymax) in mm, optional
+        Visible part of the board; default the whole board and half a pitch around it.
+    waypoints : bool
+        Draw every waypoint (centres and corners) as a small grey dot.
+    obstacles : sequence of int
+        Paper numbers of blocked waypoints, drawn as black squares.
+    ticks : bool
+        Keep the mm ticks and axis labels (off for small multiples).
+    grid : dict, optional
+        Line style of the coil cell outlines (default light grey, 0.6 pt, behind everything).
+    """
+    half = lattice.pitch / 2 * MM
+    edge = lattice.n * half  # the board spans [-edge, edge] in x and y
+    style = {"color": "0.85", "lw": 0.6, "zorder": 0, **(grid or {})}
+    for v in np.linspace(-edge, edge, lattice.n + 1):
+        ax.plot([-edge, edge], [v, v], **style)
+        ax.plot([v, v], [-edge, edge], **style)
+    if waypoints:
+        xy = board_xy(lattice, lattice.waypoints)
+        ax.scatter(xy[:, 0], xy[:, 1], s=3, color="0.6", zorder=1)
+    if len(obstacles):
+        oxy = board_xy(lattice, [lattice.waypoint_point(o) for o in obstacles])
+        ax.scatter(oxy[:, 0], oxy[:, 1], marker="s", s=40, color="k", zorder=3, label="obstacle")
+    x0, x1, y0, y1 = window if window is not None else (-edge - half, edge + half, -edge - half, edge + half)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_aspect("equal")
+    if ticks:
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("y (mm)")
+    else:
+        ax.set_xticks([])
+        ax.set_yticks([])
+
+
+def board_policy(ax, lattice: Lattice, actions, *, live=None, length: float = 0.7, color: str = "k",
+                 width: float = 0.003, stay_label: str | None = None, stay_size: float = 25) -> np.ndarray:
+    """One arrow per waypoint along its action, and a red x where the action is STAY.
+
+    Parameters
+    ----------
+    actions : sequence of str, length W
+        Action name (a key of :data:`coilbot.layout.STEPS`) of each waypoint, in paper order.
+    live : ndarray of bool, shape (W,), optional
+        Waypoints to draw (default all; pass ``~terminal`` to leave terminal states blank).
+    length : float
+        Arrow length in lattice steps (half pitches).
+    stay_label : str, optional
+        Legend label of the STAY markers.
+    stay_size : float
+        Marker area of the STAY crosses (points²).
+
+    Returns
+    -------
+    ndarray of bool, shape (W,)
+        The live waypoints whose action is STAY.
+    """
+    xy = board_xy(lattice, lattice.waypoints)
+    live = np.ones(len(xy), bool) if live is None else np.asarray(live, bool)
+    d = np.array([STEPS[a] for a in actions], dtype=float)  # (dr, dc), r downwards
+    step = length * lattice.pitch / 2 * MM
+    u, v = d[:, 1] * step, -d[:, 0] * step
+    move = live & ((u != 0) | (v != 0))
+    ax.quiver(xy[move, 0], xy[move, 1], u[move], v[move], angles="xy", scale_units="xy", scale=1, width=width,
+              color=color, zorder=3)
+    stay = live & ~move
+    if stay.any():
+        ax.scatter(xy[stay, 0], xy[stay, 1], marker="x", color="tab:red", s=stay_size, linewidths=1.5, zorder=3,
+                   label=stay_label)
+    return stay
+
+
+def mark_start_goal(ax, lattice: Lattice, start: int | None, goal: int | None) -> None:
+    """Start (green) and goal (red) markers on waypoints given by paper number, labelled "start N" / "goal N".
+
+    Either may be None (not drawn).
+    """
+    for state, word, color in ((start, "start", "tab:green"), (goal, "goal", "tab:red")):
+        if state is None:
+            continue
+        x, y = board_xy(lattice, [lattice.waypoint_point(state)])[0]
+        ax.scatter([x], [y], s=60, color=color, zorder=4, edgecolor="k")
+        ax.annotate(f"{word} {state}", (x, y), textcoords="offset points", xytext=(5, 5), fontsize=8)
+
+
+# -- grid worlds, in cell coordinates ------------------------------------------------------------
 
 
 def value_heatmap(ax, values: np.ndarray, *, title: str = "", fmt: str = "{:.2f}", mask=None, cmap="viridis"):
@@ -86,10 +224,27 @@ def policy_arrows(ax, actions: np.ndarray, *, title: str = "", terminal=None, wa
     ax.set_title(title, fontsize=10)
 
 
-def save(fig, path: str | Path) -> Path:
-    """Save a figure atomically (format from the suffix) and close it."""
+# -- saving -----------------------------------------------------------------------------------------
+
+
+def save(fig, path: str | Path, *, dpi: int = 120, tight: bool = True) -> Path:
+    """Save a figure atomically (format from the suffix) and close it.
+
+    ``tight`` crops the saved image to what is drawn (``bbox_inches="tight"``).
+    """
     path = Path(path)
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, bbox_inches="tight")
+        fig.savefig(tmp, dpi=dpi, **({"bbox_inches": "tight"} if tight else {}))
+    plt.close(fig)
+    return path
+
+
+def save_animation(fig, anim, path: str | Path, *, fps: int) -> Path:
+    """Save ``anim`` (a matplotlib animation of ``fig``) as a GIF atomically and close ``fig``."""
+    from matplotlib.animation import PillowWriter
+
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        anim.save(tmp, writer=PillowWriter(fps=fps))
     plt.close(fig)
     return path

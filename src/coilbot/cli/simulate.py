@@ -32,41 +32,26 @@ def _parse_path(first: list[str] | None, extra: list[str]) -> list[int]:
 
 def render_gif(board: int, run, out: Path, *, fps: int = 10, speed: float = 2.0) -> Path:
     """Write an animated GIF of a :class:`~coilbot.actuation.PathRun` (robot 0) atomically."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
-    from matplotlib.animation import FuncAnimation, PillowWriter
-    from matplotlib.patches import Circle, Rectangle
+    from matplotlib.animation import FuncAnimation
+    from matplotlib.patches import Circle
 
-    from coilbot.files import atomic_path
-    from coilbot.layout import CoilArray
+    from coilbot import plots
+    from coilbot.layout import Lattice
 
-    arr = CoilArray(board)
-    lat = arr.lattice
-    mm = 1e3
-    half = board * arr.pitch / 2 * mm
-    fig, ax = plt.subplots(figsize=(5, 5), dpi=80)
-    for x, y in arr.coil_centres * mm:
-        ax.add_patch(Rectangle((x - arr.pitch * mm / 2, y - arr.pitch * mm / 2), arr.pitch * mm, arr.pitch * mm,
-                               fill=False, lw=0.5, color="0.6"))
-    wp = lat.position(lat.waypoints[:, 0], lat.waypoints[:, 1]) * mm
-    ax.plot(wp[:, 0], wp[:, 1], ".", color="0.75", ms=2)
-    ideal = run.ideal * mm
+    lat = Lattice(board)
+    fig, ax = plots.plt.subplots(figsize=(5, 5), dpi=80)
+    plots.board_axes(ax, lat)
+    ideal = run.ideal * plots.MM
     ax.plot(ideal[:, 0], ideal[:, 1], "r--", lw=1, label="planned")
+    plots.mark_start_goal(ax, lat, lat.waypoint_number(*run.points[0]), lat.waypoint_number(*run.points[-1]))
     (trail,) = ax.plot([], [], "b-", lw=1.2, label="simulated")
-    robot = Circle((ideal[0, 0], ideal[0, 1]), 3.125 / 2, color="tab:blue", alpha=0.7)
+    robot = Circle((ideal[0, 0], ideal[0, 1]), 3.125 / 2, color="tab:blue", alpha=0.7, zorder=5)
     ax.add_patch(robot)
     title = ax.set_title("")
-    ax.set_xlim(-half - 1, half + 1)
-    ax.set_ylim(-half - 1, half + 1)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
     ax.legend(loc="upper right", fontsize=7)
     times = run.times
-    path = run.path[:, 0] * mm
+    path = run.path[:, 0] * plots.MM
     frame_t = np.append(np.arange(0.0, times[-1], speed / fps), times[-1])  # always show the end
     idx = np.minimum(np.searchsorted(times, frame_t), len(times) - 1)
 
@@ -78,10 +63,7 @@ def render_gif(board: int, run, out: Path, *, fps: int = 10, speed: float = 2.0)
         return trail, robot, title
 
     anim = FuncAnimation(fig, draw, frames=len(idx), blit=False)
-    with atomic_path(out) as tmp:
-        anim.save(tmp, writer=PillowWriter(fps=fps))
-    plt.close(fig)
-    return Path(out)
+    return plots.save_animation(fig, anim, out, fps=fps)
 
 
 @app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})

@@ -60,37 +60,21 @@ def log_csv(log) -> str:
 
 
 def _plot(result, lattice, path: Path) -> Path:
-    import matplotlib
+    from coilbot import plots
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(5.5, 5.5))
-    half = lattice.n * lattice.pitch / 2 * 1e3
-    for k in range(lattice.n + 1):
-        v = -half + k * lattice.pitch * 1e3
-        ax.plot([v, v], [-half, half], color="0.85", lw=0.6)
-        ax.plot([-half, half], [v, v], color="0.85", lw=0.6)
+    fig, ax = plots.plt.subplots(figsize=(5.5, 5.5))
+    plots.board_axes(ax, lattice, waypoints=False)
     seen = [(e.x_mm, e.y_mm) for e in result.log if e.x_mm is not None]
     true = [(e.true_x_mm, e.true_y_mm) for e in result.log if e.true_x_mm is not None]
     if true:
         ax.plot(*np.array(true).T, "-", color="tab:blue", lw=2, label="true position")
     if seen:
-        ax.plot(*np.array(seen).T, "x", color="tab:red", ms=6, label="tracked (camera)")
-    g = lattice.position(*lattice.waypoint_point(GOAL)) * 1e3
-    ax.plot(*g, "*", color="gold", ms=16, mec="k", label=f"goal {GOAL}")
-    ax.set_xlim(-half - 1, half + 1)
-    ax.set_ylim(-half - 1, half + 1)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
+        ax.plot(*np.array(seen).T, "x", color="tab:red", ms=6, label="tracked (camera)", zorder=5)
+    plots.mark_start_goal(ax, lattice, result.path[0] if result.path else None, GOAL)
     ax.set_title(f"closed loop {result.path[0] if result.path else '?'} -> {GOAL}: "
                  f"{'reached' if result.reached else result.stop_reason} in {result.steps} moves")
     ax.legend(loc="lower left", fontsize=8)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, bbox_inches="tight")
-    plt.close(fig)
-    return Path(path)
+    return plots.save(fig, path)
 
 
 def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:

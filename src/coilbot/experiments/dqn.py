@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from coilbot.experiments import md_table
-from coilbot.files import atomic_path, write_json, write_text
+from coilbot.files import write_json, write_text
 
 #: Shipped checkpoint directories under ``coilbot/data/checkpoints``.
 CHECKPOINTS: dict[str, str] = {
@@ -52,12 +52,9 @@ def _rolling(x: np.ndarray, w: int) -> np.ndarray:
 
 def plot_curves(runs: dict[str, Path], target: Path) -> Path:
     """Greedy success (eval.csv) and rolling training success (train.csv) vs env steps."""
-    import matplotlib
+    from coilbot import plots
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = plots.plt.subplots(figsize=(7, 4))
     for label, d in runs.items():
         ev = _read_csv(d / "eval.csv")
         line = ax.plot(ev["step"], 100 * ev["success_rate"], marker="o", ms=3, label=f"{label}: greedy")[0]
@@ -74,10 +71,7 @@ def plot_curves(runs: dict[str, Path], target: Path) -> Path:
     ax.set_title("DQN on Pixels-v0, 11×11 board (paper: no visible trend after 3000 episodes)", fontsize=9)
     ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
-    with atomic_path(target) as tmp:
-        fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    return target
+    return plots.save(fig, target, tight=False)
 
 
 def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:

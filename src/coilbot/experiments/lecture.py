@@ -144,12 +144,10 @@ def _markdown(robot: dict, g44: dict, g43: dict, cliff: dict) -> str:
 
 
 def _figures(out: Path, g44: dict, g43: dict, cliff: dict) -> list[Path]:
-    import matplotlib.pyplot as plt
-
     from coilbot import plots
 
     names = {"u": "up", "r": "right", "d": "down", "l": "left"}
-    fig, axes = plt.subplots(2, len(g44), figsize=(3 * len(g44), 6))
+    fig, axes = plots.plt.subplots(2, len(g44), figsize=(3 * len(g44), 6))
     for j, (k, stage) in enumerate(g44.items()):
         label = "∞" if k == "inf" else k
         V = np.array(stage["V"]).reshape(4, 4)
@@ -161,7 +159,7 @@ def _figures(out: Path, g44: dict, g43: dict, cliff: dict) -> list[Path]:
     fig.suptitle("4×4 grid world, equiprobable policy (Sutton & Barto Fig. 4.1)")
     paths = [plots.save(fig, out / "lecture_grid_4x4.png")]
 
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.2))
+    fig, (a1, a2) = plots.plt.subplots(1, 2, figsize=(9, 3.2))
     V = np.full((3, 4), np.nan)
     A = np.full((3, 4), "", dtype=object)
     walls = np.zeros((3, 4), bool)
@@ -173,7 +171,7 @@ def _figures(out: Path, g44: dict, g43: dict, cliff: dict) -> list[Path]:
     plots.policy_arrows(a2, A.astype(str), title="optimal policy", walls=walls)
     paths.append(plots.save(fig, out / "lecture_grid_4x3.png"))
 
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 6))
+    fig, (a1, a2) = plots.plt.subplots(2, 1, figsize=(9, 6))
     rows, cols = examples.CLIFF_SHAPE
     V = np.array(cliff["V"]).reshape(rows, cols)
     mask = np.zeros((rows, cols), bool)

@@ -34,8 +34,8 @@ from pathlib import Path
 import numpy as np
 
 from coilbot.experiments import md_table
-from coilbot.files import atomic_path, write_json, write_text
-from coilbot.layout import STEPS, Lattice
+from coilbot.files import write_json, write_text
+from coilbot.layout import Lattice
 from coilbot.mdp.builders import paper_start, waypoint_mdp
 from coilbot.mdp.model import TabularMDP
 from coilbot.planning import evaluate_exact, value_iteration
@@ -267,12 +267,9 @@ def _markdown(rows: dict, seeds: list[int], notes: list[str]) -> str:
 
 
 def plot_curves(rows: dict, path: Path) -> Path:
-    import matplotlib
+    from coilbot import plots
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, len(rows), figsize=(4.2 * len(rows), 3.6), squeeze=False)
+    fig, axes = plots.plt.subplots(1, len(rows), figsize=(4.2 * len(rows), 3.6), squeeze=False)
     x = np.arange(1, EPISODES + 1)
     for ax, row in zip(axes[0], rows.values()):
         for name, color in zip(LEARNERS, ("tab:blue", "tab:orange", "tab:green", "tab:purple")):
@@ -287,45 +284,34 @@ def plot_curves(rows: dict, path: Path) -> Path:
     axes[0, 0].set_ylabel("return per episode (10-episode running mean)")
     axes[0, 0].legend(fontsize=7, loc="lower right")
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    return path
+    return plots.save(fig, path, dpi=110, tight=False)
 
 
 def _board(ax, mdp: TabularMDP, n: int, V: np.ndarray, policy: np.ndarray, path_idx, title: str):
+    """Values (squares), greedy arrows (x: STAY) and the greedy path from the start (red) on the board."""
+    from coilbot import plots
+
     lat = Lattice(n)
     W = lat.n_waypoints
-    rc = lat.waypoints
+    xy = plots.board_xy(lat, lat.waypoints)
     live = ~mdp.terminal[:W]
-    sc = ax.scatter(rc[:, 1], rc[:, 0], c=np.where(live, V[:W], np.nan), s=900 / n, cmap="viridis",
-                    marker="s", vmin=-500, vmax=500)
-    d = np.array([STEPS[mdp.actions[int(a)]] for a in policy[:W]], dtype=float)
-    move = live & (np.abs(d).sum(axis=1) > 0)
-    ax.quiver(rc[move, 1], rc[move, 0], d[move, 1] * 0.6, d[move, 0] * 0.6, angles="xy", scale_units="xy", scale=1,
-              width=0.004, color="w")
-    stay = live & ~move
-    ax.scatter(rc[stay, 1], rc[stay, 0], marker="x", color="tab:red", s=20)
-    pts = [rc[k] for k in path_idx if k < W]
-    if pts:
-        pts = np.array(pts)
-        ax.plot(pts[:, 1], pts[:, 0], color="tab:red", lw=1.5)
-    ax.set_xlim(-0.7, 2 * n + 0.7)
-    ax.set_ylim(2 * n + 0.7, -0.7)
-    ax.set_aspect("equal")
-    ax.set_xticks([])
-    ax.set_yticks([])
+    plots.board_axes(ax, lat, waypoints=False, ticks=False)
+    sc = ax.scatter(xy[:, 0], xy[:, 1], c=np.where(live, V[:W], np.nan), s=900 / n, cmap="viridis",
+                    marker="s", vmin=-500, vmax=500, zorder=1)
+    plots.board_policy(ax, lat, [mdp.actions[int(a)] for a in policy[:W]], live=live, length=0.6, color="w",
+                       width=0.004)
+    on_board = [k for k in path_idx if k < W]
+    if on_board:
+        pts = xy[on_board]
+        ax.plot(pts[:, 0], pts[:, 1], color="tab:red", lw=1.5, zorder=4)
     ax.set_title(title, fontsize=7)
     return sc
 
 
 def plot_boards(solved: dict, path: Path) -> Path:
-    import matplotlib
+    from coilbot import plots
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, len(solved), figsize=(3.2 * len(solved), 6.6), squeeze=False)
+    fig, axes = plots.plt.subplots(2, len(solved), figsize=(3.2 * len(solved), 6.6), squeeze=False)
     sc = None
     for j, (title, (mdp, n, vi, res, s0)) in enumerate(solved.items()):
         lp, _ = greedy_path(mdp, res.policy, s0)
@@ -333,10 +319,7 @@ def plot_boards(solved: dict, path: Path) -> Path:
         sc = _board(axes[0, j], mdp, n, res.V, res.policy, lp, f"{title}: paper SARSA, seed 0")
         _board(axes[1, j], mdp, n, vi.V, vi.policy, op, f"{title}: value iteration")
     fig.colorbar(sc, ax=axes, shrink=0.6, label="V (x: STAY; red: greedy path from the start)")
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    return path
+    return plots.save(fig, path, dpi=110, tight=False)
 
 
 def run_study(seeds: list[int]) -> tuple[dict, dict, list[str]]:

@@ -37,7 +37,7 @@ from coilbot.actuation import (
     verify_move,
 )
 from coilbot.experiments import md_table
-from coilbot.files import atomic_path, write_json, write_text
+from coilbot.files import write_json, write_text
 from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, Lattice
 from coilbot.physics.simulator import NOMINAL_NOISE, Simulator, potential_map
 
@@ -45,18 +45,10 @@ BOARD, START, GOAL = 11, 138, 85
 MM = 1e3
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def plot_equilibria(sim: Simulator, path: Path) -> Path:
-    """Potential landscapes and trajectories of the two holding patterns."""
-    plt = _plt()
+    """Potential landscapes and trajectories of the two holding patterns, in board coordinates (mm)."""
+    from coilbot import plots
+
     arr = sim.coils
     lat = arr.lattice
     p = arr.pitch
@@ -72,37 +64,27 @@ def plot_equilibria(sim: Simulator, path: Path) -> Path:
             [-1.0] * 4,
         ),
     ]
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+    fig, axes = plots.plt.subplots(1, 2, figsize=(11, 5))
     for ax, (title, c0, coils, cur) in zip(axes, cases):
         xs = c0[0] + np.linspace(-1.2 * p, 1.2 * p, 121)
         ys = c0[1] + np.linspace(-1.2 * p, 1.2 * p, 121)
         U = potential_map(sim, xs, ys, coils, cur)
         U = U - U.min()
-        im = ax.contourf((xs - c0[0]) * MM, (ys - c0[1]) * MM, U * 1e6, levels=30, cmap="viridis")
+        im = ax.contourf(xs * MM, ys * MM, U * 1e6, levels=30, cmap="viridis")
         fig.colorbar(im, ax=ax, label="magnetic potential energy (µJ)")
-        for cx, cy in arr.coil_centres:
-            if abs(cx - c0[0]) < 1.8 * p and abs(cy - c0[1]) < 1.8 * p:
-                ax.add_patch(plt.Rectangle(((cx - c0[0] - p / 2) * MM, (cy - c0[1] - p / 2) * MM), p * MM, p * MM,
-                                           fill=False, color="w", lw=0.6, alpha=0.6))
+        plots.board_axes(ax, lat, window=(xs[0] * MM, xs[-1] * MM, ys[0] * MM, ys[-1] * MM), waypoints=False,
+                         grid={"color": "w", "alpha": 0.6, "zorder": 2})
         ang = np.linspace(0, 2 * np.pi, 16, endpoint=False)
         radius = 2.2e-3 if cur[0] > 0 else 1.4e-3
         starts = c0 + radius * np.column_stack([np.cos(ang), np.sin(ang)])
         roll = sim.run(starts, coils, [cur], [1.0], record_every=5)
         for k in range(len(starts)):
-            ax.plot((roll.path[:, k, 0] - c0[0]) * MM, (roll.path[:, k, 1] - c0[1]) * MM, "w-", lw=0.8)
-        ax.plot(0, 0, "r+", ms=12, mew=2)
-        ax.set_xlim((xs[0] - c0[0]) * MM, (xs[-1] - c0[0]) * MM)
-        ax.set_ylim((ys[0] - c0[1]) * MM, (ys[-1] - c0[1]) * MM)
+            ax.plot(roll.path[:, k, 0] * MM, roll.path[:, k, 1] * MM, "w-", lw=0.8)
+        ax.plot(c0[0] * MM, c0[1] * MM, "r+", ms=12, mew=2)
         ax.set_title(title, fontsize=10)
-        ax.set_xlabel("x (mm)")
-        ax.set_ylabel("y (mm)")
-        ax.set_aspect("equal")
     fig.suptitle("Equilibria: trajectories (white) end at the minimum (red +); coil outlines in white", fontsize=10)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return plots.save(fig, path, dpi=110, tight=False)
 
 
 def actuation_rows(sim: Simulator, *, rollouts: int, seed: int = 0) -> list[dict]:
@@ -249,28 +231,19 @@ def planned_path(n: int = BOARD, start: int = START, goal: int = GOAL) -> list[t
 
 def plot_path(run, n: int, path: Path, *, shown: int = 8) -> Path:
     """Simulated trajectories against the planned waypoints, and arrival errors (paper Fig. 2)."""
-    plt = _plt()
-    arr = CoilArray(n)
-    lat = arr.lattice
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 5.2), gridspec_kw={"width_ratios": [1.3, 1]})
+    from coilbot import plots
+
+    lat = Lattice(n)
+    fig, (ax, ax2) = plots.plt.subplots(1, 2, figsize=(12, 5.2), gridspec_kw={"width_ratios": [1.3, 1]})
     ideal = run.ideal * MM
     lo = ideal.min(axis=0) - 4
     hi = ideal.max(axis=0) + 4
-    for cx, cy in arr.coil_centres * MM:
-        if lo[0] - 3 < cx < hi[0] + 3 and lo[1] - 3 < cy < hi[1] + 3:
-            ax.add_patch(plt.Rectangle((cx - arr.pitch * MM / 2, cy - arr.pitch * MM / 2), arr.pitch * MM,
-                                       arr.pitch * MM, fill=False, color="0.75", lw=0.5))
+    plots.board_axes(ax, lat, window=(lo[0], hi[0], lo[1], hi[1]), waypoints=False)
     for k in range(min(shown, run.path.shape[1])):
         ax.plot(run.path[:, k, 0] * MM, run.path[:, k, 1] * MM, "-", lw=0.8, color="tab:blue", alpha=0.6,
                 label="simulated (nominal noise)" if k == 0 else None)
     ax.plot(ideal[:, 0], ideal[:, 1], "r--o", lw=1.2, ms=3, label="planned waypoints")
-    for k in (0, len(run.points) - 1):
-        ax.annotate(str(lat.waypoint_number(*run.points[k])), ideal[k], textcoords="offset points", xytext=(5, 5))
-    ax.set_xlim(lo[0], hi[0])
-    ax.set_ylim(lo[1], hi[1])
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
+    plots.mark_start_goal(ax, lat, lat.waypoint_number(*run.points[0]), lat.waypoint_number(*run.points[-1]))
     ax.legend(fontsize=8, loc="best")
     ax.set_title(f"{START} -> {GOAL} followed open loop through the actuation patterns", fontsize=10)
     err = run.arrival_error * MM
@@ -283,10 +256,7 @@ def plot_path(run, n: int, path: Path, *, shown: int = 8) -> Path:
     ax2.legend(fontsize=8)
     ax2.set_title(f"arrival error over {err.shape[1]} rollouts", fontsize=10)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return plots.save(fig, path, dpi=110, tight=False)
 
 
 def _path_summary(run, n: int) -> dict:

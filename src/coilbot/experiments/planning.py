@@ -27,8 +27,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from coilbot.experiments import md_table
-from coilbot.files import atomic_path, write_json, write_text
-from coilbot.layout import STEPS, Lattice
+from coilbot.files import write_json, write_text
+from coilbot.layout import Lattice
 from coilbot.mdp.builders import paper_goal, paper_start, waypoint_mdp
 from coilbot.mdp.model import TabularMDP
 from coilbot.planning import value_iteration
@@ -140,97 +140,50 @@ def policy_rows(n: int = BOARD, start: int = START, wall=None) -> tuple[list[dic
     return rows, solved
 
 
-def _board_axes(ax, lat: Lattice, obstacles=()):
-    half = lat.pitch / 2 * 1e3
-    size_mm = lat.n * lat.pitch * 1e3
-    lo = -size_mm / 2
-    for k in range(lat.n + 1):
-        ax.plot([lo, -lo], [lo + k * 2 * half, lo + k * 2 * half], color="0.85", lw=0.6, zorder=0)
-        ax.plot([lo + k * 2 * half, lo + k * 2 * half], [lo, -lo], color="0.85", lw=0.6, zorder=0)
-    xy = lat.position(lat.waypoints[:, 0], lat.waypoints[:, 1]) * 1e3
-    ax.scatter(xy[:, 0], xy[:, 1], s=3, color="0.6", zorder=1)
-    if len(obstacles):
-        pts = np.array([lat.waypoint_point(o) for o in obstacles])
-        oxy = lat.position(pts[:, 0], pts[:, 1]) * 1e3
-        ax.scatter(oxy[:, 0], oxy[:, 1], marker="s", s=40, color="k", zorder=3, label="obstacle")
-    ax.set_aspect("equal")
-    ax.set_xlim(lo - half, -lo + half)
-    ax.set_ylim(lo - half, -lo + half)
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
-
-
-def _mark(ax, lat: Lattice, state: int, text: str, color: str):
-    x, y = lat.position(*lat.waypoint_point(state)) * 1e3
-    ax.scatter([x], [y], s=60, color=color, zorder=4, edgecolor="k")
-    ax.annotate(text, (x, y), textcoords="offset points", xytext=(5, 5), fontsize=8)
-
-
 def plot_paths(rows: list[dict], path: Path, n: int = BOARD) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """The board with the shortest paths of :func:`path_rows`, without and with the wall."""
+    from coilbot import plots
 
     lat = Lattice(n)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5.5))
+    fig, axes = plots.plt.subplots(1, 2, figsize=(11, 5.5))
     styles = {"steps": dict(color="tab:blue", lw=2.0), "distance": dict(color="tab:orange", lw=1.6, ls="--")}
     for ax, label in zip(axes, ("none", "wall")):
         sel = [r for r in rows if r["obstacles"] == label]
-        _board_axes(ax, lat, sel[0]["obstacle_states"])
+        plots.board_axes(ax, lat, obstacles=sel[0]["obstacle_states"])
         for r in sel:
-            pts = np.array(r["points"])
-            xy = lat.position(pts[:, 0], pts[:, 1]) * 1e3
+            xy = plots.board_xy(lat, r["points"])
             ax.plot(xy[:, 0], xy[:, 1], zorder=2, **styles[r["cost_kind"]],
                     label=f"{r['cost_kind']}: {r['moves']} moves, cost {r['cost']:.4g}")
-        _mark(ax, lat, sel[0]["path"][0], f"start {sel[0]['path'][0]}", "tab:green")
-        _mark(ax, lat, sel[0]["path"][-1], f"goal {sel[0]['path'][-1]}", "tab:red")
+        plots.mark_start_goal(ax, lat, sel[0]["path"][0], sel[0]["path"][-1])
         ax.set_title("no obstacles" if label == "none" else "wall of obstacles (column c = 14, rows 0-16)")
         ax.legend(loc="lower left", fontsize=7)
     fig.suptitle(f"Backward-recursion shortest path {rows[0]['path'][0]} -> {rows[0]['path'][-1]} on the {n}x{n} board")
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    return path
+    return plots.save(fig, path, tight=False)
 
 
 def plot_policy(solved: dict, path: Path, n: int = BOARD) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """Value and greedy arrows of value iteration on the stochastic waypoint MDP, one panel per task."""
+    from coilbot import plots
 
     lat = Lattice(n)
     W = lat.n_waypoints
-    fig, axes = plt.subplots(1, len(solved), figsize=(6 * len(solved), 5.5))
+    fig, axes = plots.plt.subplots(1, len(solved), figsize=(6 * len(solved), 5.5))
     axes = np.atleast_1d(axes)
-    half = lat.pitch / 2 * 1e3
     for ax, (name, (mdp, res, s0, g, obs)) in zip(axes, solved.items()):
-        _board_axes(ax, lat, obs)
-        xy = lat.position(lat.waypoints[:, 0], lat.waypoints[:, 1]) * 1e3
+        plots.board_axes(ax, lat, obstacles=obs)
+        xy = plots.board_xy(lat, lat.waypoints)
         live = ~mdp.terminal[:W]
-        acts = [mdp.actions[int(a)] for a in res.policy[:W]]
-        d = np.array([STEPS[a] for a in acts], dtype=float)  # (dr, dc)
-        u, v = d[:, 1] * half * 0.7, -d[:, 0] * half * 0.7  # y is up, r is down
         sc = ax.scatter(xy[live, 0], xy[live, 1], c=res.V[:W][live], s=14, cmap="viridis", zorder=2)
-        move = live & ((u != 0) | (v != 0))
-        ax.quiver(xy[move, 0], xy[move, 1], u[move], v[move], angles="xy", scale_units="xy", scale=1,
-                  width=0.003, zorder=3)
-        stay = live & (u == 0) & (v == 0)
+        stay = plots.board_policy(ax, lat, [mdp.actions[int(a)] for a in res.policy[:W]], live=live,
+                                  stay_label="STAY (forever)", stay_size=60)
         if stay.any():
-            ax.scatter(xy[stay, 0], xy[stay, 1], marker="o", facecolor="none", edgecolor="tab:red", s=70,
-                       linewidths=1.5, zorder=3, label="STAY (forever)")
             ax.legend(loc="lower left", fontsize=7)
-        _mark(ax, lat, s0, f"start {s0}", "tab:green")
-        _mark(ax, lat, g, f"goal {g}", "tab:red")
+        plots.mark_start_goal(ax, lat, s0, g)
         fig.colorbar(sc, ax=ax, shrink=0.8, label="V (value iteration)")
         ax.set_title(f"stochastic waypoint MDP, {name}")
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    return path
+    return plots.save(fig, path, tight=False)
 
 
 def _paths_markdown(rows: list[dict]) -> str:
