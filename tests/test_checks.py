@@ -49,8 +49,8 @@ def test_ranges_name_their_bounds():
     assert _checks.probability(1, "p") == 1.0 and _checks.probability(0.0, "p") == 0.0
     assert _message(_checks.probability, 1.1, "p") == "p must be a number in [0, 1], got 1.1"
     assert _message(_checks.probability, math.nan, "p") == "p must be a number in [0, 1], got nan"
-    assert _message(_checks.positive_float, 0.0, "drag", unit="N s/m") == "drag must be a positive number (N s/m), got 0.0"
-    assert _message(_checks.non_negative_float, -1e-3, "blur") == "blur must be a non-negative number, got -0.001"
+    assert _message(_checks.positive_float, 0.0, "drag", unit="N s/m") == "drag must be a positive finite number (N s/m), got 0.0"
+    assert _message(_checks.non_negative_float, -1e-3, "blur") == "blur must be a non-negative finite number, got -0.001"
     assert _message(_checks.in_range, 0, "robot_size", 0, 4, lo_open=True) == "robot_size must be a number in (0, 4], got 0"
     assert _checks.in_range(4, "robot_size", 0, 4, lo_open=True) == 4.0
     assert _message(_checks.in_range, 1.0, "lighting", 0, 1, hi_open=True) == "lighting must be a number in [0, 1), got 1.0"

@@ -43,6 +43,8 @@ def _expected(noun: str, lo=None, hi=None, lo_open: bool = False, hi_open: bool 
     if lo is not None and hi is not None:
         span = f"{lo}..{hi}" if noun == "integer" else f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
         return f"{article} in {span}"
+    if noun == "number":  # one bound or none: say that inf does not count
+        article, noun = "a finite number", "finite number"
     if lo is not None:
         positive = (noun == "integer" and lo == 1 and not lo_open) or (lo == 0 and lo_open)
         if positive or lo == 0:
@@ -50,7 +52,7 @@ def _expected(noun: str, lo=None, hi=None, lo_open: bool = False, hi_open: bool 
         return f"{article} {'>' if lo_open else '>='} {lo:g}"
     if hi is not None:
         return f"{article} {'<' if hi_open else '<='} {hi:g}"
-    return article if noun == "integer" else "a finite number"
+    return article
 
 
 def _outside(x, lo, hi, lo_open: bool = False, hi_open: bool = False) -> bool:

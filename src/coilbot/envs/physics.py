@@ -161,10 +161,7 @@ class PhysicsEnv(gym.Env):
             else:
                 pat = pattern_for_move(self.board, here, name)
                 self.xy, lost = self._run(pat.coil_xy(self.board), pat.currents, pat.durations)
-                levels = np.zeros((self.n, self.n))
-                for (i, j), cur in zip(pat.coils, pat.currents[-1]):
-                    levels[i - 1, j - 1] = cur / self.board.max_current
-                self.last_levels = levels
+                self.last_levels = pat.as_grid(self.n)[-1] / self.board.max_current
         else:
             levels = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
             self.last_levels = levels.reshape(self.n, self.n)

@@ -130,23 +130,14 @@ class BoardTask:
         if isinstance(spec, str) and spec in special:
             return spec
         lat = self.lattice
-        form = ("a paper state number, " if self.states == "waypoint" else "") + "a lattice point 'r,c' or (r, c)"
-        form += "".join(f" or {s!r}" for s in special)
-        if isinstance(spec, str):
-            try:
-                r, c = (int(x) for x in spec.split(","))
-            except ValueError:
-                _checks.fail(what, form, spec)
-        elif isinstance(spec, (tuple, list, np.ndarray)) and len(spec) == 2:
-            r, c = (_checks.integer(x, f"{what} coordinate") for x in spec)
-        elif self.states == "waypoint" and _checks.is_integer(spec):
+        if self.states == "waypoint" and _checks.is_integer(spec):
             number = _checks.integer(spec, what, minimum=1, maximum=lat.n_waypoints,
                                      fix=f"paper state numbers of a {self.n}x{self.n} board")
             return lat.waypoint_point(number)
-        else:
-            _checks.fail(what, form, spec)
-        if not lat.contains(r, c):
-            raise BadInput(f"{what} ({r}, {c}) is off the {lat.size}x{lat.size} lattice of a {self.n}x{self.n} board")
+        if not isinstance(spec, (str, tuple, list, np.ndarray)):
+            form = ("a paper state number, " if self.states == "waypoint" else "") + "a lattice point 'r,c' or (r, c)"
+            _checks.fail(what, form + "".join(f" or {s!r}" for s in special), spec)
+        r, c = lat.parse_point(spec, what)
         if self.states == "waypoint" and not lat.is_waypoint(r, c):
             raise BadInput(f"{what} ({r}, {c}) is an edge midpoint, not a waypoint (coil centre or corner)")
         return r, c
