@@ -51,6 +51,11 @@ def test_ranges_name_their_bounds():
     assert _message(_checks.probability, math.nan, "p") == "p must be a number in [0, 1], got nan"
     assert _message(_checks.positive_float, 0.0, "drag", unit="N s/m") == "drag must be a positive finite number (N s/m), got 0.0"
     assert _message(_checks.non_negative_float, -1e-3, "blur") == "blur must be a non-negative finite number, got -0.001"
+    # One-sided ranges say "finite": inf is above every bound but still refused.
+    assert _message(_checks.positive_float, math.inf, "current", unit="A") == (
+        "current must be a positive finite number (A), got inf"
+    )
+    assert _message(_checks.in_range, -math.inf, "extent", 0.004) == "extent must be a finite number >= 0.004, got -inf"
     assert _message(_checks.in_range, 0, "robot_size", 0, 4, lo_open=True) == "robot_size must be a number in (0, 4], got 0"
     assert _checks.in_range(4, "robot_size", 0, 4, lo_open=True) == 4.0
     assert _message(_checks.in_range, 1.0, "lighting", 0, 1, hi_open=True) == "lighting must be a number in [0, 1), got 1.0"

@@ -29,7 +29,7 @@ import numpy as np
 from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.files import write_json, write_npz
-from coilbot.mdp.model import TabularMDP
+from coilbot.mdp.model import TabularMDP, label_table
 
 _REQUIRED_JSON = ("gamma", "states", "actions", "transitions")
 _REQUIRED_NPZ = ("s", "a", "s_next", "p", "r", "gamma", "n_states", "n_actions")
@@ -215,14 +215,10 @@ def _read_npz(path: Path) -> TabularMDP:
 
 
 def _index_table(labels: list, what: str, source: str) -> dict:
-    table: dict = {}
-    for k, lab in enumerate(labels):
-        if not (isinstance(lab, str) or _checks.is_integer(lab)):
-            _checks.fail(f"{source}: {what} label", "a string or an integer", lab)
-        if lab in table:
-            raise BadInput(f"{source}: duplicate {what} label {lab!r}")
-        table[lab] = k
-    return table
+    try:
+        return label_table(labels, what)
+    except BadInput as exc:  # the same rule as TabularMDP's, named by the file it came from
+        raise BadInput(f"{source}: {exc}") from None
 
 
 def _lookup(table: dict, label, what: str, source: str, k: int | None) -> int:

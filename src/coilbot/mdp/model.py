@@ -29,17 +29,23 @@ from coilbot.errors import BadInput
 ROW_SUM_TOL = 1e-9
 
 
+def label_table(labels: Sequence[Hashable], what: str) -> dict:
+    """``{label: position}`` of state or action labels, each a string or an integer and none given twice."""
+    table: dict = {}
+    for k, lab in enumerate(labels):
+        if not (isinstance(lab, str) or _checks.is_integer(lab)):
+            _checks.fail(f"{what} label at position {k}", "a string or an integer", lab)
+        if lab in table:
+            raise BadInput(f"duplicate {what} label {lab!r} at positions {table[lab]} and {k}")
+        table[lab] = k
+    return table
+
+
 def _check_labels(labels: Sequence[Hashable], what: str, n: int) -> tuple:
     labels = tuple(labels)
     if len(labels) != n:
         raise BadInput(f"expected {n} {what} labels, got {len(labels)}")
-    seen: dict = {}
-    for k, lab in enumerate(labels):
-        if not (isinstance(lab, str) or _checks.is_integer(lab)):
-            _checks.fail(f"{what} label at position {k}", "a string or an integer", lab)
-        if lab in seen:
-            raise BadInput(f"duplicate {what} label {lab!r} at positions {seen[lab]} and {k}")
-        seen[lab] = k
+    label_table(labels, what)
     return tuple(int(x) if isinstance(x, np.integer) else x for x in labels)
 
 
