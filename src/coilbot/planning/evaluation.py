@@ -14,14 +14,13 @@ import scipy.sparse.linalg as spla
 
 from coilbot.errors import BadInput
 from coilbot.mdp.model import TabularMDP
+from coilbot.mdp.policy import as_policy_matrix, greedy_from_q
 from coilbot.planning import _kernels
 from coilbot.planning.result import (
     PlanningResult,
-    as_policy_matrix,
     check_max_iter,
     check_sweep,
     check_terminates,
-    greedy_from_q,
     initial_values,
     iterate_sweeps,
     q_from_v,
@@ -32,6 +31,28 @@ from coilbot.planning.result import (
 def _arrays(mdp: TabularMDP):
     T = mdp.transitions
     return T.indptr, T.indices, T.data, np.ascontiguousarray(mdp.R.reshape(-1)), mdp.terminal
+
+
+def _sweeper(mdp: TabularMDP, sweep: str, max_iter: int | None, sync, in_place):
+    """``sweep_once(V) -> (V, change)`` for :func:`~coilbot.planning.result.iterate_sweeps`.
+
+    ``sync(backup, V, out)`` writes one synchronous sweep of ``V`` into
+    ``out`` with a :class:`~coilbot.planning._kernels.SyncBackup`;
+    ``in_place(arrays, V)`` updates ``V`` in state order (Gauss-Seidel).
+    """
+    arrays = _arrays(mdp)
+    backup = _kernels.SyncBackup(*arrays, sweeps=max_iter) if sweep == "sync" else None
+    V_new = np.empty(mdp.n_states)
+
+    def sweep_once(V):
+        if sweep == "sync":
+            sync(backup, V, V_new)
+            return V_new.copy(), V_new - V
+        V_old = V.copy()
+        in_place(arrays, V)
+        return V, V - V_old
+
+    return sweep_once
 
 
 def policy_evaluation(
@@ -64,22 +85,12 @@ def policy_evaluation(
     trace : bool
         Keep the values after every sweep in ``result.trace``.
     """
-    pi = as_policy_matrix(mdp, policy)
+    pi = as_policy_matrix(policy, mdp)
     sweep, max_iter = check_sweep(sweep), check_max_iter(max_iter)
     if mdp.gamma == 1.0 and max_iter is None:
         check_terminates(mdp, pi, "the policy")
-    arrays = indptr, indices, data, R, terminal = _arrays(mdp)
-    backup = _kernels.SyncBackup(*arrays, sweeps=max_iter) if sweep == "sync" else None
-    V_new = np.empty(mdp.n_states)
-
-    def sweep_once(V):
-        if sweep == "sync":
-            backup.policy(pi, V, mdp.gamma, V_new)
-            return V_new.copy(), V_new - V
-        V_old = V.copy()
-        _kernels.bellman_policy_inplace(indptr, indices, data, R, terminal, pi, V, mdp.gamma)
-        return V, V - V_old
-
+    sweep_once = _sweeper(mdp, sweep, max_iter, lambda backup, V, out: backup.policy(pi, V, mdp.gamma, out),
+                          lambda arrays, V: _kernels.bellman_policy_inplace(*arrays, pi, V, mdp.gamma))
     V, deltas, converged, history = iterate_sweeps(
         initial_values(mdp, V0), sweep_once, stopping_rule(mdp, theta, None), max_iter, trace
     )
@@ -97,7 +108,7 @@ def evaluate_exact(mdp: TabularMDP, policy) -> PlanningResult:
     the policy must reach a terminal state from every state (else the system
     is singular and a BadInput says where).
     """
-    pi = as_policy_matrix(mdp, policy)
+    pi = as_policy_matrix(policy, mdp)
     if mdp.gamma == 1.0:
         check_terminates(mdp, pi, "the policy")
     S, A = mdp.n_states, mdp.n_actions
