@@ -20,10 +20,10 @@ from coilbot.cli import main
     (["--token", "a" * 15 + "/"], "--token must be 16 to 256 characters"),
     (["--port", "/dev/ttyUSB7"], "--camera sim shows the simulated robot, which only --port virtual moves"),
     (["--camera", "0"], "--camera sim shows the simulated robot, which only --port virtual moves"),
-    (["--http-port", "70000"], "--http-port must be in 0..65535"),
+    (["--http-port", "70000"], "--http-port must be an integer in 0..65535, got 70000"),
     (["--board", "7"], "shipped board maps exist for 8x8 and 11x11 boards, got n=7"),
     (["--board", "8", "--map", "11x11"], "is a 11x11 board but --board is 8"),
-    (["--fps", "0"], "fps must be in (0, 60]"),
+    (["--fps", "0"], "fps must be a number in (0, 60], got 0.0"),
 ])
 def test_bad_input_is_one_line_and_exit_2(capsys, args, message):
     need_lab_extra()

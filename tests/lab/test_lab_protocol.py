@@ -120,7 +120,7 @@ MALFORMED = [
     ('{"type": "goal", "robot": 0, "waypoint": 85, "speed": 9}', "malformed command (goal.speed"),
     ('{"type": "jog", "robot": 0, "action": "N"}', "malformed command (jog.action"),
     ('{"type": "estop"}', "malformed command"),  # the stop has its own path: POST /api/estop
-    ('{"type": "goal", "robot": 3, "waypoint": 85}', "robot must be an index in 0..0"),
+    ('{"type": "goal", "robot": 3, "waypoint": 85}', "robot must be an integer in 0..0"),
     ('{"type": "goal", "robot": 0, "waypoint": 9999}', "waypoint state must be an integer in 1..265"),
     ('{"type": "jog", "robot": 0, "action": "NE"}', "a run is going: press Pause before jogging"),
     ('{"type": "goal", "robot": 0, "waypoint": 85}' + " " * 1100, "commands are at most 1024 bytes"),
@@ -198,16 +198,18 @@ def test_a_viewer_that_never_reads_stalls_neither_the_loop_nor_the_others(sessio
             assert command(ws, {"type": "goal", "robot": 0, "waypoint": goal})["type"] == "ack"
             assert command(ws, {"type": "start"})["type"] == "ack"
             # A reading viewer gets the whole run, frame after frame, up to the goal.
-            frames, reached = 0, False
+            frames, modes = 0, []
             deadline = time.monotonic() + 60
-            while not reached and time.monotonic() < deadline:
+            while "reached" not in modes and time.monotonic() < deadline:
                 msg = ws.recv(timeout=10)
                 if isinstance(msg, bytes):
-                    frames += 1
+                    frames += 1 if "running" in modes else 0
                     assert msg[:2] == b"\xff\xd8"  # a JPEG
-                elif json.loads(msg).get("mode") == "reached":
-                    reached = True
-            assert reached and frames > 5
+                elif json.loads(msg)["type"] == "state":
+                    mode = json.loads(msg)["mode"]
+                    if mode == "running" or modes:  # states published before the start may say "reached"
+                        modes.append(mode)
+            assert "reached" in modes and frames > 5
             assert command(ws, {"type": "release"})["type"] == "ack"
         assert session.loop_alive()
         assert stalled.last_seq - behind <= 2  # still stuck: nothing was queued up for it

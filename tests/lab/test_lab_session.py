@@ -22,15 +22,15 @@ def on_a_waypoint(session, tol: float = 0.5e-3) -> bool:
 
 
 @pytest.mark.parametrize("call, message", [
-    (lambda s: s.set_goal(1, 85), "robot must be an index in 0..0"),
-    (lambda s: s.set_goal(-1, 85), "robot must be an index in 0..0"),
-    (lambda s: s.set_goal(True, 85), "robot must be an index"),
+    (lambda s: s.set_goal(1, 85), "robot must be an integer in 0..0"),
+    (lambda s: s.set_goal(-1, 85), "robot must be an integer in 0..0"),
+    (lambda s: s.set_goal(True, 85), "robot must be an integer in 0..0"),
     (lambda s: s.set_goal(0, 0), "waypoint state must be an integer in 1..265"),
     (lambda s: s.set_goal(0, 266), "waypoint state must be an integer in 1..265"),
     (lambda s: s.set_goal(0, "85"), "waypoint state must be an integer"),
-    (lambda s: s.jog(0, "N"), "jog action must be one of NE, SE, SW, NW"),
-    (lambda s: s.jog(0, "STAY"), "jog action must be one of NE, SE, SW, NW"),
-    (lambda s: s.jog(2, "NE"), "robot must be an index in 0..0"),
+    (lambda s: s.jog(0, "N"), "jog action must be one of 'NE', 'SE', 'SW', 'NW'"),
+    (lambda s: s.jog(0, "STAY"), "jog action must be one of 'NE', 'SE', 'SW', 'NW'"),
+    (lambda s: s.jog(2, "NE"), "robot must be an integer in 0..0"),
 ])
 def test_bad_requests_are_refused_and_change_nothing(session, call, message):
     before = session.snapshot()
@@ -127,8 +127,9 @@ def test_pause_finishes_the_move_then_start_resumes_the_same_run(session):
     wait_for(lambda: len(session.run_log()) >= 2, what="a move")
     session.pause()
     wait_for(lambda: not energised(session), what="the coils to go off")
+    wait_for(lambda: session.snapshot()["mode"] == "paused", what="the pause to be published")
     steps = len(session.run_log())
-    assert session.snapshot()["mode"] == "paused" and on_a_waypoint(session)
+    assert on_a_waypoint(session)
     time.sleep(0.5)
     assert len(session.run_log()) == steps and not energised(session)  # held
     session.start()

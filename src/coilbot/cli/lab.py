@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import typer
 
+from coilbot import _checks
 from coilbot.cli import app
 from coilbot.errors import BadInput
 
@@ -52,8 +53,7 @@ def lab(
     from coilbot.lab.session import LabSession
 
     token = check_token(token) if token is not None else secrets.token_urlsafe(24)
-    if not 0 <= http_port < 65536:
-        raise BadInput(f"--http-port must be in 0..65535, got {http_port}")
+    _checks.integer(http_port, "--http-port", minimum=0, maximum=65535, fix="0 picks any free port")
     sock = bind_socket(host, http_port)
     try:
         rig = open_rig(board=board, port=port, camera=camera, board_map=board_map, intrinsics=intrinsics,

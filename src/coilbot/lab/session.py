@@ -40,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput, CoilbotError, HardwareError
 from coilbot.lab.rig import Rig
 from coilbot.layout import WAYPOINT_ACTIONS
@@ -128,12 +129,15 @@ class LabSession:
         from coilbot.control.loop import dp_policy
         from coilbot.experiments.closed_loop import Recorder
 
-        if not (0 < fps <= 60):
-            raise BadInput(f"fps must be in (0, 60], got {fps}")
-        if not (0 < speed <= 20) or (not rig.simulated and speed != 1):
-            raise BadInput(f"speed must be in (0, 20] in simulation and 1 on hardware, got {speed}")
+        fps = _checks.in_range(fps, "fps", 0.0, 60.0, lo_open=True)
+        speed = _checks.in_range(speed, "speed", 0.0, 20.0 if rig.simulated else 1.0, lo_open=True,
+                                 fix="simulated seconds per second; real hardware runs at 1")
+        if not rig.simulated and speed != 1.0:
+            _checks.fail("speed", "1 on hardware", speed)
         self.rig = rig
-        self.fps, self.speed, self.max_steps, self.jpeg_quality = fps, speed, max_steps, jpeg_quality
+        self.fps, self.speed = fps, speed
+        self.max_steps = _checks.positive_int(max_steps, "max_steps")
+        self.jpeg_quality = _checks.integer(jpeg_quality, "jpeg_quality", minimum=1, maximum=100)
         self._make_policy = policy or dp_policy
         self._recorder_type = Recorder
         n = rig.lattice.n
@@ -203,16 +207,13 @@ class LabSession:
     # -- requests (any thread; quick) ---------------------------------------------------
 
     def _robot(self, robot) -> int:
-        if isinstance(robot, bool) or not isinstance(robot, int) or not 0 <= robot < self.n_robots:
-            raise BadInput(f"robot must be an index in 0..{self.n_robots - 1}, got {robot!r}")
-        return robot
+        return _checks.integer(robot, "robot", minimum=0, maximum=self.n_robots - 1,
+                               fix=f"robots are numbered 0..{self.n_robots - 1}")
 
     def set_goal(self, robot: int, waypoint: int) -> None:
         """Make ``waypoint`` (paper state number) the goal of ``robot``; a running robot turns to it."""
         robot = self._robot(robot)
-        if isinstance(waypoint, bool):
-            raise BadInput(f"waypoint must be a state number, got {waypoint!r}")
-        self.rig.lattice.waypoint_point(waypoint)
+        self.rig.lattice.waypoint_point(waypoint)  # BadInput unless a waypoint state of this board
         with self._lock:
             self._goals[robot] = int(waypoint)
             if self._mode != "running":
@@ -240,8 +241,7 @@ class LabSession:
     def jog(self, robot: int, action: str) -> None:
         """One move of ``robot`` (NE, SE, SW or NW), when no run is going."""
         robot = self._robot(robot)
-        if action not in JOG_ACTIONS:
-            raise BadInput(f"jog action must be one of {', '.join(JOG_ACTIONS)}, got {action!r}")
+        _checks.choice(action, "jog action", JOG_ACTIONS)
         lat = self.rig.lattice
         with self._lock:
             if self._latched:
