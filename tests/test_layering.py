@@ -37,6 +37,7 @@ LAYER_OF = {
     "control": "control",
     "experiments": "experiments",
     "plots": "experiments",
+    "lab": "experiments",  # the dashboard: uses control and hardware; reproduce may call its screenshot
     "cli": "cli",
 }
 

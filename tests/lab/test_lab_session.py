@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 import time
 
 import numpy as np
@@ -197,6 +198,35 @@ def test_a_failure_in_the_loop_switches_the_coils_off_and_the_loop_goes_on(sessi
     seq = session.snapshot()["seq"]
     wait_for(lambda: session.snapshot()["seq"] > seq + 3, what="frames again")
     assert session.loop_alive() and not energised(session)
+
+
+def test_a_stalled_loop_is_stopped_by_the_supervisor(session):
+    from coilbot.lab.session import STALL_S
+
+    settle(session)
+    lat = session.rig.lattice
+    session.set_goal(0, far_waypoint(lat, session.snapshot()["robots"][0]["state"]))
+    camera = session.rig.camera
+    read = camera.read
+    release = threading.Event()
+    session.start()
+    wait_for(lambda: energised(session), what="the coils to carry current")
+
+    def hung():
+        release.wait(30)
+        return read()
+
+    camera.read = hung  # the loop blocks in its next frame, coils on
+    try:
+        wait_for(lambda: not energised(session), timeout=4 * STALL_S, what="the supervisor")
+        # The supervisor switched them off (the loop is still stuck in its read), and says so.
+        assert "emergency stop (the loop produced no frame for" in session.snapshot()["message"]
+        assert session.snapshot()["latched"]
+    finally:
+        camera.read = read
+        release.set()
+    session.reset()
+    settle(session)
 
 
 def test_closing_the_session_switches_every_coil_off():

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import asyncio
 import collections
+import contextlib
 import json
 import secrets
 import socket
@@ -361,8 +362,10 @@ def create_app(session, token: str):
         except (WebSocketDisconnect, RuntimeError):
             pass
         finally:
-            sender.cancel()
             hub.leave(client)
+            sender.cancel()
+            with contextlib.suppress(BaseException):  # its end (cancelled, or the socket gone) is expected
+                await sender
 
     return app, hub
 

@@ -14,7 +14,9 @@ everything that touches the camera, the tracker and the coils:
 The web side only records requests (:meth:`set_goal`, :meth:`start`,
 :meth:`pause`, :meth:`jog`, :meth:`reset`) under a lock; they take effect
 at the next step boundary, so a browser never blocks the loop.  Pause lets
-the move in progress finish: the robot stops on a waypoint.
+the move in progress finish: the robot stops on a waypoint.  A supervisor
+thread stops the coils when the loop has produced no frame for
+:data:`STALL_S` seconds while they are on.
 
 The emergency stop is the exception: :meth:`estop` runs in the caller's
 thread, latches a flag and sends ALL_OFF itself.  Every coil write of the
@@ -49,6 +51,8 @@ from coilbot.layout import WAYPOINT_ACTIONS
 MODES = ("idle", "running", "paused", "reached", "stopped", "failed")
 #: Seconds between frames while nobody watches: the robot is still tracked, at less cost.
 UNWATCHED_PERIOD = 0.5
+#: Seconds without a frame, coils on, before the supervisor stops them (a frame is due every 0.5 s at most).
+STALL_S = 2.0
 #: Moves a jog may make (STAY moves nothing).
 JOG_ACTIONS = tuple(a for a in WAYPOINT_ACTIONS if a != "STAY")
 
@@ -165,6 +169,7 @@ class LabSession:
         self._published: tuple[int, str, bytes] = (0, "{}", b"")
         self._subscribers: list[Callable[[int], None]] = []
         self._thread: threading.Thread | None = None
+        self._supervisor: threading.Thread | None = None
         self._tmp = tempfile.TemporaryDirectory(prefix="coilbot-lab-")
         self._config: dict | None = None
 
@@ -181,13 +186,16 @@ class LabSession:
         self._view_tick(frame)
         self._thread = threading.Thread(target=self._loop, name="coilbot-lab-loop", daemon=True)
         self._thread.start()
+        self._supervisor = threading.Thread(target=self._supervise, name="coilbot-lab-supervisor", daemon=True)
+        self._supervisor.start()
         return self
 
     def close(self) -> None:
         """Stop the loop thread, switch every coil off and close the rig; idempotent."""
         self._closing.set()
-        if self._thread is not None:
-            self._thread.join(timeout=10)
+        for thread in (self._thread, self._supervisor):
+            if thread is not None:
+                thread.join(timeout=10)
         try:
             _GuardedBoard(self).all_off()
         except CoilbotError:
@@ -269,8 +277,10 @@ class LabSession:
                 self._latched = False
                 self._mode, self._message = "idle", "re-armed after the emergency stop"
 
-    def estop(self) -> dict:
+    def estop(self, cause: str = "") -> dict:
         """Switch every coil off now, from the calling thread; return the board's confirmation.
+
+        ``cause`` is said in the message (the operator's stop has none).
 
         Returns
         -------
@@ -309,8 +319,9 @@ class LabSession:
         with self._lock:
             self._estop_info = info
             self._mode = "stopped"
-            self._message = ("emergency stop: ALL_OFF acknowledged by the board" if acked else
-                             "emergency stop: NO acknowledgement; link closed, the watchdog switches the coils off")
+            stop = f"emergency stop ({cause})" if cause else "emergency stop"
+            self._message = (f"{stop}: ALL_OFF acknowledged by the board" if acked else
+                             f"{stop}: NO acknowledgement; link closed, the watchdog switches the coils off")
         self._publish(b"")  # every viewer sees the stop now, not at the next frame
         return info
 
@@ -387,6 +398,18 @@ class LabSession:
                 _GuardedBoard(self).all_off()
             except CoilbotError:
                 pass
+
+    def _supervise(self) -> None:
+        """Stop the coils when the loop thread stops producing frames while they are on.
+
+        The board's keep-alive runs in its own thread, so the firmware watchdog only
+        catches a dead process; a loop stuck in a camera read would hold the last phase's
+        currents for ever.
+        """
+        while not self._closing.wait(STALL_S / 10):
+            stalled = time.monotonic() - self._last_frame
+            if stalled > STALL_S and not self._latched and not self._board_closed and np.any(self._commanded):
+                self.estop(f"the loop produced no frame for {stalled:.1f} s")
 
     def _next_job(self):
         with self._lock:
