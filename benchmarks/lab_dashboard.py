@@ -11,8 +11,8 @@ the paper's start (centre of coil (11, 11)) to its goal (centre of coil
   ``/proc/PID/stat``, as a share of one core;
 - the loop thread's share (its own ``thread_time``, which the page receives),
   split into the simulated physics, the frames (simulated camera, tracker,
-  JPEG) and the rest, and what the other threads (web server, virtual board,
-  keep-alive) take.
+  JPEG) and the rest; the web server's (uvicorn's event loop, the CLI's
+  main thread); and what the other threads (virtual board, keep-alive) take.
 
 There is no peer to race: the issue's targets are printed beside the figures
 (>= 10 frames/s with the server below 30 % of one core).
@@ -30,9 +30,10 @@ import time
 from pathlib import Path
 
 
-def cpu_seconds(pid: int) -> float:
-    """utime + stime of process ``pid`` (all its threads), seconds."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+def cpu_seconds(pid: int, tid: int | None = None) -> float:
+    """utime + stime of process ``pid`` (all its threads), or of its thread ``tid``, seconds."""
+    path = f"/proc/{pid}/stat" if tid is None else f"/proc/{pid}/task/{tid}/stat"
+    fields = Path(path).read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
@@ -75,10 +76,11 @@ def main() -> int:
             probe = ("() => { const t = window.coilbotLab.state.timing;"
                      " return [window.coilbotLab.framesDrawn, t.loop_cpu_s, t.physics_cpu_s, t.view_cpu_s]; }")
             f0, *loop0 = page.evaluate(probe)
-            c0, t0 = cpu_seconds(proc.pid), time.monotonic()
+            # The CLI runs uvicorn in its main thread, whose thread id is the process id.
+            c0, w0, t0 = cpu_seconds(proc.pid), cpu_seconds(proc.pid, proc.pid), time.monotonic()
             time.sleep(args.seconds)
             f1, *loop1 = page.evaluate(probe)
-            c1, t1 = cpu_seconds(proc.pid), time.monotonic()
+            c1, w1, t1 = cpu_seconds(proc.pid), cpu_seconds(proc.pid, proc.pid), time.monotonic()
             mode = page.evaluate("() => window.coilbotLab.state.mode")
             browser.close()
     finally:
@@ -87,6 +89,7 @@ def main() -> int:
     dt = t1 - t0
     fps = (f1 - f0) / dt
     total = 100 * (c1 - c0) / dt
+    web = 100 * (w1 - w0) / dt
     loop, physics, view = (100 * (b - a) / dt for a, b in zip(loop0, loop1))
     print(f"lab dashboard, {args.seconds:.0f} s of a run ({mode} at the end), requested {args.fps:g} frames/s, "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}")
@@ -96,8 +99,9 @@ def main() -> int:
     print(f"      physics             {physics:6.1f} %  (the simulated magnet)")
     print(f"      frames              {view:6.1f} %  (simulated camera render, tracker, JPEG encode)")
     print(f"      the rest            {loop - physics - view:6.1f} %  (state documents, planning, coil frames)")
-    print(f"    other threads         {total - loop:6.1f} %  (uvicorn and the WebSocket fan-out, virtual board, "
-          "keep-alive)")
+    print(f"    web server            {web:6.1f} %  (uvicorn's event loop: HTTP, WebSocket fan-out)")
+    print(f"    other threads         {total - loop - web:6.1f} %  (virtual board, keep-alive, supervisor, "
+          "OpenCV workers)")
     print(f"  CPU per frame           {10 * total / max(fps, 1e-9):6.1f} ms")
     return 0
 

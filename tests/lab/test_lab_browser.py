@@ -46,11 +46,19 @@ def test_clicking_a_waypoint_sets_the_goal_and_the_robot_reaches_it(session, pag
     true_xy = session.rig.truth()
     assert lat.waypoint_number(*lat.nearest_waypoint(true_xy)) == goal
     assert np.linalg.norm(true_xy - lat.position(*lat.waypoint_point(goal))) < 0.5e-3
-    # The run's CSV has one row per observation, from the start to the goal.
-    rows = session.run_csv().splitlines()
+    assert not energised(session)  # the loop switched the coils off at the goal
+    # The finished run downloads from the page: the CSV of `coilbot run --log`, from the start to the goal ...
+    with page.expect_download() as download:
+        page.click("#csv")
+    rows = open(download.value.path(), encoding="utf-8").read().splitlines()
+    assert rows == session.run_csv().splitlines()
     assert rows[0].startswith("step,time_s,state")
     assert rows[1].split(",")[2] == str(start) and rows[-1].split(",")[2] == str(goal)
-    assert not energised(session)  # the loop switched the coils off at the goal
+    # ... and the video, one frame per step.
+    with page.expect_download() as download:
+        page.click("#video")
+    assert download.value.suggested_filename == "run.avi"
+    assert open(download.value.path(), "rb").read(4) == b"RIFF"
 
 
 def test_a_second_viewer_sees_the_same_state_and_cannot_control(session, browser, server, page):

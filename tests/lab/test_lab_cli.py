@@ -72,3 +72,34 @@ def test_the_command_serves_the_page_and_stops_on_sigterm_with_the_coils_off():
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert "coilbot lab: stopped, every coil off" in err
     assert "Traceback" not in err
+
+
+def test_the_screenshot_is_skipped_with_a_reason_without_chromium(tmp_path, monkeypatch, capsys):
+    from coilbot.lab import screenshot
+
+    monkeypatch.setenv("COILBOT_CHROMIUM", str(tmp_path / "no-chromium"))
+    assert screenshot(tmp_path / "page.png") is None
+    err = capsys.readouterr().err
+    assert err.startswith("coilbot lab: screenshot skipped: no chromium at") and "apt-get install -y chromium" in err
+    assert not (tmp_path / "page.png").exists()
+
+
+def test_the_screenshot_shows_the_page_during_a_run(tmp_path):
+    import cv2
+    import numpy as np
+    from lab_helpers import need_browser
+
+    from coilbot.lab import screenshot
+
+    need_lab_extra()
+    need_browser()
+    path = screenshot(tmp_path / "results" / "lab.png", n=8, seconds=1.0)
+    assert path == tmp_path / "results" / "lab.png"
+    image = cv2.imread(str(path))
+    assert image.shape == (860, 1280, 3)
+    header = image[:46].reshape(-1, 3).astype(int)
+    # The mode badge says running: its background is lab.css's .mode.running, #264 (BGR 68, 102, 34) ...
+    assert np.sum(np.all(np.abs(header - (68, 102, 34)) <= 2, axis=1)) > 500
+    # ... and the red emergency-stop button (#c00, BGR 0, 0, 204) is there.
+    assert np.sum(np.all(np.abs(header - (0, 0, 204)) <= 2, axis=1)) > 500
+    assert [p.name for p in path.parent.iterdir()] == ["lab.png"]  # no temporary file left behind

@@ -119,6 +119,7 @@ def screenshot(out_png, *, n: int = 11, start: int | None = None, goal: int | No
                 click_waypoint(page, goal)
                 wait_until(page, f"window.coilbotLab.state.robots[0].goal === {int(goal)}")
                 page.click("#start")
+                wait_until(page, "window.coilbotLab.state.mode === 'running'")
                 time.sleep(seconds)
                 with atomic_path(out_png) as tmp:
                     page.screenshot(path=str(tmp))
