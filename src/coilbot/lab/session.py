@@ -121,7 +121,7 @@ class LabSession:
     max_steps : int
         Moves of one run before it gives up.
     jpeg_quality : int
-        Quality of the published frames (OpenCV, 0..100).
+        Quality of the published frames (OpenCV, 1..100).
     policy : callable
         ``policy(n, goal) -> (state -> action)``; default value iteration of the waypoint MDP.
     """
