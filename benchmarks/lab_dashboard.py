@@ -73,13 +73,13 @@ def main() -> int:
             page.click("#start")
             wait_until(page, "window.coilbotLab.state.mode === 'running'")
             time.sleep(1.0)
-            probe = ("() => { const t = window.coilbotLab.state.timing;"
-                     " return [window.coilbotLab.framesDrawn, t.loop_cpu_s, t.physics_cpu_s, t.view_cpu_s]; }")
-            f0, *loop0 = page.evaluate(probe)
+            probe = ("() => { const s = window.coilbotLab.state, t = s.timing;"
+                     " return [window.coilbotLab.framesDrawn, s.seq, t.loop_cpu_s, t.physics_cpu_s, t.view_cpu_s]; }")
+            f0, q0, *loop0 = page.evaluate(probe)
             # The CLI runs uvicorn in its main thread, whose thread id is the process id.
             c0, w0, t0 = cpu_seconds(proc.pid), cpu_seconds(proc.pid, proc.pid), time.monotonic()
             time.sleep(args.seconds)
-            f1, *loop1 = page.evaluate(probe)
+            f1, q1, *loop1 = page.evaluate(probe)
             c1, w1, t1 = cpu_seconds(proc.pid), cpu_seconds(proc.pid, proc.pid), time.monotonic()
             mode = page.evaluate("() => window.coilbotLab.state.mode")
             browser.close()
@@ -94,6 +94,7 @@ def main() -> int:
     print(f"lab dashboard, {args.seconds:.0f} s of a run ({mode} at the end), requested {args.fps:g} frames/s, "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}")
     print(f"  page frames drawn       {fps:6.1f} /s      (target >= 10)")
+    print(f"  server states published {(q1 - q0) / dt:6.1f} /s")
     print(f"  server process CPU      {total:6.1f} % of one core (target < 30)")
     print(f"    loop thread           {loop:6.1f} %, of which")
     print(f"      physics             {physics:6.1f} %  (the simulated magnet)")

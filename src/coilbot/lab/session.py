@@ -503,16 +503,23 @@ class LabSession:
         return 1.0 / self.fps if self._subscribers else max(1.0 / self.fps, UNWATCHED_PERIOD)
 
     def _wait(self, seconds: float) -> None:
-        """``run_loop``'s wait: let ``seconds`` of rig time pass in frame-period slices, publishing frames."""
-        period = self._frame_period()
+        """``run_loop``'s wait: let ``seconds`` of rig time pass, publishing a frame whenever one is due.
+
+        Frames are due every frame period from the start of the last one, also inside a phase and
+        across short phases: the rig time is cut at each due frame, not in fixed slices.
+        """
         left = float(seconds)
         while left > 1e-12:
             if self._latched or self._closing.is_set():
                 raise _Interrupted
-            dt = min(left, period * self.speed)
-            self._pass(dt)
-            left -= dt
-            if time.monotonic() - self._last_frame >= 0.75 * period:
+            due = self._last_tick + self._frame_period()
+            # Wall time until the frame is due, from where the rig's clock will stand.
+            until = due - max(self._deadline, time.monotonic())
+            if until * self.speed > 1e-3:
+                dt = min(left, until * self.speed)
+                self._pass(dt)
+                left -= dt
+            else:
                 self._view_tick()
 
     def _idle(self) -> None:
