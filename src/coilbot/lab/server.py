@@ -161,7 +161,8 @@ class _Client:
         self.id = cid
         self.ws = ws
         self.wake = asyncio.Event()
-        self.outbox: collections.deque[str] = collections.deque()
+        # Replies wait here for the sender task; a viewer that sends but never reads loses the oldest.
+        self.outbox: collections.deque[str] = collections.deque(maxlen=64)
         self.last_seq = 0
         self.recent: collections.deque[float] = collections.deque()
 
