@@ -13,9 +13,10 @@ handshake is refused with 401, before any route runs):
   others or the loop.  Commands are JSON text, checked against a schema:
   ``claim``, ``release``, ``goal`` (robot, waypoint), ``start``, ``pause``,
   ``jog`` (robot, action), ``reset``; each gets an ``ack`` or an ``error``;
-- ``POST /api/estop``: the emergency stop, handled in its own worker thread
-  by :meth:`LabSession.estop` (ALL_OFF sent directly), never queued behind
-  frames or commands; any viewer may press it;
+- ``POST /api/estop``: the emergency stop, its own request: the event loop
+  calls :meth:`LabSession.estop` (ALL_OFF sent directly) as soon as it
+  reads it, never queued behind frames, commands or the loop thread; any
+  viewer may press it;
 - ``GET /api/config``, ``/api/state``, ``/api/run.csv``, ``/api/run.avi``.
 
 Control: many watch, one controls.  The first viewer to ``claim`` holds
@@ -333,8 +334,9 @@ def create_app(session, token: str):
         return {**session.snapshot(), **hub.roles(), "instance": hub.instance}
 
     @app.post("/api/estop")
-    def estop():
-        # A plain `def`: runs in a worker thread at once, never behind the event loop's queue.
+    async def estop():
+        # Called in the event loop itself, not handed to a worker thread: one thread wake-up less
+        # between the click and ALL_OFF, and nothing else is served until the coils are off.
         return session.estop()
 
     @app.get("/api/run.csv")

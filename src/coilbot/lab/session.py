@@ -506,20 +506,22 @@ class LabSession:
         """``run_loop``'s wait: let ``seconds`` of rig time pass, publishing a frame whenever one is due.
 
         Frames are due every frame period from the start of the last one, also inside a phase and
-        across short phases: the rig time is cut at each due frame, not in fixed slices.
+        across short phases: the rig time is cut at each due frame, not in fixed slices.  Each cut
+        lets at least a quarter period pass, so frames slower than their period (a crowded CPU)
+        slow the rig's clock down instead of stopping it.
         """
         left = float(seconds)
         while left > 1e-12:
             if self._latched or self._closing.is_set():
                 raise _Interrupted
-            due = self._last_tick + self._frame_period()
+            period = self._frame_period()
+            due = self._last_tick + period
             # Wall time until the frame is due, from where the rig's clock will stand.
             until = due - max(self._deadline, time.monotonic())
-            if until * self.speed > 1e-3:
-                dt = min(left, until * self.speed)
-                self._pass(dt)
-                left -= dt
-            else:
+            dt = min(left, max(until, period / 4) * self.speed)
+            self._pass(dt)
+            left -= dt
+            if time.monotonic() >= due - 1e-3:
                 self._view_tick()
 
     def _idle(self) -> None:
