@@ -158,12 +158,15 @@ class CoilTable:
     moment_c: float
     key: str = ""
     _coeffs: np.ndarray = field(init=False, repr=False)
+    _coeffs_last: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         coeffs = np.stack(
             [ndimage.spline_filter(self.values[..., c], order=3, mode="mirror") for c in range(self.values.shape[-1])]
         )
         object.__setattr__(self, "_coeffs", coeffs)
+        # channels last: the five channels of one tap are adjacent (the multi-robot kernel's layout)
+        object.__setattr__(self, "_coeffs_last", np.ascontiguousarray(coeffs.transpose(1, 2, 0)))
 
     @property
     def extent(self) -> float:
@@ -208,63 +211,137 @@ class CoilTable:
         return out.reshape(*shape, 5)
 
 
+@njit(cache=True, inline="always")
+def _bspline_weights(t):  # pragma: no cover - compiled
+    # cubic B-spline weights of the four taps around a point at fraction t of a cell
+    return ((1 - t) ** 3 / 6, (3 * t**3 - 6 * t**2 + 4) / 6, (-3 * t**3 + 3 * t**2 + 3 * t + 1) / 6, t**3 / 6)
+
+
+@njit(cache=True, inline="always")
+def _mirror_index(i, G):  # pragma: no cover - compiled
+    if i < 0:
+        return -i
+    if i > G - 1:
+        return 2 * (G - 1) - i
+    return i
+
+
+@njit(cache=True, inline="always")
+def add_coil_channels(coeffs, origin, step, extent, height, k_dip, x, y, w, out):  # pragma: no cover - compiled
+    """Add ``w`` times one coil's five channels at ``(x, y)`` relative to its centre to ``out`` (shape (5,)).
+
+    Cubic B-spline inside the table (mirror boundary, as ndimage), the coil's
+    dipole outside.  ``coeffs`` is :attr:`CoilTable._coeffs`, shape (5, G, G).
+    """
+    G = coeffs.shape[1]
+    if abs(x) <= extent and abs(y) <= extent:
+        u = (x - origin) / step
+        v = (y - origin) / step
+        iu = int(np.floor(u))
+        iv = int(np.floor(v))
+        wu = _bspline_weights(u - iu)
+        wv = _bspline_weights(v - iv)
+        for a in range(4):
+            ii = _mirror_index(iv - 1 + a, G)
+            for b in range(4):
+                jj = _mirror_index(iu - 1 + b, G)
+                ww = w * wv[a] * wu[b]
+                for c in range(5):
+                    out[c] += ww * coeffs[c, ii, jj]
+    else:
+        _add_coil_dipole(height, k_dip, x, y, w, out)
+
+
+@njit(cache=True, inline="always")
+def add_coil_channels_rowwise(coeffs_last, origin, step, extent, height, k_dip, x, y, w, out):  # pragma: no cover
+    """As :func:`add_coil_channels`, faster, on channels-last coefficients (G, G, 5).
+
+    The same spline and dipole, but summed row by row, with products for
+    powers (no ``pow`` calls), so results differ from
+    :func:`add_coil_channels` in the last bits: the single-robot simulator
+    keeps the original order (its results reproduce bit for bit), the
+    multi-robot one uses this.
+    """
+    G = coeffs_last.shape[0]
+    sixth = 1.0 / 6.0  # multiplications, not divisions
+    if abs(x) <= extent and abs(y) <= extent:
+        inv = 1.0 / step
+        u = (x - origin) * inv
+        v = (y - origin) * inv
+        iu = int(u)  # u, v >= 0 inside the table: truncation is floor
+        iv = int(v)
+        tu = u - iu
+        tv = v - iv
+        su, sv = 1.0 - tu, 1.0 - tv
+        tu2, tv2 = tu * tu, tv * tv
+        tu3, tv3 = tu2 * tu, tv2 * tv
+        wu0, wu1 = su * su * su * sixth, (3 * tu3 - 6 * tu2 + 4) * sixth
+        wu2, wu3 = (-3 * tu3 + 3 * tu2 + 3 * tu + 1) * sixth, tu3 * sixth
+        ws = w * sixth
+        wv0, wv1, wv2, wv3 = (ws * sv * sv * sv, ws * (3 * tv3 - 6 * tv2 + 4),
+                              ws * (-3 * tv3 + 3 * tv2 + 3 * tv + 1), ws * tv3)
+        j0 = _mirror_index(iu - 1, G)
+        j1 = _mirror_index(iu, G)
+        j2 = _mirror_index(iu + 1, G)
+        j3 = _mirror_index(iu + 2, G)
+        i0 = _mirror_index(iv - 1, G)
+        i1 = _mirror_index(iv, G)
+        i2 = _mirror_index(iv + 1, G)
+        i3 = _mirror_index(iv + 2, G)
+        for c in range(5):
+            # four independent row sums, then one update of out[c]: short dependency chains
+            r0 = (wu0 * coeffs_last[i0, j0, c] + wu1 * coeffs_last[i0, j1, c]
+                  + wu2 * coeffs_last[i0, j2, c] + wu3 * coeffs_last[i0, j3, c])
+            r1 = (wu0 * coeffs_last[i1, j0, c] + wu1 * coeffs_last[i1, j1, c]
+                  + wu2 * coeffs_last[i1, j2, c] + wu3 * coeffs_last[i1, j3, c])
+            r2 = (wu0 * coeffs_last[i2, j0, c] + wu1 * coeffs_last[i2, j1, c]
+                  + wu2 * coeffs_last[i2, j2, c] + wu3 * coeffs_last[i2, j3, c])
+            r3 = (wu0 * coeffs_last[i3, j0, c] + wu1 * coeffs_last[i3, j1, c]
+                  + wu2 * coeffs_last[i3, j2, c] + wu3 * coeffs_last[i3, j3, c])
+            out[c] += wv0 * r0 + wv1 * r1 + wv2 * r2 + wv3 * r3
+    else:
+        z = height
+        dist2 = x * x + y * y + z * z
+        inv5 = 1.0 / (dist2 * dist2 * np.sqrt(dist2))
+        inv7 = inv5 / dist2
+        k = w * k_dip
+        radial = k * (3 * inv5 - 15 * z * z * inv7)
+        out[0] += x * radial
+        out[1] += y * radial
+        out[2] += k * z * (9 * inv5 - 15 * z * z * inv7)
+        out[3] -= k * 3 * y * z * inv5
+        out[4] += k * 3 * x * z * inv5
+
+
+@njit(cache=True, inline="always")
+def _add_coil_dipole(height, k_dip, x, y, w, out):  # pragma: no cover - compiled
+    # far field: the coil as a dipole k_dip * w along z at the origin, the magnet at height z
+    z = height
+    r2 = x * x + y * y + z * z
+    r5 = r2**2.5
+    r7 = r2**3.5
+    k = w * k_dip
+    out[0] += k * (3 * x / r5 - 15 * z * z * x / r7)
+    out[1] += k * (3 * y / r5 - 15 * z * z * y / r7)
+    out[2] += k * (9 * z / r5 - 15 * z**3 / r7)
+    out[3] += -k * 3 * y * z / r5
+    out[4] += k * 3 * x * z / r5
+
+
 @njit(cache=True, fastmath=False)
 def _superpose(coeffs, origin, step, extent, height, k_dip, pos, coil_xy, weights):  # pragma: no cover - compiled
-    # Sum over coils j of weights[r, j] * channels(pos[r] - coil_xy[j]): cubic
-    # B-spline inside the table (mirror boundary, as ndimage), dipole outside.
+    # Sum over coils j of weights[r, j] * channels(pos[r] - coil_xy[j]).
     R, J = weights.shape
-    G = coeffs.shape[1]
     out = np.zeros((R, 5))
     for r in range(R):
         for j in range(J):
             w = weights[r, j]
             if w == 0.0:
                 continue
-            x = pos[r, 0] - coil_xy[r, j, 0]
-            y = pos[r, 1] - coil_xy[r, j, 1]
-            if abs(x) <= extent and abs(y) <= extent:
-                u = (x - origin) / step
-                v = (y - origin) / step
-                iu = int(np.floor(u))
-                iv = int(np.floor(v))
-                tu = u - iu
-                tv = v - iv
-                wu = np.empty(4)
-                wv = np.empty(4)
-                wu[0] = (1 - tu) ** 3 / 6
-                wu[1] = (3 * tu**3 - 6 * tu**2 + 4) / 6
-                wu[2] = (-3 * tu**3 + 3 * tu**2 + 3 * tu + 1) / 6
-                wu[3] = tu**3 / 6
-                wv[0] = (1 - tv) ** 3 / 6
-                wv[1] = (3 * tv**3 - 6 * tv**2 + 4) / 6
-                wv[2] = (-3 * tv**3 + 3 * tv**2 + 3 * tv + 1) / 6
-                wv[3] = tv**3 / 6
-                for a in range(4):
-                    ii = iv - 1 + a
-                    if ii < 0:
-                        ii = -ii
-                    elif ii > G - 1:
-                        ii = 2 * (G - 1) - ii
-                    for b in range(4):
-                        jj = iu - 1 + b
-                        if jj < 0:
-                            jj = -jj
-                        elif jj > G - 1:
-                            jj = 2 * (G - 1) - jj
-                        ww = w * wv[a] * wu[b]
-                        for c in range(5):
-                            out[r, c] += ww * coeffs[c, ii, jj]
-            else:
-                z = height
-                r2 = x * x + y * y + z * z
-                r5 = r2**2.5
-                r7 = r2**3.5
-                k = w * k_dip
-                out[r, 0] += k * (3 * x / r5 - 15 * z * z * x / r7)
-                out[r, 1] += k * (3 * y / r5 - 15 * z * z * y / r7)
-                out[r, 2] += k * (9 * z / r5 - 15 * z**3 / r7)
-                out[r, 3] += -k * 3 * y * z / r5
-                out[r, 4] += k * 3 * x * z / r5
+            add_coil_channels(
+                coeffs, origin, step, extent, height, k_dip,
+                pos[r, 0] - coil_xy[r, j, 0], pos[r, 1] - coil_xy[r, j, 1], w, out[r],
+            )
     return out
 
 
