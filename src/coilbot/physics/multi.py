@@ -135,7 +135,7 @@ class MultiRollout:
 # -- compiled kernels ---------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _forces(p, n, tab, coil_xy, cur, smom, pair, consts, F, ch, maxima):  # pragma: no cover - compiled
     # Force F (K, 3) on rollout n's robots at positions p (K, 2): coil channels times the signed
     # moment, plus the pair forces in the plane; updates the lift / tipping maxima (3, N, K).
@@ -238,19 +238,19 @@ def _record_contacts(p, n, t, dt, D, touched, contact):  # pragma: no cover - co
             touched[i, j] = False
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _start(pos, D, contact, unresolved):  # pragma: no cover - compiled
     N, K = pos.shape[0], pos.shape[1]
-    for n in prange(N):
+    for n in range(N):
         touched = np.zeros((K, K), dtype=np.bool_)
         if not _separate(pos[n], D, touched):
             unresolved[n] += 1
         _record_contacts(pos[n], n, 0.0, 0.0, D, touched, contact)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _observe(pos, tab, coil_xy, cur, smom, pair, consts, F, maxima):  # pragma: no cover - compiled
-    for n in prange(pos.shape[0]):
+    for n in range(pos.shape[0]):
         _forces(pos[n], n, tab, coil_xy, cur, smom, pair, consts, F[n], np.empty(5), maxima)
 
 
