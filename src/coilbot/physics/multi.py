@@ -221,7 +221,7 @@ def _separate(p, D, touched):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _record_contacts(p, n, t, dt, D, touched, contact):  # pragma: no cover - compiled
-    # contact = (in_contact, count, first, ctime, min_sep), each (N, K, K)
+    # contact = (in_contact, count, first, ctime, min_sep squared), each (N, K, K)
     in_contact, count, first, ctime, min_sep = contact
     K = p.shape[0]
     for i in range(K):
@@ -233,8 +233,9 @@ def _record_contacts(p, n, t, dt, D, touched, contact):  # pragma: no cover - co
                         first[n, i, j] = t
                 ctime[n, i, j] += dt
             in_contact[n, i, j] = touched[i, j]
-            d = np.sqrt((p[i, 0] - p[j, 0]) ** 2 + (p[i, 1] - p[j, 1]) ** 2)
-            min_sep[n, i, j] = min(min_sep[n, i, j], d)
+            dx = p[i, 0] - p[j, 0]
+            dy = p[i, 1] - p[j, 1]
+            min_sep[n, i, j] = min(min_sep[n, i, j], dx * dx + dy * dy)  # squared until the end
             touched[i, j] = False
 
 
@@ -481,7 +482,7 @@ def run_robots(
         times.append(t)
     _, count, first, ctime, min_sep = contact
     sym = (lambda a: a + np.swapaxes(a, 1, 2))
-    min_sep = np.minimum(min_sep, np.swapaxes(min_sep, 1, 2))
+    min_sep = np.sqrt(np.minimum(min_sep, np.swapaxes(min_sep, 1, 2)))
     first = np.minimum(first, np.swapaxes(first, 1, 2))
     return MultiRollout(
         final=pos, start=start_pos, max_lift=maxima[0], max_torque_ratio=maxima[1],
