@@ -7,5 +7,9 @@
   ampere, cached on disk, and board-wide superposition.
 * :mod:`coilbot.physics.simulator` — overdamped motion of many robots with
   noise, driven by phases of coil currents.
+* :mod:`coilbot.physics.pairs` — the force between two disc magnets side by
+  side, tabulated with magpylib, with the dipole tail.
+* :mod:`coilbot.physics.multi` — several robots together on one board:
+  coil forces by polarity, magnet-magnet forces, hard-disc contacts.
 * :mod:`coilbot.physics.estimate` — the physics-estimated waypoint MDP.
 """

@@ -587,7 +587,11 @@ def free_drift(sim: Simulator, separation: float, *, polarity=(1, 1), duration: 
 
     The two robots start ``separation`` apart across the board's centre and
     move only under their mutual force: like poles drift apart, unlike
-    poles close until they touch (and then stay in contact).
+    poles close until they touch (and then stay in contact).  Overdamped,
+    ``d' = 2 f(d) / drag``; for point dipoles ``d^5 = d0^5 +- 10 k t / drag``
+    with ``k = 3 mu0 m^2 / (4 pi)``.  Two N52 robots 15 mm apart separate at
+    6.0 mm/s and are 20 mm apart after 1.62 s (the point-dipole law: 1.66 s);
+    unlike ones touch after 0.49 s (thin N50: 2.3 mm/s, 4.2 s, 1.26 s).
 
     Parameters
     ----------

@@ -19,7 +19,7 @@ is one radial force
 
 with no lift and no tipping torque about either centre, and
 ``F_on_a = -F_on_b``.  Magpylib's meshed ``getFT`` gives ``|F_y|, |F_z|``
-below 1e-11 of ``F_x`` and torques below 1e-12 ``F_x D``.
+below 1e-11 of ``F_x`` and torques below 1e-11 ``F_x D`` (rounding).
 
 **Size.**  Far apart the discs are point dipoles,
 
@@ -28,8 +28,8 @@ below 1e-11 of ``F_x`` and torques below 1e-12 ``F_x D``.
 (side-by-side parallel moments; ``m = M V``).  Near contact the flat discs'
 facing rims make the force larger: ``f / f_dip`` is 4.04 for the N52 disc
 and 6.1 for the thin N50 disc at contact (``d = D``), 1.10 at ``d = 3 D``
-and 1.005 at 40 mm.  At 15 mm two N52 robots repel with 0.29 mN, three
-quarters of one robot's weight in the oil.
+and 1.005 at 40 mm.  At 15 mm two N52 robots repel with 0.30 mN, three
+quarters of one robot's weight in the oil; touching, with 0.62 N.
 
 **Tabulation.**  ``f`` is computed with magpylib like the coil table: the
 field of magnet ``a`` (``magpylib.magnet.Cylinder``, analytic) on the
@@ -59,7 +59,7 @@ simulator keeps robots apart) the contact value is used.
 
 Tables are small (129 numbers) and cached like the coil table: the
 package's shipped ``coilbot/data`` first, then ``$COILBOT_CACHE``, else
-built (about 5 s) and written there atomically.  They depend only on the
+built (a few seconds) and written there atomically.  They depend only on the
 magnet's shape, not on the gap above the copper (the copper does not enter).
 """
 
