@@ -319,6 +319,13 @@ def _advance(pos, F, steps, t0, motion, tab, coil_xy, cur, smom, pair, consts, k
 # -- the simulation -----------------------------------------------------------
 
 
+def _polarity(polarity, K: int) -> np.ndarray:
+    pol = np.ones(K) if polarity is None else np.asarray(polarity, dtype=float).reshape(-1)
+    if pol.shape != (K,) or not np.all(np.abs(pol) == 1):
+        raise BadInput(f"polarity must be +1 or -1 for each of the {K} robots, got {np.asarray(polarity).tolist()}")
+    return pol
+
+
 def _check_inputs(sim: Simulator, start, currents, durations, polarity, rollouts):
     start = np.asarray(start, dtype=float)
     currents = np.asarray(currents, dtype=float)
@@ -344,9 +351,7 @@ def _check_inputs(sim: Simulator, start, currents, durations, polarity, rollouts
         raise BadInput(
             f"coil currents must be within +-{sim.coils.max_current} A, got up to {np.abs(currents).max():.3g} A"
         )
-    pol = np.ones(K) if polarity is None else np.asarray(polarity, dtype=float).reshape(-1)
-    if pol.shape != (K,) or not np.all(np.abs(pol) == 1):
-        raise BadInput(f"polarity must be +1 or -1 for each of the {K} robots, got {np.asarray(polarity).tolist()}")
+    pol = _polarity(polarity, K)
     D = sim.robot.magnet.diameter
     gap = np.linalg.norm(start[:, :, None] - start[:, None], axis=-1) + np.eye(K) * D
     if np.any(gap < D * (1 - OVERLAP_TOL)):
@@ -505,7 +510,10 @@ def board_currents(n_coils: int, coil_index, currents, durations, *, polarity=No
     flipped robot's currents are sign-inverted.  A coil listed in two
     patterns must carry the same current in both wherever they overlap in
     time (it is then driven once); a coil a pattern lists at 0 A is claimed
-    too (the pattern needs it off).
+    too (the pattern needs it off).  Idle robots are held by passing their
+    waypoint's hold pattern (``coilbot.actuation.pattern_for_move(board,
+    waypoint, "STAY")``) like any other robot's; physics does not import
+    actuation, so callers build the patterns.
 
     Parameters
     ----------
@@ -540,9 +548,7 @@ def board_currents(n_coils: int, coil_index, currents, durations, *, polarity=No
     if not (len(currents) == len(durations) == K) or K == 0:
         raise BadInput(f"one coil index, current table and duration list per robot, got "
                        f"{len(coil_index)}, {len(currents)}, {len(durations)}")
-    pol = np.ones(K) if polarity is None else np.asarray(polarity, dtype=float).reshape(-1)
-    if pol.shape != (K,) or not np.all(np.abs(pol) == 1):
-        raise BadInput(f"polarity must be +1 or -1 for each of the {K} robots, got {np.asarray(polarity).tolist()}")
+    pol = _polarity(polarity, K)
     idx, amps, ends = [], [], []
     for k in range(K):
         i = np.asarray(coil_index[k], dtype=np.int64).reshape(-1)

@@ -65,8 +65,6 @@ magnet's shape, not on the gap above the copper (the copper does not enter).
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -80,7 +78,7 @@ from coilbot.errors import BadInput
 from coilbot.files import write_npz
 from coilbot.physics import fields
 from coilbot.physics.robot import N52_DISC, DiscMagnet, Robot
-from coilbot.physics.table import cache_dir, shipped_dir
+from coilbot.physics.table import cached_table, geometry_hash
 
 #: Bump when the table's content changes for the same parameters.
 PAIR_TABLE_VERSION = 1
@@ -338,8 +336,7 @@ def pair_key(magnet: DiscMagnet, spec: PairSpec) -> str:
         "magnet": [magnet.diameter, magnet.thickness],
         "spec": [spec.nodes, spec.join, spec.n_phi, spec.n_z],
     }
-    text = json.dumps(geom, sort_keys=True, separators=(",", ":"), default=lambda v: repr(float(v)))
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    return geometry_hash(geom)
 
 
 def build_pair_table(magnet: DiscMagnet, spec: PairSpec = PairSpec()) -> PairTable:
@@ -368,18 +365,5 @@ _MEMO: dict[str, PairTable] = {}
 def pair_table(magnet: DiscMagnet = N52_DISC, spec: PairSpec = PairSpec(), *, cache: bool = True) -> PairTable:
     """The pair table of a magnet shape: from memory, the shipped data, the disk cache, or built and cached."""
     key = pair_key(magnet, spec)
-    if key in _MEMO:
-        return _MEMO[key]
-    name = f"pair_table_{key}.npz"
-    table = None
-    if cache:
-        for d in (shipped_dir(), cache_dir()):
-            if (d / name).is_file():
-                table = _load(d / name, key)
-                break
-    if table is None:
-        table = build_pair_table(magnet, spec)
-        if cache:
-            save_pair_table(table, cache_dir() / name)
-    _MEMO[key] = table
-    return table
+    return cached_table(f"pair_table_{key}.npz", key, _MEMO, _load, lambda: build_pair_table(magnet, spec),
+                        save_pair_table, cache=cache)

@@ -82,6 +82,11 @@ def table_key(coil: CoilArray, robot: Robot, spec: TableSpec) -> str:
         "magnet": [robot.magnet.diameter, robot.magnet.thickness, robot.gap],
         "spec": [spec.step, spec.extent, spec.filaments, spec.n_phi, spec.n_z],
     }
+    return geometry_hash(geom)
+
+
+def geometry_hash(geom: dict) -> str:
+    """16 hex digits of SHA-256 over the canonical JSON of ``geom`` (numbers by their ``repr``)."""
     text = json.dumps(geom, sort_keys=True, separators=(",", ":"), default=lambda v: repr(float(v)))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -431,18 +436,41 @@ def coil_table(coil: CoilArray, robot: Robot = Robot(), spec: TableSpec = TableS
         Whether to read and write the disk cache.
     """
     key = table_key(coil, robot, spec)
-    if key in _MEMO:
-        return _MEMO[key]
-    name = f"coil_table_{key}.npz"
+    return cached_table(f"coil_table_{key}.npz", key, _MEMO, _load, lambda: build_table(coil, robot, spec),
+                        save_table, cache=cache)
+
+
+def cached_table(name: str, key: str, memo: dict, load, build, save, *, cache: bool = True):
+    """A table from ``memo``, the shipped data, the disk cache, or ``build()`` (then saved to the cache).
+
+    Parameters
+    ----------
+    name : str
+        File name of the table (``.npz``).
+    key : str
+        Geometry hash, the ``memo`` key.
+    memo : dict
+        In-process tables by key.
+    load : callable
+        ``load(path, key)`` reads a table file.
+    build : callable
+        ``build()`` computes the table.
+    save : callable
+        ``save(table, path)`` writes it atomically.
+    cache : bool
+        Whether to read and write the disk cache (the shipped data is read only with it).
+    """
+    if key in memo:
+        return memo[key]
     table = None
     if cache:
         for d in (shipped_dir(), cache_dir()):
             if (d / name).is_file():
-                table = _load(d / name, key)
+                table = load(d / name, key)
                 break
     if table is None:
-        table = build_table(coil, robot, spec)
+        table = build()
         if cache:
-            save_table(table, cache_dir() / name)
-    _MEMO[key] = table
+            save(table, cache_dir() / name)
+    memo[key] = table
     return table
