@@ -99,7 +99,7 @@ class MultiRollout:
     contact_time : ndarray, shape (N, K, K)
         Total time in contact, s.
     min_separation : ndarray, shape (N, K, K)
-        Smallest centre distance over the run (after each step), m (``inf`` on the diagonal).
+        Smallest centre distance at the start and after each step, m (``inf`` on the diagonal).
     path : ndarray, shape (T, N, K, 2) or None
         Positions at ``times`` when recorded.
     times : ndarray, shape (T,) or None

@@ -21,6 +21,13 @@ with no lift and no tipping torque about either centre, and
 ``F_on_a = -F_on_b``.  Magpylib's meshed ``getFT`` gives ``|F_y|, |F_z|``
 below 1e-11 of ``F_x`` and torques below 1e-11 ``F_x D`` (rounding).
 
+No torque on a flat disc is not stability: the field of a like-poled
+neighbour at a robot points against its moment (volume average -0.21 mT at
+15 mm, -47 mT at contact, N52), so flat is a balance that a tilt ``theta``
+upsets with a torque ``m |B_z| theta``; gravity about the rim,
+``W a = 0.61 uN m``, wins only for tilts below 0.4 rad at 15 mm and 2 mrad
+at contact.  The simulator keeps the magnets flat and does not model this.
+
 **Size.**  Far apart the discs are point dipoles,
 
     f_dip(d) = 3 mu0 m_a m_b / (4 pi d^4)
