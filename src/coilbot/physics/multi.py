@@ -433,30 +433,56 @@ def run_robots(
     rng = np.random.default_rng(seed)
     start, currents, durations, pol = _check_inputs(sim, start, currents, durations, polarity, rollouts)
     N, K = start.shape[:2]
-    C = sim.coils.n_coils
-    pos, cur_factor, m = _draw_noise(sim, start, C, noise, rng, moment, current_factor)
+    pos, cur_factor, m = _draw_noise(sim, start, sim.coils.n_coils, noise, rng, moment, current_factor)
     start_pos = pos.copy()
     smom = np.ascontiguousarray(m * pol[None, :])
-    table = sim.table
-    tab = (table._coeffs_last, float(table.axis[0]), table.step, table.extent, table.height,
-           mu_0 * table.moment_c / (4 * np.pi))
-    D = sim.robot.magnet.diameter
-    pair = _pair_args(sim, pair_force)
-    consts = np.array([sim.robot.weight, sim.robot.magnet.radius, sim.robot.restoring_torque])
-    edge = sim.coils.n * sim.coils.pitch / 2
-    stray, beyond = edge + sim.coils.pitch / 2, edge + sim.coils.pitch / 4
+    kernel = _kernel_constants(sim, pair_force)
     maxima = np.empty((3, N, K))
     maxima[0] = -np.inf
     maxima[1:] = 0.0
-    lost = np.zeros((N, K), dtype=np.bool_)
-    contact = (np.zeros((N, K, K), np.bool_), np.zeros((N, K, K), np.int64), np.full((N, K, K), np.inf),
-               np.zeros((N, K, K)), np.full((N, K, K), np.inf))
-    unresolved = np.zeros(N, dtype=np.int64)
-    _start(pos, D, contact, unresolved)
+    records = (maxima, np.zeros((N, K), dtype=np.bool_),
+               (np.zeros((N, K, K), np.bool_), np.zeros((N, K, K), np.int64), np.full((N, K, K), np.inf),
+                np.zeros((N, K, K)), np.full((N, K, K), np.inf)),
+               np.zeros(N, dtype=np.int64))
+    _start(pos, sim.robot.magnet.diameter, records[2], records[3])
+    path, times = _step_phases(sim, pos, currents, durations, cur_factor, smom, kernel, records, noise, rng,
+                               record_every)
+    if records[3].any():
+        raise CoilbotError(
+            f"the hard-disc rule could not separate the robots of {int(np.count_nonzero(records[3]))} rollouts "
+            f"in {MAX_SWEEPS} sweeps, or a step needed more than {MAX_SUBSTEPS} sub-steps; use a smaller time step"
+        )
+    lost = records[1] | (np.max(np.abs(pos), axis=2) > sim.coils.n * sim.coils.pitch / 2 + sim.coils.pitch / 4)
+    _, count, first, ctime, min_sep = records[2]
+    return MultiRollout(
+        final=pos, start=start_pos, max_lift=maxima[0], max_torque_ratio=maxima[1],
+        max_gravity_torque_ratio=maxima[2], lost=lost, moment=m, polarity=pol,
+        contact_count=count + np.swapaxes(count, 1, 2), first_contact_time=np.minimum(first, np.swapaxes(first, 1, 2)),
+        contact_time=ctime + np.swapaxes(ctime, 1, 2),
+        min_separation=np.sqrt(np.minimum(min_sep, np.swapaxes(min_sep, 1, 2))),
+        path=np.array(path) if record_every else None, times=np.array(times) if record_every else None,
+    )
+
+
+def _kernel_constants(sim: Simulator, pair_force) -> tuple:
+    table = sim.table
+    tab = (table._coeffs_last, float(table.axis[0]), table.step, table.extent, table.height,
+           mu_0 * table.moment_c / (4 * np.pi))
+    consts = np.array([sim.robot.weight, sim.robot.magnet.radius, sim.robot.restoring_torque])
+    return tab, _pair_args(sim, pair_force), consts
+
+
+def _step_phases(sim, pos, currents, durations, cur_factor, smom, kernel, records, noise, rng, record_every):
+    # Every phase in compiled blocks of steps; positions recorded as Simulator.run records them.
+    tab, pair, consts = kernel
+    maxima, lost, contact, unresolved = records
+    N, K, C = pos.shape[0], pos.shape[1], sim.coils.n_coils
     F = np.zeros((N, K, 3))
+    stray = sim.coils.n * sim.coils.pitch / 2 + sim.coils.pitch / 2
+    motion = (sim.dt, sim.drag, sim.friction, stray, noise.diffusion > 0)
     path, times, t, step_no = [], [], 0.0, 0
     for k in range(durations.size):
-        act = np.flatnonzero(np.any(currents[k].reshape(-1, C) != 0, axis=0))
+        act = np.flatnonzero(np.any(currents[k].reshape(-1, C) != 0, axis=0))  # driven coils only
         cur = np.ascontiguousarray(np.broadcast_to(currents[k], (N, C))[:, act] * cur_factor[:, act])
         coil_xy = np.ascontiguousarray(sim.coils.coil_centres[act])
         _observe(pos, tab, coil_xy, cur, smom, pair, consts, F, maxima)
@@ -466,38 +492,42 @@ def run_robots(
                 path.append(pos.copy())
                 times.append(t)
             block = min(left, MAX_BLOCK, record_every - step_no % record_every if record_every else MAX_BLOCK)
-            use_kick = noise.diffusion > 0
-            kick = (noise.diffusion * np.sqrt(sim.dt) * rng.standard_normal((block, N, K, 2)) if use_kick
+            kick = (noise.diffusion * np.sqrt(sim.dt) * rng.standard_normal((block, N, K, 2)) if motion[-1]
                     else np.zeros((1, 1, 1, 2)))
-            motion = (sim.dt, sim.drag, sim.friction, stray, use_kick)
             _advance(pos, F, block, t, motion, tab, coil_xy, cur, smom, pair, consts, kick, maxima, lost, contact,
                      unresolved)
             for _ in range(block):
-                t += sim.dt
+                t += sim.dt  # summed step by step, as Simulator.run does
             step_no += block
             left -= block
-    if unresolved.any():
-        raise CoilbotError(
-            f"the hard-disc rule could not separate the robots of {int(np.count_nonzero(unresolved))} rollouts "
-            f"in {MAX_SWEEPS} sweeps, or a step needed more than {MAX_SUBSTEPS} sub-steps; use a smaller time step"
-        )
-    lost |= np.max(np.abs(pos), axis=2) > beyond
     if record_every:
         path.append(pos.copy())
         times.append(t)
-    _, count, first, ctime, min_sep = contact
-    sym = (lambda a: a + np.swapaxes(a, 1, 2))
-    min_sep = np.sqrt(np.minimum(min_sep, np.swapaxes(min_sep, 1, 2)))
-    first = np.minimum(first, np.swapaxes(first, 1, 2))
-    return MultiRollout(
-        final=pos, start=start_pos, max_lift=maxima[0], max_torque_ratio=maxima[1],
-        max_gravity_torque_ratio=maxima[2], lost=lost, moment=m, polarity=pol,
-        contact_count=sym(count), first_contact_time=first, contact_time=sym(ctime), min_separation=min_sep,
-        path=np.array(path) if record_every else None, times=np.array(times) if record_every else None,
-    )
+    return path, times
 
 
 # -- composing robots' patterns into board frames -------------------------------
+
+
+def _robot_schedules(n_coils, coil_index, currents, durations, polarity):
+    # each robot's coil indices, polarity-signed currents and phase end times, checked
+    K = len(coil_index)
+    if not (len(currents) == len(durations) == K) or K == 0:
+        raise BadInput(f"one coil index, current table and duration list per robot, got "
+                       f"{len(coil_index)}, {len(currents)}, {len(durations)}")
+    pol = _polarity(polarity, K)
+    idx, amps, ends = [], [], []
+    for k in range(K):
+        i = np.asarray(coil_index[k], dtype=np.int64).reshape(-1)
+        a = np.asarray(currents[k], dtype=float).reshape(-1, i.size)
+        d = np.asarray(durations[k], dtype=float).reshape(-1)
+        if a.shape[0] != d.size or np.any(d < 0) or np.any((i < 0) | (i >= n_coils)):
+            raise BadInput(f"robot {k}: currents {a.shape} need one row per phase ({d.size}), durations >= 0 "
+                           f"and coil indices in 0..{n_coils - 1}")
+        idx.append(i)
+        amps.append(a * pol[k])
+        ends.append(np.cumsum(d))
+    return idx, amps, ends
 
 
 def board_currents(n_coils: int, coil_index, currents, durations, *, polarity=None, tol: float = 1e-9):
@@ -544,22 +574,8 @@ def board_currents(n_coils: int, coil_index, currents, durations, *, polarity=No
     BadInput
         When two robots drive one coil with different currents at the same time.
     """
-    K = len(coil_index)
-    if not (len(currents) == len(durations) == K) or K == 0:
-        raise BadInput(f"one coil index, current table and duration list per robot, got "
-                       f"{len(coil_index)}, {len(currents)}, {len(durations)}")
-    pol = _polarity(polarity, K)
-    idx, amps, ends = [], [], []
-    for k in range(K):
-        i = np.asarray(coil_index[k], dtype=np.int64).reshape(-1)
-        a = np.asarray(currents[k], dtype=float).reshape(-1, i.size)
-        d = np.asarray(durations[k], dtype=float).reshape(-1)
-        if a.shape[0] != d.size or np.any(d < 0) or np.any((i < 0) | (i >= n_coils)):
-            raise BadInput(f"robot {k}: currents {a.shape} need one row per phase ({d.size}), durations >= 0 "
-                           f"and coil indices in 0..{n_coils - 1}")
-        idx.append(i)
-        amps.append(a * pol[k])
-        ends.append(np.cumsum(d))
+    idx, amps, ends = _robot_schedules(n_coils, coil_index, currents, durations, polarity)
+    K = len(idx)
     cuts = np.unique(np.concatenate([[0.0], *ends]))
     cuts = cuts[np.concatenate([[True], np.diff(cuts) > tol])]
     if len(cuts) < 2:

@@ -363,7 +363,8 @@ def save_pair_table(table: PairTable, path: str | os.PathLike) -> Path:
 
 def _load(path: Path, key: str) -> PairTable:
     with np.load(path, allow_pickle=False) as z:
-        return PairTable(diameter=float(z["diameter"]), ratio=z["ratio"].astype(float), u_step=float(z["u_step"]), key=key)
+        return PairTable(diameter=float(z["diameter"]), ratio=z["ratio"].astype(float), u_step=float(z["u_step"]),
+                         key=key)
 
 
 _MEMO: dict[str, PairTable] = {}
