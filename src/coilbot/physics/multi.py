@@ -20,8 +20,9 @@ offsets ``(N, K, 2)``, one current factor per *coil* per rollout ``(N, C)``
 factor per robot ``(N, K)``, and the position random walk ``(N, K, 2)`` per
 step.  With one robot and no pair force the path is the single-robot
 simulator's, to rounding (tests/physics/test_multi_robot_sim.py): the
-spline sum is grouped row by row here (three times faster), so the last
-bits differ.
+spline sum is grouped row by row here and the far coils' dipole sums
+are vectorised (together three to six times faster), so the last bits
+differ.
 
 **Hard discs.**  Robots are discs of the magnet's diameter ``D`` and never
 overlap.  After every step (and once at the start, after the start noise)
@@ -57,7 +58,7 @@ from scipy.constants import mu_0
 from coilbot.errors import BadInput, CoilbotError
 from coilbot.physics.pairs import DIPOLE_PAIR, PairTable, pair_ratio_scalar, pair_table
 from coilbot.physics.simulator import NO_NOISE, Noise, Simulator
-from coilbot.physics.table import add_coil_channels_rowwise
+from coilbot.physics.table import add_coil_spline_rowwise, add_far_coil_dipoles
 
 #: Steps per compiled call (bounds the diffusion noise drawn ahead: 256 x N x K x 2 doubles).
 MAX_BLOCK = 256
@@ -143,14 +144,16 @@ def _forces(p, n, tab, coil_xy, cur, smom, pair, consts, F, ch, maxima):  # prag
     pair_on, D, u_step, pcoef, ptail = pair
     weight, radius, T0 = consts[0], consts[1], consts[2]
     K = p.shape[0]
+    w = cur[n]
     for k in range(K):
         for c in range(5):
             ch[c] = 0.0
+        add_far_coil_dipoles(height, k_dip, extent, p[k, 0], p[k, 1], coil_xy, w, ch)
         for a in range(coil_xy.shape[0]):
-            w = cur[n, a]
-            if w != 0.0:
-                add_coil_channels_rowwise(coeffs, origin, step, extent, height, k_dip,
-                                          p[k, 0] - coil_xy[a, 0], p[k, 1] - coil_xy[a, 1], w, ch)
+            x = p[k, 0] - coil_xy[a, 0]
+            y = p[k, 1] - coil_xy[a, 1]
+            if w[a] != 0.0 and abs(x) <= extent and abs(y) <= extent:
+                add_coil_spline_rowwise(coeffs, origin, step, x, y, w[a], ch)
         m = smom[n, k]
         F[k, 0] = ch[0] * m
         F[k, 1] = ch[1] * m

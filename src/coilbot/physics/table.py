@@ -258,64 +258,91 @@ def add_coil_channels(coeffs, origin, step, extent, height, k_dip, x, y, w, out)
 
 
 @njit(cache=True, inline="always")
-def add_coil_channels_rowwise(coeffs_last, origin, step, extent, height, k_dip, x, y, w, out):  # pragma: no cover
-    """As :func:`add_coil_channels`, faster, on channels-last coefficients (G, G, 5).
+def add_coil_spline_rowwise(coeffs_last, origin, step, x, y, w, out):  # pragma: no cover - compiled
+    """Add ``w`` times one coil's five channels at ``(x, y)`` inside its table to ``out`` (shape (5,)).
 
-    The same spline and dipole, but summed row by row, with products for
-    powers (no ``pow`` calls), so results differ from
-    :func:`add_coil_channels` in the last bits: the single-robot simulator
-    keeps the original order (its results reproduce bit for bit), the
-    multi-robot one uses this.
+    The spline of :func:`add_coil_channels` on channels-last coefficients
+    (:attr:`CoilTable._coeffs_last`, shape (G, G, 5)), summed row by row with
+    products for powers: about a quarter faster, and different from it in the
+    last bits.  The single-robot simulator keeps :func:`add_coil_channels`
+    (its results reproduce bit for bit); the multi-robot one uses this and
+    :func:`add_far_coil_dipoles`.  The caller checks ``|x|, |y| <= extent``.
     """
     G = coeffs_last.shape[0]
     sixth = 1.0 / 6.0  # multiplications, not divisions
-    if abs(x) <= extent and abs(y) <= extent:
-        inv = 1.0 / step
-        u = (x - origin) * inv
-        v = (y - origin) * inv
-        iu = int(u)  # u, v >= 0 inside the table: truncation is floor
-        iv = int(v)
-        tu = u - iu
-        tv = v - iv
-        su, sv = 1.0 - tu, 1.0 - tv
-        tu2, tv2 = tu * tu, tv * tv
-        tu3, tv3 = tu2 * tu, tv2 * tv
-        wu0, wu1 = su * su * su * sixth, (3 * tu3 - 6 * tu2 + 4) * sixth
-        wu2, wu3 = (-3 * tu3 + 3 * tu2 + 3 * tu + 1) * sixth, tu3 * sixth
-        ws = w * sixth
-        wv0, wv1, wv2, wv3 = (ws * sv * sv * sv, ws * (3 * tv3 - 6 * tv2 + 4),
-                              ws * (-3 * tv3 + 3 * tv2 + 3 * tv + 1), ws * tv3)
-        j0 = _mirror_index(iu - 1, G)
-        j1 = _mirror_index(iu, G)
-        j2 = _mirror_index(iu + 1, G)
-        j3 = _mirror_index(iu + 2, G)
-        i0 = _mirror_index(iv - 1, G)
-        i1 = _mirror_index(iv, G)
-        i2 = _mirror_index(iv + 1, G)
-        i3 = _mirror_index(iv + 2, G)
-        for c in range(5):
-            # four independent row sums, then one update of out[c]: short dependency chains
-            r0 = (wu0 * coeffs_last[i0, j0, c] + wu1 * coeffs_last[i0, j1, c]
-                  + wu2 * coeffs_last[i0, j2, c] + wu3 * coeffs_last[i0, j3, c])
-            r1 = (wu0 * coeffs_last[i1, j0, c] + wu1 * coeffs_last[i1, j1, c]
-                  + wu2 * coeffs_last[i1, j2, c] + wu3 * coeffs_last[i1, j3, c])
-            r2 = (wu0 * coeffs_last[i2, j0, c] + wu1 * coeffs_last[i2, j1, c]
-                  + wu2 * coeffs_last[i2, j2, c] + wu3 * coeffs_last[i2, j3, c])
-            r3 = (wu0 * coeffs_last[i3, j0, c] + wu1 * coeffs_last[i3, j1, c]
-                  + wu2 * coeffs_last[i3, j2, c] + wu3 * coeffs_last[i3, j3, c])
-            out[c] += wv0 * r0 + wv1 * r1 + wv2 * r2 + wv3 * r3
-    else:
-        z = height
+    inv = 1.0 / step
+    u = (x - origin) * inv
+    v = (y - origin) * inv
+    iu = int(u)  # u, v >= 0 inside the table: truncation is floor
+    iv = int(v)
+    tu = u - iu
+    tv = v - iv
+    su, sv = 1.0 - tu, 1.0 - tv
+    tu2, tv2 = tu * tu, tv * tv
+    tu3, tv3 = tu2 * tu, tv2 * tv
+    wu0, wu1 = su * su * su * sixth, (3 * tu3 - 6 * tu2 + 4) * sixth
+    wu2, wu3 = (-3 * tu3 + 3 * tu2 + 3 * tu + 1) * sixth, tu3 * sixth
+    ws = w * sixth
+    wv0, wv1, wv2, wv3 = (ws * sv * sv * sv, ws * (3 * tv3 - 6 * tv2 + 4),
+                          ws * (-3 * tv3 + 3 * tv2 + 3 * tv + 1), ws * tv3)
+    j0 = _mirror_index(iu - 1, G)
+    j1 = _mirror_index(iu, G)
+    j2 = _mirror_index(iu + 1, G)
+    j3 = _mirror_index(iu + 2, G)
+    i0 = _mirror_index(iv - 1, G)
+    i1 = _mirror_index(iv, G)
+    i2 = _mirror_index(iv + 1, G)
+    i3 = _mirror_index(iv + 2, G)
+    for c in range(5):
+        # four independent row sums, then one update of out[c]: short dependency chains
+        r0 = (wu0 * coeffs_last[i0, j0, c] + wu1 * coeffs_last[i0, j1, c]
+              + wu2 * coeffs_last[i0, j2, c] + wu3 * coeffs_last[i0, j3, c])
+        r1 = (wu0 * coeffs_last[i1, j0, c] + wu1 * coeffs_last[i1, j1, c]
+              + wu2 * coeffs_last[i1, j2, c] + wu3 * coeffs_last[i1, j3, c])
+        r2 = (wu0 * coeffs_last[i2, j0, c] + wu1 * coeffs_last[i2, j1, c]
+              + wu2 * coeffs_last[i2, j2, c] + wu3 * coeffs_last[i2, j3, c])
+        r3 = (wu0 * coeffs_last[i3, j0, c] + wu1 * coeffs_last[i3, j1, c]
+              + wu2 * coeffs_last[i3, j2, c] + wu3 * coeffs_last[i3, j3, c])
+        out[c] += wv0 * r0 + wv1 * r1 + wv2 * r2 + wv3 * r3
+
+
+@njit(cache=True, fastmath={"reassoc", "contract"})
+def add_far_coil_dipoles(height, k_dip, extent, px, py, coil_xy, w, out):  # pragma: no cover - compiled
+    """Add the far field of every coil outside the table around ``(px, py)`` to ``out`` (shape (5,)).
+
+    The dipole branch of :func:`add_coil_channels` for all coils ``j`` with
+    ``|p - c_j| > extent`` in x or y, weighted by ``w[j]`` (``coil_xy`` shape
+    (J, 2)).  Written as one branch-free loop whose sums may be reassociated
+    (and fused), so that it runs as SIMD, six times faster than one coil at a
+    time; the result is fixed by the compiled code, the same on every call.
+    """
+    z = height
+    a0 = 0.0
+    a1 = 0.0
+    a2 = 0.0
+    a3 = 0.0
+    a4 = 0.0
+    for j in range(coil_xy.shape[0]):
+        x = px - coil_xy[j, 0]
+        y = py - coil_xy[j, 1]
+        far = abs(x) > extent or abs(y) > extent
+        k = w[j] * k_dip if far else 0.0
         dist2 = x * x + y * y + z * z
-        inv5 = 1.0 / (dist2 * dist2 * np.sqrt(dist2))
-        inv7 = inv5 / dist2
-        k = w * k_dip
+        inv_r = 1.0 / np.sqrt(dist2)
+        inv2 = inv_r * inv_r
+        inv5 = inv2 * inv2 * inv_r
+        inv7 = inv5 * inv2
         radial = k * (3 * inv5 - 15 * z * z * inv7)
-        out[0] += x * radial
-        out[1] += y * radial
-        out[2] += k * z * (9 * inv5 - 15 * z * z * inv7)
-        out[3] -= k * 3 * y * z * inv5
-        out[4] += k * 3 * x * z * inv5
+        a0 += x * radial
+        a1 += y * radial
+        a2 += k * z * (9 * inv5 - 15 * z * z * inv7)
+        a3 -= k * 3 * y * z * inv5
+        a4 += k * 3 * x * z * inv5
+    out[0] += a0
+    out[1] += a1
+    out[2] += a2
+    out[3] += a3
+    out[4] += a4
 
 
 @njit(cache=True, inline="always")
