@@ -222,3 +222,33 @@ def test_per_rollout_currents_and_seeds():
     a = run_robots(SIM, x0, cur, dur, rollouts=5, noise=NOISY, seed=3)
     b = run_robots(SIM, x0, cur, dur, rollouts=5, noise=NOISY, seed=3)
     np.testing.assert_array_equal(a.final, b.final)
+
+
+def test_fast_coil_kernels_equal_the_table_superposition():
+    # The multi-robot kernels (row-wise spline near, vectorised dipoles far) against superpose,
+    # at points inside and outside the table of every coil of an 11x11 board.
+    from numba import njit
+
+    from coilbot.physics.table import add_coil_spline_rowwise, add_far_coil_dipoles, superpose
+
+    @njit
+    def fast(coeffs, origin, step, extent, height, k_dip, pos, coil_xy, w):
+        out = np.zeros((pos.shape[0], 5))
+        for r in range(pos.shape[0]):
+            add_far_coil_dipoles(height, k_dip, extent, pos[r, 0], pos[r, 1], coil_xy, w, out[r])
+            for a in range(coil_xy.shape[0]):
+                x, y = pos[r, 0] - coil_xy[a, 0], pos[r, 1] - coil_xy[a, 1]
+                if abs(x) <= extent and abs(y) <= extent:
+                    add_coil_spline_rowwise(coeffs, origin, step, x, y, w[a], out[r])
+        return out
+
+    board = CoilArray(11)
+    table = Simulator(board).table
+    rng = np.random.default_rng(0)
+    pos = rng.uniform(-30e-3, 30e-3, (400, 2))
+    w = rng.uniform(-1, 1, board.n_coils)
+    ref = superpose(table, pos, board.coil_centres, w)
+    got = fast(table._coeffs_last, float(table.axis[0]), table.step, table.extent, table.height,
+               mu_0 * table.moment_c / (4 * np.pi), pos, np.ascontiguousarray(board.coil_centres), w)
+    scale = np.abs(ref).max(axis=0)  # per channel
+    np.testing.assert_allclose(got / scale, ref / scale, rtol=0, atol=1e-12)
