@@ -43,8 +43,9 @@ between touching N52 discs: 6 m/s at the default drag, 12 mm in one 2 ms
 step).  A step in which any robot would move farther than a quarter
 diameter is therefore taken in adaptive sub-steps that move none farther,
 so no pair can jump through each other between two checks; the random walk
-is still added once per step.  Steps with only coil forces (at most a few
-mN) are never split, which keeps one robot's path the single-robot one.
+is still added once per step.  Coil forces alone (a few mN at 1 A: about
+0.1 mm per step at the default drag and step) never split a step, which
+keeps one robot's path the single-robot one.
 """
 
 from __future__ import annotations
