@@ -129,18 +129,46 @@ def study_case(title: str, mdp: TabularMDP, start_label, seeds: list[int], paper
             "curve_p90": [float(x) for x in np.percentile(R, 90, axis=0)],
         }
         for ep in SNAPSHOTS:
-            pols = [greedy_from_q(r.snapshots[ep], model.terminal, tol=0.0)[0] for r in runs]
-            values = np.array([evaluate_exact(model, p).V[s0] for p in pols])
-            paths = [greedy_path(model, p, s0) for p in pols]
-            stats[f"optimal_from_start_{ep}"] = float(np.mean(values >= vi.V[s0] - VALUE_TOL * max(1.0, abs(vi.V[s0]))))
-            stats[f"value_loss_median_{ep}"] = float(np.median(vi.V[s0] - values))
-            stats[f"optimal_path_{ep}"] = float(np.mean([ok and len(p) == len(opt_path) for p, ok in paths]))
-            stats[f"reaches_goal_{ep}"] = float(np.mean([ok for _, ok in paths]))
-            path, reached = paths[0]
+            qs = [start_quality(model, greedy_from_q(r.snapshots[ep], model.terminal, tol=0.0)[0], s0,
+                                float(vi.V[s0]), len(opt_path) - 1) for r in runs]
+            stats[f"optimal_from_start_{ep}"] = float(np.mean([q["optimal_from_start"] for q in qs]))
+            stats[f"value_loss_median_{ep}"] = float(np.median([q["value_loss"] for q in qs]))
+            stats[f"optimal_path_{ep}"] = float(np.mean([q["optimal_path"] for q in qs]))
+            stats[f"reaches_goal_{ep}"] = float(np.mean([q["reaches_goal"] for q in qs]))
+            path, reached = qs[0]["path"], qs[0]["reaches_goal"]
             stats[f"seed0_path_{ep}"] = [mdp.states[k] for k in path] + ([] if reached else ["..."])
         row["learners"][name] = stats
         keep[name] = runs[0]
     return row, vi, keep
+
+
+def start_quality(model: TabularMDP, policy: np.ndarray, s0: int, v_star: float, optimal_moves: int) -> dict:
+    """How good a greedy policy is from the start state ``s0``.
+
+    Parameters
+    ----------
+    model : TabularMDP
+    policy : ndarray of int, shape (S,)
+        Action index per state.
+    s0 : int
+        Start state index.
+    v_star, optimal_moves : float, int
+        V*(start) and the moves of value iteration's greedy path from it.
+
+    Returns
+    -------
+    dict
+        ``optimal_from_start`` (the policy's exact value at the start is
+        V*(start) within :data:`VALUE_TOL`), ``value_loss`` (V* - V_pi
+        there), ``optimal_path`` (following each action's most likely
+        outcome reaches the goal in ``optimal_moves``), ``reaches_goal``,
+        and that ``path`` (state indices).
+    """
+    value = float(evaluate_exact(model, policy).V[s0])
+    path, reached = greedy_path(model, policy, s0)
+    return {"optimal_from_start": value >= v_star - VALUE_TOL * max(1.0, abs(v_star)), "value_loss": v_star - value,
+            "optimal_path": bool(reached and len(path) == optimal_moves + 1), "reaches_goal": bool(reached),
+            "path": path}
 
 
 def _undiscounted(mdp: TabularMDP, policy: np.ndarray, s0: int) -> float | None:
