@@ -194,10 +194,10 @@ def command_options(name: str) -> dict[str, OptionInfo]:
     return out
 
 
-def sweep_command(name: str) -> SweepCommand:
-    """The registry entry of ``name``, or BadInput naming the sweepable commands."""
+def sweep_command(name: str, where: str = "spec") -> SweepCommand:
+    """The registry entry of ``name``, or BadInput (prefixed by ``where``) naming the sweepable commands."""
     if name not in COMMANDS:
-        raise BadInput(f"command = {name!r} cannot be swept; choose one of {', '.join(COMMANDS)} "
+        raise BadInput(f"{where}: command = {name!r} cannot be swept; choose one of {', '.join(COMMANDS)} "
                        "(new ones are registered in coilbot.sweep.commands.COMMANDS)")
     return COMMANDS[name]
 

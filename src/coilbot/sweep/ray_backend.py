@@ -4,7 +4,9 @@ One Tune trial per sweep trial (a ``grid_search`` over the trial ids), each
 asking for ``threads`` CPUs (``tune.with_resources``).  A Tune trial runs
 one attempt (:func:`coilbot.sweep.trial.run_attempt`, the same subprocess
 and run directory as locally) and raises when it fails, so Tune's
-``FailureConfig(max_failures=retries)`` gives the retries.  Resuming is the
+``FailureConfig(max_failures=retries)`` gives the retries (a trial the
+command refused, exit status 2, returns instead: it is not retried,
+as locally).  Resuming is the
 sweep's own (trials whose run directory records success are not handed to
 Tune at all), so a sweep can be started locally and resumed on a cluster,
 or the other way round.  Tune's own experiment state goes to
@@ -64,7 +66,7 @@ def tune_trial(config: dict, jobs: dict, settings: dict) -> None:
 
     job = TrialJob.from_json(jobs[config["trial_id"]])
     att = run_attempt(job, RunSettings.from_json(settings))
-    if not att.ok:
+    if att.retryable:  # raising makes Tune retry; a refused trial (exit status 2) ends here, failed
         raise TrialFailed(f"trial {job.trial.id}, attempt {att.number}: {att.reason}")
     tune.report({"attempt": att.number, "seconds": att.seconds})
 

@@ -79,6 +79,10 @@ def run_sweep(spec: SweepSpec, out: Path, *, ray: str | None = None, max_paralle
     out = Path(out)
     if max_parallel is not None and max_parallel < 1:
         raise BadInput(f"--max-parallel must be at least 1, got {max_parallel}")
+    if ray is not None:
+        from coilbot.sweep.ray_backend import import_ray
+
+        import_ray()  # refuse before writing anything when Ray is not installed
     trials_dir = out / "trials"
     if not resume and trials_dir.is_dir() and any(trials_dir.iterdir()):
         raise BadInput(f"{out} already holds a sweep; add --resume to continue it, or choose a new --out")

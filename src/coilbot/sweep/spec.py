@@ -119,7 +119,7 @@ def parse_spec(text: str, name: str = "spec") -> SweepSpec:
         raise BadInput(f"{name}: no `command`; add e.g. command = \"learn\" (one of the sweepable commands)")
     if not isinstance(doc["command"], str):
         raise BadInput(f"{name}: command: expected a string, got {doc['command']!r}")
-    cmd = sweep_command(doc["command"])
+    cmd = sweep_command(doc["command"], name)
     opts = command_options(cmd.name)
     fixed = _section_values(name, "fixed", doc.get("fixed", {}), cmd, opts, lists=False)
     cases = _cases(name, doc.get("cases"), cmd, opts)

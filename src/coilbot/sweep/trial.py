@@ -3,10 +3,11 @@
 Each trial runs in its own process, so a crash, a kill or a leak in one
 trial never takes the sweep down, and a timeout or Ctrl-C can stop it by
 killing its process group.  The price is the interpreter start and the
-imports, about 0.7 s per trial on the 2-core development machine
+imports, about 0.9 s per trial on the 2-core development machine
 (``python -m coilbot.cli learn ... --json`` of a 4x4 board, 50 episodes:
-0.8 s in a fresh process, 0.05 s repeated in one process) -- small next to
-the minutes of a real trial.
+0.88 s in a fresh process, 0.008 s repeated in a warm one; a bare
+``python -m coilbot.cli --version`` takes 0.08 s, the rest is numba, scipy
+and gymnasium loading) -- small next to the minutes of a real trial.
 
 The run directory ``DIR/trials/<trial-id>/`` holds::
 
@@ -16,7 +17,9 @@ The run directory ``DIR/trials/<trial-id>/`` holds::
     stderr.log       every attempt's stderr, each after a "== attempt N" line
     status.json      {"status": "ok" | "failed", "attempts", "returncode", "seconds", "reason"}
 
-A trial counts as done when ``status.json`` says ``ok`` and ``stdout.json``
+A failed or killed attempt is retried; one the command refused (exit
+status 2, bad input) is not, since a rerun would repeat it.  A trial
+counts as done when ``status.json`` says ``ok`` and ``stdout.json``
 exists; ``--resume`` skips exactly those.
 """
 
@@ -39,6 +42,10 @@ from coilbot.sweep.spec import Trial
 #: Thread-count variables set in every trial's environment (BLAS, OpenMP, numba; torch follows OMP/MKL).
 THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS",
                "VECLIB_MAXIMUM_THREADS", "NUMBA_NUM_THREADS")
+
+
+#: Exit status of a coilbot command that refused its input (CoilbotError): not worth a retry.
+REFUSED = 2
 
 
 @dataclass(frozen=True)
@@ -87,6 +94,11 @@ class Attempt:
     returncode: int | None
     seconds: float
     reason: str = ""
+
+    @property
+    def retryable(self) -> bool:
+        """False for exit status 2: the command refused its input (a CoilbotError), which a rerun repeats."""
+        return not self.ok and self.returncode != REFUSED
 
 
 class ChildProcesses:
@@ -209,12 +221,12 @@ def _outcome(d: Path, rc: int, timed_out: bool, timeout, *, interrupted: bool) -
 
 
 def run_trial(job: TrialJob, settings: RunSettings, children: ChildProcesses | None = None) -> Attempt:
-    """Run the trial until it succeeds, at most ``1 + settings.retries`` times (the local backend)."""
+    """Run the trial until it succeeds or is refused, at most ``1 + settings.retries`` times (local backend)."""
     att = None
     for _ in range(1 + settings.retries):
         if children is not None and children.stopping.is_set():
             break
         att = run_attempt(job, settings, children)
-        if att.ok:
+        if not att.retryable:
             break
     return att if att is not None else Attempt(0, False, None, 0.0, "interrupted")
