@@ -16,7 +16,7 @@ $(BIN)/python:
 # torch is pinned and installed in the same command as the rest, so pip never
 # resolves an unpinned torch (which would be a multi-GB CUDA download).
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/pip install --quiet "torch==2.13.0" -e ".[test,peers]"
+	$(BIN)/pip install --quiet "torch==2.13.0" -e ".[test,peers,ray]"
 	touch $(STAMP)
 
 install: $(STAMP)
