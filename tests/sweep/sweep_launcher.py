@@ -6,7 +6,7 @@ Every call touches ``MARKERS/<trial-id>.<attempt>``.  MODE is ``pass`` (run
 the command), ``kill-first=S1,S2`` (on the first attempt of the trials
 with those seeds, start the command, then SIGKILL the trial's whole
 process group while it runs) or ``fail=S1,S2`` (exit 3 on every attempt of
-those seeds).
+those seeds), ``slow=S1,S2`` (wait 60 s before running those seeds).
 """
 
 import os
@@ -31,4 +31,6 @@ if kind == "kill-first" and chosen and attempt == "1":
     os.killpg(0, signal.SIGKILL)  # the sweep starts each trial in its own process group
 if kind == "fail" and chosen:
     sys.exit(3)
+if kind == "slow" and chosen:
+    time.sleep(60)
 os.execv(cmd[0], cmd)

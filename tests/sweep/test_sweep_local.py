@@ -145,3 +145,40 @@ def test_cli_forms(tmp_path, capsys):
     assert "needs --out" in capsys.readouterr().err
     with pytest.raises(BadInput, match="--max-parallel must be at least 1"):
         run_sweep(parse_spec(spec_text([0])), tmp_path / "o", max_parallel=0)
+
+
+def test_an_interrupted_sweep_kills_its_trials_and_keeps_the_table(tmp_path):
+    spec = parse_spec(spec_text([0, 1, 2], launcher=[str(tmp_path / "m"), "slow=1,2"]))
+
+    def interrupt(job, att):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(spec, tmp_path / "out", max_parallel=2, on_done=interrupt)
+    table = rows(tmp_path / "out")
+    # Seed 0 finishes first and interrupts; slow seed 1 beside it is killed; seed 2 was cancelled, or
+    # killed as it started.
+    status = [r["status"] for r in table]
+    assert status[:2] == ["ok", "failed"] and status[2] in ("failed", "not run")
+    for r in table:
+        if r["status"] == "failed":
+            st = json.loads((tmp_path / "out" / "trials" / r["trial_id"] / "status.json").read_text())
+            assert st["reason"] == "interrupted" and st["attempts"] == 1  # killed, and not retried
+    assert 2 <= len(attempts_run(tmp_path / "m")) <= 3 - status.count("not run")  # seed 2 may die before its marker
+    again = run_sweep(parse_spec(spec_text([0, 1, 2])), tmp_path / "out", resume=True)
+    assert (again.skipped, again.ok) == (1, 3)
+
+
+def test_kill_unfinished_kills_a_left_over_trial(tmp_path):
+    import socket
+    import subprocess
+
+    from coilbot.files import write_json
+    from coilbot.sweep.trial import kill_unfinished
+
+    proc = subprocess.Popen(["sleep", "60"], start_new_session=True)
+    write_json(tmp_path / "attempt-1.json", {"attempt": 1, "ok": False, "host": socket.gethostname(), "pgid": 1})
+    write_json(tmp_path / "attempt-2.json", {"attempt": 2, "host": socket.gethostname(), "pgid": proc.pid})
+    assert kill_unfinished(tmp_path) and proc.wait(timeout=10) == -9
+    write_json(tmp_path / "attempt-2.json", {"attempt": 2, "ok": True, "host": socket.gethostname(), "pgid": proc.pid})
+    assert not kill_unfinished(tmp_path)  # finished attempts are left alone

@@ -24,7 +24,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from coilbot.errors import BadInput
-from coilbot.sweep.trial import Attempt, RunSettings, TrialJob, read_status, run_attempt
+from coilbot.sweep.trial import Attempt, RunSettings, TrialJob, kill_unfinished, read_status, run_attempt
 
 INSTALL_HINT = "pip install 'coilbot[ray]'"
 
@@ -93,6 +93,8 @@ def run_ray(jobs: list[TrialJob], settings: RunSettings, *, address: str, storag
     finally:
         if connected:
             ray.shutdown()
+        for j in jobs:  # an interrupted Tune kills its actors, not the trial processes they started
+            kill_unfinished(j.dir)
     for j in jobs:
         st = read_status(j.dir)
         on_done(j, Attempt(st.get("attempts", 0), st.get("status") == "ok", st.get("returncode"),

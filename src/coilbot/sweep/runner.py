@@ -95,15 +95,18 @@ def run_sweep(spec: SweepSpec, out: Path, *, ray: str | None = None, max_paralle
         write_params(j)
     settings = RunSettings(spec.threads, spec.retries, spec.timeout, spec.launcher)
     done = on_done or (lambda job, att: None)
-    if ray is None:
-        parallel = max_parallel or max(1, (os.cpu_count() or 1) // spec.threads)
-        run_local(todo, settings, parallel, done)
-    else:
-        from coilbot.sweep.ray_backend import run_ray
+    try:
+        if ray is None:
+            parallel = max_parallel or max(1, (os.cpu_count() or 1) // spec.threads)
+            run_local(todo, settings, parallel, done)
+        else:
+            from coilbot.sweep.ray_backend import run_ray
 
-        run_ray(todo, settings, address=ray, storage=out.resolve() / "ray", max_parallel=max_parallel, on_done=done)
-    rows = gather(spec.command, jobs)
-    tables = write_tables(rows, out)
+            run_ray(todo, settings, address=ray, storage=out.resolve() / "ray", max_parallel=max_parallel,
+                    on_done=done)
+    finally:  # an interrupted sweep still leaves the table of what finished
+        rows = gather(spec.command, jobs)
+        tables = write_tables(rows, out)
     ok = sum(r["status"] == "ok" for r in rows)
     return SweepSummary(out, "local" if ray is None else "ray", len(jobs), len(jobs) - len(todo), ok,
                         len(rows) - ok, tuple(tables), time.perf_counter() - t0)

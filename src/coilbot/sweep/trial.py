@@ -29,6 +29,7 @@ import json
 import os
 import shlex
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -110,8 +111,11 @@ class ChildProcesses:
         self.stopping = threading.Event()
 
     def add(self, proc: subprocess.Popen) -> None:
+        """Track ``proc``; kill it at once if the sweep is stopping (it started after :meth:`stop_all`)."""
         with self._lock:
             self._procs.add(proc)
+            if self.stopping.is_set():
+                kill_group(proc)
 
     def discard(self, proc: subprocess.Popen) -> None:
         with self._lock:
@@ -119,8 +123,8 @@ class ChildProcesses:
 
     def stop_all(self) -> None:
         """No new attempts; kill every running trial's process group."""
-        self.stopping.set()
         with self._lock:
+            self.stopping.set()
             procs = list(self._procs)
         for p in procs:
             kill_group(p)
@@ -152,6 +156,29 @@ def is_done(trial_dir: Path) -> bool:
     return read_status(trial_dir).get("status") == "ok" and (trial_dir / "stdout.json").is_file()
 
 
+def kill_unfinished(trial_dir: Path) -> bool:
+    """Kill the process group of the trial's last attempt if it started on this host and never finished.
+
+    For a backend whose workers can die without their trials (a Ray actor
+    killed when a sweep is interrupted): the trial runs in its own process
+    group, which outlives the worker.  True if a group was signalled.
+    """
+    attempts = sorted(trial_dir.glob("attempt-*.json"), key=lambda p: int(p.stem.split("-")[1]))
+    if not attempts:
+        return False
+    try:
+        rec = json.loads(attempts[-1].read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    if "ok" in rec or rec.get("host") != socket.gethostname() or not rec.get("pgid"):
+        return False
+    try:
+        os.killpg(int(rec["pgid"]), signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        return False
+    return True
+
+
 def child_env(threads: int, trial_id: str, attempt: int) -> dict[str, str]:
     """The trial's environment: ours, with thread counts pinned and the trial named."""
     env = dict(os.environ)
@@ -165,7 +192,6 @@ def run_attempt(job: TrialJob, settings: RunSettings, children: ChildProcesses |
     d = job.dir
     n = 1 + len(list(d.glob("attempt-*.json")))
     started = time.time()
-    write_json(d / f"attempt-{n}.json", {"attempt": n, "started": started})
     cmd = [*settings.launcher, sys.executable, "-m", "coilbot.cli", *job.argv]
     t0 = time.perf_counter()
     timed_out = False
@@ -176,6 +202,9 @@ def run_attempt(job: TrialJob, settings: RunSettings, children: ChildProcesses |
                                 env=child_env(settings.threads, job.trial.id, n), start_new_session=True)
         if children is not None:
             children.add(proc)
+        # Written before the wait: a sweep whose worker died can find and kill what it left running.
+        write_json(d / f"attempt-{n}.json", {"attempt": n, "started": started, "host": socket.gethostname(),
+                                             "pgid": proc.pid})
         try:
             rc = proc.wait(timeout=settings.timeout)
         except subprocess.TimeoutExpired:
