@@ -152,3 +152,18 @@ def test_shipped_paper_spec_is_the_paper_study():
     with pytest.raises(BadInput, match="shipped: paper_sarsa_seeds"):
         shipped_spec("nope")
     assert Path(shipped_spec("paper_sarsa_seeds.toml")) == shipped_spec("paper_sarsa_seeds")
+
+
+def test_flat_metrics_keeps_numbers_only():
+    from coilbot.sweep.commands import COMMANDS, flat_metrics
+
+    doc = {"steps": 400, "final_eval": {"success_rate": 0.5, "mean_steps": 3.0}, "first_step_at_target": None,
+           "total_steps": [17], "returns": [[1.0, 2.0]], "algo": "sarsa", "ok": True, "bad": float("nan")}
+    assert flat_metrics(doc) == {"steps": 400, "final_eval.success_rate": 0.5, "final_eval.mean_steps": 3.0,
+                                 "total_steps": 17, "ok": 1}
+    ev = {"episodes": 20, "success_rate": 0.25, "mean_steps": 4.5, "mean_return": 0.1}
+    assert COMMANDS["evaluate"].metrics(ev, {}) == {"success_rate": 0.25, "mean_steps": 4.5, "mean_return": 0.1}
+    # learn: returns 1..20 -> mean 10.5, last tenth (19, 20) -> 19.5.
+    learn = {"total_steps": [99], "returns": [[float(x) for x in range(1, 21)]], "policy": {}, "Q": {}}
+    assert COMMANDS["learn"].metrics(learn, {"env": "CliffWalking-v1"}) == {
+        "total_steps": 99, "return_mean": 10.5, "return_last_10pct": 19.5}

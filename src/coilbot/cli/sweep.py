@@ -25,7 +25,7 @@ REPORT = "report"
 def sweep(
     target: str = typer.Argument(..., metavar="SPEC.toml|report",
                                  help="Sweep spec (TOML file or shipped spec name), or `report`."),
-    report_dir: Optional[Path] = typer.Argument(None, metavar="[DIR]", help="With `report`: the sweep's --out folder."),
+    report_dir: Optional[Path] = typer.Argument(None, metavar="DIR", help="With `report`: the sweep's --out folder."),
     out: Optional[Path] = typer.Option(None, "--out", help="Sweep folder: trials/<id>/, results.csv, report.md."),
     ray: Optional[str] = typer.Option(None, "--ray", help="Run through Ray Tune: 'auto' (the running cluster) or an address."),
     max_parallel: Optional[int] = typer.Option(None, "--max-parallel", help="Trials at a time (default: cores / threads per trial)."),
@@ -37,6 +37,9 @@ def sweep(
     `coilbot sweep SPEC.toml --out DIR` runs the trials (each a subprocess
     with its own run directory) and writes DIR/results.csv;
     `coilbot sweep report DIR` writes DIR/report.md and DIR/report.png.
+    The word `report` always means the report (run a spec file named
+    `report` as ./report); a SPEC that is not a file names a shipped spec
+    (coilbot/data/sweeps/, e.g. paper_sarsa_seeds).
     """
     if target == REPORT:
         _report(report_dir, out=out, ray=ray, max_parallel=max_parallel, resume=resume, as_json=as_json)

@@ -32,7 +32,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
-from functools import cache
+from functools import cache, partial
 from pathlib import Path
 
 from coilbot.errors import BadInput
@@ -131,7 +131,7 @@ COMMANDS: dict[str, SweepCommand] = {
     "learn": SweepCommand("learn", fixed_argv=("--seeds", "1", "--json"), reserved=("seeds",), metrics=learn_metrics),
     "train-dqn": SweepCommand("train-dqn", fixed_argv=("--no-progress", "--json"), out_option="out",
                               reserved=("progress", "resume", "config"), timing=("wall_s", "steps_per_s", "eval_s")),
-    "evaluate": SweepCommand("evaluate"),
+    "evaluate": SweepCommand("evaluate", metrics=partial(flat_metrics, skip=("episodes",))),  # echoes --episodes
 }
 
 
