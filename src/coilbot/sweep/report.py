@@ -20,7 +20,7 @@ import numpy as np
 
 from coilbot.errors import BadInput
 from coilbot.experiments import md_table
-from coilbot.files import atomic_path, write_text
+from coilbot.files import write_text
 from coilbot.sweep.results import read_table
 
 CONFIDENCE = 0.95
@@ -101,11 +101,8 @@ def report_markdown(title: str, settings: list[SettingSummary]) -> str:
 
 
 def plot_intervals(settings: list[SettingSummary], path: Path) -> Path:
-    """One panel per metric: mean ± t-interval half-width per setting (matplotlib, Agg)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """One panel per metric: mean ± t-interval half-width per setting (through :mod:`coilbot.plots`)."""
+    from coilbot.plots import plt, save
 
     keys = list(settings[0].params) if settings else []
     varying = [k for k in keys if len({s.params[k] for s in settings}) > 1]
@@ -127,10 +124,7 @@ def plot_intervals(settings: list[SettingSummary], path: Path) -> Path:
         ax.set_visible(False)
     fig.suptitle(f"mean ± {CONFIDENCE:.0%} t-interval over seeds", fontsize=10)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100)
-    plt.close(fig)
-    return path
+    return save(fig, path, dpi=100)
 
 
 def write_report(sweep_dir: Path) -> tuple[str, list[Path]]:
