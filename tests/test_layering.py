@@ -2,7 +2,7 @@
 
 Bottom to top: leaf utilities (errors, files, _checks, the package root) →
 layout → physics → actuation → mdp → planning / tabular / envs → deep →
-control → experiments (and plots) → cli.  hardware sits beside control: it
+control → experiments (and plots, sweep) → cli.  hardware sits beside control: it
 may import layout, physics and the leaf utilities, and control may import it.
 
 Imports are read with ``ast`` from the source files, including imports inside
@@ -37,6 +37,7 @@ LAYER_OF = {
     "control": "control",
     "experiments": "experiments",
     "plots": "experiments",
+    "sweep": "experiments",  # runs CLI commands as subprocesses; the CLI hands it its click group
     "cli": "cli",
 }
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from coilbot.cli import main
+from coilbot.cli.sweep import coilbot_group
 from coilbot.errors import BadInput
 from coilbot.layout import Lattice
 from coilbot.mdp.builders import paper_start, waypoint_mdp
@@ -16,6 +17,7 @@ from coilbot.sweep.spec import parse_spec
 from coilbot.tabular import paper_sarsa
 
 LAUNCHER = Path(__file__).with_name("sweep_launcher.py")
+CLI = coilbot_group()
 
 
 def spec_text(seeds, *, launcher=None, retries=1, extra="") -> str:
@@ -57,7 +59,8 @@ def test_table_matches_the_learner_run_directly(tmp_path, capsys):
             assert float(row["metric.return_last_10pct"]) == pytest.approx(r.returns[-3:].mean(), rel=1e-12)
             assert row["status"] == "ok" and row["attempts"] == "1"
     d = tmp_path / "out" / "trials" / table[0]["trial_id"]
-    assert {p.name for p in d.iterdir()} >= {"params.json", "stdout.json", "stderr.log", "status.json", "attempt-1.json"}
+    assert {p.name for p in d.iterdir()} >= {"params.json", "stdout.json", "stderr.log", "status.json",
+                                             "attempt-1.json"}
     assert json.loads((d / "params.json").read_text())["argv"][:2] == ["coilbot", "learn"]
     assert (tmp_path / "out" / "results.parquet").is_file() == _has_pyarrow()
     # The same directory again, without --resume, is refused.
@@ -75,8 +78,8 @@ def _has_pyarrow() -> bool:
 
 def test_a_killed_trial_is_retried(tmp_path):
     markers = tmp_path / "markers"
-    plain = run_sweep(parse_spec(spec_text([0, 1])), tmp_path / "plain")
-    spec = parse_spec(spec_text([0, 1], launcher=[str(markers), "kill-first=0"]))
+    plain = run_sweep(parse_spec(spec_text([0, 1]), cli=CLI), tmp_path / "plain")
+    spec = parse_spec(spec_text([0, 1], launcher=[str(markers), "kill-first=0"]), cli=CLI)
     summary = run_sweep(spec, tmp_path / "killed")
     assert plain.ok == summary.ok == 2
     killed, other = spec.trials[0].id, spec.trials[1].id
@@ -97,7 +100,7 @@ def test_without_retries_a_killed_trial_fails_and_a_refused_one_is_not_retried(t
     table = rows(tmp_path / "a")
     assert [(r["status"], r["attempts"]) for r in table] == [("ok", "1"), ("failed", "1")]
     assert table[1]["metric.total_steps"] == ""
-    refused = parse_spec(spec_text([0], retries=2).replace("episodes = 30", "episodes = 0"))
+    refused = parse_spec(spec_text([0], retries=2).replace("episodes = 30", "episodes = 0"), cli=CLI)
     summary = run_sweep(refused, tmp_path / "b")
     st = json.loads((tmp_path / "b" / "trials" / refused.trials[0].id / "status.json").read_text())
     assert summary.failed == 1 and st["attempts"] == 1 and st["returncode"] == 2 and "episodes must be" in st["reason"]
@@ -106,7 +109,8 @@ def test_without_retries_a_killed_trial_fails_and_a_refused_one_is_not_retried(t
 def test_resume_skips_the_finished_trials(tmp_path, capsys):
     markers = tmp_path / "markers"
     out = tmp_path / "out"
-    half = run_sweep(parse_spec(spec_text([0, 1, 2, 3], retries=0, launcher=[str(markers), "fail=1,3"])), out)
+    failing = spec_text([0, 1, 2, 3], retries=0, launcher=[str(markers), "fail=1,3"])
+    half = run_sweep(parse_spec(failing, cli=CLI), out)
     assert (half.ok, half.failed) == (2, 2)
     assert len(attempts_run(markers)) == 4
     spec = tmp_path / "s.toml"
@@ -114,10 +118,10 @@ def test_resume_skips_the_finished_trials(tmp_path, capsys):
     assert main(["sweep", str(spec), "--out", str(out), "--resume", "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert (summary["skipped"], summary["ran"], summary["ok"]) == (2, 2, 4)
-    ids = [t.id for t in parse_spec(spec.read_text()).trials]
+    ids = [t.id for t in parse_spec(spec.read_text(), cli=CLI).trials]
     assert attempts_run(markers) == sorted([f"{i}.1" for i in ids] + [f"{ids[1]}.2", f"{ids[3]}.2"])
     assert [r["attempts"] for r in rows(out)] == ["1", "2", "1", "2"]
-    fresh = run_sweep(parse_spec(spec_text([0, 1, 2, 3])), tmp_path / "fresh")
+    fresh = run_sweep(parse_spec(spec_text([0, 1, 2, 3]), cli=CLI), tmp_path / "fresh")
     assert fresh.ok == 4
     assert without_timing(out, drop=("attempts",)) == without_timing(tmp_path / "fresh", drop=("attempts",))
 
@@ -144,11 +148,11 @@ def test_cli_forms(tmp_path, capsys):
     assert main(["sweep", "x.toml"]) == 2
     assert "needs --out" in capsys.readouterr().err
     with pytest.raises(BadInput, match="--max-parallel must be at least 1"):
-        run_sweep(parse_spec(spec_text([0])), tmp_path / "o", max_parallel=0)
+        run_sweep(parse_spec(spec_text([0]), cli=CLI), tmp_path / "o", max_parallel=0)
 
 
 def test_an_interrupted_sweep_kills_its_trials_and_keeps_the_table(tmp_path):
-    spec = parse_spec(spec_text([0, 1, 2], launcher=[str(tmp_path / "m"), "slow=1,2"]))
+    spec = parse_spec(spec_text([0, 1, 2], launcher=[str(tmp_path / "m"), "slow=1,2"]), cli=CLI)
 
     def interrupt(job, att):
         raise KeyboardInterrupt
@@ -165,7 +169,7 @@ def test_an_interrupted_sweep_kills_its_trials_and_keeps_the_table(tmp_path):
             st = json.loads((tmp_path / "out" / "trials" / r["trial_id"] / "status.json").read_text())
             assert st["reason"] == "interrupted" and st["attempts"] == 1  # killed, and not retried
     assert 2 <= len(attempts_run(tmp_path / "m")) <= 3 - status.count("not run")  # seed 2 may die before its marker
-    again = run_sweep(parse_spec(spec_text([0, 1, 2])), tmp_path / "out", resume=True)
+    again = run_sweep(parse_spec(spec_text([0, 1, 2]), cli=CLI), tmp_path / "out", resume=True)
     assert (again.skipped, again.ok) == (1, 3)
 
 

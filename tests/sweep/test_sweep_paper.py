@@ -6,16 +6,18 @@ import dataclasses
 import numpy as np
 import pytest
 
+from coilbot.cli.sweep import coilbot_group
 from coilbot.experiments.paper import CASES, study_case
 from coilbot.sweep import shipped_spec
 from coilbot.sweep.runner import run_sweep
 from coilbot.sweep.spec import load_spec
 
+CLI = coilbot_group()
 SEEDS = [0, 1, 2]
 
 
 def test_shipped_paper_spec_matches_the_study_on_the_4x4_cases(tmp_path):
-    spec = load_spec(shipped_spec("paper_sarsa_seeds"))
+    spec = load_spec(shipped_spec("paper_sarsa_seeds"), cli=CLI)
     # The 4x4 cases and three seeds of the shipped 5 x 20 trials keep this test to seconds.
     small = dataclasses.replace(spec, trials=tuple(t for t in spec.trials if t.params["board"] == 4
                                                    and t.seed in SEEDS))

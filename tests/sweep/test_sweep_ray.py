@@ -10,19 +10,21 @@ import pytest
 # Ray is the optional extra coilbot[ray] (`make test` installs it); without it there is no Ray backend to test.
 ray = pytest.importorskip("ray", reason="Ray Tune is the optional extra coilbot[ray]; pip install 'coilbot[ray]'")
 
+from coilbot.cli.sweep import coilbot_group  # noqa: E402
 from coilbot.errors import BadInput  # noqa: E402
 from coilbot.sweep.ray_backend import connect  # noqa: E402
 from coilbot.sweep.runner import run_sweep  # noqa: E402
 from coilbot.sweep.spec import parse_spec  # noqa: E402
 
 LAUNCHER = Path(__file__).with_name("sweep_launcher.py")
+CLI = coilbot_group()
 
 
 def spec(markers: Path):
     launcher = json.dumps([sys.executable, str(LAUNCHER), str(markers), "kill-first=1"])
     return parse_spec(f'command = "learn"\nseeds = [0, 1]\nretries = 2\ntimeout = 120\nlauncher = {launcher}\n'
                       '[fixed]\nalgo = "q-learning"\nboard = 4\nepisodes = 30\nepsilon = 0.2\n'
-                      '[grid]\ncase = ["deterministic", "stochastic"]\n')
+                      '[grid]\ncase = ["deterministic", "stochastic"]\n', cli=CLI)
 
 
 def table(out: Path) -> tuple[list[str], list[list[str]]]:

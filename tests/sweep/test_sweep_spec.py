@@ -7,11 +7,13 @@ import numpy as np
 import pytest
 
 from coilbot.cli import main
+from coilbot.cli.sweep import coilbot_group
 from coilbot.errors import BadInput
 from coilbot.sweep import shipped_spec
 from coilbot.sweep.commands import command_argv, command_options
 from coilbot.sweep.spec import load_spec, parse_spec
 
+CLI = coilbot_group()
 LEARN = 'command = "learn"\nseeds = [0, 1]\n[fixed]\nalgo = "sarsa"\nboard = 4\nepisodes = 20\n'
 
 
@@ -65,7 +67,7 @@ LEARN = 'command = "learn"\nseeds = [0, 1]\n[fixed]\nalgo = "sarsa"\nboard = 4\n
 ])
 def test_bad_spec_names_the_key(text, needle):
     with pytest.raises(BadInput) as err:
-        parse_spec(text, "s.toml")
+        parse_spec(text, "s.toml", cli=CLI)
     msg = str(err.value)
     assert needle in msg and msg.startswith("s.toml: ")
     assert "\n" not in msg
@@ -73,7 +75,7 @@ def test_bad_spec_names_the_key(text, needle):
 
 def test_unknown_option_suggests_the_cli_spelling():
     with pytest.raises(BadInput, match=r"did you mean 'step-reward'"):
-        parse_spec(LEARN + "step_reward = -5.0\n")
+        parse_spec(LEARN + "step_reward = -5.0\n", cli=CLI)
 
 
 def test_cli_refuses_before_anything_runs(tmp_path, capsys):
@@ -86,7 +88,7 @@ def test_cli_refuses_before_anything_runs(tmp_path, capsys):
 
 
 def test_grid_times_seeds_in_file_order():
-    spec = parse_spec(LEARN + "[grid]\ncase = [\"deterministic\", \"stochastic\"]\nalpha = [0.1, 0.5]\n")
+    spec = parse_spec(LEARN + "[grid]\ncase = [\"deterministic\", \"stochastic\"]\nalpha = [0.1, 0.5]\n", cli=CLI)
     got = [(t.params["case"], t.params["alpha"], t.seed) for t in spec.trials]
     assert got == [(c, a, s) for c in ("deterministic", "stochastic") for a in (0.1, 0.5) for s in (0, 1)]
     assert len({t.id for t in spec.trials}) == 8
@@ -94,11 +96,12 @@ def test_grid_times_seeds_in_file_order():
 
 
 def test_trial_ids_depend_on_options_and_seed_not_on_spelling_or_order():
-    a = parse_spec(LEARN + "alpha = 1\n")
-    b = parse_spec('seeds = [0, 1]\ncommand = "learn"\n[fixed]\nalpha = 1.0\nepisodes = 20\nboard = 4\nalgo = "sarsa"\n')
+    a = parse_spec(LEARN + "alpha = 1\n", cli=CLI)
+    b = parse_spec('seeds = [0, 1]\ncommand = "learn"\n[fixed]\nalpha = 1.0\nepisodes = 20\nboard = 4\n'
+                   'algo = "sarsa"\n', cli=CLI)
     assert [t.id for t in a.trials] == [t.id for t in b.trials]
     assert a.trials[0].params["alpha"] == 1.0 and isinstance(a.trials[0].params["alpha"], float)
-    c = parse_spec(LEARN + "alpha = 1.5\n")
+    c = parse_spec(LEARN + "alpha = 1.5\n", cli=CLI)
     assert not {t.id for t in a.trials} & {t.id for t in c.trials}
     assert a.trials[0].id.startswith("learn-s0-") and a.trials[1].id.startswith("learn-s1-")
 
@@ -107,7 +110,7 @@ def test_random_search_is_seeded():
     text = LEARN + ("[random]\nsamples = 4\nseed = 7\n[random.space]\nalpha = {uniform = [0.1, 0.5]}\n"
                     "epsilon = {loguniform = [0.01, 0.3]}\nmax-steps = {randint = [10, 12]}\n"
                     "case = {choice = [\"deterministic\", \"stochastic\"]}\n")
-    a, b = parse_spec(text), parse_spec(text)
+    a, b = parse_spec(text, cli=CLI), parse_spec(text, cli=CLI)
     assert [t.params for t in a.trials] == [t.params for t in b.trials]
     assert len(a.trials) == 8  # 4 draws x 2 seeds
     # The draws in sorted key order from one Generator, as the docstring says.
@@ -117,7 +120,7 @@ def test_random_search_is_seeded():
     first["epsilon"] = math.exp(rng.uniform(math.log(0.01), math.log(0.3)))
     first["max-steps"] = int(rng.integers(10, 12, endpoint=True))
     assert {k: a.trials[0].params[k] for k in first} == first
-    c = parse_spec(text.replace("seed = 7", "seed = 8"))
+    c = parse_spec(text.replace("seed = 7", "seed = 8"), cli=CLI)
     assert [t.params for t in c.trials] != [t.params for t in a.trials]
     for t in a.trials:
         assert 0.1 <= t.params["alpha"] <= 0.5 and 0.01 <= t.params["epsilon"] <= 0.3
@@ -125,24 +128,24 @@ def test_random_search_is_seeded():
 
 
 def test_argv_flags_and_positional_arguments(tmp_path):
-    opts = command_options("train-dqn")
+    opts = command_options(CLI, "train-dqn")
     assert opts["augment"].kind == "bool" and opts["progress"].off_flag == "--no-progress"
     assert opts["her"].kind == "float" and opts["out"].required
     spec = parse_spec('command = "train-dqn"\nseeds = [3]\n[fixed]\nenv = "coilbot/Lattice-v0"\nsteps = 200\n'
-                      "augment = true\nher = 0\n")
+                      "augment = true\nher = 0\n", cli=CLI)
     t = spec.trials[0]
-    argv = command_argv(spec.command, t.params, t.seed, tmp_path)
+    argv = command_argv(spec.command, spec.options, t.params, t.seed, tmp_path)
     assert argv == ["train-dqn", "--env", "coilbot/Lattice-v0", "--steps", "200", "--augment", "--her", "0.0",
                     "--seed", "3", "--out", str(tmp_path / "run"), "--no-progress", "--json"]
-    ev = parse_spec('command = "evaluate"\nseeds = [10000]\n[fixed]\ncheckpoint = "runs/a"\nepisodes = 5\n')
-    assert command_argv(ev.command, ev.trials[0].params, 10000, tmp_path) == [
+    ev = parse_spec('command = "evaluate"\nseeds = [10000]\n[fixed]\ncheckpoint = "runs/a"\nepisodes = 5\n', cli=CLI)
+    assert command_argv(ev.command, ev.options, ev.trials[0].params, 10000, tmp_path) == [
         "evaluate", "runs/a", "--episodes", "5", "--seed", "10000", "--json"]
 
 
 def test_shipped_paper_spec_is_the_paper_study():
     from coilbot.experiments.paper import CASES, EPISODES, SEEDS
 
-    spec = load_spec(shipped_spec("paper_sarsa_seeds"))
+    spec = load_spec(shipped_spec("paper_sarsa_seeds"), cli=CLI)
     assert len(spec.trials) == len(CASES) * SEEDS
     settings = list(dict.fromkeys((t.params["board"], t.params["case"], t.params["step-reward"]) for t in spec.trials))
     assert settings == [(c.n, c.case, c.step_reward) for c in CASES]

@@ -21,6 +21,14 @@ from coilbot.errors import BadInput
 REPORT = "report"
 
 
+def coilbot_group():
+    """The coilbot click group with every command loaded: what a sweep spec is checked against."""
+    from coilbot.cli import _load_commands
+
+    _load_commands()
+    return typer.main.get_command(app)
+
+
 @app.command()
 def sweep(
     target: str = typer.Argument(..., metavar="SPEC.toml|report",
@@ -54,7 +62,7 @@ def sweep(
     from coilbot.sweep.spec import load_spec
 
     path = Path(target)
-    spec = load_spec(path if path.exists() or path.suffix else shipped_spec(target))
+    spec = load_spec(path if path.exists() or path.suffix else shipped_spec(target), cli=coilbot_group())
 
     def progress(job, att) -> None:
         state = "ok" if att.ok else f"FAILED ({att.reason})"

@@ -4,8 +4,10 @@
 options it owns (the seed, ``--json``, a run directory) and how the
 command's ``--json`` output becomes the trial's metrics.  A spec may set
 any other option of the command: the options, their types and choices are
-read from the typer/click command itself (:func:`command_options`), so a new
-option of ``learn`` is sweepable the day it is added.
+read from the typer/click command itself (:func:`command_options`, given
+the CLI's click group by the caller, so this package never imports the
+CLI above it), so a new option of ``learn`` is sweepable the day it is
+added.
 
 Adding a command (``bench``, the robustness study, a ``reproduce`` step
 that takes parameters) is one entry::
@@ -32,7 +34,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
-from functools import cache, partial
+from functools import partial
 from pathlib import Path
 
 from coilbot.errors import BadInput
@@ -91,14 +93,17 @@ def learn_metrics(doc: dict, params: dict) -> dict[str, float]:
 def _board_policy_quality(policy_labels: dict, params: dict) -> dict[str, float]:
     import numpy as np
 
-    from coilbot.cli.learn import build_problem
     from coilbot.experiments.paper import start_quality
+    from coilbot.layout import Lattice
+    from coilbot.mdp.builders import paper_start, waypoint_mdp
     from coilbot.planning import value_iteration
     from coilbot.tabular.common import greedy_path
 
-    mdp, start = build_problem(params["board"], params.get("case", "deterministic"), params.get("step-reward"),
-                               None, None)
-    s0 = mdp.state_index(start)
+    # The MDP and start that `learn --board` builds (its defaults: deterministic, -5 per transition).
+    n = params["board"]
+    step = {} if params.get("step-reward") is None else {"step_reward": params["step-reward"]}
+    mdp = waypoint_mdp(n, params.get("case", "deterministic"), **step)
+    s0 = mdp.state_index(Lattice(n).waypoint_number(*paper_start(n)))
     vi = value_iteration(mdp)
     optimal, _ = greedy_path(mdp, vi.policy, s0)
     policy = np.array([mdp.action_index(policy_labels[str(s)]) for s in mdp.states], dtype=np.int64)
@@ -169,18 +174,15 @@ def _kind(annotation) -> tuple[str, tuple[str, ...], bool]:
     return "str", (), False
 
 
-@cache
-def command_options(name: str) -> dict[str, OptionInfo]:
-    """``{key: OptionInfo}`` of the CLI command ``name``, read from the typer app."""
-    import typer
+def command_options(cli, name: str) -> dict[str, OptionInfo]:
+    """``{key: OptionInfo}`` of the command ``name`` of ``cli``, the coilbot click group.
 
-    from coilbot.cli import _load_commands, app
-
-    _load_commands()
-    group = typer.main.get_command(app)
-    cmd = group.commands.get(name)
+    ``cli`` is ``typer.main.get_command(coilbot.cli.app)`` with every command
+    loaded (:func:`coilbot.cli.sweep.coilbot_group`).
+    """
+    cmd = cli.commands.get(name)
     if cmd is None:
-        raise BadInput(f"no coilbot command {name!r}; commands: {', '.join(sorted(group.commands))}")
+        raise BadInput(f"no coilbot command {name!r}; commands: {', '.join(sorted(cli.commands))}")
     out = {}
     for p in cmd.params:
         kind, choices, multiple = _kind(p.type_descriptor.annotation)
@@ -207,9 +209,10 @@ def format_value(value) -> str:
     return repr(value) if isinstance(value, float) else str(value)
 
 
-def command_argv(cmd: SweepCommand, params: dict, seed: int | None, trial_dir: Path) -> list[str]:
-    """The argument list after ``coilbot`` for one trial (positional arguments first)."""
-    opts = command_options(cmd.name)
+def command_argv(cmd: SweepCommand, opts: dict[str, OptionInfo], params: dict, seed: int | None,
+                 trial_dir: Path) -> list[str]:
+    """The argument list after ``coilbot`` for one trial (positional arguments first); ``opts`` from
+    :func:`command_options`."""
     positional, options = [], []
     for key, value in params.items():
         info = opts[key]

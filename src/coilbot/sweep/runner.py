@@ -55,7 +55,7 @@ def plan_jobs(spec: SweepSpec, out: Path, cwd: Path | None = None) -> list[Trial
     jobs = []
     for t in spec.trials:
         d = out / "trials" / t.id
-        jobs.append(TrialJob(t, d, tuple(command_argv(spec.command, t.params, t.seed, d)), cwd))
+        jobs.append(TrialJob(t, d, tuple(command_argv(spec.command, spec.options, t.params, t.seed, d)), cwd))
     return jobs
 
 

@@ -81,9 +81,10 @@ class Trial:
 
 @dataclass(frozen=True)
 class SweepSpec:
-    """A checked spec and the trials it expands to, in table order."""
+    """A checked spec, the command's options table, and the trials it expands to, in table order."""
 
     command: SweepCommand
+    options: dict
     trials: tuple[Trial, ...]
     threads: int = 1
     retries: int = 2
@@ -99,18 +100,22 @@ def trial_id(command: str, params: dict, seed: int | None) -> str:
     return f"{command}-s{seed}-{digest}" if seed is not None else f"{command}-{digest}"
 
 
-def load_spec(path: str | Path) -> SweepSpec:
-    """Read and check a spec file (see the module docstring)."""
+def load_spec(path: str | Path, *, cli) -> SweepSpec:
+    """Read and check a spec file (see the module docstring); ``cli`` as for :func:`parse_spec`."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise BadInput(f"cannot read the sweep spec {path}: {exc}") from None
-    return parse_spec(text, str(path))
+    return parse_spec(text, str(path), cli=cli)
 
 
-def parse_spec(text: str, name: str = "spec") -> SweepSpec:
-    """Check a spec given as TOML text; ``name`` prefixes every error message."""
+def parse_spec(text: str, name: str = "spec", *, cli) -> SweepSpec:
+    """Check a spec given as TOML text; ``name`` prefixes every error message.
+
+    ``cli`` is the coilbot click group (:func:`coilbot.cli.sweep.coilbot_group`):
+    the spec's options are checked against its commands' parameters.
+    """
     doc = _toml(text, name)
     unknown = [k for k in doc if k not in TOP_KEYS]
     if unknown:
@@ -120,7 +125,7 @@ def parse_spec(text: str, name: str = "spec") -> SweepSpec:
     if not isinstance(doc["command"], str):
         raise BadInput(f"{name}: command: expected a string, got {doc['command']!r}")
     cmd = sweep_command(doc["command"], name)
-    opts = command_options(cmd.name)
+    opts = command_options(cli, cmd.name)
     fixed = _section_values(name, "fixed", doc.get("fixed", {}), cmd, opts, lists=False)
     cases = _cases(name, doc.get("cases"), cmd, opts)
     if "grid" in doc and "random" in doc:
@@ -135,8 +140,8 @@ def parse_spec(text: str, name: str = "spec") -> SweepSpec:
             params = {**fixed, **case, **combo}
             for seed in seeds:
                 trials.append(Trial(trial_id(cmd.name, params, seed), cmd.name, params, seed))
-    _check_trials(name, cmd, opts, trials)
-    return SweepSpec(cmd, tuple(trials), threads=_count(name, doc, "threads", 1, low=1),
+    _check_trials(name, cmd, opts, trials, cli.commands[cmd.name])
+    return SweepSpec(cmd, opts, tuple(trials), threads=_count(name, doc, "threads", 1, low=1),
                      retries=_count(name, doc, "retries", 2, low=0), timeout=_timeout(name, doc.get("timeout")),
                      launcher=_launcher(name, doc.get("launcher", [])), text=text)
 
@@ -331,11 +336,9 @@ def _launcher(name: str, v) -> tuple[str, ...]:
     return tuple(v)
 
 
-def _check_trials(name: str, cmd: SweepCommand, opts: dict[str, OptionInfo], trials: list[Trial]) -> None:
+def _check_trials(name: str, cmd: SweepCommand, opts: dict[str, OptionInfo], trials: list[Trial], click_cmd) -> None:
     """Refuse repeated trials, missing required options and what the command's parser rejects."""
     import typer
-
-    from coilbot.cli import app
 
     seen: dict[str, Trial] = {}
     for t in trials:
@@ -347,9 +350,8 @@ def _check_trials(name: str, cmd: SweepCommand, opts: dict[str, OptionInfo], tri
         if missing:
             raise BadInput(f"{name}: `coilbot {cmd.name}` needs {opts[missing[0]].flag or missing[0]} on every trial; "
                            f"add {missing[0]} = ... to [fixed] (or to every case)")
-    click_cmd = typer.main.get_command(app).commands[cmd.name]
     for t in trials:
-        argv = command_argv(cmd, t.params, t.seed, Path("TRIAL_DIR"))
+        argv = command_argv(cmd, opts, t.params, t.seed, Path("TRIAL_DIR"))
         try:
             click_cmd.make_context(cmd.name, argv[1:])
         except typer.TyperException as exc:
