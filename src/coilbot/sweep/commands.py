@@ -96,8 +96,8 @@ def _board_policy_quality(policy_labels: dict, params: dict) -> dict[str, float]
     from coilbot.experiments.paper import start_quality
     from coilbot.layout import Lattice
     from coilbot.mdp.builders import paper_start, waypoint_mdp
+    from coilbot.mdp.policy import greedy_path
     from coilbot.planning import value_iteration
-    from coilbot.tabular.common import greedy_path
 
     # The MDP and start that `learn --board` builds (its defaults: deterministic, -5 per transition).
     n = params["board"]
