@@ -1,0 +1,447 @@
+"""Compiled inner loops of the joint planners (numba, cached).
+
+Everything here works on plain arrays: the graph's move numbering
+(``move_ptr`` (V+1,), ``move_dst`` (M,)), a rule's conflict table in CSR form
+(``conf_ptr`` (M+1,), ``conf_ids`` sorted per row) and per-time tables of
+shape ``(T + 1, M)`` whose last row holds for every time ``t >= T``.
+"""
+
+from __future__ import annotations
+
+import heapq
+
+import numpy as np
+from numba import njit
+
+#: Constraint kinds: forbidden-move kinds (see :func:`forbidden_moves`), then
+#: the robot is on node ``item`` at time ``t``; its cost is at most ``t`` (on
+#: its goal from ``t`` on); its cost is more than ``t``.
+NOT_MOVE, NOT_AT, AVOID_MOVE, AVOID_ARRIVAL, AVOID_MOVE_FROM = 0, 1, 2, 3, 4
+AT, FINISH_BY, FINISH_AFTER = 10, 11, 12
+
+#: Low-level outcomes.
+FOUND, NO_PATH, LIMIT = 0, 1, 2
+
+
+@njit(cache=True)
+def contains(ids, lo, hi, x):
+    """Whether sorted ``ids[lo:hi]`` holds ``x`` (binary search)."""
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        v = ids[mid]
+        if v < x:
+            lo = mid + 1
+        elif v > x:
+            hi = mid
+        else:
+            return True
+    return False
+
+
+@njit(cache=True)
+def mark_moves(table, t, ids, lo, hi, delta):
+    """Add ``delta`` to ``table[t, m]`` for every move ``m`` in ``ids[lo:hi]``."""
+    for k in range(lo, hi):
+        table[t, ids[k]] += delta
+
+
+@njit(cache=True)
+def forbidden_moves(T, M, kinds, times, items, conf_ptr, conf_ids, into_ptr, into_ids, arr_ptr, arr_ids):
+    """Forbidden-move table of one robot from its constraints.
+
+    Parameters
+    ----------
+    T, M : int
+        Table rows ``0..T`` (row ``T`` stands for every time from ``T`` on)
+        and number of moves.
+    kinds, times, items : ndarray of int64, shape (n,)
+        One constraint each: ``NOT_MOVE`` forbids move ``items`` at time
+        ``times``; ``NOT_AT`` forbids being on node ``items`` at time
+        ``times`` (every move into it at ``times - 1``); ``AVOID_MOVE``
+        forbids every move incompatible with move ``items`` at ``times``;
+        ``AVOID_ARRIVAL`` every move incompatible with all moves into node
+        ``items`` at ``times``; ``AVOID_MOVE_FROM`` every move incompatible
+        with move ``items`` at every time from ``times`` on (row ``T`` included).
+
+    Returns
+    -------
+    ndarray of int16, shape (T + 1, M)
+        Nonzero where a move is forbidden.
+    """
+    out = np.zeros((T + 1, M), dtype=np.int16)
+    for k in range(len(kinds)):
+        kind, t, x = kinds[k], times[k], items[k]
+        if kind == NOT_MOVE:
+            out[t, x] += 1
+        elif kind == NOT_AT:
+            if t >= 1:
+                mark_moves(out, t - 1, into_ids, into_ptr[x], into_ptr[x + 1], 1)
+        elif kind == AVOID_MOVE:
+            mark_moves(out, t, conf_ids, conf_ptr[x], conf_ptr[x + 1], 1)
+        elif kind == AVOID_MOVE_FROM:
+            for t2 in range(t, T + 1):
+                mark_moves(out, t2, conf_ids, conf_ptr[x], conf_ptr[x + 1], 1)
+        else:
+            mark_moves(out, t, arr_ids, arr_ptr[x], arr_ptr[x + 1], 1)
+    return out
+
+
+@njit(cache=True)
+def mark_path(table, moves, park, conf_ptr, conf_ids, delta):
+    """Add a robot's conflicts to a per-time table.
+
+    ``moves`` (n,) are its move ids at times ``0..n-1``; from time ``n`` on it
+    makes ``park`` (its hold at the goal), which fills rows ``n..T`` of
+    ``table`` (T + 1, M), the last row standing for all later times.
+    """
+    T = table.shape[0] - 1
+    for t in range(T + 1):
+        m = moves[t] if t < len(moves) else park
+        mark_moves(table, t, conf_ids, conf_ptr[m], conf_ptr[m + 1], delta)
+
+
+@njit(cache=True)
+def first_conflict(moves_a, park_a, moves_b, park_b, conf_ptr, conf_ids):
+    """Earliest time at which two robots' moves are incompatible, or -1.
+
+    Each robot makes ``moves_x[t]`` at time ``t`` and then holds ``park_x``
+    for ever; two parked robots never conflict (goals are checked once).
+    """
+    n = max(len(moves_a), len(moves_b))
+    for t in range(n):
+        a = moves_a[t] if t < len(moves_a) else park_a
+        b = moves_b[t] if t < len(moves_b) else park_b
+        if contains(conf_ids, conf_ptr[a], conf_ptr[a + 1], b):
+            return t
+    return -1
+
+
+@njit(cache=True)
+def goal_free_from(move_ptr, goal, forbid, req, finish_after):
+    """Earliest arrival time from which a robot may stay on ``goal`` for ever.
+
+    Holding on the goal must be allowed at every later phase, no later time
+    may require another node, and the arrival must not come before
+    ``finish_after``.  Returns −1 when no arrival time works (the for-ever
+    row forbids holding there).
+    """
+    T = forbid.shape[0] - 1
+    hold_goal = move_ptr[goal]
+    if forbid[T, hold_goal] != 0:
+        return -1
+    free_from = finish_after
+    for t in range(T):
+        if forbid[t, hold_goal] != 0 or (req[t] >= 0 and req[t] != goal):
+            free_from = max(free_from, t + 1)
+    return free_from
+
+
+@njit(cache=True)
+def space_time_astar(move_ptr, move_dst, h, start, goal, forbid, req, cat, finish_after, max_expansions):
+    """Fastest path of one robot under time-indexed constraints (space-time A*).
+
+    States are ``(node, min(t, T))``: from time ``T`` on the constraints no
+    longer change, so later times collapse onto the last layer.  Ties in
+    ``f = t + h`` go to fewer conflicts with the other robots (``cat``), then
+    to deeper states.  A path is complete when the robot *enters* its goal
+    (or starts there) at a time from which it may hold there for ever
+    (:func:`goal_free_from`); its cost is that time.
+
+    Parameters
+    ----------
+    move_ptr, move_dst : ndarray of int64
+        The graph's moves (holds first within a node).
+    h : ndarray of int64, shape (V,)
+        Hop distance to ``goal`` (−1 where unreachable); admissible, consistent.
+    start, goal : int
+        Node ids.
+    forbid : ndarray of int16, shape (T + 1, M)
+        Nonzero where move ``m`` is forbidden at time ``t`` (row ``T``: all ``t >= T``).
+    req : ndarray of int64, shape (T,)
+        Node the robot must be on at time ``t`` (−1: any).
+    cat : ndarray of int16, shape (T + 1, M) or (0, 0)
+        Conflicts each move would have with the other robots' paths (tie-break only).
+    finish_after : int
+        Earliest allowed cost (0: none).
+    max_expansions : int
+        Give up (``LIMIT``) after this many expansions.
+
+    Returns
+    -------
+    path : ndarray of int64, shape (cost + 1,)
+        Node ids from ``start`` to the arrival at ``goal`` (empty if none).
+    status : int
+        ``FOUND``, ``NO_PATH`` or ``LIMIT``.
+    expansions : int
+    """
+    V = len(move_ptr) - 1
+    T = forbid.shape[0] - 1
+    use_cat = cat.shape[0] == T + 1
+    empty = np.zeros(0, dtype=np.int64)
+    free_from = goal_free_from(move_ptr, goal, forbid, req, finish_after)
+    if free_from < 0 or h[start] < 0 or (T > 0 and req[0] >= 0 and req[0] != start):
+        return empty, NO_PATH, 0
+    if start == goal and free_from == 0:
+        return np.full(1, start, dtype=np.int64), FOUND, 0
+    n_states = (T + 1) * V
+    accept = n_states  # virtual state: entered the goal for good
+    closed = np.zeros(n_states + 1, dtype=np.uint8)
+    parent = np.empty(n_states + 1, dtype=np.int64)
+    heap = [(h[start], np.int64(0), np.int64(0), np.int64(start), np.int64(-1))]
+    expansions = 0
+    while len(heap) > 0:
+        f, c, neg_g, s, p = heapq.heappop(heap)
+        if closed[s]:
+            continue
+        closed[s] = 1
+        parent[s] = p
+        g = -neg_g
+        if s == accept:
+            path = np.empty(g + 1, dtype=np.int64)
+            path[g] = goal
+            k = p
+            for i in range(g - 1, -1, -1):
+                path[i] = k % V
+                k = parent[k]
+            return path, FOUND, expansions
+        expansions += 1
+        if expansions > max_expansions:
+            return empty, LIMIT, expansions
+        u = s % V
+        tau = min(g, T)
+        tau2 = min(g + 1, T)
+        need = req[g + 1] if g + 1 < T else -1
+        for m in range(move_ptr[u], move_ptr[u + 1]):
+            if forbid[tau, m] != 0:
+                continue
+            v = move_dst[m]
+            if h[v] < 0 or (need >= 0 and v != need):
+                continue
+            c2 = c + (cat[tau, m] if use_cat else 0)
+            if v == goal and u != goal and g + 1 >= free_from:
+                heapq.heappush(heap, (g + 1, c2, -(g + 1), np.int64(accept), s))
+            s2 = tau2 * V + v
+            if not closed[s2]:
+                heapq.heappush(heap, (g + 1 + h[v], c2, -(g + 1), s2, s))
+    return empty, NO_PATH, expansions
+
+
+@njit(cache=True)
+def bfs_distances(indptr, indices, source):
+    """Hop distance of every node to ``source`` (−1 where unreachable)."""
+    V = len(indptr) - 1
+    dist = np.full(V, -1, dtype=np.int64)
+    queue = np.empty(V, dtype=np.int64)
+    dist[source] = 0
+    queue[0] = source
+    head, tail = 0, 1
+    while head < tail:
+        u = queue[head]
+        head += 1
+        for k in range(indptr[u], indptr[u + 1]):
+            v = indices[k]
+            if dist[v] < 0:
+                dist[v] = dist[u] + 1
+                queue[tail] = v
+                tail += 1
+    return dist
+
+
+@njit(cache=True)
+def path_moves(move_ptr, move_dst, path):
+    """Move ids along a path of node ids, shape (len(path) - 1,); −1 for a step that is not a move."""
+    out = np.empty(max(len(path) - 1, 0), dtype=np.int64)
+    for t in range(len(path) - 1):
+        u, v = path[t], path[t + 1]
+        out[t] = -1
+        for m in range(move_ptr[u], move_ptr[u + 1]):
+            if move_dst[m] == v:
+                out[t] = m
+                break
+    return out
+
+
+@njit(cache=True)
+def mdd_singletons(move_ptr, move_dst, h, start, goal, forbid, req, cost):
+    """Where every optimal path must be: the singleton layers of the MDD.
+
+    The multi-valued decision diagram of a robot holds, at each time
+    ``t <= cost``, the nodes that some path entering its goal at exactly
+    ``cost`` (under the same constraints as :func:`space_time_astar`, which
+    found ``cost`` optimal) visits at ``t``.
+
+    Returns
+    -------
+    ndarray of int64, shape (cost + 1,)
+        The node at time ``t`` when the layer has exactly one node, else −1.
+    """
+    V = len(move_ptr) - 1
+    T = forbid.shape[0] - 1
+    C = cost
+    fwd = np.zeros((C + 1, V), dtype=np.uint8)
+    fwd[0, start] = 1
+    for t in range(C):
+        tau = min(t, T)
+        need = req[t + 1] if t + 1 < T else -1
+        for u in range(V):
+            if fwd[t, u] == 0:
+                continue
+            for m in range(move_ptr[u], move_ptr[u + 1]):
+                if forbid[tau, m] != 0:
+                    continue
+                v = move_dst[m]
+                if h[v] < 0 or t + 1 + h[v] > C or (need >= 0 and v != need):
+                    continue
+                fwd[t + 1, v] = 1
+    back = np.zeros((C + 1, V), dtype=np.uint8)
+    back[C, goal] = fwd[C, goal]
+    for t in range(C - 1, -1, -1):
+        tau = min(t, T)
+        for u in range(V):
+            if fwd[t, u] == 0 or (t == C - 1 and u == goal):  # the cost is the time of entry
+                continue
+            for m in range(move_ptr[u], move_ptr[u + 1]):
+                if forbid[tau, m] == 0 and back[t + 1, move_dst[m]] != 0:
+                    back[t, u] = 1
+                    break
+    out = np.full(C + 1, -1, dtype=np.int64)
+    for t in range(C + 1):
+        count = 0
+        last = -1
+        for u in range(V):
+            if back[t, u] != 0:
+                count += 1
+                last = u
+        if count == 1:
+            out[t] = last
+    return out
+
+
+@njit(cache=True)
+def constraint_tables(M, cons, T, goal, conf_ptr, conf_ids, into_ptr, into_ids, arr_ptr, arr_ids):
+    """Forbidden moves, required nodes and earliest cost of one robot from its constraint rows.
+
+    Parameters
+    ----------
+    M : int
+        Number of moves.
+    cons : ndarray of int64, shape (n, 3)
+        Rows ``(kind, t, item)``: the kinds of :func:`forbidden_moves`, or
+        ``AT`` (on node ``item`` at time ``t``), ``FINISH_BY`` (cost at most
+        ``t``), ``FINISH_AFTER`` (cost more than ``t``).
+    T : int
+        Table length; must exceed every ``t``.
+    goal : int
+
+    Returns
+    -------
+    forbid : ndarray of int16, shape (T + 1, M)
+    req : ndarray of int64, shape (T,)
+    finish_after : int
+    ok : bool
+        False when the constraints contradict each other (two places at once).
+    """
+    n = cons.shape[0]
+    neg = np.zeros(n, dtype=np.bool_)
+    for k in range(n):
+        neg[k] = cons[k, 0] < AT
+    forbid = forbidden_moves(T, M, cons[neg, 0], cons[neg, 1], cons[neg, 2], conf_ptr, conf_ids,
+                             into_ptr, into_ids, arr_ptr, arr_ids)
+    req = np.full(T, -1, dtype=np.int64)
+    finish_after = 0
+    ok = True
+    for k in range(n):
+        kind, t, v = cons[k, 0], cons[k, 1], cons[k, 2]
+        if kind == AT:
+            if req[t] >= 0 and req[t] != v:
+                ok = False
+            req[t] = v
+        elif kind == FINISH_AFTER:
+            finish_after = max(finish_after, t + 1)
+    for k in range(n):
+        if cons[k, 0] == FINISH_BY:
+            for t2 in range(cons[k, 1], T):
+                if req[t2] >= 0 and req[t2] != goal:
+                    ok = False
+                req[t2] = goal
+    return forbid, req, finish_after, ok
+
+
+@njit(cache=True)
+def replan_robot(move_ptr, move_dst, conf_ptr, conf_ids, into_ptr, into_ids, arr_ptr, arr_ids,
+                 h, start, goal, cons, moves_all, lengths, park, robot, max_expansions):
+    """One CBS low-level call: constraint tables, tie-breaks, space-time A*, MDD.
+
+    Parameters
+    ----------
+    cons : ndarray of int64, shape (n, 3)
+        The robot's constraints (see :func:`constraint_tables`).
+    moves_all : ndarray of int64, shape (R, P)
+        Every robot's moves, each row padded with its ``park`` move.
+    lengths : ndarray of int64, shape (R,)
+        Each robot's number of moves before it parks (its cost).
+    robot : int
+        The row being replanned; the other rows steer the tie-breaks.
+
+    Returns
+    -------
+    moves : ndarray of int64, shape (cost,)
+    mdd : ndarray of int64, shape (cost + 1,)
+        See :func:`mdd_singletons`.
+    status, expansions : int
+    """
+    M = len(move_dst)
+    R = moves_all.shape[0]
+    T = 1
+    for k in range(cons.shape[0]):
+        T = max(T, cons[k, 1] + 1)
+    for q in range(R):
+        if q != robot:
+            T = max(T, lengths[q])
+    forbid, req, finish_after, ok = constraint_tables(M, cons, T, goal, conf_ptr, conf_ids,
+                                                      into_ptr, into_ids, arr_ptr, arr_ids)
+    empty = np.zeros(0, dtype=np.int64)
+    if not ok:
+        return empty, empty, NO_PATH, 0
+    cat = np.zeros((T + 1, M), dtype=np.int16)
+    for q in range(R):
+        if q != robot:
+            for t in range(T + 1):
+                m = moves_all[q, t] if t < lengths[q] else park[q]
+                mark_moves(cat, t, conf_ids, conf_ptr[m], conf_ptr[m + 1], 1)
+    path, status, n = space_time_astar(move_ptr, move_dst, h, start, goal, forbid, req, cat, finish_after,
+                                       max_expansions)
+    if status != FOUND:
+        return empty, empty, status, n
+    moves = path_moves(move_ptr, move_dst, path)
+    mdd = mdd_singletons(move_ptr, move_dst, h, start, goal, forbid, req, len(path) - 1)
+    return moves, mdd, FOUND, n
+
+
+@njit(cache=True)
+def conflict_row(moves_all, lengths, park, robot, conf_ptr, conf_ids, out):
+    """First conflict time of ``robot`` with every other robot into ``out`` (R,) (−1: none)."""
+    R = moves_all.shape[0]
+    for q in range(R):
+        if q == robot:
+            out[q] = -1
+            continue
+        n = max(lengths[robot], lengths[q])
+        out[q] = -1
+        for t in range(n):
+            a = moves_all[robot, t] if t < lengths[robot] else park[robot]
+            b = moves_all[q, t] if t < lengths[q] else park[q]
+            if contains(conf_ids, conf_ptr[a], conf_ptr[a + 1], b):
+                out[q] = t
+                break
+
+
+@njit(cache=True)
+def path_allowed(forbid, moves, park):
+    """Whether a robot's moves, then holding ``park`` for ever, avoid every forbidden move."""
+    T = forbid.shape[0] - 1
+    for t in range(max(len(moves), T) + 1):
+        m = moves[t] if t < len(moves) else park
+        if forbid[min(t, T), m] != 0:
+            return False
+    return True

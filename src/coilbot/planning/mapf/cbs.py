@@ -1,0 +1,392 @@
+"""Conflict-Based Search with generalised move conflicts (optimal; sum of costs or makespan).
+
+CBS (Sharon et al. 2015) searches a tree of constraint sets best-first by a
+lower bound on cost; each node holds one optimal path per robot under that
+node's constraints.  A conflict is a pair of robots whose moves at some
+phase ``t`` the rule refuses (``rule.compatible``), including phases after a
+robot has arrived (it then holds on its goal).  Every split below is
+*disjoint* (Li et al. 2019): one child forbids something of robot ``a``, the
+other requires it, so each joint plan lies in exactly one child and no
+optimum is lost, whatever the rule.
+
+* **Target split**, when ``a`` is parked on its goal during phase ``t``:
+  child 1, ``a``'s cost is more than ``t``; child 2, ``a``'s cost is at most
+  ``t`` and every other robot avoids, at every phase from ``t`` on, each
+  move incompatible with ``a`` holding on its goal (target reasoning).
+* **Vertex split**, when ``a`` arriving on node ``v`` at ``t + 1`` conflicts
+  with the other robot's move however ``a`` gets there (the move is
+  incompatible with every move into ``v``): child 1, ``a`` is not on ``v``
+  at ``t + 1``; child 2, ``a`` is on ``v`` at ``t + 1`` and every other
+  robot avoids, at ``t``, each move incompatible with all moves into ``v``.
+* **Move split** otherwise (a conflict only during the motion, or a swap):
+  child 1, ``a`` does not make its move ``m`` at ``t``; child 2, ``a`` makes
+  ``m`` at ``t`` and every other robot avoids every move incompatible with
+  ``m`` at ``t``.
+
+A node's cost is the sum (or the largest) of the robots' individually
+optimal costs under its constraints: a lower bound on every plan in its
+subtree.  Nodes are taken best-first by that cost raised by an admissible
+heuristic (CBSH2's weighted dependency graph, Li et al. 2019): for each
+pair of conflicting robots, the optimal cost of the pair alone under the
+node's constraints (a two-robot CBS, memoised) less their separate costs;
+with the sum of costs the heuristic is a maximum-weight matching of these
+excesses, with the makespan the largest pair makespan.  The first
+conflict-free node taken is optimal.  Speed-ups that keep optimality:
+cardinal conflicts first (from each robot's MDD), low-level ties broken by
+conflicts with the other robots' paths, and a bypass (a child as cheap as
+its parent with fewer conflicting pairs replaces the parent's paths).
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from coilbot.errors import BadInput
+from coilbot.planning.mapf import _kernels as K
+from coilbot.planning.mapf._lowlevel import Search
+from coilbot.planning.mapf.problem import InfeasiblePlan, JointPlan, Problem, check_objective, make_plan
+
+AT, FINISH_BY, FINISH_AFTER = K.AT, K.FINISH_BY, K.FINISH_AFTER
+
+#: Default bounds on the search.
+MAX_NODES = 20_000
+TIME_LIMIT = 10.0
+#: Bound on the constraint-tree nodes of one two-robot search for the heuristic.
+PAIR_NODES = 64
+
+
+@dataclass(eq=False)
+class _Node:
+    cons: list  # per robot: tuple of (kind, t, item) constraints
+    moves: np.ndarray  # (R, P) move ids, each row padded with the robot's park move
+    costs: np.ndarray  # (R,) moves before parking
+    conflicts: np.ndarray  # (R, R) first conflict time, -1 for none
+    mdds: list  # per robot: the node at each time where every optimal path must be, else -1
+    h: int = 0  # admissible heuristic on top of the cost
+    h_exact: bool = False  # whether h was computed for this node (else inherited)
+
+    @property
+    def n_conflicts(self) -> int:
+        return int(np.count_nonzero(self.conflicts >= 0)) // 2
+
+
+def _max_matching(weights: dict[tuple[int, int], int], n: int) -> int:
+    """Largest total weight of disjoint pairs (a lower bound on a weighted vertex cover)."""
+    best: dict[int, int] = {}
+
+    def go(free: int) -> int:
+        if free in best:
+            return best[free]
+        if free == 0:
+            return 0
+        i = (free & -free).bit_length() - 1
+        rest = free & ~(1 << i)
+        value = go(rest)
+        for j in range(n):
+            if rest >> j & 1 and (i, j) in weights:
+                value = max(value, weights[i, j] + go(rest & ~(1 << j)))
+        best[free] = value
+        return value
+
+    return go((1 << n) - 1)
+
+
+@dataclass(eq=False)
+class _CBS:
+    """One CBS run over ``robots`` (problem robot ids)."""
+
+    search: Search
+    objective: str
+    robots: list
+    max_nodes: int
+    time_limit: float
+    heuristic: str = "wdg"
+    pair_memo: dict = field(default_factory=dict)
+    generated: int = 0
+    expanded: int = 0
+    hit_limit: bool = False
+
+    def __post_init__(self) -> None:
+        self.R = len(self.robots)
+        self.problem = self.search.problem
+        self.park = self.search.park[self.robots]
+
+    # -- costs and conflicts ---------------------------------------------------
+
+    def g(self, node: _Node) -> int:
+        return int(node.costs.sum()) if self.objective == "sum" else int(node.costs.max())
+
+    def key(self, node: _Node) -> tuple:
+        """Open-list order: lower bound, then conflicting pairs (then sum of costs for makespan)."""
+        lb = self.g(node) + node.h if self.objective == "sum" else max(self.g(node), node.h)
+        return (lb, node.n_conflicts) if self.objective == "sum" else (lb, node.n_conflicts, int(node.costs.sum()))
+
+    def move_at(self, node: _Node, r: int, t: int) -> int:
+        return int(node.moves[r, t]) if t < node.costs[r] else int(self.park[r])
+
+    # -- the low level -----------------------------------------------------------
+
+    def replan(self, node: _Node, r: int) -> bool:
+        """Replace robot ``r``'s path in ``node`` by an optimal one under its constraints."""
+        s, tab, p = self.search, self.search.table, self.problem
+        robot = self.robots[r]
+        cons = np.array(node.cons[r], dtype=np.int64).reshape(-1, 3)
+        moves, mdd, status, n = K.replan_robot(
+            s.move_ptr, s.move_dst, tab.ptr, tab.ids, tab.into_ptr, tab.into_ids, tab.arrival_ptr, tab.arrival_ids,
+            s.h[robot], int(p.starts[robot]), int(p.goals[robot]), cons, node.moves, node.costs, self.park, r,
+            s.max_expansions)
+        s.calls += 1
+        s.expansions += n
+        if status != K.FOUND:
+            self.hit_limit |= status == K.LIMIT
+            return False
+        L = len(moves)
+        if L > node.moves.shape[1]:
+            grown = np.repeat(self.park[:, None], max(L, 2 * node.moves.shape[1]), axis=1)
+            grown[:, :node.moves.shape[1]] = node.moves
+            node.moves = grown
+        node.moves[r, :L] = moves
+        node.moves[r, L:] = self.park[r]
+        node.costs[r] = L
+        node.mdds[r] = mdd
+        K.conflict_row(node.moves, node.costs, self.park, r, tab.ptr, tab.ids, node.conflicts[r])
+        node.conflicts[:, r] = node.conflicts[r]
+        return True
+
+    # -- the high level ----------------------------------------------------------
+
+    def root(self, base: list, given: _Node | None = None) -> _Node | None:
+        R = self.R
+        node = _Node([tuple(c) for c in base], np.repeat(self.park[:, None], 1, axis=1), np.zeros(R, dtype=np.int64),
+                     np.full((R, R), -1, dtype=np.int64), [None] * R)
+        if given is not None:  # optimal paths under the base constraints, from the caller
+            node.moves, node.costs, node.mdds = given
+            for r in range(R):
+                K.conflict_row(node.moves, node.costs, self.park, r, self.search.table.ptr, self.search.table.ids,
+                               node.conflicts[r])
+            return node
+        for r in range(R):  # planned in order: earlier ones steer the tie-breaks of later ones
+            if not self.replan(node, r):
+                return None
+        return node
+
+    def child(self, parent: _Node, added: tuple, replan: list[int]) -> _Node | None:
+        cons = list(parent.cons)
+        for who, kind, t, item in added:
+            for r in range(self.R):
+                if who == r or (who < 0 and -1 - who != r):
+                    cons[r] = cons[r] + ((kind, t, item),)
+        node = _Node(cons, parent.moves.copy(), parent.costs.copy(), parent.conflicts.copy(), list(parent.mdds))
+        self.generated += 1
+        for r in replan:
+            if not self.replan(node, r):
+                return None
+        # path-max: the child's bound never falls below its parent's
+        node.h = max(0, parent.h - (self.g(node) - self.g(parent))) if self.objective == "sum" else parent.h
+        return node
+
+    def split(self, node: _Node, i: int, j: int) -> list[tuple[tuple, list[int]]]:
+        """The two children's added constraints and the robots each must replan."""
+        tab, moves = self.search.table, self.search.table.moves
+        t = int(node.conflicts[i, j])
+        mi, mj = self.move_at(node, i, t), self.move_at(node, j, t)
+        vi, vj = int(moves.dst[mi]), int(moves.dst[mj])
+        parked = [r for r in (i, j) if t >= node.costs[r]]
+        if parked:
+            a = parked[0]
+            m = self.move_at(node, a, t)
+            banned = (tab.ids, tab.ptr[m], tab.ptr[m + 1])
+            first = ((a, FINISH_AFTER, t, 0),)
+            second = ((a, FINISH_BY, t, 0), (-1 - a, K.AVOID_MOVE_FROM, t, m))
+            others = [k for k in range(self.R) if k != a and any(
+                K.contains(*banned, self.move_at(node, k, t2)) for t2 in range(t, max(t, int(node.costs[k])) + 1))]
+            return [(first, [a]), (second, others)]
+        if K.contains(tab.arrival_ids, tab.arrival_ptr[vi], tab.arrival_ptr[vi + 1], mj):
+            a, v = i, vi
+        elif K.contains(tab.arrival_ids, tab.arrival_ptr[vj], tab.arrival_ptr[vj + 1], mi):
+            a, v = j, vj
+        else:
+            a, m = i, mi
+            banned = (tab.ids, tab.ptr[m], tab.ptr[m + 1])
+            first = ((a, K.NOT_MOVE, t, m),)
+            second = ((a, AT, t, int(moves.src[m])), (a, AT, t + 1, int(moves.dst[m])), (-1 - a, K.AVOID_MOVE, t, m))
+            others = [k for k in range(self.R) if k != a and K.contains(*banned, self.move_at(node, k, t))]
+            return [(first, [a]), (second, others)]
+        banned = (tab.arrival_ids, tab.arrival_ptr[v], tab.arrival_ptr[v + 1])
+        first = ((a, K.NOT_AT, t + 1, v),)
+        second = ((a, AT, t + 1, v), (-1 - a, K.AVOID_ARRIVAL, t, v))
+        others = [k for k in range(self.R) if k != a and K.contains(*banned, self.move_at(node, k, t))]
+        return [(first, [a]), (second, others)]
+
+    def cardinal(self, node: _Node, r: int, t: int) -> bool:
+        """Whether every optimal path of ``r`` makes the same move at ``t`` (or ``r`` is parked)."""
+        single = node.mdds[r]
+        return bool(t >= node.costs[r] or (single[t] >= 0 and single[t + 1] >= 0))
+
+    def pick_conflict(self, node: _Node) -> tuple[int, int]:
+        """Cardinal conflicts first, then semi-cardinal, then the earliest."""
+        c = node.conflicts
+        ii, jj = np.nonzero(np.triu(c >= 0, 1))
+        best, best_key = None, None
+        for i, j in zip(ii.tolist(), jj.tolist()):
+            t = int(c[i, j])
+            key = (-(self.cardinal(node, i, t) + self.cardinal(node, j, t)), t, i, j)
+            if best_key is None or key < best_key:
+                best, best_key = (i, j), key
+        return best
+
+    # -- the heuristic -----------------------------------------------------------
+
+    def pair_bound(self, node: _Node, i: int, j: int) -> int:
+        """Lower bound on the pair's joint cost (sum or makespan) under the node's constraints."""
+        key = (self.robots[i], self.robots[j], node.cons[i], node.cons[j])
+        if key not in self.pair_memo:
+            sub = _CBS(self.search, self.objective, [self.robots[i], self.robots[j]], PAIR_NODES, np.inf,
+                       heuristic="none")
+            pair = [i, j]
+            given = (node.moves[pair].copy(), node.costs[pair].copy(), [node.mdds[i], node.mdds[j]])
+            _, bound = sub.run([node.cons[i], node.cons[j]], given)
+            self.pair_memo[key] = bound
+        return self.pair_memo[key]
+
+    def compute_h(self, node: _Node) -> None:
+        c = node.conflicts
+        ii, jj = np.nonzero(np.triu(c >= 0, 1))
+        if self.heuristic == "cg":
+            if self.objective != "sum":
+                node.h_exact = True
+                return
+            # each cardinal conflict costs at least one of its two robots a phase
+            edges = {}
+            for i, j in zip(ii.tolist(), jj.tolist()):
+                t = int(c[i, j])
+                if self.cardinal(node, i, t) and self.cardinal(node, j, t):
+                    edges[i, j] = edges[j, i] = 1
+            node.h, node.h_exact = max(node.h, _max_matching(edges, self.R) if edges else 0), True
+            return
+        if self.objective == "sum":
+            excess = {}
+            for i, j in zip(ii.tolist(), jj.tolist()):
+                d = self.pair_bound(node, i, j) - int(node.costs[i] + node.costs[j])
+                if d > 0:
+                    excess[i, j] = excess[j, i] = d
+            h = _max_matching(excess, self.R) if excess else 0
+        else:
+            h = max([self.pair_bound(node, i, j) for i, j in zip(ii.tolist(), jj.tolist())] + [0])
+        node.h, node.h_exact = max(node.h, h), True
+
+    # -- the search ---------------------------------------------------------------
+
+    def run(self, base: list, given=None) -> tuple[_Node | None, int]:
+        """Best-first search from constraints ``base`` (one tuple per robot).
+
+        Returns the conflict-free optimal node (None when a bound stopped the
+        search or no plan exists) and a lower bound on the optimum.
+        """
+        started = time.perf_counter()
+        root = self.root(base, given)
+        if root is None:
+            return None, np.iinfo(np.int64).max
+        tie = itertools.count()
+        open_ = [(self.key(root), next(tie), root)]
+        while open_:
+            key, _, node = heapq.heappop(open_)
+            if node.n_conflicts == 0:
+                return node, self.g(node)
+            if self.heuristic != "none" and not node.h_exact:
+                self.compute_h(node)
+                if self.key(node) > key:
+                    heapq.heappush(open_, (self.key(node), next(tie), node))
+                    continue
+            if self.generated >= self.max_nodes or time.perf_counter() - started > self.time_limit:
+                self.hit_limit = True
+                return None, key[0]
+            self.expanded += 1
+            children = []
+            for added, replan in self.split(node, *self.pick_conflict(node)):
+                c = self.child(node, added, replan)
+                if c is None:
+                    continue
+                if c.n_conflicts == 0 and self.key(c)[0] <= key[0]:
+                    return c, self.g(c)  # as cheap as the best bound in the open list: optimal
+                children.append(c)
+            if self._bypass(node, children):
+                heapq.heappush(open_, (self.key(node), next(tie), node))
+                continue
+            for c in children:
+                heapq.heappush(open_, (self.key(c), next(tie), c))
+        return None, np.iinfo(np.int64).max  # every branch infeasible
+
+    def _bypass(self, node: _Node, children: list) -> bool:
+        """Adopt a child's paths into ``node`` when it costs the same and conflicts less.
+
+        The child's paths satisfy ``node``'s constraints (and one more), so
+        ``node`` stays a valid constraint-tree node with the same cost.
+        """
+        for c in children:
+            if self.g(c) == self.g(node) and c.n_conflicts < node.n_conflicts:
+                node.moves, node.costs, node.conflicts, node.mdds = c.moves, c.costs, c.conflicts, c.mdds
+                node.h_exact = False
+                return True
+        return False
+
+
+def cbs_plan(
+    problem: Problem,
+    objective: str = "sum",
+    *,
+    max_nodes: int = MAX_NODES,
+    time_limit: float = TIME_LIMIT,
+    max_expansions: int = 1_000_000,
+    heuristic: str = "wdg",
+) -> JointPlan:
+    """Optimal joint plan by Conflict-Based Search.
+
+    Parameters
+    ----------
+    problem : Problem
+    objective : {"sum", "makespan"}
+        Sum of costs or makespan.
+    max_nodes : int
+        Bound on generated constraint-tree nodes.
+    time_limit : float
+        Bound on wall-clock seconds.
+    max_expansions : int
+        Bound on one single-robot search.
+    heuristic : bool
+        Use the pairwise dependency heuristic (faster on crowded instances;
+        the result is optimal either way).
+
+    Raises
+    ------
+    InfeasiblePlan
+        ``reason="limit"`` when a bound stopped the search, ``"no_plan"``
+        when every branch was proved infeasible.
+    """
+    check_objective(objective)
+    if not (max_nodes >= 1 and time_limit > 0):
+        raise BadInput(f"max_nodes must be >= 1 and time_limit > 0, got {max_nodes!r} and {time_limit!r}")
+    started = time.perf_counter()
+    search = Search(problem, int(max_expansions))
+    run = _CBS(search, objective, list(range(problem.n_robots)), int(max_nodes), float(time_limit),
+               heuristic=heuristic)
+    node, bound = run.run([()] * problem.n_robots)
+    robots = list(range(problem.n_robots))
+    if node is None and run.hit_limit:
+        raise InfeasiblePlan(
+            f"CBS found no plan for robots {robots} within its limits ({run.generated} nodes, "
+            f"{time.perf_counter() - started:.3g} s; the optimum is at least {bound}); raise max_nodes/time_limit "
+            "or use planner='prioritized'", robots, "limit")
+    if node is None:
+        raise InfeasiblePlan(
+            f"no joint plan exists for robots {robots}: CBS proved every branch infeasible", robots, "no_plan")
+    paths = [np.concatenate([[problem.starts[r]], search.move_dst[node.moves[r, :node.costs[r]]]])
+             for r in robots]
+    return make_plan(problem, paths, "cbs", True, objective, nodes_generated=run.generated,
+                     nodes_expanded=run.expanded, low_level_calls=search.calls,
+                     low_level_expansions=search.expansions, seconds=time.perf_counter() - started)
