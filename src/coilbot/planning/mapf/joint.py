@@ -30,12 +30,12 @@ from coilbot.planning.mapf.problem import InfeasiblePlan, JointPlan, Problem, ch
 MAX_STATES = 2_000_000
 
 
-def _joint_moves(problem: Problem, positions: tuple[int, ...], frozen: tuple[bool, ...], compatible):
-    """Every tuple of next positions reachable in one phase (frozen robots hold)."""
-    graph = problem.graph
-    options = [
-        [u] if frozen[i] else [u, *map(int, graph.neighbours(u))] for i, u in enumerate(positions)
-    ]
+def _joint_moves(steps: list[tuple[int, ...]], positions: tuple[int, ...], frozen: tuple[bool, ...], compatible):
+    """Every tuple of next positions reachable in one phase (frozen robots hold).
+
+    ``steps[u]`` lists the nodes one move from ``u``, ``u`` itself first.
+    """
+    options = [(u,) if frozen[i] else steps[u] for i, u in enumerate(positions)]
     chosen: list[int] = []
 
     def extend(i: int):
@@ -49,6 +49,11 @@ def _joint_moves(problem: Problem, positions: tuple[int, ...], frozen: tuple[boo
                 chosen.pop()
 
     yield from extend(0)
+
+
+def _steps(problem: Problem) -> list[tuple[int, ...]]:
+    graph = problem.graph
+    return [(u, *map(int, graph.neighbours(u))) for u in range(graph.n_nodes)]
 
 
 def _memo_compatible(rule):
@@ -119,8 +124,10 @@ def _makespan(problem: Problem, max_states: int) -> list[tuple[int, ...]]:
     dist = [problem.graph.distances(g) for g in goals]
     frozen = (False,) * problem.n_robots
 
+    steps = _steps(problem)
+
     def successors(positions):
-        for nxt in _joint_moves(problem, positions, frozen, compatible):
+        for nxt in _joint_moves(steps, positions, frozen, compatible):
             yield nxt, 1
 
     def h(positions):  # each robot needs at least its own distance
@@ -150,10 +157,12 @@ def _sum_of_costs(problem: Problem, max_states: int) -> list[tuple[int, ...]]:
             for subset in itertools.combinations(free, k):
                 yield positions, tuple(d or i in subset for i, d in enumerate(done))
 
+    steps = _steps(problem)
+
     def successors(state):
         positions, done = state
         step = R - sum(done)  # every robot not yet done pays for this phase
-        for nxt in _joint_moves(problem, positions, done, compatible):
+        for nxt in _joint_moves(steps, positions, done, compatible):
             for s2 in with_done_choices(nxt, done):
                 yield s2, step
 
