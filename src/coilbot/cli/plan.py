@@ -1,4 +1,11 @@
-"""``coilbot plan``: the paper's deterministic shortest path on the waypoint board."""
+"""``coilbot plan``: the paper's deterministic shortest path on the waypoint board, or a joint plan.
+
+One robot (``--start/--goal`` or a single ``--robot S:G``): the paper's
+backward recursion, as before.  Several ``--robot S:G``: a joint plan under
+the separation rule (``--separation``, lattice units; default 6 = 15.12 mm,
+the paper's "approximately 15 mm apart at all times", until the
+physics-derived rule lands) by :func:`coilbot.planning.mapf.plan`.
+"""
 
 from __future__ import annotations
 
@@ -8,11 +15,58 @@ from enum import Enum
 import typer
 
 from coilbot.cli import app
+from coilbot.errors import BadInput
 
 
 class Cost(str, Enum):
     steps = "steps"
     distance = "distance"
+
+
+class Objective(str, Enum):
+    sum = "sum"
+    makespan = "makespan"
+
+
+class Planner(str, Enum):
+    auto = "auto"
+    exact = "exact"
+    cbs = "cbs"
+    prioritized = "prioritized"
+
+
+def parse_robot(spec: str) -> tuple[int, int]:
+    """``"S:G"`` -> (start, goal) paper state numbers."""
+    try:
+        s, g = spec.split(":")
+        return int(s), int(g)
+    except ValueError:
+        raise BadInput(f"--robot takes START:GOAL in paper state numbers, e.g. 138:85; got {spec!r}") from None
+
+
+def joint_plan(board: int, robots: list[tuple[int, int]], objective: str, planner: str, separation: float,
+               obstacles: list[int], time_limit: float):
+    """Joint plan of several robots on the board's waypoint graph; returns (JointPlan, Graph)."""
+    from coilbot.planning.mapf import Problem, SeparationRule, board_graph, plan
+
+    graph = board_graph(board, obstacles)
+    problem = Problem.from_labels(SeparationRule(graph, separation), [s for s, _ in robots], [g for _, g in robots])
+    return plan(problem, objective=objective, planner=planner, time_limit=time_limit), graph
+
+
+def joint_json(result, graph) -> dict:
+    """The CLI's JSON object of a joint plan."""
+    from coilbot.planning.mapf.validate import min_separation
+
+    sep = min_separation(graph, result.paths) * graph.unit_m * 1e3
+    return {
+        "paths": result.labels.tolist(),
+        "makespan": result.makespan,
+        "sum_of_costs": result.sum_of_costs,
+        "planner": result.planner,
+        "optimal": bool(result.optimal),
+        "min_separation_mm": round(float(sep), 6),
+    }
 
 
 def plan_path(board: int, start: int | None, goal: int | None, cost: str, obstacles: list[int]):
@@ -37,9 +91,36 @@ def plan(
         help="Running cost: 'distance' from the predicted state to the goal (the paper's, lattice units) or 'steps'.",
     ),
     obstacle: list[int] = typer.Option(None, "--obstacle", help="Blocked state, paper numbering; repeat for more."),
-    as_json: bool = typer.Option(False, "--json", help='Print {"path", "actions", "moves", "cost"} as one JSON object.'),
+    robot: list[str] = typer.Option(
+        None, "--robot", help="START:GOAL of one robot (paper numbering); repeat for a joint plan of several robots.",
+    ),
+    objective: Objective = typer.Option(Objective.sum, "--objective", help="Joint plans: sum of costs or makespan."),
+    planner: Planner = typer.Option(
+        Planner.auto, "--planner",
+        help="Joint plans: auto (CBS up to 8 robots, else prioritized), exact, cbs or prioritized.",
+    ),
+    separation: float = typer.Option(
+        6.0, "--separation",
+        help="Joint plans: robots stay this many lattice units apart at every instant (default 6 = 15.12 mm, "
+        "the paper's ~15 mm, until the physics-derived rule lands).",
+    ),
+    time_limit: float = typer.Option(10.0, "--time-limit", help="Joint plans: planning time limit, seconds."),
+    as_json: bool = typer.Option(
+        False, "--json",
+        help='Print {"path", "actions", "moves", "cost"} (one robot) or {"paths", "makespan", "sum_of_costs", '
+        '"planner", "optimal", "min_separation_mm"} (several) as one JSON object.',
+    ),
 ) -> None:
-    """Optimal waypoint path by backward recursion (free final time, obstacles blocked)."""
+    """Optimal waypoint path by backward recursion, or a joint plan for several robots (--robot S:G repeated)."""
+    robots = [parse_robot(r) for r in robot or []]
+    if robots and (start is not None or goal is not None):
+        raise BadInput("give robots either with --start/--goal (one robot) or with --robot START:GOAL, not both")
+    if len(robots) > 1:
+        _plan_joint(board, robots, objective.value, planner.value, separation, list(obstacle or []), time_limit,
+                    as_json)
+        return
+    if robots:
+        start, goal = robots[0]
     res = plan_path(board, start, goal, cost.value, list(obstacle or []))
     if as_json:
         typer.echo(json.dumps(res.to_json(), allow_nan=False))
@@ -57,4 +138,27 @@ def plan(
     for k, (state, point) in enumerate(zip(res.path, res.points)):
         action = res.actions[k] if k < res.moves else "(goal)"
         table.add_row(str(k), str(state), f"({point[0]}, {point[1]})", action)
+    Console().print(table)
+
+
+def _plan_joint(board, robots, objective, planner, separation, obstacles, time_limit, as_json) -> None:
+    result, graph = joint_plan(board, robots, objective, planner, separation, obstacles, time_limit)
+    out = joint_json(result, graph)
+    if as_json:
+        typer.echo(json.dumps(out, allow_nan=False))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    typer.echo(
+        f"{len(robots)} robots on the {board}x{board} board ({out['planner']}, "
+        f"{'optimal' if out['optimal'] else 'not proved optimal'} for the {objective}): makespan {out['makespan']}, "
+        f"sum of costs {out['sum_of_costs']}, closest approach {out['min_separation_mm']:.2f} mm"
+    )
+    table = Table()
+    table.add_column("step", justify="right")
+    for i in range(len(robots)):
+        table.add_column(f"robot {i}", justify="right")
+    for t in range(out["makespan"] + 1):
+        table.add_row(str(t), *(str(p[t]) for p in out["paths"]))
     Console().print(table)
