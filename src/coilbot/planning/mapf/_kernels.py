@@ -445,3 +445,138 @@ def path_allowed(forbid, moves, park):
         if forbid[min(t, T), m] != 0:
             return False
     return True
+
+
+@njit(cache=True)
+def reachable(move_ptr, move_dst, blocked, start, goal):
+    """Whether ``goal`` can be reached from ``start`` using only moves with ``blocked[m] == 0``."""
+    V = len(move_ptr) - 1
+    seen = np.zeros(V, dtype=np.uint8)
+    queue = np.empty(V, dtype=np.int64)
+    seen[start] = 1
+    queue[0] = start
+    head, tail = 0, 1
+    while head < tail:
+        u = queue[head]
+        head += 1
+        if u == goal:
+            return True
+        for m in range(move_ptr[u] + 1, move_ptr[u + 1]):
+            v = move_dst[m]
+            if blocked[m] == 0 and seen[v] == 0:
+                seen[v] = 1
+                queue[tail] = v
+                tail += 1
+    return False
+
+
+@njit(cache=True)
+def _intervals(held, u, T, starts, ends):
+    """Presence intervals of node ``u`` into ``starts[u]``/``ends[u]``; returns their number.
+
+    ``held[u, t]`` is nonzero when holding on ``u`` is forbidden at phase ``t``
+    (row ``T``: every later phase).  A robot may stay on the node from time
+    ``a`` to ``b`` when holding is allowed at every phase ``a .. b-1``; the
+    intervals are the maximal such runs of times.  The last one is open (end
+    −1) when holding is allowed for ever; otherwise every time from ``T + 1``
+    on is its own interval, represented by one *transit* interval (end −2)
+    that is entered and left in the same instant.
+    """
+    n = 0
+    s = 0
+    for t in range(T):
+        if held[u, t] != 0:
+            starts[u, n] = s
+            ends[u, n] = t
+            n += 1
+            s = t + 1
+    if held[u, T] == 0:
+        starts[u, n] = s
+        ends[u, n] = -1
+        n += 1
+    else:
+        starts[u, n] = s
+        ends[u, n] = T
+        starts[u, n + 1] = T + 1
+        ends[u, n + 1] = -2
+        n += 2
+    return n
+
+
+@njit(cache=True)
+def sipp(move_ptr, move_dst, h, start, goal, forbid, max_expansions):
+    """Fastest path of one robot by safe-interval path planning (SIPP).
+
+    Same problem as :func:`space_time_astar` without required nodes,
+    earliest cost or tie-break table (what prioritized planning needs):
+    states are ``(node, presence interval)`` (see :func:`_intervals`) with the
+    earliest arrival time, so waiting costs no expansions.  The robot is
+    done when it enters its goal's open last interval (it may hold there for
+    ever).  Returns ``(path, status, expansions)`` as :func:`space_time_astar`.
+    """
+    V = len(move_ptr) - 1
+    T = forbid.shape[0] - 1
+    empty = np.zeros(0, dtype=np.int64)
+    W = T + 2
+    count = np.full(V, -1, dtype=np.int64)
+    starts = np.empty((V, W), dtype=np.int64)
+    ends = np.empty((V, W), dtype=np.int64)
+    closed = np.zeros(V * W, dtype=np.uint8)
+    parent = np.empty(V * W, dtype=np.int64)
+    arrival = np.empty(V * W, dtype=np.int64)
+    if h[start] < 0:
+        return empty, NO_PATH, 0
+    held = np.empty((V, T + 1), dtype=np.uint8)  # hold column of every node, contiguous per node
+    for t in range(T + 1):
+        for u in range(V):
+            held[u, t] = forbid[t, move_ptr[u]] != 0
+    count[start] = _intervals(held, start, T, starts, ends)
+    heap = [(h[start], np.int64(0), np.int64(start * W), np.int64(-1))]  # (f, -arrival, state, parent)
+    expansions = 0
+    while len(heap) > 0:
+        f, neg_g, s, p = heapq.heappop(heap)
+        if closed[s]:
+            continue
+        closed[s] = 1
+        parent[s] = p
+        g = -neg_g
+        arrival[s] = g
+        u, k = s // W, s % W
+        end = ends[u, k]
+        if u == goal and end == -1:
+            path = np.empty(g + 1, dtype=np.int64)
+            q = s
+            t = g
+            while q >= 0:
+                path[arrival[q]:t + 1] = q // W
+                t = arrival[q] - 1
+                q = parent[q]
+            return path, FOUND, expansions
+        expansions += 1
+        if expansions > max_expansions:
+            return empty, LIMIT, expansions
+        last = g if end == -2 else (np.int64(1) << 60 if end == -1 else end)  # latest departure
+        for m in range(move_ptr[u] + 1, move_ptr[u + 1]):
+            v = move_dst[m]
+            if h[v] < 0:
+                continue
+            if count[v] < 0:
+                count[v] = _intervals(held, v, T, starts, ends)
+            for j in range(count[v]):
+                if closed[v * W + j]:
+                    continue
+                a2, e2 = starts[v, j], ends[v, j]
+                lo = max(g, a2 - 1)
+                hi = last if e2 < 0 else min(last, e2 - 1)
+                t = lo
+                while t <= hi:
+                    if forbid[min(t, T), m] == 0:
+                        break
+                    if t >= T:
+                        t = hi + 1  # the for-ever row forbids it at every later time too
+                        break
+                    t += 1
+                if t > hi:
+                    continue
+                heapq.heappush(heap, (t + 1 + h[v], -(t + 1), np.int64(v * W + j), s))
+    return empty, NO_PATH, expansions

@@ -67,6 +67,15 @@ class Search:
         self.calls += 1
         return (path if status == K.FOUND else None), status
 
+    def fastest(self, robot: int, forbid: np.ndarray):
+        """Like :meth:`path` without required nodes or tie-breaks, by safe-interval planning (SIPP)."""
+        p = self.problem
+        path, status, n = K.sipp(self.move_ptr, self.move_dst, self.h[robot], int(p.starts[robot]),
+                                 int(p.goals[robot]), forbid, self.max_expansions)
+        self.expansions += n
+        self.calls += 1
+        return (path if status == K.FOUND else None), status
+
     def moves_of(self, path: np.ndarray) -> np.ndarray:
         """Move ids along a path."""
         return K.path_moves(self.move_ptr, self.move_dst, path)

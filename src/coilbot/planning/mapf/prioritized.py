@@ -3,16 +3,17 @@
 Robots are planned one at a time in priority order; each takes its fastest
 path (space-time A*) among the moves that every higher-priority robot's
 plan leaves compatible, parked robots included (a robot on its goal holds
-there for ever).  For the first phase the robots not planned yet are taken
-to hold on their starts, so nobody plans a first move that would trap them.
+there for ever).  For the first ``wait`` phases the robots not planned yet
+are taken to hold on their starts, so nobody plans a pass so close that
+they would be trapped there.
 
 When a robot finds no path, it is moved to the front of the order and the
 plan is repaired (at most ``restarts`` times): robots are taken again in the
 new order, each keeping its previous path while that path is still allowed.
-The first order tried puts robots whose start lies next to another robot's
-goal before that robot, then longest distance first.  Planning is
-deterministic in ``seed`` (used only to break distance ties in the first
-order).
+The first order tried is built so that each robot can still reach its goal
+once the robots before it have parked (see :func:`_default_order`).
+Planning is deterministic in ``seed`` (used only to break distance ties in
+the first order).
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ from coilbot.planning.mapf.problem import InfeasiblePlan, JointPlan, Problem, ch
 
 #: Default bounds.
 RESTARTS = 20
+#: Phases for which robots not planned yet are taken to hold on their starts.
+WAIT = 8
 TIME_LIMIT = 10.0
 
 
@@ -42,33 +45,39 @@ def _grow(table: np.ndarray, T: int) -> np.ndarray:
     return out
 
 
-def _plan_in_order(search: Search, order: list[int], previous: dict):
+def _plan_in_order(search: Search, order: list[int], previous: dict, wait: int):
     """Paths in ``order``, keeping each previous path that is still allowed.
 
-    Returns ``(paths, None, FOUND)`` or ``(paths so far, robot that failed, status)``.
+    Robots not planned yet are taken to hold on their starts for the first
+    ``wait`` phases, so that no robot planned before them passes so close
+    that they are trapped there.  Returns ``(paths, None, FOUND)`` or
+    ``(paths, robot that failed, status)``.
     """
     p = search.problem
     tab = search.table
     start_holds = tab.moves.hold(p.starts)
-    first_phase = np.zeros((1, search.M), dtype=np.int16)  # conflicts of the unplanned robots' first-phase holds
+    W = max(int(wait), 1)
+    waiting = np.zeros((W, search.M), dtype=np.int16)  # conflicts of the unplanned robots' holds on their starts
     for r in order:
-        K.mark_moves(first_phase, 0, tab.ids, tab.ptr[start_holds[r]], tab.ptr[start_holds[r] + 1], 1)
-    # Row 0 is the first phase, the last row every time after the last plan ends.
-    reserved = np.zeros((2, search.M), dtype=np.int16)
+        for t in range(W):
+            K.mark_moves(waiting, t, tab.ids, tab.ptr[start_holds[r]], tab.ptr[start_holds[r] + 1], 1)
+    # the last row stands for every time after the last plan ends
+    reserved = np.zeros((W + 1, search.M), dtype=np.int16)
     paths: dict[int, np.ndarray] = {}
     for r in order:
         m0 = int(start_holds[r])
-        K.mark_moves(first_phase, 0, tab.ids, tab.ptr[m0], tab.ptr[m0 + 1], -1)
-        saved = reserved[0].copy()
-        reserved[0] += first_phase[0]
+        for t in range(W):
+            K.mark_moves(waiting, t, tab.ids, tab.ptr[m0], tab.ptr[m0 + 1], -1)
+        saved = reserved[:W].copy()
+        reserved[:W] += waiting
         if r in previous and K.path_allowed(reserved, previous[r][1], search.park[r]):
             path, moves = previous[r]
         else:
-            path, status = search.path(r, reserved, np.full(reserved.shape[0] - 1, -1, dtype=np.int64))
+            path, status = search.fastest(r, reserved)
             if path is None:
                 return {**previous, **paths}, r, status
             moves = search.moves_of(path)
-        reserved[0] = saved
+        reserved[:W] = saved
         paths[r] = (path, moves)
         reserved = _grow(reserved, len(moves) + 1)
         K.mark_path(reserved, moves, search.park[r], tab.ptr, tab.ids, 1)
@@ -76,29 +85,42 @@ def _plan_in_order(search: Search, order: list[int], previous: dict):
 
 
 def _default_order(search: Search, seed: int) -> list[int]:
-    """Robots whose start lies near another's goal go before it; otherwise longest distance first.
+    """An order in which every robot can still reach its goal once those before it have parked.
 
-    A robot parked on its goal next to another robot's start would trap that
-    robot, so the other one is planned (and leaves) first.  Cycles of such
-    precedences are broken in distance order.
+    Built from the back: the last robot is one whose goal stays reachable
+    from its start while all the others hold on their goals; it is removed
+    and the rule applied again to the rest.  Among candidates the one with
+    the shortest distance goes last (longest distance first overall); when no
+    robot qualifies, the shortest remaining goes last anyway.  Deterministic
+    in ``seed`` (distance ties).
     """
     p = search.problem
     R = p.n_robots
     tab = search.table
     rng = np.random.default_rng(seed)
     dist = np.array([search.h[r][p.starts[r]] for r in range(R)])
-    rank = list(np.lexsort((rng.random(R), -dist)))
-    holds_s, holds_g = tab.moves.hold(p.starts), tab.moves.hold(p.goals)
-    before = {a: {b for b in range(R) if b != a and tab.incompatible(int(holds_g[a]), int(holds_s[b]))}
-              for a in range(R)}  # robots b that must leave before a parks
-    order: list[int] = []
-    placed: set[int] = set()
-    while len(order) < R:
-        ready = [r for r in rank if r not in placed and before[r] <= placed]
-        r = ready[0] if ready else next(r for r in rank if r not in placed)
-        order.append(int(r))
-        placed.add(r)
-    return order
+    by_distance = [int(r) for r in np.lexsort((rng.random(R), dist))]  # shortest first
+    parked = np.zeros((1, search.M), dtype=np.int16)
+    holds = tab.moves.hold(p.goals)
+    for r in range(R):
+        K.mark_moves(parked, 0, tab.ids, tab.ptr[holds[r]], tab.ptr[holds[r] + 1], 1)
+    left = list(by_distance)
+    reverse: list[int] = []
+    while left:
+        pick = left[0]
+        for r in left:
+            m = int(holds[r])
+            K.mark_moves(parked, 0, tab.ids, tab.ptr[m], tab.ptr[m + 1], -1)
+            ok = K.reachable(search.move_ptr, search.move_dst, parked[0], int(p.starts[r]), int(p.goals[r]))
+            K.mark_moves(parked, 0, tab.ids, tab.ptr[m], tab.ptr[m + 1], 1)
+            if ok:
+                pick = r
+                break
+        m = int(holds[pick])
+        K.mark_moves(parked, 0, tab.ids, tab.ptr[m], tab.ptr[m + 1], -1)
+        left.remove(pick)
+        reverse.append(pick)
+    return reverse[::-1]
 
 
 def prioritized_plan(
@@ -107,6 +129,7 @@ def prioritized_plan(
     *,
     order=None,
     restarts: int = RESTARTS,
+    wait: int = WAIT,
     time_limit: float = TIME_LIMIT,
     seed: int = 0,
     max_expansions: int = 1_000_000,
@@ -122,6 +145,9 @@ def prioritized_plan(
         First priority order (highest first); default longest distance first.
     restarts : int
         Orders tried after the first fails.
+    wait : int
+        Phases for which the robots not planned yet are taken to hold on
+        their starts while the others plan (so that none is trapped there).
     time_limit : float
         Wall-clock bound, seconds.
     seed : int
@@ -146,7 +172,7 @@ def prioritized_plan(
     failed = []
     paths: dict = {}
     for attempt in range(int(restarts) + 1):
-        paths, bad, status = _plan_in_order(search, order, paths)
+        paths, bad, status = _plan_in_order(search, order, paths, wait)
         if bad is None:
             return make_plan(problem, [paths[r][0] for r in range(R)], "prioritized", False, objective,
                              attempts=attempt + 1, order=order, low_level_calls=search.calls,
