@@ -76,3 +76,21 @@ def test_cbs_equals_exact_joint_search(config, seed, grid_seed):
         cbs = _checked(problem, cbs_plan(problem, objective))
         assert cbs.optimal and exact.optimal
         assert _value(cbs, objective) == _value(exact, objective), (objective, problem.starts, problem.goals)
+
+
+@settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(config=st.sampled_from([c for c in CONFIGS if c[0] == "board" and c[1] <= 5]),
+       seed=st.integers(0, 2**31 - 1), variant=st.sampled_from([("cg", 1), ("wdg", None), ("none", 2)]))
+def test_cbs_variants_equal_exact(config, seed, variant):
+    # the other code paths of CBS: merged pairs planned jointly from the first split (merge_after=1),
+    # the weighted dependency heuristic, no heuristic
+    kind, n, k, robots = config
+    heuristic, merge_after = variant
+    problem = random_problem(_rule(kind, n, k, 0), robots, np.random.default_rng(seed))
+    for objective in ("sum", "makespan"):
+        try:
+            exact = exact_plan(problem, objective)
+        except InfeasiblePlan:
+            continue
+        cbs = _checked(problem, cbs_plan(problem, objective, heuristic=heuristic, merge_after=merge_after))
+        assert _value(cbs, objective) == _value(exact, objective), (variant, objective)

@@ -368,6 +368,48 @@ def constraint_tables(M, cons, T, goal, conf_ptr, conf_ids, into_ptr, into_ids, 
 
 
 @njit(cache=True)
+def others_conflicts(T, M, moves_all, lengths, park, skip_a, skip_b, conf_ptr, conf_ids):
+    """Tie-break table (T + 1, M): how many other robots' moves each move conflicts with.
+
+    Rows of ``moves_all`` (R, P) other than ``skip_a`` and ``skip_b`` count;
+    each robot holds its ``park`` move after its ``lengths`` moves.
+    """
+    cat = np.zeros((T + 1, M), dtype=np.int16)
+    for q in range(moves_all.shape[0]):
+        if q != skip_a and q != skip_b:
+            for t in range(T + 1):
+                m = moves_all[q, t] if t < lengths[q] else park[q]
+                mark_moves(cat, t, conf_ids, conf_ptr[m], conf_ptr[m + 1], 1)
+    return cat
+
+
+@njit(cache=True)
+def replan_pair(move_ptr, move_dst, conf_ptr, conf_ids, into_ptr, into_ids, arr_ptr, arr_ids,
+                h_a, h_b, start_a, start_b, goal_a, goal_b, cons_a, cons_b, moves_all, lengths, park, a, b,
+                use_sum, max_expansions):
+    """The CBS low level of a merged pair ``a``, ``b``: both robots' tables, tie-breaks, :func:`pair_astar`.
+
+    Returns ``(path_a, path_b, status, expansions)``.
+    """
+    M = len(move_dst)
+    T = 1
+    for cons in (cons_a, cons_b):
+        for k in range(cons.shape[0]):
+            T = max(T, cons[k, 1] + 1)
+    for q in range(moves_all.shape[0]):
+        if q != a and q != b:
+            T = max(T, lengths[q])
+    fa, ra, aa, ok_a = constraint_tables(M, cons_a, T, goal_a, conf_ptr, conf_ids, into_ptr, into_ids, arr_ptr, arr_ids)
+    fb, rb, ab, ok_b = constraint_tables(M, cons_b, T, goal_b, conf_ptr, conf_ids, into_ptr, into_ids, arr_ptr, arr_ids)
+    empty = np.zeros(0, dtype=np.int64)
+    if not (ok_a and ok_b):
+        return empty, empty, NO_PATH, 0
+    cat = others_conflicts(T, M, moves_all, lengths, park, a, b, conf_ptr, conf_ids)
+    return pair_astar(move_ptr, move_dst, conf_ptr, conf_ids, h_a, h_b, start_a, start_b, goal_a, goal_b,
+                      fa, ra, aa, fb, rb, ab, cat, cat, use_sum, max_expansions)
+
+
+@njit(cache=True)
 def replan_robot(move_ptr, move_dst, conf_ptr, conf_ids, into_ptr, into_ids, arr_ptr, arr_ids,
                  h, start, goal, cons, moves_all, lengths, park, robot, max_expansions):
     """One CBS low-level call: constraint tables, tie-breaks, space-time A*, MDD.
@@ -403,12 +445,7 @@ def replan_robot(move_ptr, move_dst, conf_ptr, conf_ids, into_ptr, into_ids, arr
     empty = np.zeros(0, dtype=np.int64)
     if not ok:
         return empty, empty, NO_PATH, 0
-    cat = np.zeros((T + 1, M), dtype=np.int16)
-    for q in range(R):
-        if q != robot:
-            for t in range(T + 1):
-                m = moves_all[q, t] if t < lengths[q] else park[q]
-                mark_moves(cat, t, conf_ids, conf_ptr[m], conf_ptr[m + 1], 1)
+    cat = others_conflicts(T, M, moves_all, lengths, park, robot, robot, conf_ptr, conf_ids)
     path, status, n = space_time_astar(move_ptr, move_dst, h, start, goal, forbid, req, cat, finish_after,
                                        max_expansions)
     if status != FOUND:
@@ -580,3 +617,114 @@ def sipp(move_ptr, move_dst, h, start, goal, forbid, max_expansions):
                     continue
                 heapq.heappush(heap, (t + 1 + h[v], -(t + 1), np.int64(v * W + j), s))
     return empty, NO_PATH, expansions
+
+
+@njit(cache=True)
+def pair_astar(move_ptr, move_dst, conf_ptr, conf_ids, h_a, h_b, start_a, start_b, goal_a, goal_b,
+               forbid_a, req_a, after_a, forbid_b, req_b, after_b, cat_a, cat_b, use_sum, max_expansions):
+    """Optimal joint path of two robots under their own constraints (the low level of a merged pair).
+
+    A* over ``(node_a, node_b, done_a, done_b, min(t, T))``.  Each phase the
+    robots make one move each, allowed by their own tables (same ``T``) and
+    compatible with each other.  A robot *done* holds on its goal for ever at
+    no cost; it may become done only on entering its goal at a time from
+    which it may stay there (:func:`goal_free_from`), or at time 0 on a start
+    that is its goal.  A phase costs the number of robots not done
+    (``use_sum``) or 1 while either is not done (makespan); the heuristic is
+    the sum (or the larger) of the hop distances of the robots not done.
+    Ties go to fewer conflicts with the other robots (``cat_a``/``cat_b``,
+    shape (T + 1, M) or (0, 0)), then to later times.
+
+    Returns
+    -------
+    path_a, path_b : ndarray of int64, shape (n,)
+        Positions at times 0..n-1 (the last on both goals).
+    status, expansions : int
+    """
+    V = len(move_ptr) - 1
+    T = forbid_a.shape[0] - 1
+    use_cat = cat_a.shape[0] == T + 1
+    empty = np.zeros(0, dtype=np.int64)
+    ff_a = goal_free_from(move_ptr, goal_a, forbid_a, req_a, after_a)
+    ff_b = goal_free_from(move_ptr, goal_b, forbid_b, req_b, after_b)
+    if ff_a < 0 or ff_b < 0 or h_a[start_a] < 0 or h_b[start_b] < 0:
+        return empty, empty, NO_PATH, 0
+    if T > 0 and ((req_a[0] >= 0 and req_a[0] != start_a) or (req_b[0] >= 0 and req_b[0] != start_b)):
+        return empty, empty, NO_PATH, 0
+    parent = {np.int64(0): np.int64(0)}
+    when = {np.int64(0): np.int64(0)}
+    parent.clear()
+    when.clear()
+    zero = np.int64(0)
+    heap = [(zero, zero, zero, zero, zero, zero)]  # (f, conflicts, -time, cost, state, parent)
+    heap.clear()
+    for da in range(2 if (start_a == goal_a and ff_a == 0) else 1):
+        for db in range(2 if (start_b == goal_b and ff_b == 0) else 1):
+            s = (np.int64(start_a) * V + start_b) * 4 + da * 2 + db
+            h = _pair_h(h_a, h_b, start_a, start_b, da, db, use_sum)
+            heapq.heappush(heap, (np.int64(h), zero, zero, zero, s, np.int64(-1)))
+    expansions = 0
+    layer = np.int64(V) * V * 4
+    while len(heap) > 0:
+        f, c, neg_t, G, s, p = heapq.heappop(heap)
+        if s in parent:
+            continue
+        parent[s] = p
+        t = -neg_t
+        when[s] = t
+        flags = s % 4
+        da, db = flags // 2, flags % 2
+        rest = (s // 4) % (V * V)
+        u, x = rest // V, rest % V
+        if da == 1 and db == 1:
+            pa = np.empty(t + 1, dtype=np.int64)
+            pb = np.empty(t + 1, dtype=np.int64)
+            k = s
+            for i in range(t, -1, -1):
+                r = (k // 4) % (V * V)
+                pa[i] = r // V
+                pb[i] = r % V
+                k = parent[k]
+            return pa, pb, FOUND, expansions
+        expansions += 1
+        if expansions > max_expansions:
+            return empty, empty, LIMIT, expansions
+        tau = min(t, T)
+        tau2 = min(t + 1, T)
+        need_a = req_a[t + 1] if t + 1 < T else -1
+        need_b = req_b[t + 1] if t + 1 < T else -1
+        G2 = G + ((2 - da - db) if use_sum else 1)
+        hi_a = move_ptr[u] + 1 if da == 1 else move_ptr[u + 1]
+        hi_b = move_ptr[x] + 1 if db == 1 else move_ptr[x + 1]
+        for ma in range(move_ptr[u], hi_a):
+            if forbid_a[tau, ma] != 0:
+                continue
+            v = move_dst[ma]
+            if h_a[v] < 0 or (da == 0 and need_a >= 0 and v != need_a):
+                continue
+            for mb in range(move_ptr[x], hi_b):
+                if forbid_b[tau, mb] != 0:
+                    continue
+                y = move_dst[mb]
+                if h_b[y] < 0 or (db == 0 and need_b >= 0 and y != need_b):
+                    continue
+                if contains(conf_ids, conf_ptr[ma], conf_ptr[ma + 1], mb):
+                    continue
+                c2 = c + ((cat_a[tau, ma] + cat_b[tau, mb]) if use_cat else 0)
+                can_a = da == 0 and v == goal_a and u != goal_a and t + 1 >= ff_a
+                can_b = db == 0 and y == goal_b and x != goal_b and t + 1 >= ff_b
+                for na in range(da, 2 if can_a else da + 1):
+                    for nb in range(db, 2 if can_b else db + 1):
+                        s2 = tau2 * layer + (np.int64(v) * V + y) * 4 + na * 2 + nb
+                        if s2 in parent:
+                            continue
+                        h2 = _pair_h(h_a, h_b, v, y, na, nb, use_sum)
+                        heapq.heappush(heap, (G2 + h2, c2, -(t + 1), G2, s2, s))
+    return empty, empty, NO_PATH, expansions
+
+
+@njit(cache=True)
+def _pair_h(h_a, h_b, u, x, da, db, use_sum):
+    ha = 0 if da == 1 else h_a[u]
+    hb = 0 if db == 1 else h_b[x]
+    return ha + hb if use_sum else max(ha, hb)

@@ -26,15 +26,18 @@ optimum is lost, whatever the rule.
 A node's cost is the sum (or the largest) of the robots' individually
 optimal costs under its constraints: a lower bound on every plan in its
 subtree.  Nodes are taken best-first by that cost raised by an admissible
-heuristic (CBSH2's weighted dependency graph, Li et al. 2019): for each
-pair of conflicting robots, the optimal cost of the pair alone under the
-node's constraints (a two-robot CBS, memoised) less their separate costs;
-with the sum of costs the heuristic is a maximum-weight matching of these
-excesses, with the makespan the largest pair makespan.  The first
-conflict-free node taken is optimal.  Speed-ups that keep optimality:
-cardinal conflicts first (from each robot's MDD), low-level ties broken by
-conflicts with the other robots' paths, and a bypass (a child as cheap as
-its parent with fewer conflicting pairs replaces the parent's paths).
+heuristic (Felner et al. 2018; Li et al. 2019): by default a maximum
+matching of the cardinal conflicts (each costs one of its two robots at
+least a phase); optionally the weighted dependency graph, for each pair of
+conflicting robots the optimal cost of the pair alone under the node's
+constraints (a two-robot CBS, memoised) less their separate costs, matched
+(sum of costs) or maximised (makespan).  The first conflict-free node taken
+is optimal.  Speed-ups that keep optimality: cardinal conflicts first (from
+each robot's MDD), low-level ties broken by conflicts with the other robots'
+paths, a bypass (a child as cheap as its parent with fewer conflicting
+pairs replaces the parent's paths), and meta-agents (Sharon et al. 2012):
+two robots split on ``merge_after`` times along a branch are planned jointly
+from then on, by A* in their joint space under both robots' constraints.
 """
 
 from __future__ import annotations
@@ -58,6 +61,10 @@ MAX_NODES = 20_000
 TIME_LIMIT = 10.0
 #: Bound on the constraint-tree nodes of one two-robot search for the heuristic.
 PAIR_NODES = 64
+#: Merge two robots into a jointly planned pair once they have been split on this often,
+#: unless their joint search needs more expansions than this.
+MERGE_AFTER = 8
+MERGE_EXPANSIONS = 100_000
 
 
 @dataclass(eq=False)
@@ -67,6 +74,8 @@ class _Node:
     costs: np.ndarray  # (R,) moves before parking
     conflicts: np.ndarray  # (R, R) first conflict time, -1 for none
     mdds: list  # per robot: the node at each time where every optimal path must be, else -1
+    partner: np.ndarray  # (R,) the robot each one is merged with (planned jointly), -1 for none
+    splits: np.ndarray  # (R, R) conflicts between each pair split on along the path from the root
     h: int = 0  # admissible heuristic on top of the cost
     h_exact: bool = False  # whether h was computed for this node (else inherited)
 
@@ -96,6 +105,10 @@ def _max_matching(weights: dict[tuple[int, int], int], n: int) -> int:
     return go((1 << n) - 1)
 
 
+class _LowLevelLimit(Exception):
+    """A single-robot (or pair) search reached its expansion bound: the search stops, honestly."""
+
+
 @dataclass(eq=False)
 class _CBS:
     """One CBS run over ``robots`` (problem robot ids)."""
@@ -105,10 +118,12 @@ class _CBS:
     robots: list
     max_nodes: int
     time_limit: float
-    heuristic: str = "wdg"
+    heuristic: str = "cg"
+    merge_after: int | None = None
     pair_memo: dict = field(default_factory=dict)
     generated: int = 0
     expanded: int = 0
+    merges: int = 0
     hit_limit: bool = False
 
     def __post_init__(self) -> None:
@@ -131,20 +146,8 @@ class _CBS:
 
     # -- the low level -----------------------------------------------------------
 
-    def replan(self, node: _Node, r: int) -> bool:
-        """Replace robot ``r``'s path in ``node`` by an optimal one under its constraints."""
-        s, tab, p = self.search, self.search.table, self.problem
-        robot = self.robots[r]
-        cons = np.array(node.cons[r], dtype=np.int64).reshape(-1, 3)
-        moves, mdd, status, n = K.replan_robot(
-            s.move_ptr, s.move_dst, tab.ptr, tab.ids, tab.into_ptr, tab.into_ids, tab.arrival_ptr, tab.arrival_ids,
-            s.h[robot], int(p.starts[robot]), int(p.goals[robot]), cons, node.moves, node.costs, self.park, r,
-            s.max_expansions)
-        s.calls += 1
-        s.expansions += n
-        if status != K.FOUND:
-            self.hit_limit |= status == K.LIMIT
-            return False
+    def store(self, node: _Node, r: int, moves: np.ndarray, mdd: np.ndarray) -> None:
+        tab = self.search.table
         L = len(moves)
         if L > node.moves.shape[1]:
             grown = np.repeat(self.park[:, None], max(L, 2 * node.moves.shape[1]), axis=1)
@@ -156,6 +159,45 @@ class _CBS:
         node.mdds[r] = mdd
         K.conflict_row(node.moves, node.costs, self.park, r, tab.ptr, tab.ids, node.conflicts[r])
         node.conflicts[:, r] = node.conflicts[r]
+
+    def replan_merged(self, node: _Node, a: int, b: int) -> bool:
+        """Replace the paths of merged robots ``a`` and ``b`` by a jointly optimal pair."""
+        s, tab, p = self.search, self.search.table, self.problem
+        ra, rb = self.robots[a], self.robots[b]
+        cons = [np.array(node.cons[x], dtype=np.int64).reshape(-1, 3) for x in (a, b)]
+        pa, pb, status, n = K.replan_pair(
+            s.move_ptr, s.move_dst, tab.ptr, tab.ids, tab.into_ptr, tab.into_ids, tab.arrival_ptr, tab.arrival_ids,
+            s.h[ra], s.h[rb], int(p.starts[ra]), int(p.starts[rb]), int(p.goals[ra]), int(p.goals[rb]),
+            cons[0], cons[1], node.moves, node.costs, self.park, a, b, self.objective == "sum", s.max_expansions)
+        s.calls += 1
+        s.expansions += n
+        if status == K.LIMIT:
+            raise _LowLevelLimit
+        if status != K.FOUND:
+            return False
+        for x, path, robot in ((a, pa, ra), (b, pb, rb)):
+            cost = int(np.max(np.flatnonzero(path != p.goals[robot]), initial=-1)) + 1
+            self.store(node, x, s.moves_of(path[:cost + 1]), np.full(cost + 1, -1, dtype=np.int64))
+        return True
+
+    def replan(self, node: _Node, r: int) -> bool:
+        """Replace robot ``r``'s path in ``node`` by an optimal one under its constraints (with its partner's)."""
+        if node.partner[r] >= 0:
+            return self.replan_merged(node, r, int(node.partner[r]))
+        s, tab, p = self.search, self.search.table, self.problem
+        robot = self.robots[r]
+        cons = np.array(node.cons[r], dtype=np.int64).reshape(-1, 3)
+        moves, mdd, status, n = K.replan_robot(
+            s.move_ptr, s.move_dst, tab.ptr, tab.ids, tab.into_ptr, tab.into_ids, tab.arrival_ptr, tab.arrival_ids,
+            s.h[robot], int(p.starts[robot]), int(p.goals[robot]), cons, node.moves, node.costs, self.park, r,
+            s.max_expansions)
+        s.calls += 1
+        s.expansions += n
+        if status == K.LIMIT:
+            raise _LowLevelLimit
+        if status != K.FOUND:
+            return False
+        self.store(node, r, moves, mdd)
         return True
 
     # -- the high level ----------------------------------------------------------
@@ -163,7 +205,8 @@ class _CBS:
     def root(self, base: list, given: _Node | None = None) -> _Node | None:
         R = self.R
         node = _Node([tuple(c) for c in base], np.repeat(self.park[:, None], 1, axis=1), np.zeros(R, dtype=np.int64),
-                     np.full((R, R), -1, dtype=np.int64), [None] * R)
+                     np.full((R, R), -1, dtype=np.int64), [None] * R, np.full(R, -1, dtype=np.int64),
+                     np.zeros((R, R), dtype=np.int64))
         if given is not None:  # optimal paths under the base constraints, from the caller
             node.moves, node.costs, node.mdds = given
             for r in range(R):
@@ -181,11 +224,16 @@ class _CBS:
             for r in range(self.R):
                 if who == r or (who < 0 and -1 - who != r):
                     cons[r] = cons[r] + ((kind, t, item),)
-        node = _Node(cons, parent.moves.copy(), parent.costs.copy(), parent.conflicts.copy(), list(parent.mdds))
+        node = _Node(cons, parent.moves.copy(), parent.costs.copy(), parent.conflicts.copy(), list(parent.mdds),
+                     parent.partner, parent.splits)
         self.generated += 1
+        done: set[int] = set()
         for r in replan:
+            if r in done:
+                continue
             if not self.replan(node, r):
                 return None
+            done |= {r, int(node.partner[r])}
         # path-max: the child's bound never falls below its parent's
         node.h = max(0, parent.h - (self.g(node) - self.g(parent))) if self.objective == "sum" else parent.h
         return node
@@ -265,19 +313,23 @@ class _CBS:
             edges = {}
             for i, j in zip(ii.tolist(), jj.tolist()):
                 t = int(c[i, j])
-                if self.cardinal(node, i, t) and self.cardinal(node, j, t):
+                single = node.partner[i] < 0 and node.partner[j] < 0  # merged costs are joint, not separate
+                if single and self.cardinal(node, i, t) and self.cardinal(node, j, t):
                     edges[i, j] = edges[j, i] = 1
             node.h, node.h_exact = max(node.h, _max_matching(edges, self.R) if edges else 0), True
             return
         if self.objective == "sum":
             excess = {}
             for i, j in zip(ii.tolist(), jj.tolist()):
+                if node.partner[i] >= 0 or node.partner[j] >= 0:
+                    continue  # merged costs are joint, not separate
                 d = self.pair_bound(node, i, j) - int(node.costs[i] + node.costs[j])
                 if d > 0:
                     excess[i, j] = excess[j, i] = d
             h = _max_matching(excess, self.R) if excess else 0
         else:
-            h = max([self.pair_bound(node, i, j) for i, j in zip(ii.tolist(), jj.tolist())] + [0])
+            h = max([self.pair_bound(node, i, j) for i, j in zip(ii.tolist(), jj.tolist())
+                     if node.partner[i] < 0 and node.partner[j] < 0] + [0])
         node.h, node.h_exact = max(node.h, h), True
 
     # -- the search ---------------------------------------------------------------
@@ -288,6 +340,14 @@ class _CBS:
         Returns the conflict-free optimal node (None when a bound stopped the
         search or no plan exists) and a lower bound on the optimum.
         """
+        self.bound = 0
+        try:
+            return self._run(base, given)
+        except _LowLevelLimit:
+            self.hit_limit = True
+            return None, self.bound
+
+    def _run(self, base: list, given) -> tuple[_Node | None, int]:
         started = time.perf_counter()
         root = self.root(base, given)
         if root is None:
@@ -296,6 +356,7 @@ class _CBS:
         open_ = [(self.key(root), next(tie), root)]
         while open_:
             key, _, node = heapq.heappop(open_)
+            self.bound = key[0]
             if node.n_conflicts == 0:
                 return node, self.g(node)
             if self.heuristic != "none" and not node.h_exact:
@@ -307,8 +368,19 @@ class _CBS:
                 self.hit_limit = True
                 return None, key[0]
             self.expanded += 1
+            i, j = self.pick_conflict(node)
+            if self.merge_after is not None and node.partner[i] < 0 and node.partner[j] < 0 \
+                    and node.splits[i, j] >= self.merge_after:
+                merged = self.merge(node, i, j)
+                if merged is not None:
+                    if merged:
+                        heapq.heappush(open_, (self.key(node), next(tie), node))
+                    continue
+            node.splits = node.splits.copy()
+            node.splits[i, j] += 1
+            node.splits[j, i] += 1
             children = []
-            for added, replan in self.split(node, *self.pick_conflict(node)):
+            for added, replan in self.split(node, i, j):
                 c = self.child(node, added, replan)
                 if c is None:
                     continue
@@ -321,6 +393,31 @@ class _CBS:
             for c in children:
                 heapq.heappush(open_, (self.key(c), next(tie), c))
         return None, np.iinfo(np.int64).max  # every branch infeasible
+
+    def merge(self, node: _Node, i: int, j: int) -> bool | None:
+        """Plan robots ``i`` and ``j`` jointly from now on (meta-agent CBS).
+
+        Returns True when merged, False when the pair has no joint plan under
+        the node's constraints (the node is pruned), None when the joint
+        search is too large (``MERGE_EXPANSIONS``): the node stays as it was
+        and the pair is not merged on this branch.
+        """
+        saved = (node.partner, node.moves.copy(), node.costs.copy(), node.conflicts.copy(), list(node.mdds))
+        node.partner = node.partner.copy()
+        node.partner[i], node.partner[j] = j, i
+        bound, self.search.max_expansions = self.search.max_expansions, MERGE_EXPANSIONS
+        try:
+            ok = self.replan_merged(node, i, j)
+        except _LowLevelLimit:
+            node.partner, node.moves, node.costs, node.conflicts, node.mdds = saved
+            node.splits = node.splits.copy()
+            node.splits[i, j] = node.splits[j, i] = -(1 << 40)  # never again on this branch
+            return None
+        finally:
+            self.search.max_expansions = bound
+        node.h_exact = False
+        self.merges += 1
+        return ok
 
     def _bypass(self, node: _Node, children: list) -> bool:
         """Adopt a child's paths into ``node`` when it costs the same and conflicts less.
@@ -343,7 +440,8 @@ def cbs_plan(
     max_nodes: int = MAX_NODES,
     time_limit: float = TIME_LIMIT,
     max_expansions: int = 1_000_000,
-    heuristic: str = "wdg",
+    heuristic: str = "cg",
+    merge_after: int | None = MERGE_AFTER,
 ) -> JointPlan:
     """Optimal joint plan by Conflict-Based Search.
 
@@ -358,9 +456,14 @@ def cbs_plan(
         Bound on wall-clock seconds.
     max_expansions : int
         Bound on one single-robot search.
-    heuristic : bool
-        Use the pairwise dependency heuristic (faster on crowded instances;
-        the result is optimal either way).
+    heuristic : {"cg", "wdg", "none"}
+        Admissible high-level heuristic: cardinal-conflict graph (cheap),
+        weighted dependency graph (two-robot searches, stronger and dearer),
+        or none.  The result is optimal either way.
+    merge_after : int or None
+        Plan two robots jointly (one low-level search in their joint space)
+        once the search has split on their conflicts this many times along
+        a branch; None never merges.  Optimal either way.
 
     Raises
     ------
@@ -374,7 +477,7 @@ def cbs_plan(
     started = time.perf_counter()
     search = Search(problem, int(max_expansions))
     run = _CBS(search, objective, list(range(problem.n_robots)), int(max_nodes), float(time_limit),
-               heuristic=heuristic)
+               heuristic=heuristic, merge_after=merge_after)
     node, bound = run.run([()] * problem.n_robots)
     robots = list(range(problem.n_robots))
     if node is None and run.hit_limit:
@@ -389,4 +492,5 @@ def cbs_plan(
              for r in robots]
     return make_plan(problem, paths, "cbs", True, objective, nodes_generated=run.generated,
                      nodes_expanded=run.expanded, low_level_calls=search.calls,
-                     low_level_expansions=search.expansions, seconds=time.perf_counter() - started)
+                     low_level_expansions=search.expansions, merges=run.merges,
+                     seconds=time.perf_counter() - started)
