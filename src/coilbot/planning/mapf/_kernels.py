@@ -101,22 +101,6 @@ def mark_path(table, moves, park, conf_ptr, conf_ids, delta):
 
 
 @njit(cache=True)
-def first_conflict(moves_a, park_a, moves_b, park_b, conf_ptr, conf_ids):
-    """Earliest time at which two robots' moves are incompatible, or -1.
-
-    Each robot makes ``moves_x[t]`` at time ``t`` and then holds ``park_x``
-    for ever; two parked robots never conflict (goals are checked once).
-    """
-    n = max(len(moves_a), len(moves_b))
-    for t in range(n):
-        a = moves_a[t] if t < len(moves_a) else park_a
-        b = moves_b[t] if t < len(moves_b) else park_b
-        if contains(conf_ids, conf_ptr[a], conf_ptr[a + 1], b):
-            return t
-    return -1
-
-
-@njit(cache=True)
 def goal_free_from(move_ptr, goal, forbid, req, finish_after):
     """Earliest arrival time from which a robot may stay on ``goal`` for ever.
 

@@ -281,11 +281,11 @@ def _incompatible_pairs(rule, moves: Moves, node_pairs: np.ndarray) -> tuple[np.
 
 
 def _csr(rows: np.ndarray, cols: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    order = np.lexsort((cols, rows))
-    rows, cols = rows[order], cols[order]
-    keep = np.ones(len(rows), dtype=bool)
-    keep[1:] = (rows[1:] != rows[:-1]) | (cols[1:] != cols[:-1])
-    rows, cols = rows[keep], cols[keep]
+    """CSR of the (row, col) pairs, rows 0..n-1, columns sorted and unique within a row."""
+    width = int(cols.max()) + 1 if len(cols) else 1
+    key = np.sort(rows.astype(np.int64) * width + cols)
+    key = key[np.concatenate([[True], key[1:] != key[:-1]])] if len(key) else key
+    rows, cols = key // width, key % width
     ptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))]).astype(np.int64)
     return ptr, cols.astype(np.int64)
 
