@@ -211,9 +211,12 @@ def space_time_astar(move_ptr, move_dst, h, start, goal, forbid, req, cat, finis
 
 
 @njit(cache=True)
-def bfs_distances(indptr, indices, source):
-    """Hop distance of every node to ``source`` (−1 where unreachable)."""
-    V = len(indptr) - 1
+def bfs_distances(move_ptr, move_dst, blocked, source):
+    """Hop distance of every node from ``source`` over moves with ``blocked[m] == 0`` (−1: unreachable).
+
+    The graph is undirected, so these are also the distances *to* ``source``.
+    """
+    V = len(move_ptr) - 1
     dist = np.full(V, -1, dtype=np.int64)
     queue = np.empty(V, dtype=np.int64)
     dist[source] = 0
@@ -222,9 +225,9 @@ def bfs_distances(indptr, indices, source):
     while head < tail:
         u = queue[head]
         head += 1
-        for k in range(indptr[u], indptr[u + 1]):
-            v = indices[k]
-            if dist[v] < 0:
+        for m in range(move_ptr[u] + 1, move_ptr[u + 1]):  # the hold comes first: skip it
+            v = move_dst[m]
+            if blocked[m] == 0 and dist[v] < 0:
                 dist[v] = dist[u] + 1
                 queue[tail] = v
                 tail += 1
@@ -466,29 +469,6 @@ def path_allowed(forbid, moves, park):
         if forbid[min(t, T), m] != 0:
             return False
     return True
-
-
-@njit(cache=True)
-def reachable(move_ptr, move_dst, blocked, start, goal):
-    """Whether ``goal`` can be reached from ``start`` using only moves with ``blocked[m] == 0``."""
-    V = len(move_ptr) - 1
-    seen = np.zeros(V, dtype=np.uint8)
-    queue = np.empty(V, dtype=np.int64)
-    seen[start] = 1
-    queue[0] = start
-    head, tail = 0, 1
-    while head < tail:
-        u = queue[head]
-        head += 1
-        if u == goal:
-            return True
-        for m in range(move_ptr[u] + 1, move_ptr[u + 1]):
-            v = move_dst[m]
-            if blocked[m] == 0 and seen[v] == 0:
-                seen[v] = 1
-                queue[tail] = v
-                tail += 1
-    return False
 
 
 @njit(cache=True)

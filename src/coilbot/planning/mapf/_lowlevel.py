@@ -79,3 +79,29 @@ class Search:
     def moves_of(self, path: np.ndarray) -> np.ndarray:
         """Move ids along a path."""
         return K.path_moves(self.move_ptr, self.move_dst, path)
+
+
+_WARM = False
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's disk cache) every planner kernel once per process.
+
+    Planners call this before starting their clocks, so a time limit never
+    counts compilation.
+    """
+    global _WARM
+    if _WARM:
+        return
+    _WARM = True
+    from coilbot.planning.mapf.cbs import cbs_plan
+    from coilbot.planning.mapf.graph import grid_graph
+    from coilbot.planning.mapf.prioritized import prioritized_plan
+    from coilbot.planning.mapf.rules import ClassicRule
+
+    # two robots swapping ends of a corridor with one side pocket: splits, a merged pair, SIPP
+    problem = Problem.from_labels(ClassicRule(grid_graph(2, 4, obstacles=[4, 6, 7])), [0, 3], [3, 0])
+    for objective in ("sum", "makespan"):
+        cbs_plan(problem, objective, merge_after=1, time_limit=np.inf)
+        cbs_plan(problem, objective, heuristic="wdg", merge_after=None, time_limit=np.inf)
+    prioritized_plan(problem, time_limit=np.inf)

@@ -51,7 +51,7 @@ import numpy as np
 
 from coilbot.errors import BadInput
 from coilbot.planning.mapf import _kernels as K
-from coilbot.planning.mapf._lowlevel import Search
+from coilbot.planning.mapf._lowlevel import Search, warm_up
 from coilbot.planning.mapf.problem import InfeasiblePlan, JointPlan, Problem, check_objective, make_plan
 
 AT, FINISH_BY, FINISH_AFTER = K.AT, K.FINISH_BY, K.FINISH_AFTER
@@ -160,20 +160,24 @@ class _CBS:
         K.conflict_row(node.moves, node.costs, self.park, r, tab.ptr, tab.ids, node.conflicts[r])
         node.conflicts[:, r] = node.conflicts[r]
 
+    def found(self, status: int, expansions: int) -> bool:
+        """Count one low-level search; whether it found a path (a search stopped by its bound stops CBS)."""
+        self.search.calls += 1
+        self.search.expansions += expansions
+        if status == K.LIMIT:
+            raise _LowLevelLimit
+        return status == K.FOUND
+
     def replan_merged(self, node: _Node, a: int, b: int) -> bool:
         """Replace the paths of merged robots ``a`` and ``b`` by a jointly optimal pair."""
         s, tab, p = self.search, self.search.table, self.problem
         ra, rb = self.robots[a], self.robots[b]
         cons = [np.array(node.cons[x], dtype=np.int64).reshape(-1, 3) for x in (a, b)]
         pa, pb, status, n = K.replan_pair(
-            s.move_ptr, s.move_dst, tab.ptr, tab.ids, tab.into_ptr, tab.into_ids, tab.arrival_ptr, tab.arrival_ids,
+            s.move_ptr, s.move_dst, *tab.kernel_arrays,
             s.h[ra], s.h[rb], int(p.starts[ra]), int(p.starts[rb]), int(p.goals[ra]), int(p.goals[rb]),
             cons[0], cons[1], node.moves, node.costs, self.park, a, b, self.objective == "sum", s.max_expansions)
-        s.calls += 1
-        s.expansions += n
-        if status == K.LIMIT:
-            raise _LowLevelLimit
-        if status != K.FOUND:
+        if not self.found(status, n):
             return False
         for x, path, robot in ((a, pa, ra), (b, pb, rb)):
             cost = int(np.max(np.flatnonzero(path != p.goals[robot]), initial=-1)) + 1
@@ -188,14 +192,9 @@ class _CBS:
         robot = self.robots[r]
         cons = np.array(node.cons[r], dtype=np.int64).reshape(-1, 3)
         moves, mdd, status, n = K.replan_robot(
-            s.move_ptr, s.move_dst, tab.ptr, tab.ids, tab.into_ptr, tab.into_ids, tab.arrival_ptr, tab.arrival_ids,
-            s.h[robot], int(p.starts[robot]), int(p.goals[robot]), cons, node.moves, node.costs, self.park, r,
-            s.max_expansions)
-        s.calls += 1
-        s.expansions += n
-        if status == K.LIMIT:
-            raise _LowLevelLimit
-        if status != K.FOUND:
+            s.move_ptr, s.move_dst, *tab.kernel_arrays, s.h[robot], int(p.starts[robot]), int(p.goals[robot]),
+            cons, node.moves, node.costs, self.park, r, s.max_expansions)
+        if not self.found(status, n):
             return False
         self.store(node, r, moves, mdd)
         return True
@@ -474,6 +473,7 @@ def cbs_plan(
     check_objective(objective)
     if not (max_nodes >= 1 and time_limit > 0):
         raise BadInput(f"max_nodes must be >= 1 and time_limit > 0, got {max_nodes!r} and {time_limit!r}")
+    warm_up()
     started = time.perf_counter()
     search = Search(problem, int(max_expansions))
     run = _CBS(search, objective, list(range(problem.n_robots)), int(max_nodes), float(time_limit),

@@ -183,7 +183,8 @@ class Graph:
         goal = int(goal)
         cache = self._distance_cache
         if goal not in cache:
-            d = bfs_distances(self.indptr, self.indices, goal)
+            mv = self.moves
+            d = bfs_distances(mv.ptr, mv.dst, np.zeros(mv.n_moves, dtype=np.int16), goal)
             d.setflags(write=False)
             cache[goal] = d
         return cache[goal]

@@ -24,7 +24,7 @@ import numpy as np
 
 from coilbot.errors import BadInput
 from coilbot.planning.mapf import _kernels as K
-from coilbot.planning.mapf._lowlevel import Search
+from coilbot.planning.mapf._lowlevel import Search, warm_up
 from coilbot.planning.mapf.problem import InfeasiblePlan, JointPlan, Problem, check_objective, make_plan
 
 #: Default bounds.
@@ -111,7 +111,7 @@ def _default_order(search: Search, seed: int) -> list[int]:
         for r in left:
             m = int(holds[r])
             K.mark_moves(parked, 0, tab.ids, tab.ptr[m], tab.ptr[m + 1], -1)
-            ok = K.reachable(search.move_ptr, search.move_dst, parked[0], int(p.starts[r]), int(p.goals[r]))
+            ok = K.bfs_distances(search.move_ptr, search.move_dst, parked[0], int(p.goals[r]))[p.starts[r]] >= 0
             K.mark_moves(parked, 0, tab.ids, tab.ptr[m], tab.ptr[m + 1], 1)
             if ok:
                 pick = r
@@ -161,6 +161,7 @@ def prioritized_plan(
         ``reason="limit"`` when no order tried worked.
     """
     check_objective(objective)
+    warm_up()
     R = problem.n_robots
     search = Search(problem, int(max_expansions))
     if order is None:

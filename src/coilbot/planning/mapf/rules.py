@@ -217,6 +217,11 @@ class ConflictTable:
     arrival_ids: np.ndarray
     reach: float
 
+    @property
+    def kernel_arrays(self) -> tuple[np.ndarray, ...]:
+        """``(ptr, ids, into_ptr, into_ids, arrival_ptr, arrival_ids)``, as the compiled kernels take them."""
+        return self.ptr, self.ids, self.into_ptr, self.into_ids, self.arrival_ptr, self.arrival_ids
+
     def conflicts(self, m: int) -> np.ndarray:
         """Move ids incompatible with move ``m``."""
         return self.ids[self.ptr[m]:self.ptr[m + 1]]
