@@ -402,6 +402,7 @@ class _CBS:
         and the pair is not merged on this branch.
         """
         saved = (node.partner, node.moves.copy(), node.costs.copy(), node.conflicts.copy(), list(node.mdds))
+        before = self.g(node)
         node.partner = node.partner.copy()
         node.partner[i], node.partner[j] = j, i
         bound, self.search.max_expansions = self.search.max_expansions, MERGE_EXPANSIONS
@@ -414,6 +415,9 @@ class _CBS:
             return None
         finally:
             self.search.max_expansions = bound
+        if ok and self.objective == "sum":
+            # same constraints, same optimum: what the joint plan adds to the cost leaves the heuristic
+            node.h = max(0, node.h - (self.g(node) - before))
         node.h_exact = False
         self.merges += 1
         return ok
