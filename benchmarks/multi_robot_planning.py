@@ -14,6 +14,10 @@
    instances: both sums of costs (they must be equal, both being optimal)
    and the time ratio.
 
+Times are wall clock (``perf_counter``) with the process's CPU time
+(``process_time``) beside them: on a shared machine the CPU time is what the
+planner itself spent (the kernels are single-threaded).
+
 Run: ``.venv/bin/python benchmarks/multi_robot_planning.py [--quick]``
 """
 
@@ -47,9 +51,9 @@ def cbs_on_board(n_instances: int, separation: float, robots: int = 8, limit: fl
     conflict_table(rule)
     rng = np.random.default_rng(0)
     problems = [random_problem(rule, robots, rng) for _ in range(n_instances)]
-    times, solved, nodes = [], 0, []
+    times, cpu, solved, nodes = [], [], 0, []
     for p in problems:
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         try:
             jp = cbs_plan(p, time_limit=limit)
             solved += 1
@@ -57,8 +61,11 @@ def cbs_on_board(n_instances: int, separation: float, robots: int = 8, limit: fl
         except InfeasiblePlan:
             pass
         times.append(min(time.perf_counter() - t, limit))
-    med = np.median(times)
-    shown = f"{med * 1e3:8.2f} ms" if solved * 2 > n_instances else f"  > {limit:.0f} s  "
+        cpu.append(min(time.process_time() - c, limit))
+    if solved * 2 > n_instances:
+        shown = f"{np.median(times) * 1e3:8.2f} ms (CPU {np.median(cpu) * 1e3:7.2f} ms)"
+    else:
+        shown = f"  > {limit:.0f} s (more than half unsolved)  "
     print(f"  k = {separation:3.0f} ({separation * 2.52:5.2f} mm): median {shown}  solved within {limit:.0f} s: "
           f"{solved:3d}/{n_instances}  (median CT nodes of the solved: {np.median(nodes) if nodes else float('nan'):.0f})")
 
@@ -70,9 +77,9 @@ def prioritized_32(n_instances: int) -> None:
         rng = np.random.default_rng(0)
         problems = [random_problem(rule, 32, rng) for _ in range(n_instances)]
         prioritized_plan(problems[0])  # JIT warm-up (cached on disk)
-        times, ratios, solved = [], [], 0
+        times, cpu, ratios, solved = [], [], [], 0
         for p in problems:
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             try:
                 jp = prioritized_plan(p)
                 solved += 1
@@ -80,8 +87,9 @@ def prioritized_32(n_instances: int) -> None:
             except InfeasiblePlan:
                 pass
             times.append(time.perf_counter() - t)
-        print(f"  {name:22s} median {np.median(times) * 1e3:8.2f} ms  solved {solved}/{n_instances}  "
-              f"sum of costs / lower bound {np.mean(ratios):.3f}")
+            cpu.append(time.process_time() - c)
+        print(f"  {name:22s} median {np.median(times) * 1e3:8.2f} ms (CPU {np.median(cpu) * 1e3:7.2f} ms)  "
+              f"solved {solved}/{n_instances}  sum of costs / lower bound {np.mean(ratios):.3f}")
 
 
 def grid_instances(n_instances: int, size: int, agents: int, density: float, seed: int = 1):
