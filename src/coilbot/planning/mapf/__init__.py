@@ -63,7 +63,8 @@ def plan(
         to prioritized planning when CBS reaches its limits (the result then
         says ``optimal=False``); prioritized planning for more robots.
     time_limit : float
-        Wall-clock bound, seconds (for ``auto``, CBS's share).
+        Wall-clock bound of each planner run, seconds (``auto`` may run CBS
+        and then prioritized planning, each with this bound).
     max_nodes : int, optional
         Node bound: joint states for ``exact``, constraint-tree nodes for ``cbs``.
     seed : int
