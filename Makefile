@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 # Debian packages the firmware tests need: host g++ plus the AVR toolchain and simavr.
 FIRMWARE_DEBS := g++ make gcc-avr avr-libc simavr libsimavr-dev libelf-dev pkg-config
 
-.PHONY: demo test install firmware-tools bench clean
+.PHONY: demo test install firmware-tools bench docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -16,7 +16,7 @@ $(BIN)/python:
 # torch is pinned and installed in the same command as the rest, so pip never
 # resolves an unpinned torch (which would be a multi-GB CUDA download).
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/pip install --quiet "torch==2.13.0" -e ".[test,peers]"
+	$(BIN)/pip install --quiet "torch==2.13.0" -e ".[all,test,peers]"
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -40,5 +40,10 @@ test: $(STAMP) firmware-tools
 bench: $(STAMP)
 	for b in benchmarks/*.py; do $(BIN)/python $$b || exit 1; done
 
+# The docs site (mkdocs-material, API reference from the docstrings) into site/.
+docs: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[docs]"
+	$(BIN)/mkdocs build --strict --site-dir site
+
 clean:
-	rm -rf $(VENV) results
+	rm -rf $(VENV) results site

@@ -5,7 +5,8 @@ imported here in order.  Heavy libraries (torch, magpylib, opencv) are
 imported inside the command functions so ``coilbot --help`` stays fast.
 
 Any :class:`~coilbot.errors.CoilbotError` becomes one line on stderr and
-exit status 2, never a traceback.
+exit status 2, never a traceback; so does a missing optional dependency,
+with the extra that provides it (:data:`EXTRAS`).
 """
 
 from __future__ import annotations
@@ -44,6 +45,15 @@ def _root(
     """Steer magnetic microrobots across a planar coil array."""
 
 
+#: Optional modules -> (what to call them, the extra of pyproject.toml that installs them).
+EXTRAS: dict[str, tuple[str, str]] = {
+    "torch": ("PyTorch", "deep"),
+    "safetensors": ("safetensors", "deep"),
+    "cv2": ("OpenCV", "hardware"),
+    "serial": ("pyserial", "hardware"),
+}
+
+
 def _load_commands() -> None:
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
         if not info.name.startswith("_"):
@@ -70,6 +80,12 @@ def main(argv: list[str] | None = None) -> int:
         ctx = getattr(exc, "ctx", None)
         hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
         return _error_line(exc.format_message() + hint)
+    except ModuleNotFoundError as exc:
+        top = (exc.name or "").partition(".")[0]
+        if top not in EXTRAS:
+            raise
+        what, extra = EXTRAS[top]
+        return _error_line(f"this command needs {what}, which is not installed: pip install 'coilbot[{extra}]'")
     except (typer.Abort, KeyboardInterrupt):
         typer.echo("coilbot: interrupted", err=True)
         return 130
