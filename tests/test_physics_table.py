@@ -1,6 +1,9 @@
 """The coil table's disk cache and its mirror symmetry."""
 
+import sys
+
 import numpy as np
+import pytest
 
 from coilbot.layout import CoilArray
 from coilbot.physics import fields, table as tb
@@ -46,3 +49,13 @@ def test_both_magnet_presets_have_shipped_tables(tmp_path, monkeypatch):
         robot = Robot.preset(name)
         key = tb.table_key(CoilArray(11), robot, tb.TableSpec())
         assert (tb.shipped_dir() / f"coil_table_{key}.npz").is_file(), name
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="XDG_CACHE_HOME is the Linux convention; "
+                    "macOS and Windows have their own cache folders")
+def test_cache_dir_follows_xdg_unless_coilbot_cache_is_set(tmp_path, monkeypatch):
+    monkeypatch.delenv("COILBOT_CACHE", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert tb.cache_dir() == tmp_path / "xdg" / "coilbot"
+    monkeypatch.setenv("COILBOT_CACHE", str(tmp_path / "mine"))
+    assert tb.cache_dir() == tmp_path / "mine"

@@ -13,8 +13,9 @@ concentric square turns have the square's symmetry), interpolated with
 cubic B-splines, and replaced by the far-field dipole formula outside the
 grid where the force is below 1e-4 of its peak.  Tables are cached as
 ``.npz`` files keyed by a hash of the geometry: first the package's shipped
-``coilbot/data`` tables, then ``$COILBOT_CACHE`` (default
-``~/.cache/coilbot``), else built and written there atomically.
+``coilbot/data`` tables, then ``$COILBOT_CACHE`` (default: the user cache
+directory, ``$XDG_CACHE_HOME/coilbot`` or ``~/.cache/coilbot`` on Linux),
+else built and written there atomically.
 """
 
 from __future__ import annotations
@@ -122,9 +123,18 @@ def mirror_quadrant(quad: np.ndarray) -> np.ndarray:
 
 
 def cache_dir() -> Path:
-    """Directory of computed tables: ``$COILBOT_CACHE`` or ``~/.cache/coilbot``."""
+    """Directory of computed tables: ``$COILBOT_CACHE``, else the platform's user cache directory.
+
+    That is ``$XDG_CACHE_HOME/coilbot`` (``~/.cache/coilbot`` when unset) on
+    Linux, ``~/Library/Caches/coilbot`` on macOS, ``%LOCALAPPDATA%\\coilbot\\Cache``
+    on Windows (:func:`platformdirs.user_cache_dir`).
+    """
     env = os.environ.get("COILBOT_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "coilbot"
+    if env:
+        return Path(env)
+    from platformdirs import user_cache_dir
+
+    return Path(user_cache_dir("coilbot", appauthor=False))
 
 
 def shipped_dir() -> Path:
