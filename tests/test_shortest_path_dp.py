@@ -43,6 +43,9 @@ def test_distance_cost_by_hand():
     res = shortest_path(1, 1, 5, cost="distance")
     assert res.path == (1, 3, 5) and res.actions == ("SE", "SE")
     assert res.cost == pytest.approx(math.sqrt(2))
+    # the move into the goal costs 0: a zero-weight edge, which Dijkstra must keep
+    assert dijkstra(waypoint_graph(1, 5, cost="distance"), 3) == (0.0, (3, 5))
+    assert dijkstra(waypoint_graph(1, 5, cost="distance"), 1) == (pytest.approx(math.sqrt(2)), (1, 3, 5))
     # 4x4, start (7, 7) to goal (1, 1): six NW moves, predicted states at
     # distances 5, 4, ..., 0 diagonals: cost 15 sqrt 2.
     lat = Lattice(4)

@@ -30,7 +30,6 @@ Choices made here (the paper leaves them open):
 
 from __future__ import annotations
 
-import heapq
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -312,7 +311,7 @@ def _first_stage(graph: WaypointGraph, s: int) -> int:
 
 
 def dijkstra(graph: WaypointGraph, start: int) -> tuple[float, tuple[int, ...]]:
-    """Reference shortest path by Dijkstra's algorithm (heapq) on the same graph.
+    """Reference shortest path on the same graph by Dijkstra's algorithm (:func:`scipy.sparse.csgraph.dijkstra`).
 
     Parameters
     ----------
@@ -328,31 +327,22 @@ def dijkstra(graph: WaypointGraph, start: int) -> tuple[float, tuple[int, ...]]:
     path : tuple of int
         One optimal path in paper numbers (empty when unreachable).
     """
-    s0 = int(start) - 1
-    g = graph.goal - 1
-    dist = {s0: 0.0}
-    prev: dict[int, int] = {}
-    heap = [(0.0, s0)]
-    done = set()
-    while heap:
-        d, s = heapq.heappop(heap)
-        if s in done:
-            continue
-        done.add(s)
-        if s == g:
-            break
-        for a in range(graph.successor.shape[1]):
-            t = int(graph.successor[s, a])
-            if t < 0 or t == s:
-                continue
-            nd = d + float(graph.running_cost[s, a])
-            if nd < dist.get(t, np.inf):
-                dist[t] = nd
-                prev[t] = s
-                heapq.heappush(heap, (nd, t))
-    if g not in done:
+    from scipy.sparse import csr_array
+    from scipy.sparse.csgraph import dijkstra as csgraph_dijkstra
+
+    W = graph.successor.shape[0]
+    s, a = np.nonzero(graph.successor >= 0)
+    t = graph.successor[s, a]
+    move = t != s  # STAY never shortens a path
+    # Each (s, a) reaches a different state, so no entries are summed; the
+    # move into the goal costs 0 under "distance", and csgraph keeps a stored
+    # zero as an edge.
+    edges = csr_array((graph.running_cost[s, a][move], (s[move], t[move])), shape=(W, W))
+    s0, g = int(start) - 1, graph.goal - 1
+    dist, prev = csgraph_dijkstra(edges, directed=True, indices=s0, return_predecessors=True)
+    if not np.isfinite(dist[g]):
         return float("inf"), ()
     path = [g]
     while path[-1] != s0:
-        path.append(prev[path[-1]])
-    return dist[g], tuple(p + 1 for p in reversed(path))
+        path.append(int(prev[path[-1]]))
+    return float(dist[g]), tuple(p + 1 for p in reversed(path))
