@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from coilbot.actuation.estimate import wilson_interval
+from coilbot.errors import BadInput
 from coilbot.layout import WAYPOINT_ACTIONS, Lattice
 from coilbot.mdp.physics import physics_mdp
 
@@ -67,6 +68,29 @@ def test_wilson_interval_by_hand():
     assert float(hi) == pytest.approx(0.9433, abs=2e-4)
     lo0, hi0 = wilson_interval(0, 0)
     assert (float(lo0), float(hi0)) == (0.0, 1.0)
+
+
+def test_wilson_interval_equals_the_closed_form_on_every_count():
+    # Wilson (1927): (p + z²/2n ± z sqrt(p(1-p)/n + z²/4n²)) / (1 + z²/n),
+    # z = Φ⁻¹(0.975); scipy's binomtest computes it in Newcombe's form.
+    z = 1.959963984540054
+    n = np.arange(1, 61)[:, None]
+    k = np.arange(61)[None, :]
+    k, n = np.broadcast_arrays(k, n)
+    k, n = k[k <= n], n[k <= n]
+    p = k / n
+    centre = (p + z**2 / (2 * n)) / (1 + z**2 / n)
+    half = z / (1 + z**2 / n) * np.sqrt(p * (1 - p) / n + z**2 / (4 * n**2))
+    lo, hi = wilson_interval(k, n)
+    np.testing.assert_allclose(lo, np.clip(centre - half, 0, 1), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(hi, np.clip(centre + half, 0, 1), rtol=0, atol=1e-12)
+    # a table of counts keeps its shape; a wider level gives a wider interval
+    lo3, hi3 = wilson_interval(np.array([[[3, 0], [5, 5]]]), np.array([[[5], [5]]]))
+    assert lo3.shape == (1, 2, 2) and hi3[0, 0, 1] < 1 and lo3[0, 1, 0] == lo3[0, 1, 1]
+    lo99, hi99 = wilson_interval(8, 10, confidence_level=0.99)
+    assert lo99 < 0.4902 and hi99 > 0.9433
+    with pytest.raises(BadInput, match="0 <= k <= n"):
+        wilson_interval(11, 10)
 
 
 def test_obstacles_and_goal_pass_through_to_the_builder():

@@ -49,31 +49,40 @@ from coilbot.physics.simulator import NOMINAL_NOISE, Noise, Simulator
 WINDOW = 5
 
 
-def wilson_interval(k, n, z: float = 1.959963984540054) -> tuple[np.ndarray, np.ndarray]:
+def wilson_interval(k, n, confidence_level: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
     """Wilson score interval of a binomial proportion ``k / n`` (95 % by default).
 
-    Entries with ``n == 0`` get the interval ``[0, 1]``.
+    Each distinct ``(k, n)`` pair is computed once by
+    :meth:`scipy.stats.binomtest(k, n).proportion_ci(method="wilson")
+    <scipy.stats._result_classes.BinomTestResult.proportion_ci>`; a table of
+    outcome counts has few distinct pairs (``k`` runs over ``0..n`` for a
+    handful of ``n``), so this stays cheap on 10**5 entries.  Entries with
+    ``n == 0`` get the interval ``[0, 1]``.
 
     Parameters
     ----------
-    k, n : array_like
-        Successes and trials (broadcast together).
-    z : float
-        Normal quantile.
+    k, n : array_like of int
+        Successes and trials (broadcast together), ``0 <= k <= n``.
+    confidence_level : float
+        Two-sided confidence level.
 
     Returns
     -------
-    low, high : ndarray
+    low, high : ndarray of float, the broadcast shape of ``k`` and ``n``
     """
-    k = np.asarray(k, dtype=float)
-    n = np.asarray(n, dtype=float)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        p = np.where(n > 0, k / np.maximum(n, 1), 0.0)
-        denom = 1 + z**2 / np.maximum(n, 1)
-        centre = (p + z**2 / (2 * np.maximum(n, 1))) / denom
-        half = z / denom * np.sqrt(p * (1 - p) / np.maximum(n, 1) + z**2 / (4 * np.maximum(n, 1) ** 2))
-    low = np.where(n > 0, np.clip(centre - half, 0, 1), 0.0)
-    high = np.where(n > 0, np.clip(centre + half, 0, 1), 1.0)
+    from scipy.stats import binomtest
+
+    k, n = np.broadcast_arrays(np.asarray(k), np.asarray(n))
+    ki, ni = k.astype(np.int64), n.astype(np.int64)
+    if np.any(ki != k) or np.any(ni != n) or np.any((ki < 0) | (ki > ni)):
+        raise BadInput("Wilson interval needs integer counts 0 <= k <= n; got non-integer or out-of-range counts")
+    low, high = np.zeros(k.shape), np.ones(k.shape)
+    tried = ni > 0
+    pairs, where = np.unique(np.stack([ki[tried], ni[tried]]), axis=1, return_inverse=True)
+    bounds = [binomtest(int(a), int(b)).proportion_ci(confidence_level, method="wilson") for a, b in pairs.T]
+    where = where.reshape(-1)
+    low[tried] = np.array([ci.low for ci in bounds])[where] if bounds else 0.0
+    high[tried] = np.array([ci.high for ci in bounds])[where] if bounds else 1.0
     return low, high
 
 
