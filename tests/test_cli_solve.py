@@ -164,3 +164,25 @@ def test_subprocess_exit_status_and_no_traceback(tmp_path):
     path = _write(tmp_path, dict(GOOD, gamma=3))
     proc = subprocess.run([sys.executable, "-m", "coilbot.cli", "solve", str(path)], capture_output=True, text=True)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr and "gamma" in proc.stderr
+
+
+def test_epsilon_is_mdptoolbox_span_rule(tmp_path, capsys):
+    # MDPtoolbox's `small` example (its ValueIteration docstring): P[a][s][s'], R[s][a], γ = 0.9.
+    # With ε = 0.01 MDPtoolbox stops after 26 sweeps at V = (40.048625392716815, 33.65371175967546):
+    # the span of the last change is then below ε(1-γ)/γ = 0.00111.
+    P, R = [[[0.5, 0.5], [0.8, 0.2]], [[0.0, 1.0], [0.1, 0.9]]], [[5, 10], [-1, 2]]
+    doc = {"gamma": 0.9, "states": [0, 1], "actions": [0, 1],
+           "transitions": [[s, a, t, P[a][s][t], R[s][a]] for s in range(2) for a in range(2) for t in range(2)
+                           if P[a][s][t] > 0]}
+    path = tmp_path / "small.json"
+    path.write_text(json.dumps(doc))
+    res = run_json(capsys, path, "--epsilon", "0.01")
+    assert res["iterations"] == 26 and res["converged"] is True
+    assert list(res["V"].values()) == pytest.approx([40.048625392716815, 33.65371175967546], abs=1e-12)
+    assert res["policy"] == {"0": 1, "1": 0}
+    # A looser ε stops earlier; --tol alone runs to 1e-10.
+    assert run_json(capsys, path, "--epsilon", "1")["iterations"] < 26 < run_json(capsys, path)["iterations"]
+    assert main(["solve", str(path), "--method", "policy-iteration", "--epsilon", "0.01"]) == 2
+    assert "--epsilon" in capsys.readouterr().err
+    assert main(["solve", str(path), "--epsilon", "0"]) == 2
+    assert "epsilon must be positive" in capsys.readouterr().err

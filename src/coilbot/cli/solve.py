@@ -38,6 +38,7 @@ def solve_file(
     max_iter: int | None = None,
     gamma: float | None = None,
     trace: bool = False,
+    epsilon: float | None = None,
 ) -> dict:
     """Solve an MDP file; return the JSON-ready result object of ``coilbot solve --json``."""
     from coilbot.mdp.io import mdp_from_json, policy_from_json, read_json_file, read_mdp
@@ -53,18 +54,21 @@ def solve_file(
         mdp = mdp.with_gamma(gamma)
     if trace and method in ("policy-iteration", "modified-policy-iteration"):
         raise BadInput(f"--trace is available for evaluate, value-iteration and q-iteration, not {method}")
+    if epsilon is not None and method in ("evaluate", "policy-iteration"):
+        raise BadInput(f"--epsilon (the span stopping rule) is for value-iteration, q-iteration and "
+                       f"modified-policy-iteration, not {method}; use --tol")
     if method == "evaluate":
         if pi is None:
             raise BadInput(f"{path}: --method evaluate needs a 'policy' field in the file")
         res = planning.policy_evaluation(mdp, pi, theta=tol, sweep=sweep, max_iter=max_iter, trace=trace)
     elif method == "value-iteration":
-        res = planning.value_iteration(mdp, theta=tol, sweep=sweep, max_iter=max_iter, trace=trace)
+        res = planning.value_iteration(mdp, theta=tol, epsilon=epsilon, sweep=sweep, max_iter=max_iter, trace=trace)
     elif method == "q-iteration":
-        res = planning.q_value_iteration(mdp, theta=tol, sweep=sweep, max_iter=max_iter, trace=trace)
+        res = planning.q_value_iteration(mdp, theta=tol, epsilon=epsilon, sweep=sweep, max_iter=max_iter, trace=trace)
     elif method == "policy-iteration":
         res = planning.policy_iteration(mdp, theta=tol, max_iter=max_iter)
     elif method == "modified-policy-iteration":
-        res = planning.modified_policy_iteration(mdp, theta=tol, max_iter=max_iter)
+        res = planning.modified_policy_iteration(mdp, theta=tol, epsilon=epsilon, max_iter=max_iter)
     else:
         raise BadInput(f"unknown method {method!r}; choose one of {', '.join(m.value for m in Method)}")
 
@@ -109,6 +113,11 @@ def solve(
     method: Method = typer.Option(Method.value_iteration, "--method", help="Planning algorithm."),
     sweep: Sweep = typer.Option(Sweep.sync, "--sweep", help="Synchronous or in-place (Gauss-Seidel) sweeps, for evaluate, value-iteration and q-iteration."),
     tol: float = typer.Option(1e-10, "--tol", help="Stop when a sweep changes no value by this much (Δ < θ)."),
+    epsilon: float = typer.Option(
+        None, "--epsilon",
+        help="MDPtoolbox's rule instead of --tol: stop when the span of a sweep's change is below ε(1-γ)/γ, "
+             "so the greedy policy is ε-optimal (value-iteration, q-iteration, modified-policy-iteration).",
+    ),
     max_iter: int = typer.Option(None, "--max-iter", help="Stop after at most this many sweeps."),
     gamma: float = typer.Option(None, "--gamma", help="Discount factor, overriding the file's."),
     trace: bool = typer.Option(False, "--trace", help="Include V after every sweep."),
@@ -116,7 +125,7 @@ def solve(
 ) -> None:
     """Solve an MDP file exactly: evaluate its policy, or find an optimal one."""
     result = solve_file(
-        file, method.value, sweep=sweep.value, tol=tol, max_iter=max_iter, gamma=gamma, trace=trace
+        file, method.value, sweep=sweep.value, tol=tol, max_iter=max_iter, gamma=gamma, trace=trace, epsilon=epsilon
     )
     if as_json:
         typer.echo(json.dumps(result, allow_nan=False))

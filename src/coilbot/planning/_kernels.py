@@ -1,24 +1,24 @@
-"""Compiled Bellman backups over the (S*A, S) CSR transition layout.
+"""Bellman backups over the (S*A, S) CSR transition layout: NumPy for small MDPs, numba for the rest.
 
-Every kernel reads the CSR arrays of :class:`~coilbot.mdp.model.TabularMDP`
-directly: ``indptr`` (S*A+1,), ``indices`` (nnz,), ``data`` (nnz,), and the
-expected rewards ``R`` flattened to (S*A,).  Synchronous kernels come in a
-serial and a threaded loop over states around one per-state backup, and for
-large MDPs in a cache-blocked layout (:class:`SyncBackup` picks); every
-state's backup is independent and every row sums its terms in column order,
-so all three give identical results and the thread count never changes
-them.  In-place kernels are Gauss-Seidel sweeps in state order, then action
-order, as the lecture computes them by hand.
+The solvers call this module only.  Small MDPs are swept here in NumPy (or,
+for in-place sweeps, plain Python) with the same floating-point operations
+in the same order as the compiled kernels of
+:mod:`coilbot.planning._compiled`, so both give bit-identical results
+(tested); larger ones use the compiled kernels.  The point is start-up:
+importing numba and loading the cached kernels takes longer (0.2–0.5 s) than
+the whole solve of an MDP with a few thousand transitions, and a
+``coilbot solve`` on such a file should not pay for it.
+
+Order of operations that both paths keep: a row's ``Σ_s' P V`` is summed in
+column order from 0.0; ``q = R + γ·sum``; the best action is the first with
+the largest ``q`` (strictly greater replaces); a policy backup adds
+``π(a|s)·q`` over actions in order from 0.0, skipping zero weights;
+terminal states get 0 (and action 0).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from llvmlite import binding as _llvm
-from llvmlite import ir
-from numba import njit, prange, types
-from numba.core import cgutils
-from numba.extending import intrinsic
 
 # Threads pay off only on large MDPs: on a few hundred states their
 # start-up cost is larger than the sweep itself.
@@ -37,218 +37,67 @@ BLOCKED_MIN_STATES = 1 << 17
 # saves about half of one per sweep, so it pays back after ~14 sweeps.
 BLOCKED_MIN_SWEEPS = 16
 
-_PREFETCH = "llvm.prefetch.p0" if _llvm.llvm_version_info >= (15,) else "llvm.prefetch.p0i8"
+# NumPy sweeps up to this many cells of the padded (rows × longest row)
+# table: ~0.3 ms a sweep at the limit, so even a few hundred sweeps stay
+# below what loading the compiled kernels costs.
+NUMPY_MAX_CELLS = 1 << 16
+# Plain-Python in-place sweeps up to this many stored transitions (~0.3 ms a sweep).
+PYTHON_MAX_ENTRIES = 1 << 12
 
 
-@intrinsic
-def _prefetch(typingctx, arr, idx):
-    """Hint the CPU to fetch ``arr[idx]`` into cache (no effect on results)."""
-    sig = types.void(arr, idx)
+def _compiled():
+    from coilbot.planning import _compiled
 
-    def codegen(context, builder, signature, args):
-        ary = context.make_array(signature.args[0])(context, builder, args[0])
-        ptr = cgutils.get_item_pointer(context, builder, signature.args[0], ary, [args[1]], wraparound=False)
-        i8p = builder.bitcast(ptr, ir.IntType(8).as_pointer())
-        i32 = ir.IntType(32)
-        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [i8p.type, i32, i32, i32]),
-                                            _PREFETCH)
-        # read, high temporal locality, data cache
-        builder.call(fn, [i8p, ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)])
-        return context.get_dummy_value()
-
-    return sig, codegen
+    return _compiled
 
 
-@njit(cache=True, inline="always")
-def _row_value(indptr, indices, data, V, row):
-    acc = 0.0
-    for k in range(indptr[row], indptr[row + 1]):
-        acc += data[k] * V[indices[k]]
-    return acc
+class _PaddedRows:
+    """The CSR rows as a dense (rows, longest row) table padded with zero probabilities.
 
-
-@njit(cache=True, inline="always")
-def _max_backup(indptr, indices, data, R, V, gamma, s, A):
-    best = -np.inf
-    best_a = 0
-    for a in range(A):
-        row = s * A + a
-        q = R[row] + gamma * _row_value(indptr, indices, data, V, row)
-        if q > best:
-            best = q
-            best_a = a
-    return best, best_a
-
-
-@njit(cache=True, inline="always")
-def _policy_backup(indptr, indices, data, R, pi, V, gamma, s, A):
-    v = 0.0
-    for a in range(A):
-        w = pi[s, a]
-        if w != 0.0:
-            row = s * A + a
-            v += w * (R[row] + gamma * _row_value(indptr, indices, data, V, row))
-    return v
-
-
-@njit(cache=True)
-def _max_sync_serial(indptr, indices, data, R, terminal, V, gamma, V_out, arg_out):
-    S = V.shape[0]
-    A = R.shape[0] // S
-    for s in range(S):
-        if terminal[s]:
-            V_out[s], arg_out[s] = 0.0, 0
-        else:
-            V_out[s], arg_out[s] = _max_backup(indptr, indices, data, R, V, gamma, s, A)
-
-
-@njit(cache=True, parallel=True)
-def _max_sync_parallel(indptr, indices, data, R, terminal, V, gamma, V_out, arg_out):
-    S = V.shape[0]
-    A = R.shape[0] // S
-    for s in prange(S):
-        if terminal[s]:
-            V_out[s], arg_out[s] = 0.0, 0
-        else:
-            V_out[s], arg_out[s] = _max_backup(indptr, indices, data, R, V, gamma, s, A)
-
-
-@njit(cache=True)
-def _policy_sync_serial(indptr, indices, data, R, terminal, pi, V, gamma, V_out):
-    S = V.shape[0]
-    A = R.shape[0] // S
-    for s in range(S):
-        V_out[s] = 0.0 if terminal[s] else _policy_backup(indptr, indices, data, R, pi, V, gamma, s, A)
-
-
-@njit(cache=True, parallel=True)
-def _policy_sync_parallel(indptr, indices, data, R, terminal, pi, V, gamma, V_out):
-    S = V.shape[0]
-    A = R.shape[0] // S
-    for s in prange(S):
-        V_out[s] = 0.0 if terminal[s] else _policy_backup(indptr, indices, data, R, pi, V, gamma, s, A)
-
-
-@njit(cache=True)
-def blocked_layout(indptr, indices, data, S, A, tile_states, block_states):
-    """Regroup CSR entries by (row tile, column block) for :class:`SyncBackup`.
-
-    Parameters
-    ----------
-    indptr, indices, data : ndarray
-        Canonical CSR of the (S*A, S) transition matrix.
-    S, A : int
-    tile_states, block_states : int
-        States per row tile (``tile_states * A <= 2**16``) and per column
-        block (``<= 2**16``).
-
-    Returns
-    -------
-    ptr : ndarray of int64, shape (n_tiles * n_blocks + 1,)
-        Entries of tile ``t``, block ``b`` are ``ptr[t*n_blocks+b]:ptr[t*n_blocks+b+1]``.
-    row_local, col_local : ndarray of uint16, shape (nnz,)
-        Row within the tile, column within the block.
-    p : ndarray of float64, shape (nnz,)
-        Probabilities.  Inside a (tile, block) entries keep CSR order (row,
-        then column), so each row still sums its terms in column order.
+    ``values(V)`` sums each row's ``P V`` column by column from 0.0, the
+    order the compiled ``_row_value`` uses; a padded cell adds ``0·V[0]``,
+    which leaves a sum unchanged (the sum starts at +0.0, so it is never
+    -0.0, and ``x + ±0.0 == x`` for every other ``x``).
     """
-    n_tiles = (S + tile_states - 1) // tile_states
-    n_blocks = (S + block_states - 1) // block_states
-    tile_rows = tile_states * A
-    ptr = np.zeros(n_tiles * n_blocks + 1, dtype=np.int64)
-    for row in range(S * A):
-        t = row // tile_rows
-        for k in range(indptr[row], indptr[row + 1]):
-            ptr[t * n_blocks + indices[k] // block_states + 1] += 1
-    for i in range(1, ptr.shape[0]):
-        ptr[i] += ptr[i - 1]
-    fill = ptr[:-1].copy()
-    nnz = indices.shape[0]
-    row_local = np.empty(nnz, dtype=np.uint16)
-    col_local = np.empty(nnz, dtype=np.uint16)
-    p = np.empty(nnz, dtype=np.float64)
-    for row in range(S * A):
-        t = row // tile_rows
-        for k in range(indptr[row], indptr[row + 1]):
-            b = indices[k] // block_states
-            j = fill[t * n_blocks + b]
-            fill[t * n_blocks + b] = j + 1
-            row_local[j] = row - t * tile_rows
-            col_local[j] = indices[k] - b * block_states
-            p[j] = data[k]
-    return ptr, row_local, col_local, p
+
+    def __init__(self, indptr, indices, data):
+        lengths = np.diff(indptr)
+        n_rows, width = len(lengths), int(lengths.max(initial=0))
+        rows = np.repeat(np.arange(n_rows), lengths)
+        cols = np.arange(len(indices)) - np.repeat(indptr[:-1], lengths)
+        self.p = np.zeros((n_rows, width))
+        self.col = np.zeros((n_rows, width), dtype=np.int64)
+        self.p[rows, cols] = data
+        self.col[rows, cols] = indices
+
+    @property
+    def cells(self) -> int:
+        return self.p.size
+
+    def values(self, V: np.ndarray) -> np.ndarray:
+        terms = self.p * V[self.col]
+        acc = np.zeros(terms.shape[0])
+        for j in range(terms.shape[1]):
+            acc += terms[:, j]
+        return acc
 
 
-@njit(cache=True, inline="always")
-def _tile_row_values(ptr, row_local, col_local, p, t, n_rows, block_states, V):
-    """``(P V)`` for the ``n_rows`` rows of tile ``t``, block by block (each block of V prefetched first)."""
-    S = V.shape[0]
-    n_blocks = (S + block_states - 1) // block_states
-    acc = np.zeros(n_rows)
-    for b in range(n_blocks):
-        c0 = b * block_states
-        # One touch per 64-byte line: the block arrives in cache as a stream
-        # instead of as thousands of scattered misses.
-        for j in range(c0, min(S, c0 + block_states), 8):
-            _prefetch(V, j)
-        for e in range(ptr[t * n_blocks + b], ptr[t * n_blocks + b + 1]):
-            acc[row_local[e]] += p[e] * V[c0 + col_local[e]]
-    return acc
-
-
-@njit(cache=True, parallel=True)
-def _max_sync_blocked(ptr, row_local, col_local, p, tile_states, block_states, R, terminal, V, gamma, V_out, arg_out):
-    S = V.shape[0]
-    A = R.shape[0] // S
-    n_tiles = (S + tile_states - 1) // tile_states
-    for t in prange(n_tiles):
-        s0 = t * tile_states
-        s1 = min(S, s0 + tile_states)
-        acc = _tile_row_values(ptr, row_local, col_local, p, t, (s1 - s0) * A, block_states, V)
-        for s in range(s0, s1):
-            if terminal[s]:
-                V_out[s], arg_out[s] = 0.0, 0
-                continue
-            best = -np.inf
-            best_a = 0
-            for a in range(A):
-                q = R[s * A + a] + gamma * acc[(s - s0) * A + a]
-                if q > best:
-                    best = q
-                    best_a = a
-            V_out[s], arg_out[s] = best, best_a
-
-
-@njit(cache=True, parallel=True)
-def _policy_sync_blocked(ptr, row_local, col_local, p, tile_states, block_states, R, terminal, pi, V, gamma, V_out):
-    S = V.shape[0]
-    A = R.shape[0] // S
-    n_tiles = (S + tile_states - 1) // tile_states
-    for t in prange(n_tiles):
-        s0 = t * tile_states
-        s1 = min(S, s0 + tile_states)
-        acc = _tile_row_values(ptr, row_local, col_local, p, t, (s1 - s0) * A, block_states, V)
-        for s in range(s0, s1):
-            v = 0.0
-            if not terminal[s]:
-                for a in range(A):
-                    w = pi[s, a]
-                    if w != 0.0:
-                        v += w * (R[s * A + a] + gamma * acc[(s - s0) * A + a])
-            V_out[s] = v
+def _numpy_cells(indptr) -> int:
+    return (len(indptr) - 1) * int(np.diff(indptr).max(initial=0))
 
 
 class SyncBackup:
     """Synchronous Bellman backups of one MDP, on the layout fastest for its size.
 
-    Small MDPs sweep their CSR arrays directly (serially below
-    :data:`PARALLEL_MIN_ROWS` rows).  From :data:`BLOCKED_MIN_STATES` states
-    on, ``V`` no longer fits in a core's L2 and a CSR sweep spends most of
-    its time on scattered reads of ``V``; the entries are then regrouped once
-    (:func:`blocked_layout`, O(nnz)) into row tiles × column blocks, so each
-    tile reads one 512 KiB block of ``V`` at a time from L2.  Every row still
-    sums its terms in column order, so both layouts give bit-identical
-    values (tested).
+    Small MDPs (at most :data:`NUMPY_MAX_CELLS` cells of the padded row
+    table) are swept in NumPy.  Larger ones sweep their CSR arrays with the
+    compiled kernels (serially below :data:`PARALLEL_MIN_ROWS` rows).  From
+    :data:`BLOCKED_MIN_STATES` states on, ``V`` no longer fits in a core's
+    L2 and a CSR sweep spends most of its time on scattered reads of ``V``;
+    the entries are then regrouped once (``blocked_layout``, O(nnz)) into
+    row tiles × column blocks, so each tile reads one 512 KiB block of ``V``
+    at a time from L2.  Every row still sums its terms in column order, so
+    all layouts give bit-identical values (tested).
 
     Parameters
     ----------
@@ -264,96 +113,145 @@ class SyncBackup:
     blocked : bool, optional
         Force (True) or forbid (False) the blocked layout; default by size
         and ``sweeps``.
+    compiled : bool, optional
+        Force (True) or forbid (False) the compiled kernels; default by size.
+        ``compiled=False`` cannot be combined with ``blocked=True``.
     """
 
-    def __init__(self, indptr, indices, data, R, terminal, *, sweeps: int | None = None, blocked: bool | None = None):
+    def __init__(self, indptr, indices, data, R, terminal, *, sweeps: int | None = None,
+                 blocked: bool | None = None, compiled: bool | None = None):
         S = terminal.shape[0]
         A = R.shape[0] // S
+        if compiled is None:
+            compiled = bool(blocked) or _numpy_cells(indptr) > NUMPY_MAX_CELLS
+        if blocked and not compiled:
+            raise ValueError("the blocked layout exists only for the compiled kernels")
         if blocked is None:
             many = sweeps is None or sweeps >= BLOCKED_MIN_SWEEPS
-            blocked = many and S >= BLOCKED_MIN_STATES and A <= TILE_ROWS
+            blocked = compiled and many and S >= BLOCKED_MIN_STATES and A <= TILE_ROWS
         self.csr = (indptr, indices, data, R, terminal)
+        self.shape = (S, A)
+        self.padded = None if compiled else _PaddedRows(indptr, indices, data)
         self.parallel = R.shape[0] >= PARALLEL_MIN_ROWS
         self.blocked = None
         if blocked and A > TILE_ROWS:
             raise ValueError(f"the blocked layout needs at most {TILE_ROWS} actions per state, got {A}")
         if blocked:
             tile_states = TILE_ROWS // A
-            layout = blocked_layout(indptr, indices, data, S, A, tile_states, BLOCK_STATES)
+            layout = _compiled().blocked_layout(indptr, indices, data, S, A, tile_states, BLOCK_STATES)
             self.blocked = (*layout, tile_states, BLOCK_STATES, R, terminal)
+
+    def _q(self, V, gamma) -> np.ndarray:
+        R = self.csr[3]
+        return (R + gamma * self.padded.values(V)).reshape(self.shape)
 
     def max(self, V, gamma, V_out, arg_out) -> None:
         """``V_out = max_a R + γ P V``; the maximising action (first on ties) into ``arg_out``."""
-        if self.blocked is not None:
-            _max_sync_blocked(*self.blocked, V, gamma, V_out, arg_out)
+        if self.padded is not None:
+            q, terminal = self._q(V, gamma), self.csr[4]
+            arg = np.argmax(q, axis=1)
+            V_out[:] = np.where(terminal, 0.0, q[np.arange(len(arg)), arg])
+            arg_out[:] = np.where(terminal, 0, arg)
+        elif self.blocked is not None:
+            _compiled()._max_sync_blocked(*self.blocked, V, gamma, V_out, arg_out)
         else:
-            kernel = _max_sync_parallel if self.parallel else _max_sync_serial
+            k = _compiled()
+            kernel = k._max_sync_parallel if self.parallel else k._max_sync_serial
             kernel(*self.csr, V, gamma, V_out, arg_out)
 
     def policy(self, pi, V, gamma, V_out) -> None:
         """``V_out = Σ_a π(a|s) (R + γ P V)``; ``pi`` of shape (S, A)."""
-        if self.blocked is not None:
-            _policy_sync_blocked(*self.blocked, pi, V, gamma, V_out)
+        if self.padded is not None:
+            q, terminal = self._q(V, gamma), self.csr[4]
+            v = np.zeros(self.shape[0])
+            for a in range(self.shape[1]):
+                w = pi[:, a]
+                v += np.where(w != 0.0, w * q[:, a], 0.0)
+            V_out[:] = np.where(terminal, 0.0, v)
+        elif self.blocked is not None:
+            _compiled()._policy_sync_blocked(*self.blocked, pi, V, gamma, V_out)
         else:
-            kernel = _policy_sync_parallel if self.parallel else _policy_sync_serial
+            k = _compiled()
+            kernel = k._policy_sync_parallel if self.parallel else k._policy_sync_serial
             kernel(*self.csr, pi, V, gamma, V_out)
 
 
-@njit(cache=True)
-def bellman_max_inplace(indptr, indices, data, R, terminal, V, gamma):
+def _small(indices) -> bool:
+    return len(indices) <= PYTHON_MAX_ENTRIES
+
+
+def _row_value(indptr, indices, data, V, row) -> float:
+    acc = 0.0
+    for k in range(indptr[row], indptr[row + 1]):
+        acc += data[k] * V[indices[k]]
+    return acc
+
+
+def _as_lists(indptr, indices, data, R, terminal):
+    return indptr.tolist(), indices.tolist(), data.tolist(), R.tolist(), terminal.tolist()
+
+
+def bellman_max_inplace(indptr, indices, data, R, terminal, V, gamma) -> float:
     """One Gauss-Seidel optimality sweep over ``V`` in place; returns max |ΔV|."""
-    S = V.shape[0]
-    A = R.shape[0] // S
+    if not _small(indices):
+        return _compiled().bellman_max_inplace(indptr, indices, data, R, terminal, V, gamma)
+    indptr, indices, data, R, terminal = _as_lists(indptr, indices, data, R, terminal)
+    v, A = V.tolist(), len(R) // len(V)
     delta = 0.0
-    for s in range(S):
-        if terminal[s]:
+    for s, done in enumerate(terminal):
+        if done:
             continue
-        best, _ = _max_backup(indptr, indices, data, R, V, gamma, s, A)
-        delta = max(delta, abs(best - V[s]))
-        V[s] = best
+        best = -np.inf
+        for row in range(s * A, s * A + A):
+            best = max(best, R[row] + gamma * _row_value(indptr, indices, data, v, row))
+        delta = max(delta, abs(best - v[s]))
+        v[s] = best
+    V[:] = v
     return delta
 
 
-@njit(cache=True)
-def bellman_policy_inplace(indptr, indices, data, R, terminal, pi, V, gamma):
+def bellman_policy_inplace(indptr, indices, data, R, terminal, pi, V, gamma) -> float:
     """One Gauss-Seidel evaluation sweep over ``V`` in place; returns max |ΔV|."""
-    S = V.shape[0]
-    A = R.shape[0] // S
+    if not _small(indices):
+        return _compiled().bellman_policy_inplace(indptr, indices, data, R, terminal, pi, V, gamma)
+    indptr, indices, data, R, terminal = _as_lists(indptr, indices, data, R, terminal)
+    v, weights, A = V.tolist(), pi.tolist(), len(R) // len(V)
     delta = 0.0
-    for s in range(S):
-        if terminal[s]:
+    for s, done in enumerate(terminal):
+        if done:
             continue
-        v = _policy_backup(indptr, indices, data, R, pi, V, gamma, s, A)
-        delta = max(delta, abs(v - V[s]))
-        V[s] = v
+        new = 0.0
+        for a, w in enumerate(weights[s]):
+            if w != 0.0:
+                row = s * A + a
+                new += w * (R[row] + gamma * _row_value(indptr, indices, data, v, row))
+        delta = max(delta, abs(new - v[s]))
+        v[s] = new
+    V[:] = v
     return delta
 
 
-@njit(cache=True)
-def q_backup_inplace(indptr, indices, data, R, terminal, Q, gamma):
+def q_backup_inplace(indptr, indices, data, R, terminal, Q, gamma) -> float:
     """One in-place Q-value sweep, state order then action order.
 
     ``Q(s, a) ← R(s, a) + γ Σ_s' P(s'|s, a) max_a' Q(s', a')`` using the
     newest entries of ``Q`` as soon as they are written.  Returns max |ΔQ|.
     """
-    S, A = Q.shape
+    if not _small(indices):
+        return _compiled().q_backup_inplace(indptr, indices, data, R, terminal, Q, gamma)
+    indptr, indices, data, R, terminal = _as_lists(indptr, indices, data, R, terminal)
+    q, A = Q.tolist(), Q.shape[1]
     delta = 0.0
-    for s in range(S):
-        if terminal[s]:
+    for s, done in enumerate(terminal):
+        if done:
             continue
         for a in range(A):
             row = s * A + a
             acc = 0.0
             for k in range(indptr[row], indptr[row + 1]):
-                s2 = indices[k]
-                m = Q[s2, 0]
-                for a2 in range(1, A):
-                    if Q[s2, a2] > m:
-                        m = Q[s2, a2]
-                acc += data[k] * m
-            q = R[row] + gamma * acc
-            d = abs(q - Q[s, a])
-            if d > delta:
-                delta = d
-            Q[s, a] = q
+                acc += data[k] * max(q[indices[k]])
+            new = R[row] + gamma * acc
+            delta = max(delta, abs(new - q[s][a]))
+            q[s][a] = new
+    Q[:] = q
     return delta

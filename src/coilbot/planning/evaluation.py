@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from coilbot.errors import BadInput
 from coilbot.mdp.model import TabularMDP
@@ -111,7 +110,9 @@ def evaluate_exact(mdp: TabularMDP, policy) -> PlanningResult:
     M = sp.identity(len(live), format="csc") - mdp.gamma * P_pi[live][:, live].tocsc()
     V = np.zeros(S)
     if len(live):
-        V[live] = np.atleast_1d(spla.spsolve(M, R_pi[live]))
+        from scipy.sparse.linalg import spsolve  # loads LAPACK: only for the solvers that need it
+
+        V[live] = np.atleast_1d(spsolve(M, R_pi[live]))
     if not np.all(np.isfinite(V)):
         raise BadInput("the policy's Bellman system is singular; use gamma < 1 or a policy that terminates")
     Q = q_from_v(mdp, V)
