@@ -61,6 +61,7 @@ def test_config_file_reruns_a_checkpoints_recipe(tmp_path, capsys):
     (tmp_path / "bad.json").write_text('{"config": {"total_steps": 10, "learning_rate": 1}}')
     assert main(["train-dqn", "--config", str(tmp_path / "bad.json"), "--out", str(tmp_path / "c")]) == 2
     err = capsys.readouterr().err
-    assert "unknown DQN config keys ['learning_rate']" in err and err.count("\n") == 1
+    assert f"--config {tmp_path / 'bad.json'}: unknown key 'learning_rate'; did you mean 'learning_starts'?" in err
+    assert err.count("\n") == 1
     assert main(["train-dqn", "--config", str(tmp_path / "missing.json"), "--out", str(tmp_path / "d")]) == 2
     assert "--config needs a readable JSON file" in capsys.readouterr().err

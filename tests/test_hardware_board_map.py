@@ -61,7 +61,9 @@ def test_valid_small_map():
         (lambda d: d.update(max_total_current=float("inf")), "max_total_current must be a positive finite number"),
         (lambda d: d.update(max_coil_current=float("nan")), "max_coil_current must be a positive finite number"),
         (lambda d: d.update(full_scale_current=float("inf")), "full_scale_current must be a positive finite number"),
-        (lambda d: d.update(colour="red"), "unknown keys"),
+        (lambda d: d.update(colour="red"), "unknown key 'colour'"),
+        (lambda d: d.update(max_coil_curent=0.5), "unknown key 'max_coil_curent'; did you mean 'max_coil_current'?"),
+        (lambda d: d.pop("units"), "missing key"),
         (lambda d: d["units"][0].pop("sx1509"), "lacks the key"),
     ],
 )

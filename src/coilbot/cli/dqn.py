@@ -69,7 +69,7 @@ def train_dqn(
             raise BadInput(f"--config needs a readable JSON file, got {config}: {exc}") from None
         if not isinstance(doc, dict) or not isinstance(doc.get("config", doc), dict):
             raise BadInput(f"--config {config}: expected a JSON object (a DQN config, or a checkpoint's config.json)")
-        cfg = DQNConfig.from_json(doc.get("config", doc))
+        cfg = DQNConfig.from_json(doc.get("config", doc), source=f"--config {config}")
         summary = train(cfg, out, resume=resume, progress=progress and not as_json)
     elif variant == "lecture":
         kw = _env_kwargs(env, board, goal, start, case)

@@ -183,12 +183,11 @@ class DQNConfig:
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_json(cls, d: dict) -> "DQNConfig":
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = set(d) - names
-        if unknown:
-            raise BadInput(f"unknown DQN config keys {sorted(unknown)}; expected a subset of {sorted(names)}")
-        return cls(**d)
+    def from_json(cls, d: dict, *, source: str = "DQN config") -> "DQNConfig":
+        """A config from its JSON table (keys and types checked by :func:`coilbot.config.from_mapping`)."""
+        from coilbot.config import from_mapping
+
+        return from_mapping(cls, d, where=source)
 
 
 def epsilon(step: int, cfg: DQNConfig) -> float:

@@ -44,6 +44,7 @@ from functools import cached_property
 from importlib import resources
 from pathlib import Path
 
+from coilbot.config import check_keys
 from coilbot.errors import BadInput
 from coilbot.hardware.protocol import CHANNELS_PER_UNIT, MAX_DUTY, MAX_UNITS, NO_MUX
 
@@ -226,11 +227,8 @@ def _unit_from_toml(d: dict, where: str) -> Unit:
 def board_map_from_dict(d: dict, *, source: str = "<dict>") -> BoardMap:
     """Build a validated :class:`BoardMap` from parsed TOML."""
     where = f"board map {source}"
-    unknown = set(d) - {"name", "n", "full_scale_current", "max_coil_current", "max_total_current", "mux", "units"}
-    if unknown:
-        raise BadInput(f"{where}: unknown keys {sorted(unknown)}")
-    if "n" not in d or "units" not in d:
-        raise BadInput(f"{where}: needs 'n' (coils per side) and [[units]]")
+    check_keys(d, ("name", "n", "full_scale_current", "max_coil_current", "max_total_current", "mux", "units"),
+               where=where, required=("n", "units"))
     mux = d.get("mux")
     if mux is not None and (not isinstance(mux, dict) or "address" not in mux):
         raise BadInput(f"{where}: [mux] needs an 'address' (TCA9548A, 0x71..0x77)")
