@@ -16,7 +16,7 @@ $(BIN)/python:
 # torch is pinned and installed in the same command as the rest, so pip never
 # resolves an unpinned torch (which would be a multi-GB CUDA download).
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/pip install --quiet "torch==2.13.0" -e ".[all,test,peers]"
+	$(BIN)/pip install --quiet "torch==2.13.0" -e ".[all,docs,test,peers]"
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -40,10 +40,10 @@ test: $(STAMP) firmware-tools
 bench: $(STAMP)
 	for b in benchmarks/*.py; do $(BIN)/python $$b || exit 1; done
 
-# The docs site (mkdocs-material, API reference from the docstrings) into site/.
+# The docs site (mkdocs-material, API reference from the docstrings; the `docs`
+# extra, installed with the rest) into site/.
 docs: $(STAMP)
-	$(BIN)/pip install --quiet -e ".[docs]"
-	$(BIN)/mkdocs build --strict --site-dir site
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --site-dir site
 
 clean:
 	rm -rf $(VENV) results site

@@ -134,7 +134,7 @@ def test_extras_table_matches_pyproject():
     torch_req = next(r for r in extras["deep"] if r.startswith("torch"))
     assert "==" not in torch_req and "<3" in torch_req
     makefile = (ROOT / "Makefile").read_text(encoding="utf-8")
-    assert re.search(r'pip install --quiet "torch==2\.13\.0" -e "\.\[all,[^"]*\]"', makefile)
+    assert re.search(r'pip install --quiet "torch==2\.13\.0" -e "\.\[all,docs,[^"]*\]"', makefile)
     # PEP 639: a license expression and its file, and a setuptools that reads them (>= 77)
     assert project["license"] == "MIT" and (ROOT / "LICENSE").read_text().startswith("MIT License")
     assert meta["build-system"]["requires"] == ["setuptools>=77"]
