@@ -4,6 +4,10 @@ site_description: Steer magnetic microrobots across a planar coil array with dyn
 docs_dir: docs
 site_dir: site
 strict: true
+hooks:
+  - docs/hooks/sphinx_roles.py
+exclude_docs: |
+  hooks/
 
 theme:
   name: material

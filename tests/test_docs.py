@@ -26,3 +26,5 @@ def test_mkdocs_builds_strict(tmp_path):
     planning = (site / "api" / "planning" / "index.html").read_text(encoding="utf-8")
     assert 'id="coilbot.planning.iteration.value_iteration"' in planning
     assert "MDPtoolbox" in planning  # from value_iteration's module docstring
+    # Sphinx roles are shown as code: ":class:`PlanningResult`" -> "PlanningResult" in <code>
+    assert "returns a frozen <code>PlanningResult</code>" in planning and ":class:" not in planning
