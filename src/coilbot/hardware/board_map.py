@@ -45,7 +45,7 @@ from importlib import resources
 from pathlib import Path
 
 from coilbot.errors import BadInput
-from coilbot.config import check_keys  # noqa: I001  (after errors: keeps this hunk apart from others' edits above)
+from coilbot.config import check_keys
 from coilbot.hardware.protocol import CHANNELS_PER_UNIT, MAX_DUTY, MAX_UNITS, NO_MUX
 
 #: Per-coil current rating, A: "The motor driver [DRV8838] provides currents up to 1 A to
