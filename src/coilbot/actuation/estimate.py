@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.actuation.paths import rest_positions
 from coilbot.actuation.patterns import (
     DEFAULT_PARAMS,
@@ -41,7 +42,6 @@ from coilbot.actuation.patterns import (
     coil_array,
     pattern_for_move,
 )
-from coilbot.errors import BadInput
 from coilbot.layout import WAYPOINT_ACTIONS, Lattice
 from coilbot.physics.simulator import NOMINAL_NOISE, Noise, Simulator
 
@@ -224,8 +224,7 @@ def move_outcome_counts(
     arr = coil_array(board)
     lat = arr.lattice
     sim = sim if sim is not None else Simulator(arr)
-    if not isinstance(rollouts, (int, np.integer)) or rollouts < 1:
-        raise BadInput(f"rollouts must be a positive integer, got {rollouts!r}")
+    _checks.positive_int(rollouts, "rollouts")
     members: dict[tuple, list] = {}
     for r, c in lat.waypoints:
         r, c = int(r), int(c)

@@ -21,20 +21,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
+from coilbot.mdp.model import sample_index
 from coilbot.tabular import _kernels as K
-from coilbot.tabular.common import (
-    DEFAULT_MAX_STEPS,
-    EnvModel,
-    MDPModel,
-    check_count,
-    check_engine,
-    make_result,
-    policy_matrix,
-    resolve,
-    row_cumsum,
-    seed_keys,
-)
+from coilbot.tabular.common import DEFAULT_MAX_STEPS, check_engine, make_result, reference_world, resolve, seed_keys
 from coilbot.tabular.rng import CounterStream
 from coilbot.tabular.schedules import (
     MODE_EPISODE,
@@ -178,7 +169,7 @@ def td0_reference(model, pi: np.ndarray, V: np.ndarray, *, alpha: Schedule, n_ep
         s = model.reset(rng.uniform())
         G, t = 0.0, 0
         while t < max_steps:
-            a = _pick_row(pi_cum[s], rng.uniform())
+            a = sample_index(pi_cum[s], 0, A, rng.uniform())
             s2, r, terminated, truncated = model.step(s, a, rng.uniform())
             G += r
             step = _step_size(alpha, alpha_ep, e, t, visits, s, None)
@@ -191,18 +182,11 @@ def td0_reference(model, pi: np.ndarray, V: np.ndarray, *, alpha: Schedule, n_ep
     return returns, lengths
 
 
-def _pick_row(cum_row: np.ndarray, u: float) -> int:
-    j = 0
-    while j < len(cum_row) - 1 and u >= cum_row[j]:
-        j += 1
-    return j
-
-
 # -- public learners -------------------------------------------------------------------
 
 
 def _check_common(episodes, max_steps):
-    return check_count(episodes, "episodes"), check_count(max_steps, "max_steps")
+    return _checks.positive_int(episodes, "episodes"), _checks.positive_int(max_steps, "max_steps")
 
 
 def _q_init(q_init, S, A, terminal) -> np.ndarray:
@@ -220,10 +204,11 @@ def _td_control(algo, problem, *, episodes, alpha, epsilon, gamma, start, max_st
     engine = check_engine(engine, prob)
     alpha = as_schedule(alpha, "alpha")
     eps_ep = as_schedule(epsilon, "epsilon", allow_step=False).per_episode(E)
-    window = check_count(window, "window")
+    window = _checks.positive_int(window, "window")
     plain, keys = seed_keys(seed, seeds)
     S, A = prob.n_states, prob.n_actions
-    snap_at = np.array(sorted({check_count(int(m), "snapshot episode") for m in snapshots if int(m) <= E}), dtype=np.int64)
+    snap_at = np.array(sorted({m for m in (_checks.positive_int(m, "snapshot episode") for m in snapshots) if m <= E}),
+                       dtype=np.int64)
     Q0 = _q_init(q_init, S, A, prob.terminal)
     results = []
     if engine == "compiled":
@@ -234,7 +219,7 @@ def _td_control(algo, problem, *, episodes, alpha, epsilon, gamma, start, max_st
         returns = np.zeros((K_, E))
         lengths = np.zeros((K_, E), dtype=np.int64)
         Q_snap = np.zeros((K_, len(snap_at), S, A))
-        K.td_control_many(keys, P.indptr, P.indices, row_cumsum(mdp), mdp.rewards, mdp.terminal, S, A,
+        K.td_control_many(keys, P.indptr, P.indices, mdp.cumprob, mdp.rewards, mdp.terminal, S, A,
                           METHODS[algo], alpha.mode, alpha.per_episode(E), eps_ep, float(prob.gamma), max_steps,
                           window, prob.start_cum, Q, returns, lengths, snap_at, Q_snap)
         for k, sd in enumerate(plain):
@@ -242,7 +227,7 @@ def _td_control(algo, problem, *, episodes, alpha, epsilon, gamma, start, max_st
             results.append(make_result(algo, Q[k], None, returns[k], lengths[k], sd, prob, snaps))
     else:
         for k, sd in enumerate(plain):
-            model = MDPModel(prob) if prob.mdp is not None else EnvModel(prob, sd if sd is not None else int(keys[k]))
+            model = reference_world(prob, sd, keys[k])
             Q = Q0.copy()
             rets, lens, snaps = td_control_reference(model, algo, Q, alpha=alpha, epsilon=eps_ep, gamma=prob.gamma,
                                                      max_steps=max_steps, window=window, key=int(keys[k]),
@@ -343,7 +328,7 @@ def td0_prediction(problem, policy, *, episodes: int, alpha=0.1, gamma=None, sta
     prob = resolve(problem, gamma=gamma, start=start)
     engine = check_engine(engine, prob)
     alpha = as_schedule(alpha, "alpha")
-    pi = policy_matrix(policy, prob)
+    pi = prob.policy_matrix(policy)
     plain, keys = seed_keys(seed, seeds)
     S, A = prob.n_states, prob.n_actions
     V0 = np.array(np.broadcast_to(np.asarray(v_init, dtype=np.float64), (S,)))
@@ -355,13 +340,13 @@ def td0_prediction(problem, policy, *, episodes: int, alpha=0.1, gamma=None, sta
         V = np.repeat(V0[None], len(keys), axis=0)
         returns = np.zeros((len(keys), E))
         lengths = np.zeros((len(keys), E), dtype=np.int64)
-        K.td0_many(keys, P.indptr, P.indices, row_cumsum(mdp), mdp.rewards, mdp.terminal, S, A, np.cumsum(pi, axis=1),
+        K.td0_many(keys, P.indptr, P.indices, mdp.cumprob, mdp.rewards, mdp.terminal, S, A, np.cumsum(pi, axis=1),
                    alpha.mode, alpha.per_episode(E), float(prob.gamma), max_steps, prob.start_cum, V, returns, lengths)
         for k, sd in enumerate(plain):
             results.append(make_result("td0", None, V[k], returns[k], lengths[k], sd, prob))
     else:
         for k, sd in enumerate(plain):
-            model = MDPModel(prob) if prob.mdp is not None else EnvModel(prob, sd if sd is not None else int(keys[k]))
+            model = reference_world(prob, sd, keys[k])
             V = V0.copy()
             rets, lens = td0_reference(model, pi, V, alpha=alpha, n_episodes=E, gamma=prob.gamma, max_steps=max_steps,
                                        key=int(keys[k]))
@@ -398,8 +383,7 @@ def replay(episodes, Q: np.ndarray, *, rule: str = "q-learning", alpha=None, gam
     """
     from coilbot.tabular.schedules import inverse_step
 
-    if rule not in ("q-learning", "sarsa", "expected-sarsa"):
-        raise BadInput(f"rule must be 'q-learning', 'sarsa' or 'expected-sarsa', got {rule!r}")
+    _checks.choice(rule, "rule", ("q-learning", "sarsa", "expected-sarsa"))
     alpha = as_schedule(inverse_step() if alpha is None else alpha, "alpha")
     episodes = [list(ep) for ep in episodes]
     alpha_ep = alpha.per_episode(max(len(episodes), 1))
