@@ -185,4 +185,4 @@ def test_epsilon_is_mdptoolbox_span_rule(tmp_path, capsys):
     assert main(["solve", str(path), "--method", "policy-iteration", "--epsilon", "0.01"]) == 2
     assert "--epsilon" in capsys.readouterr().err
     assert main(["solve", str(path), "--epsilon", "0"]) == 2
-    assert "epsilon must be positive" in capsys.readouterr().err
+    assert "epsilon must be a positive" in capsys.readouterr().err

@@ -143,7 +143,8 @@ def test_extras_table_matches_pyproject():
 def test_loading_the_cli_imports_nothing_heavy():
     # Every command module is imported to build the CLI; none of them may import
     # a heavy library at module level, or every command (and --help) pays for it.
-    heavy = ["numpy", "scipy", "numba", "torch", "magpylib", "matplotlib", "cv2", "serial", "gymnasium"]
+    # (NumPy is allowed: the shared input checks need it, and so does every command but --help.)
+    heavy = ["scipy", "numba", "torch", "magpylib", "matplotlib", "cv2", "serial", "gymnasium", "rich", "pydantic"]
     code = (
         "import sys; from coilbot import cli; cli._load_commands(); "
         f"print([m for m in {heavy!r} if m in sys.modules])"

@@ -42,6 +42,7 @@ from coilbot.actuation.patterns import (
     coil_array,
     pattern_for_move,
 )
+from coilbot.errors import BadInput
 from coilbot.layout import WAYPOINT_ACTIONS, Lattice
 from coilbot.physics.simulator import NOMINAL_NOISE, Noise, Simulator
 
