@@ -124,15 +124,14 @@ def test_numpy_and_python_sweeps_equal_the_compiled_kernels_bit_for_bit(seed, S,
     fast.policy(pi, V, m.gamma, out[2])
     assert np.array_equal(out[0], out[2])
     # In-place (Gauss-Seidel) sweeps: plain Python here, numba there.
-    assert len(arrays[1]) <= _kernels.PYTHON_MAX_ENTRIES
-    for py, jit, extra in ((_kernels.bellman_max_inplace, _compiled.bellman_max_inplace, ()),
-                           (_kernels.bellman_policy_inplace, _compiled.bellman_policy_inplace, (pi,))):
+    for py, jit, extra in ((_kernels._max_inplace_python, _compiled.bellman_max_inplace, ()),
+                           (_kernels._policy_inplace_python, _compiled.bellman_policy_inplace, (pi,))):
         V1, V2 = V.copy(), V.copy()
         d1, d2 = py(*arrays, *extra, V1, m.gamma), jit(*arrays, *extra, V2, m.gamma)
         assert d1 == d2 and np.array_equal(V1, V2)
     Q1 = np.tile(V[:, None], (1, A)) - np.arange(A)
     Q2 = Q1.copy()
-    assert _kernels.q_backup_inplace(*arrays, Q1, m.gamma) == _compiled.q_backup_inplace(*arrays, Q2, m.gamma)
+    assert _kernels._q_inplace_python(*arrays, Q1, m.gamma) == _compiled.q_backup_inplace(*arrays, Q2, m.gamma)
     assert np.array_equal(Q1, Q2)
 
 

@@ -38,11 +38,13 @@ BLOCKED_MIN_STATES = 1 << 17
 BLOCKED_MIN_SWEEPS = 16
 
 # NumPy sweeps up to this many cells of the padded (rows × longest row)
-# table: ~0.3 ms a sweep at the limit, so even a few hundred sweeps stay
-# below what loading the compiled kernels costs.
+# table: about 1 ms a sweep at the limit (measured on a busy 2-core
+# machine), so a few hundred sweeps stay near what loading the compiled
+# kernels costs.  The paper's 11×11 waypoint MDP has 5,320 cells.
 NUMPY_MAX_CELLS = 1 << 16
-# Plain-Python in-place sweeps up to this many stored transitions (~0.3 ms a sweep).
-PYTHON_MAX_ENTRIES = 1 << 12
+# Plain-Python in-place sweeps up to this many stored transitions: about
+# 1 µs an entry, so ~1 ms a sweep at the limit (the 4×4 waypoint MDP has 646).
+PYTHON_MAX_ENTRIES = 1 << 10
 
 
 def _compiled():
@@ -176,10 +178,6 @@ class SyncBackup:
             kernel(*self.csr, pi, V, gamma, V_out)
 
 
-def _small(indices) -> bool:
-    return len(indices) <= PYTHON_MAX_ENTRIES
-
-
 def _row_value(indptr, indices, data, V, row) -> float:
     acc = 0.0
     for k in range(indptr[row], indptr[row + 1]):
@@ -193,8 +191,30 @@ def _as_lists(indptr, indices, data, R, terminal):
 
 def bellman_max_inplace(indptr, indices, data, R, terminal, V, gamma) -> float:
     """One Gauss-Seidel optimality sweep over ``V`` in place; returns max |ΔV|."""
-    if not _small(indices):
-        return _compiled().bellman_max_inplace(indptr, indices, data, R, terminal, V, gamma)
+    small = len(indices) <= PYTHON_MAX_ENTRIES
+    kernel = _max_inplace_python if small else _compiled().bellman_max_inplace
+    return kernel(indptr, indices, data, R, terminal, V, gamma)
+
+
+def bellman_policy_inplace(indptr, indices, data, R, terminal, pi, V, gamma) -> float:
+    """One Gauss-Seidel evaluation sweep over ``V`` in place; returns max |ΔV|."""
+    small = len(indices) <= PYTHON_MAX_ENTRIES
+    kernel = _policy_inplace_python if small else _compiled().bellman_policy_inplace
+    return kernel(indptr, indices, data, R, terminal, pi, V, gamma)
+
+
+def q_backup_inplace(indptr, indices, data, R, terminal, Q, gamma) -> float:
+    """One in-place Q-value sweep, state order then action order.
+
+    ``Q(s, a) ← R(s, a) + γ Σ_s' P(s'|s, a) max_a' Q(s', a')`` using the
+    newest entries of ``Q`` as soon as they are written.  Returns max |ΔQ|.
+    """
+    small = len(indices) <= PYTHON_MAX_ENTRIES
+    kernel = _q_inplace_python if small else _compiled().q_backup_inplace
+    return kernel(indptr, indices, data, R, terminal, Q, gamma)
+
+
+def _max_inplace_python(indptr, indices, data, R, terminal, V, gamma) -> float:
     indptr, indices, data, R, terminal = _as_lists(indptr, indices, data, R, terminal)
     v, A = V.tolist(), len(R) // len(V)
     delta = 0.0
@@ -210,10 +230,7 @@ def bellman_max_inplace(indptr, indices, data, R, terminal, V, gamma) -> float:
     return delta
 
 
-def bellman_policy_inplace(indptr, indices, data, R, terminal, pi, V, gamma) -> float:
-    """One Gauss-Seidel evaluation sweep over ``V`` in place; returns max |ΔV|."""
-    if not _small(indices):
-        return _compiled().bellman_policy_inplace(indptr, indices, data, R, terminal, pi, V, gamma)
+def _policy_inplace_python(indptr, indices, data, R, terminal, pi, V, gamma) -> float:
     indptr, indices, data, R, terminal = _as_lists(indptr, indices, data, R, terminal)
     v, weights, A = V.tolist(), pi.tolist(), len(R) // len(V)
     delta = 0.0
@@ -231,14 +248,7 @@ def bellman_policy_inplace(indptr, indices, data, R, terminal, pi, V, gamma) -> 
     return delta
 
 
-def q_backup_inplace(indptr, indices, data, R, terminal, Q, gamma) -> float:
-    """One in-place Q-value sweep, state order then action order.
-
-    ``Q(s, a) ← R(s, a) + γ Σ_s' P(s'|s, a) max_a' Q(s', a')`` using the
-    newest entries of ``Q`` as soon as they are written.  Returns max |ΔQ|.
-    """
-    if not _small(indices):
-        return _compiled().q_backup_inplace(indptr, indices, data, R, terminal, Q, gamma)
+def _q_inplace_python(indptr, indices, data, R, terminal, Q, gamma) -> float:
     indptr, indices, data, R, terminal = _as_lists(indptr, indices, data, R, terminal)
     q, A = Q.tolist(), Q.shape[1]
     delta = 0.0
