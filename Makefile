@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 # Debian packages the firmware tests need: host g++ plus the AVR toolchain and simavr.
 FIRMWARE_DEBS := g++ make gcc-avr avr-libc simavr libsimavr-dev libelf-dev pkg-config
 
-.PHONY: demo test install firmware-tools bench docs clean
+.PHONY: demo test install firmware-tools bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -42,6 +42,7 @@ bench: $(STAMP)
 
 # The docs site (mkdocs-material, API reference from the docstrings; the `docs`
 # extra, installed with the rest) into site/.
+.PHONY: docs
 docs: $(STAMP)
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --site-dir site
 
