@@ -63,4 +63,5 @@ nav:
       - coilbot.hardware: api/hardware.md
       - coilbot.control: api/control.md
       - coilbot.experiments: api/experiments.md
+      - coilbot.sweep: api/sweep.md
       - Utilities: api/utilities.md
