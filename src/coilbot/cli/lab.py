@@ -49,6 +49,8 @@ def lab(
     """
     import secrets
 
+    import websockets  # noqa: F401 - uvicorn serves WebSockets only with it; missing, the CLI names the extra
+
     from coilbot.lab.server import bind_socket, check_token, create_app, uvicorn_server
     from coilbot.lab.session import LabSession
 
