@@ -84,3 +84,13 @@ def straight_line(lattice, state: int, k: int) -> tuple[str, int]:
 def waypoint_moves_away(lattice, state: int, k: int) -> int:
     """A waypoint ``k`` diagonal moves from ``state`` in one direction, off the outer ring of the lattice."""
     return straight_line(lattice, state, k)[1]
+
+
+def drive_to_far_goal(session) -> int:
+    """Settle, then start a run to :func:`far_waypoint` and wait until the coils carry current; return the goal."""
+    settle(session)
+    goal = far_waypoint(session.rig.lattice, session.snapshot()["robots"][0]["state"])
+    session.set_goal(0, goal)
+    session.start()
+    wait_for(lambda: energised(session), what="the coils to carry current")
+    return goal

@@ -12,7 +12,7 @@ import urllib.error
 import urllib.request
 
 import pytest
-from lab_helpers import energised, far_waypoint, settle, wait_for, waypoint_moves_away
+from lab_helpers import drive_to_far_goal, energised, settle, wait_for, waypoint_moves_away
 
 PATHS = ["/", "/lab.js", "/lab.css", "/api/config", "/api/state", "/api/run.csv", "/api/run.avi"]
 
@@ -71,11 +71,8 @@ def test_http_without_the_token_is_refused_and_with_it_served(server, path):
 
 
 def test_a_refused_emergency_stop_does_nothing(session, server):
-    lat = session.rig.lattice
-    session.set_goal(0, far_waypoint(lat, session.snapshot()["robots"][0]["state"]))
-    session.start()
+    drive_to_far_goal(session)
     try:
-        wait_for(lambda: energised(session), what="the coils to carry current")
         for kw in ({}, {"token": wrong(server.token)}, {"header": "Bearer nope"}):
             status, body = http(server, "/api/estop", method="POST", **kw)
             assert status == 401 and b"token" in body

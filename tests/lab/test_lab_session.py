@@ -7,7 +7,8 @@ import time
 
 import numpy as np
 import pytest
-from lab_helpers import energised, far_waypoint, settle, straight_line, wait_for, waypoint_moves_away
+from lab_helpers import (drive_to_far_goal, energised, far_waypoint, settle, straight_line, wait_for,
+                         waypoint_moves_away)
 
 from coilbot.errors import BadInput, HardwareError
 
@@ -153,11 +154,7 @@ def test_a_new_goal_turns_a_running_robot(session):
 
 
 def test_the_emergency_stop_latches_until_reset(session):
-    settle(session)
-    lat = session.rig.lattice
-    session.set_goal(0, far_waypoint(lat, session.snapshot()["robots"][0]["state"]))
-    session.start()
-    wait_for(lambda: energised(session), what="the coils to carry current")
+    drive_to_far_goal(session)
     info = session.estop()
     assert info["acked"] is True and info["energised_coils"] == 0 and info["error"] is None
     assert not energised(session)
@@ -177,13 +174,9 @@ def test_the_emergency_stop_latches_until_reset(session):
 
 
 def test_a_failure_in_the_loop_switches_the_coils_off_and_the_loop_goes_on(session):
-    settle(session)
-    lat = session.rig.lattice
-    session.set_goal(0, far_waypoint(lat, session.snapshot()["robots"][0]["state"]))
+    drive_to_far_goal(session)
     camera = session.rig.camera
     read = camera.read
-    session.start()
-    wait_for(lambda: energised(session), what="the coils to carry current")
 
     def broken():
         raise HardwareError("camera unplugged (test)")
@@ -203,14 +196,10 @@ def test_a_failure_in_the_loop_switches_the_coils_off_and_the_loop_goes_on(sessi
 def test_a_stalled_loop_is_stopped_by_the_supervisor(session):
     from coilbot.lab.session import STALL_S
 
-    settle(session)
-    lat = session.rig.lattice
-    session.set_goal(0, far_waypoint(lat, session.snapshot()["robots"][0]["state"]))
+    drive_to_far_goal(session)
     camera = session.rig.camera
     read = camera.read
     release = threading.Event()
-    session.start()
-    wait_for(lambda: energised(session), what="the coils to carry current")
 
     def hung():
         release.wait(30)
@@ -236,10 +225,7 @@ def test_closing_the_session_switches_every_coil_off():
     session = LabSession(virtual_rig(8, seed=1), speed=2.0).open()
     board = session.rig.virtual
     try:
-        lat = session.rig.lattice
-        session.set_goal(0, far_waypoint(lat, session.snapshot()["robots"][0]["state"]))
-        session.start()
-        wait_for(lambda: energised(session), what="the coils to carry current")
+        drive_to_far_goal(session)
     finally:
         session.close()
     assert not np.any(board.currents())
