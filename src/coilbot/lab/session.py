@@ -162,7 +162,7 @@ class LabSession:
         self._recorder = Recorder()
         self._run_id, self._run_t0, self._t = 0, 0.0, 0.0
         self._deadline = time.monotonic()
-        self._last_frame = self._last_tick = 0.0
+        self._last_frame = self._last_tick = self._last_work = 0.0
         self._timing: dict = {"period_ms": None, "work_ms": None}
         self._physics_cpu = self._view_cpu = 0.0
         self._seq = 0
@@ -507,8 +507,8 @@ class LabSession:
 
         Frames are due every frame period from the start of the last one, also inside a phase and
         across short phases: the rig time is cut at each due frame, not in fixed slices.  Each cut
-        lets at least a quarter period pass, so frames slower than their period (a crowded CPU)
-        slow the rig's clock down instead of stopping it.
+        lets at least as much rig time pass as the last frame took (and a quarter period), so
+        frames slower than their period (a crowded CPU) lower the frame rate, not the rig's pace.
         """
         left = float(seconds)
         while left > 1e-12:
@@ -518,7 +518,7 @@ class LabSession:
             due = self._last_tick + period
             # Wall time until the frame is due, from where the rig's clock will stand.
             until = due - max(self._deadline, time.monotonic())
-            dt = min(left, max(until, period / 4) * self.speed)
+            dt = min(left, max(until, self._last_work, period / 4) * self.speed)
             self._pass(dt)
             left -= dt
             if time.monotonic() >= due - 1e-3:
@@ -561,6 +561,7 @@ class LabSession:
                         "physics_cpu_s": round(self._physics_cpu, 4), "view_cpu_s": round(self._view_cpu, 4)}
         self._last_tick = start
         self._last_frame = end
+        self._last_work = end - start
         self._publish(jpeg)
 
     def _observe(self, frame) -> None:
