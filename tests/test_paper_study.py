@@ -35,12 +35,12 @@ def test_cases_match_the_paper_list():
 def four_by_four():
     case = paper.CASES[3]
     mdp = case.mdp()
-    row, vi, keep = paper.study_case(case.title, mdp, case.start(), list(range(6)), case.paper_total_steps)
-    return mdp, row, vi
+    row, keep = paper.study_case(case.title, mdp, case.start(), list(range(6)), case.paper_total_steps)
+    return mdp, row, keep
 
 
 def test_4x4_deterministic_study_numbers(four_by_four):
-    mdp, row, vi = four_by_four
+    mdp, row, keep = four_by_four
     # Optimal: 6 diagonal moves NW from state 36 to the goal 6; V* = sum_{k<5} -5 * 0.9^k + 500 * 0.9^5.
     assert row["optimal_path"] == [36, 31, 26, 21, 16, 11, 6]
     v_star = sum(-5 * 0.9**k for k in range(5)) + 500 * 0.9**5
@@ -52,6 +52,12 @@ def test_4x4_deterministic_study_numbers(four_by_four):
     assert st["optimal_from_start_500"] >= 5 / 6
     assert len(st["curve_median"]) == paper.EPISODES
     assert np.mean(st["curve_median"][-50:]) > 450  # +500 - 5 per ordinary move, nearly greedy by then
+    # The paper reading runs on the paper's four actions; every reading and learner has its own row.
+    model, _, _ = keep["paper-sarsa"]
+    assert model.actions == ("NE", "SE", "SW", "NW") and row["actions"] == list(model.actions)
+    assert set(row["learners"]) == set(paper.LEARNERS) | {r.label for r in paper.READINGS}
+    assert row["learners"][paper.PAPER_READING.label] is st
+    assert keep[paper.DESIGN_READING.label][0].actions == ("NE", "SE", "SW", "NW", "STAY")
 
 
 def test_reproduce_quick_writes_tables_and_figures(tmp_path, monkeypatch):
@@ -61,12 +67,17 @@ def test_reproduce_quick_writes_tables_and_figures(tmp_path, monkeypatch):
     monkeypatch.setattr(paper, "physics_case", lambda: (None, "physics MDP skipped in this test"))
     written = paper.reproduce(tmp_path, quick=True, full=False)
     names = sorted(p.name for p in written)
-    assert names == ["paper_learning_curves.png", "paper_sarsa_study.json", "paper_sarsa_study.md",
+    assert names == ["paper_fig14.png", "paper_fig15.png", "paper_fig17.png", "paper_fig18.png",
+                     "paper_learning_curves.png", "paper_sarsa_study.json", "paper_sarsa_study.md",
                      "paper_value_policy.png"]
     obj = json.loads((tmp_path / "paper_sarsa_study.json").read_text())
     assert obj["seeds"] == [0, 1] and set(obj["cases"]) == {"11-det-5", "11-det-15", "4-det", "4-stoch"}
     md = (tmp_path / "paper_sarsa_study.md").read_text()
     assert "28143" in md and "8544" in md and "Paper's claim" in md
+    # One readings row per reading, each with the claim under it.
+    assert [e["reading"] for e in obj["readings"]] == [r.label for r in paper.READINGS]
+    assert all(e["claim"]["verdict"] in ("holds", "holds only as a tendency", "does not hold") for e in obj["readings"])
+    assert obj["paper_reading"] == "4 actions, W = 5 steps"
     assert "physics MDP skipped in this test" in md
     for p in written:
         assert p.stat().st_size > 1000

@@ -49,13 +49,18 @@ ALPHAS = {"linear": linear(0.5, 0.05), "1/k": inverse_step(), "1/N": inverse_vis
 
 
 @pytest.mark.parametrize("mdp_name", MDPS)
-@pytest.mark.parametrize("algo", ["sarsa", "q-learning", "expected-sarsa", "paper-sarsa"])
+@pytest.mark.parametrize("algo", ["sarsa", "q-learning", "expected-sarsa", "paper-sarsa", "paper-sarsa/steps",
+                                  "paper-sarsa/1 step"])
 @pytest.mark.parametrize("alpha_name", ALPHAS)
 def test_td_control_compiled_equals_reference(mdp_name, algo, alpha_name):
     mdp = MDPS[mdp_name]
     kw = dict(episodes=60, alpha=ALPHAS[alpha_name], epsilon=linear(0.6, 0.05), seeds=[3, 11], snapshots=[30])
-    if algo == "paper-sarsa":
-        kw["window"] = 4
+    if algo.startswith("paper-sarsa"):
+        # The policy-update window in episodes, in steps, and refreshed before every choice.
+        kw["window"] = 1 if algo.endswith("1 step") else 4
+        if "/" in algo:
+            kw["window_unit"] = "steps"
+        algo = "paper-sarsa"
     fast = CONTROL[algo](mdp, **kw)
     ref = CONTROL[algo](mdp, engine="reference", **kw)
     for f, r in zip(fast, ref):

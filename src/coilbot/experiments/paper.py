@@ -5,10 +5,22 @@ and with −15 per transition, the 11×11 board with the slip model, and the
 4×4 board deterministic and with slips (DESIGN.md: goal the centre of coil
 (1, 1), +500, terminal; −500 and terminal for leaving the board; start the
 centre of coil (n, n); slips 0.8 / 0.1 / 0.05 / 0.05; γ = 0.9).  Each case
-runs 500 episodes of the paper's SARSA (behaviour policy refreshed every
-W = 5 episodes, ε = exp(−3e/E), α = exp(−4e/E)), and, with the same
-schedules, Q-learning and Expected SARSA, over 20 seeds (5 with
-``quick``).  Reported per case and learner:
+runs 500 episodes (ε = exp(−3e/E), α = exp(−4e/E)) over 20 seeds (5 with
+``quick``).
+
+**Readings.**  The paper leaves two things open that change the numbers a
+lot: the action set (section IV lists NE, SE, SW, NW; DESIGN.md's waypoint
+MDP adds STAY) and what the "policy update window = 5" counts (the text
+calls it a "time window": steps; "policy-update limit = 100" times 5 gives
+the 500 episodes: episodes).  :data:`READINGS` runs every combination, and
+plain SARSA (ε-greedy on the current Q) beside them, against every total
+the paper publishes.  :data:`PAPER_READING` — four actions, the behaviour
+policy refreshed every 5 *steps* — is the one whose case-1 total matches
+the paper's 28143 (the one case the text specifies completely), and it is
+the study's ``paper-sarsa``: Q-learning and Expected SARSA run on its
+action set too.
+
+Reported per case and learner:
 
 * total time steps over the 500 episodes, mean ± sd, next to the paper's
   28143 / 26875 / 60463 / 5149 / 8544 (one run each, seed unknown);
@@ -16,14 +28,18 @@ schedules, Q-learning and Expected SARSA, over 20 seeds (5 with
 * the greedy path from the start after 200 and 500 episodes (seed 0)
   next to the optimal one from value iteration;
 * the fraction of seeds whose greedy policy is optimal from the start:
-  its exact value there (policy evaluation on the model) equals V*(start).
+  its exact value there (policy evaluation on the model) equals V*(start);
+* the paper's case-2 claim (−15 per step finds the optimal path where −5
+  does not) under every reading.
 
 The physics-estimated MDP (``coilbot.mdp.physics.physics_mdp``) is
-studied the same way when that module exists.
+studied the same way (no readings table).
 
-Writes ``paper_sarsa_study.md`` / ``.json``, ``paper_learning_curves.png``
-and ``paper_value_policy.png`` (value heatmaps and greedy arrows on the
-board, learned vs value iteration).
+Writes ``paper_sarsa_study.md`` / ``.json``, ``paper_learning_curves.png``,
+``paper_value_policy.png`` (value heatmaps and greedy arrows on the board,
+learned vs value iteration) and ``paper_fig14.png`` … ``paper_fig18.png``
+(per case: the greedy path after episode 200 and after the last episode,
+and the return per episode, as the paper's Figs. 14–18).
 """
 
 from __future__ import annotations
@@ -36,11 +52,11 @@ import numpy as np
 from coilbot.experiments import md_table
 from coilbot.files import write_json, write_text
 from coilbot.layout import Lattice
-from coilbot.mdp.builders import paper_start, waypoint_mdp
+from coilbot.mdp.builders import OFF, paper_goal, paper_start, waypoint_mdp
 from coilbot.mdp.model import TabularMDP
 from coilbot.mdp.policy import greedy_from_q, greedy_path
 from coilbot.planning import evaluate_exact, value_iteration
-from coilbot.tabular import expected_sarsa, paper_alpha, paper_epsilon, paper_sarsa, q_learning
+from coilbot.tabular import expected_sarsa, paper_alpha, paper_epsilon, paper_sarsa, q_learning, sarsa
 
 EPISODES, WINDOW, GAMMA = 500, 5, 0.9
 SEEDS, QUICK_SEEDS = 20, 5
@@ -59,6 +75,8 @@ class Case:
     case: str
     step_reward: float
     paper_total_steps: int | None
+    figure: int | None = None
+    short: str = ""
 
     def mdp(self) -> TabularMDP:
         return waypoint_mdp(self.n, self.case, step_reward=self.step_reward, gamma=GAMMA)
@@ -68,29 +86,63 @@ class Case:
 
 
 CASES = (
-    Case("11-det-5", "11x11 deterministic, -5 per transition (case 1)", 11, "deterministic", -5.0, 28143),
-    Case("11-det-15", "11x11 deterministic, -15 per transition (case 2)", 11, "deterministic", -15.0, 26875),
-    Case("11-stoch", "11x11 stochastic, -5 per transition", 11, "stochastic", -5.0, 60463),
-    Case("4-det", "4x4 deterministic, -5 per transition", 4, "deterministic", -5.0, 5149),
-    Case("4-stoch", "4x4 stochastic, -5 per transition", 4, "stochastic", -5.0, 8544),
+    Case("11-det-5", "11x11 deterministic, -5 per transition (case 1)", 11, "deterministic", -5.0, 28143, 14,
+         "11x11 det. -5 (case 1)"),
+    Case("11-det-15", "11x11 deterministic, -15 per transition (case 2)", 11, "deterministic", -15.0, 26875, 15,
+         "11x11 det. -15 (case 2)"),
+    Case("11-stoch", "11x11 stochastic, -5 per transition", 11, "stochastic", -5.0, 60463, 16, "11x11 stoch."),
+    Case("4-det", "4x4 deterministic, -5 per transition", 4, "deterministic", -5.0, 5149, 17, "4x4 det."),
+    Case("4-stoch", "4x4 stochastic, -5 per transition", 4, "stochastic", -5.0, 8544, 18, "4x4 stoch."),
 )
 
 
-def _paper(mdp, **kw):
-    return paper_sarsa(mdp, window=WINDOW, **kw)
+def with_actions(mdp: TabularMDP, actions: int) -> TabularMDP:
+    """The waypoint MDP with 5 actions (as built) or the paper's 4 (NE, SE, SW, NW: STAY removed)."""
+    return mdp if actions == 5 else mdp.without_action("STAY")
 
 
-def _q(mdp, **kw):
-    return q_learning(mdp, alpha=paper_alpha(), epsilon=paper_epsilon(), **kw)
+@dataclass(frozen=True)
+class Reading:
+    """One reading of the paper's SARSA: its action set and what the policy-update window counts.
+
+    ``window=None`` is plain SARSA: ε-greedy on the current Q, no frozen table.
+    """
+
+    label: str
+    actions: int
+    window: int | None
+    unit: str = "steps"
+
+    def model(self, mdp: TabularMDP) -> TabularMDP:
+        """The waypoint MDP with this reading's actions."""
+        return with_actions(mdp, self.actions)
+
+    def run(self, model: TabularMDP, **kw):
+        if self.window is None:
+            return sarsa(model, alpha=paper_alpha(), epsilon=paper_epsilon(), **kw)
+        return paper_sarsa(model, window=self.window, window_unit=self.unit, **kw)
 
 
-def _expected(mdp, **kw):
-    return expected_sarsa(mdp, alpha=paper_alpha(), epsilon=paper_epsilon(), **kw)
+READINGS = tuple(
+    Reading(f"{a} actions, " + (f"W = {w} {u[:-1] if w == 1 else u}" if w else "plain SARSA"), a, w, u)
+    for a in (4, 5) for w, u in ((5, "steps"), (1, "steps"), (5, "episodes"), (None, "steps"))
+)
+#: The reading that matches the paper: its four actions, the behaviour policy refreshed every 5 steps.
+PAPER_READING = READINGS[0]
+#: DESIGN.md's earlier default: five actions, refreshed every 5 episodes.
+DESIGN_READING = next(r for r in READINGS if r.actions == 5 and r.unit == "episodes")
 
 
-LEARNERS = {"paper-sarsa": _paper, "q-learning": _q, "expected-sarsa": _expected, "paper-sarsa, no STAY": _paper}
-#: Learners run on the MDP without the STAY action: the paper's own action set is NE, SE, SW, NW.
-NO_STAY = ("paper-sarsa, no STAY",)
+def _q(model, **kw):
+    return q_learning(model, alpha=paper_alpha(), epsilon=paper_epsilon(), **kw)
+
+
+def _expected(model, **kw):
+    return expected_sarsa(model, alpha=paper_alpha(), epsilon=paper_epsilon(), **kw)
+
+
+#: The learners of the main tables, all on the paper reading's action set.
+LEARNERS = {"paper-sarsa": PAPER_READING.run, "q-learning": _q, "expected-sarsa": _expected}
 
 
 def physics_case():
@@ -102,45 +154,79 @@ def physics_case():
     return ("4x4 physics-estimated MDP", est.mdp, Lattice(n).waypoint_number(*paper_start(n))), None
 
 
-def study_case(title: str, mdp: TabularMDP, start_label, seeds: list[int], paper_total=None) -> dict:
-    """Run every learner on one case; return its numbers (plain JSON types) and seed-0 results."""
-    vi = value_iteration(mdp)
+def _learner_stats(model: TabularMDP, vi, s0: int, runs, opt_len: int, opt_return: float | None) -> dict:
+    """Totals, curves and greedy-policy quality of one learner's runs (plain JSON types).
+
+    ``opt_len`` is the optimal path's length in states, ``opt_return`` the
+    optimal policy's expected undiscounted return from the start (None when
+    it has none).
+    """
+    totals = np.array([r.total_steps for r in runs], dtype=float)
+    R = np.array([r.returns for r in runs])
+    stats = {
+        "total_steps": [int(t) for t in totals],
+        "total_steps_mean": float(totals.mean()),
+        "total_steps_sd": float(totals.std(ddof=1)) if len(totals) > 1 else 0.0,
+        "curve_median": [float(x) for x in np.median(R, axis=0)],
+        "curve_p10": [float(x) for x in np.percentile(R, 10, axis=0)],
+        "curve_p90": [float(x) for x in np.percentile(R, 90, axis=0)],
+        "seed0_returns": [float(x) for x in R[0]],
+        # The paper's Figs. 14-18 (ii) show "the last episode": did its actual path score as the optimal policy?
+        "last_episode_optimal": None if opt_return is None else float(np.mean(R[:, -1] >= opt_return - 1e-9)),
+        "last_episode_length_median": float(np.median([r.lengths[-1] for r in runs])),
+    }
+    v_star = vi.V[s0]
+    for ep in SNAPSHOTS:
+        pols = [greedy_from_q(r.snapshots[ep], model.terminal, tol=0.0)[0] for r in runs]
+        values = np.array([evaluate_exact(model, p).V[s0] for p in pols])
+        paths = [greedy_path(model, p, s0) for p in pols]
+        at_goal = [ok and model.states[p[-1]] != OFF for p, ok in paths]
+        stats[f"optimal_from_start_{ep}"] = float(np.mean(values >= v_star - VALUE_TOL * max(1.0, abs(v_star))))
+        stats[f"value_loss_median_{ep}"] = float(np.median(v_star - values))
+        stats[f"optimal_path_{ep}"] = float(np.mean([g and len(p) == opt_len for (p, _), g in zip(paths, at_goal)]))
+        stats[f"reaches_goal_{ep}"] = float(np.mean(at_goal))
+        path, reached = paths[0]
+        stats[f"seed0_path_{ep}"] = [model.states[k] for k in path] + ([] if reached else ["..."])
+    return stats
+
+
+def study_case(title: str, mdp: TabularMDP, start_label, seeds: list[int], paper_total=None,
+               readings=READINGS) -> tuple[dict, dict]:
+    """Run every learner and every reading on one case.
+
+    Returns
+    -------
+    row : dict
+        Plain JSON numbers: the optimal path and value (on the paper
+        reading's action set), and ``learners``: stats per learner name and
+        per reading label.
+    keep : dict
+        Name -> (model, value iteration on it, seed-0 LearnResult).
+    """
+    models = {a: with_actions(mdp, a) for a in {PAPER_READING.actions, *(r.actions for r in readings)}}
+    vis = {a: value_iteration(m) for a, m in models.items()}
     s0 = mdp.state_index(start_label)
-    opt_path, _ = greedy_path(mdp, vi.policy, s0)
+    base, vi = models[PAPER_READING.actions], vis[PAPER_READING.actions]
+    opt_path, _ = greedy_path(base, vi.policy, s0)
     row = {
         "title": title, "start": start_label, "n_states": mdp.n_states, "paper_total_steps": paper_total,
+        "actions": list(base.actions),
         "optimal_value_start": float(vi.V[s0]),
-        "optimal_return_start": _undiscounted(mdp, vi.policy, s0),
+        "optimal_return_start": _undiscounted(base, vi.policy, s0),
         "optimal_path": [mdp.states[k] for k in opt_path],
         "learners": {},
     }
+    jobs = [(name, PAPER_READING.actions, fn) for name, fn in LEARNERS.items()]
+    jobs += [(r.label, r.actions, r.run) for r in readings if r != PAPER_READING]
     keep = {}
-    for name, fn in LEARNERS.items():
-        model = mdp.without_action("STAY") if name in NO_STAY else mdp
-        runs = fn(model, episodes=EPISODES, seeds=seeds, start=start_label, snapshots=SNAPSHOTS)
-        totals = np.array([r.total_steps for r in runs], dtype=float)
-        R = np.array([r.returns for r in runs])
-        stats = {
-            "total_steps": [int(t) for t in totals],
-            "total_steps_mean": float(totals.mean()),
-            "total_steps_sd": float(totals.std(ddof=1)) if len(totals) > 1 else 0.0,
-            "curve_median": [float(x) for x in np.median(R, axis=0)],
-            "curve_p10": [float(x) for x in np.percentile(R, 10, axis=0)],
-            "curve_p90": [float(x) for x in np.percentile(R, 90, axis=0)],
-        }
-        for ep in SNAPSHOTS:
-            pols = [greedy_from_q(r.snapshots[ep], model.terminal, tol=0.0)[0] for r in runs]
-            values = np.array([evaluate_exact(model, p).V[s0] for p in pols])
-            paths = [greedy_path(model, p, s0) for p in pols]
-            stats[f"optimal_from_start_{ep}"] = float(np.mean(values >= vi.V[s0] - VALUE_TOL * max(1.0, abs(vi.V[s0]))))
-            stats[f"value_loss_median_{ep}"] = float(np.median(vi.V[s0] - values))
-            stats[f"optimal_path_{ep}"] = float(np.mean([ok and len(p) == len(opt_path) for p, ok in paths]))
-            stats[f"reaches_goal_{ep}"] = float(np.mean([ok for _, ok in paths]))
-            path, reached = paths[0]
-            stats[f"seed0_path_{ep}"] = [mdp.states[k] for k in path] + ([] if reached else ["..."])
-        row["learners"][name] = stats
-        keep[name] = runs[0]
-    return row, vi, keep
+    kw = dict(episodes=EPISODES, seeds=seeds, start=start_label, snapshots=SNAPSHOTS)
+    for name, a, fn in jobs:
+        runs = fn(models[a], **kw)
+        row["learners"][name] = _learner_stats(models[a], vis[a], s0, runs, len(opt_path), row["optimal_return_start"])
+        keep[name] = (models[a], vis[a], runs[0])
+    if PAPER_READING in readings:
+        row["learners"][PAPER_READING.label] = row["learners"]["paper-sarsa"]
+    return row, keep
 
 
 def _undiscounted(mdp: TabularMDP, policy: np.ndarray, s0: int) -> float | None:
@@ -163,67 +249,143 @@ def _smooth(x, k: int = 10) -> np.ndarray:
     return out
 
 
-def claim_verdict(rows: dict) -> str:
-    """Whether −15 per step finds the optimal path where −5 does not (paper SARSA, after 500 episodes)."""
-    a = rows["11-det-5"]["learners"]["paper-sarsa"]["optimal_from_start_500"]
-    b = rows["11-det-15"]["learners"]["paper-sarsa"]["optimal_from_start_500"]
+def claim_numbers(rows: dict, learner: str = "paper-sarsa") -> tuple[float, float, str]:
+    """Optimal-from-start fractions after 500 episodes with −5 and −15, and whether the claim holds.
+
+    The paper's claim: −15 per step finds the optimal path where −5 does not.
+    ``"holds"``: −15 better and −5 optimal in under half the seeds, −15 in at
+    least half; ``"holds only as a tendency"``: −15 better; else ``"does not hold"``.
+    """
+    a = rows["11-det-5"]["learners"][learner]["optimal_from_start_500"]
+    b = rows["11-det-15"]["learners"][learner]["optimal_from_start_500"]
     if b > a and a < 0.5 <= b:
-        verdict = "holds"
-    elif b > a:
-        verdict = "holds only as a tendency"
-    else:
-        verdict = "does not hold"
-    return (f"Paper's claim (-15 per step finds the optimal path where -5 does not) {verdict}: after 500 episodes "
-            f"the paper's SARSA is optimal from the start in {a:.0%} of seeds with -5 and {b:.0%} with -15.")
+        return a, b, "holds"
+    return a, b, "holds only as a tendency" if b > a else "does not hold"
+
+
+def claim_verdict(rows: dict, learner: str = "paper-sarsa") -> str:
+    """The claim's verdict for one learner, as a sentence."""
+    a, b, verdict = claim_numbers(rows, learner)
+    return (f"Paper's claim (-15 per step finds the optimal path where -5 does not) {verdict} for {learner}: after "
+            f"500 episodes the greedy policy is optimal from the start in {a:.0%} of seeds with -5 and {b:.0%} "
+            "with -15.")
+
+
+def readings_table(rows: dict) -> list[dict]:
+    """Per reading: total steps against every published total, and the case-2 claim (plain JSON)."""
+    out = []
+    for r in READINGS:
+        cells = {}
+        for key, row in rows.items():
+            st = row["learners"].get(r.label)
+            if st is None or row["paper_total_steps"] is None:
+                continue
+            mean, sd = st["total_steps_mean"], st["total_steps_sd"]
+            cells[key] = {"mean": mean, "sd": sd, "paper": row["paper_total_steps"],
+                          "z": (row["paper_total_steps"] - mean) / sd if sd > 0 else None,
+                          "ratio": row["paper_total_steps"] / mean}
+        entry = {"reading": r.label, "actions": r.actions, "window": r.window,
+                 "window_unit": r.unit if r.window else None, "paper_reading": r == PAPER_READING, "totals": cells}
+        if {"11-det-5", "11-det-15"} <= rows.keys():
+            a, b, verdict = claim_numbers(rows, r.label)
+            one, two = (rows[k]["learners"][r.label] for k in ("11-det-5", "11-det-15"))
+            entry["claim"] = {
+                "optimal_from_start_minus5": a, "optimal_from_start_minus15": b, "verdict": verdict,
+                "reaches_goal_minus5": one["reaches_goal_500"], "reaches_goal_minus15": two["reaches_goal_500"],
+                "last_episode_optimal_minus5": one["last_episode_optimal"],
+                "last_episode_optimal_minus15": two["last_episode_optimal"],
+            }
+        out.append(entry)
+    return out
 
 
 # -- writing --------------------------------------------------------------------------------------
 
 
-def _markdown(rows: dict, seeds: list[int], notes: list[str]) -> str:
-    L = list(LEARNERS)
+def _readings_markdown(rows: dict, table: list[dict]) -> list[str]:
+    cases = [c for c in CASES if c.key in rows]
+    keys = [c.key for c in cases]
     lines = [
-        "# The paper's SARSA study, re-run (paper section IV.E)",
+        "## Readings of the paper's SARSA against every published total",
         "",
-        f"{EPISODES} episodes per run, {len(seeds)} seeds (0..{len(seeds) - 1}); W = {WINDOW}, gamma = {GAMMA}; "
-        "epsilon = exp(-3e/E), alpha = exp(-4e/E) for all three learners; +500 goal (centre of coil (1,1)), "
-        "-500 off the board, start at the centre of coil (n,n).",
-        "",
-        "## Total time steps over 500 episodes (mean +- sd over seeds)",
+        "Total time steps over 500 episodes, mean +- sd over seeds; z = (paper - mean) / sd, how many of our "
+        "seed-to-seed sds the paper's single run lies from our mean. Claim: greedy policy optimal from the start "
+        "after 500 episodes with -5 / with -15 (greedy path reaches the goal; last episode as good as the "
+        "optimal policy: -5 / -15 each), and the verdict. "
+        f"'{PAPER_READING.label}' is the reproduction's default (paper-sarsa above); '{DESIGN_READING.label}' was "
+        "DESIGN.md's.",
         "",
     ]
+    body = []
+    for e in table:
+        cells = []
+        for k in keys:
+            c = e["totals"].get(k)
+            z = "-" if c is None or c["z"] is None else f"{c['z']:+.1f}"
+            cells.append("-" if c is None else f"{c['mean']:.0f} +- {c['sd']:.0f} (z {z})")
+        cl = e.get("claim")
+        claim = "-" if cl is None else (
+            f"{cl['optimal_from_start_minus5']:.0%} / {cl['optimal_from_start_minus15']:.0%} "
+            f"(reaches {cl['reaches_goal_minus5']:.0%} / {cl['reaches_goal_minus15']:.0%}; last episode "
+            f"{cl['last_episode_optimal_minus5']:.0%} / {cl['last_episode_optimal_minus15']:.0%}): {cl['verdict']}")
+        body.append([("**" + e["reading"] + "**") if e["paper_reading"] else e["reading"], *cells, claim])
+    header = ["reading", *[f"{c.short} (paper {c.paper_total_steps})" for c in cases], "case-2 claim"]
+    lines.append(md_table(header, body, align="l" + "r" * len(keys) + "l"))
+    return lines + [""]
+
+
+def _totals_markdown(rows: dict) -> list[str]:
+    L = list(LEARNERS)
     totals = []
     for row in rows.values():
         cells = [f"{row['learners'][n]['total_steps_mean']:.0f} +- {row['learners'][n]['total_steps_sd']:.0f}" for n in L]
         totals.append([row["title"], row["paper_total_steps"] or "-", *cells])
-    lines.append(md_table(["case", "paper (one run)", *L], totals, align="lr" + "r" * len(L)))
-    lines += [
+    return ["## Total time steps over 500 episodes (mean +- sd over seeds)", "",
+            md_table(["case", "paper (one run)", *L], totals, align="lr" + "r" * len(L)), ""]
+
+
+def _snapshot_markdown(rows: dict, ep: int) -> list[str]:
+    L = list(LEARNERS)
+    lines = [
+        "",
+        f"## Greedy policy after {ep} episodes: optimal from the start / optimal-length path / median value loss",
+        "",
+        "Optimal from the start: the policy's exact value at the start (policy evaluation on the model) equals "
+        "V*(start); optimal-length path: following each action's most likely outcome reaches the goal in as "
+        "many moves as value iteration's path; value loss: V*(start) - V_pi(start), median over seeds.",
         "",
     ]
+    snapshot = []
+    for row in rows.values():
+        cells = []
+        for n in L:
+            st = row["learners"][n]
+            cells.append(f"{st[f'optimal_from_start_{ep}']:.0%} / {st[f'optimal_path_{ep}']:.0%} / "
+                         f"{st[f'value_loss_median_{ep}']:.3g}")
+        snapshot.append([row["title"], f"{row['optimal_value_start']:.2f}", len(row["optimal_path"]) - 1, *cells])
+    lines.append(md_table(["case", "V*(start)", "optimal moves", *L], snapshot, align="lrr" + "r" * len(L)))
+    return lines
+
+
+def _markdown(rows: dict, seeds: list[int], notes: list[str], table: list[dict]) -> str:
+    lines = [
+        "# The paper's SARSA study, re-run (paper section IV.E)",
+        "",
+        f"{EPISODES} episodes per run, {len(seeds)} seeds (0..{len(seeds) - 1}); gamma = {GAMMA}; "
+        "epsilon = exp(-3e/E), alpha = exp(-4e/E) for every learner; +500 goal (centre of coil (1,1)), "
+        f"-500 off the board, start at the centre of coil (n,n). paper-sarsa is the paper reading "
+        f"({PAPER_READING.label}); Q-learning and Expected SARSA use its {PAPER_READING.actions} actions.",
+        "",
+        *_totals_markdown(rows),
+        *_readings_markdown(rows, table),
+    ]
     for ep in SNAPSHOTS:
-        lines += [
-            "",
-            f"## Greedy policy after {ep} episodes: optimal from the start / optimal-length path / median value loss",
-            "",
-            "Optimal from the start: the policy's exact value at the start (policy evaluation on the model) equals "
-            "V*(start); optimal-length path: following each action's most likely outcome reaches the goal in as "
-            "many moves as value iteration's path; value loss: V*(start) - V_pi(start), median over seeds.",
-            "",
-        ]
-        snapshot = []
-        for row in rows.values():
-            cells = []
-            for n in L:
-                st = row["learners"][n]
-                cells.append(f"{st[f'optimal_from_start_{ep}']:.0%} / {st[f'optimal_path_{ep}']:.0%} / "
-                             f"{st[f'value_loss_median_{ep}']:.3g}")
-            snapshot.append([row["title"], f"{row['optimal_value_start']:.2f}", len(row["optimal_path"]) - 1, *cells])
-        lines.append(md_table(["case", "V*(start)", "optimal moves", *L], snapshot, align="lrr" + "r" * len(L)))
+        lines += _snapshot_markdown(rows, ep)
     lines += ["", "## Greedy paths from the start (seed 0, most likely successors; '...' = cycles)", ""]
     for row in rows.values():
         lines.append(f"**{row['title']}**  ")
         lines.append(f"value iteration: {' '.join(map(str, row['optimal_path']))}  ")
-        for n in L:
+        for n in LEARNERS:
             for ep in SNAPSHOTS:
                 p = row["learners"][n][f"seed0_path_{ep}"]
                 lines.append(f"{n} after {ep}: {' '.join(map(str, p))}  ")
@@ -232,19 +394,25 @@ def _markdown(rows: dict, seeds: list[int], notes: list[str]) -> str:
     lines += [
         "Notes on the setup:",
         "",
-        "- DESIGN.md gives the waypoint MDP a fifth action, STAY; the paper lists only NE, SE, SW, NW. A frozen "
-        "greedy behaviour table that says STAY keeps the robot in place until exploration moves it, which "
-        "lengthens episodes; the column 'paper-sarsa, no STAY' runs the paper's own four actions.",
+        "- The paper gives 'policy update window = 5' and 'policy-update limit = 100' without units; 100 x 5 = 500 "
+        "is its episode count (episodes), while the text calls it a 'time window' (steps). The totals decide: "
+        "with four actions and W counted in steps, case 1 matches the paper's 28143; counted in episodes the "
+        "frozen table repeats its mistakes for whole episodes and the totals are 2-4 times the paper's.",
+        "- DESIGN.md's waypoint MDP has a fifth action, STAY; a frozen greedy table that says STAY keeps the robot "
+        "in place until exploration moves it, which lengthens episodes.",
         "- An episode ends at the goal, off the board, or after 10000 steps (the paper states no cap; "
         "capped episodes are rare here).",
         "- The paper's totals come from one run each with an unknown seed; compare them with the spread, "
-        "not just the mean.",
+        "not just the mean. The stochastic cases use DESIGN.md's slip model (the paper's Figs. 12-13 with its "
+        "transition probabilities did not survive the text extraction).",
         "",
     ]
     lines += [f"Note: {n}" for n in notes]
     lines += ["", "Figures: paper_learning_curves.png (median and 10-90 % band of the return per episode), "
               "paper_value_policy.png (V and greedy arrows of the paper's SARSA, seed 0, after 500 episodes, vs value "
-              "iteration; x marks STAY, the red line the greedy path from the start)."]
+              "iteration; x marks STAY, the red line the greedy path from the start), paper_fig14.png .. "
+              "paper_fig18.png (per case: greedy path after episode 200 and after the last episode, seed 0, and "
+              "the return per episode, as the paper's Figs. 14-18)."]
     return "\n".join(lines) + "\n"
 
 
@@ -254,7 +422,7 @@ def plot_curves(rows: dict, path: Path) -> Path:
     fig, axes = plots.plt.subplots(1, len(rows), figsize=(4.2 * len(rows), 3.6), squeeze=False)
     x = np.arange(1, EPISODES + 1)
     for ax, row in zip(axes[0], rows.values()):
-        for name, color in zip(LEARNERS, ("tab:blue", "tab:orange", "tab:green", "tab:purple")):
+        for name, color in zip(LEARNERS, ("tab:blue", "tab:orange", "tab:green")):
             st = row["learners"][name]
             ax.plot(x, _smooth(st["curve_median"]), color=color, lw=1, label=name)
             ax.fill_between(x, _smooth(st["curve_p10"]), _smooth(st["curve_p90"]), color=color, alpha=0.15, lw=0)
@@ -282,12 +450,19 @@ def _board(ax, mdp: TabularMDP, n: int, V: np.ndarray, policy: np.ndarray, path_
                     marker="s", vmin=-500, vmax=500, zorder=1)
     plots.board_policy(ax, lat, [mdp.actions[int(a)] for a in policy[:W]], live=live, length=0.6, color="w",
                        width=0.004)
-    on_board = [k for k in path_idx if k < W]
-    if on_board:
-        pts = xy[on_board]
-        ax.plot(pts[:, 0], pts[:, 1], color="tab:red", lw=1.5, zorder=4)
+    _draw_path(ax, lat, path_idx, color="tab:red", lw=1.5)
     ax.set_title(title, fontsize=7)
     return sc
+
+
+def _draw_path(ax, lat: Lattice, path_idx, **style) -> None:
+    """A path of state indices (waypoints 0..W-1; "off" and later indices skipped) as a line on the board."""
+    from coilbot import plots
+
+    on_board = [k for k in path_idx if k < lat.n_waypoints]
+    if on_board:
+        pts = plots.board_xy(lat, [lat.waypoints[k] for k in on_board])
+        ax.plot(pts[:, 0], pts[:, 1], zorder=4, **style)
 
 
 def plot_boards(solved: dict, path: Path) -> Path:
@@ -304,22 +479,57 @@ def plot_boards(solved: dict, path: Path) -> Path:
     return plots.save(fig, path, dpi=110, tight=False)
 
 
+def plot_case_figure(case: Case, row: dict, solved, path: Path) -> Path:
+    """The paper's Figs. 14-18 for one case: greedy path after episode 200 and 500 (seed 0), return per episode."""
+    from coilbot import plots
+
+    mdp, n, vi, res, s0 = solved
+    lat = Lattice(n)
+    opt, _ = greedy_path(mdp, vi.policy, s0)
+    fig, axes = plots.plt.subplots(1, 3, figsize=(13, 4.2), gridspec_kw={"width_ratios": [1, 1, 1.4]})
+    for ax, ep, tag in zip(axes[:2], SNAPSHOTS, ("(i) at episode 200", "(ii) at the last episode")):
+        pol = greedy_from_q(res.snapshots[ep], mdp.terminal, tol=0.0)[0]
+        learned, reached = greedy_path(mdp, pol, s0)
+        plots.board_axes(ax, lat, ticks=False)
+        _draw_path(ax, lat, opt, color="0.4", lw=1.2, ls="--", label=f"optimal ({len(opt) - 1} moves)")
+        end = f"{len(learned) - 1} moves" if reached else "cycles"
+        _draw_path(ax, lat, learned, color="tab:red", lw=1.8, label=f"greedy, seed 0 ({end})")
+        plots.mark_start_goal(ax, lat, mdp.states[s0], lat.waypoint_number(*paper_goal(n)))
+        ax.legend(fontsize=7, loc="lower left")
+        ax.set_title(tag, fontsize=9)
+    st = row["learners"]["paper-sarsa"]
+    x = np.arange(1, EPISODES + 1)
+    ax = axes[2]
+    ax.plot(x, st["seed0_returns"], color="tab:blue", lw=0.5, alpha=0.6, label="seed 0 (the paper plots one run)")
+    ax.plot(x, _smooth(st["curve_median"]), color="k", lw=1.2, label="median over seeds (10-episode mean)")
+    if row["optimal_return_start"] is not None:
+        ax.axhline(row["optimal_return_start"], color="tab:green", ls="--", lw=0.8, label="optimal return")
+    ax.set_xlabel("episode")
+    ax.set_ylabel("total reward per episode")
+    ax.set_title("(iii) total reward vs episode", fontsize=9)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.suptitle(f"Fig. {case.figure}: {case.title} ({PAPER_READING.label})", fontsize=10)
+    fig.tight_layout()
+    return plots.save(fig, path, dpi=100, tight=False)
+
+
 def run_study(seeds: list[int]) -> tuple[dict, dict, list[str]]:
     """All cases (and the physics one when available): rows for the tables, boards for the figure, notes."""
     rows, solved, notes = {}, {}, []
     for case in CASES:
-        mdp = case.mdp()
-        row, vi, keep = study_case(case.title, mdp, case.start(), seeds, case.paper_total_steps)
+        row, keep = study_case(case.title, case.mdp(), case.start(), seeds, case.paper_total_steps)
         rows[case.key] = row
-        solved[case.key] = (mdp, case.n, vi, keep["paper-sarsa"], mdp.state_index(case.start()))
+        model, vi, res = keep["paper-sarsa"]
+        solved[case.key] = (model, case.n, vi, res, model.state_index(case.start()))
     phys, note = physics_case()
     if phys is None:
         notes.append(note)
     else:
         title, mdp, start = phys
-        row, vi, keep = study_case(title, mdp, start, seeds)
+        row, keep = study_case(title, mdp, start, seeds, readings=())
         rows["physics"] = row
-        solved["4-physics"] = (mdp, 4, vi, keep["paper-sarsa"], mdp.state_index(start))
+        model, vi, res = keep["paper-sarsa"]
+        solved["4-physics"] = (model, 4, vi, res, model.state_index(start))
     return rows, solved, notes
 
 
@@ -328,11 +538,17 @@ def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
     out = Path(out)
     seeds = list(range(QUICK_SEEDS if quick else SEEDS))
     rows, solved, notes = run_study(seeds)
-    payload = {"episodes": EPISODES, "window": WINDOW, "gamma": GAMMA, "seeds": seeds, "cases": rows,
+    table = readings_table(rows)
+    payload = {"episodes": EPISODES, "window": WINDOW, "gamma": GAMMA, "seeds": seeds,
+               "paper_reading": PAPER_READING.label, "cases": rows, "readings": table,
                "verdict": claim_verdict(rows), "notes": notes}
-    return [
+    written = [
         write_json(out / "paper_sarsa_study.json", payload),
-        write_text(out / "paper_sarsa_study.md", _markdown(rows, seeds, notes)),
+        write_text(out / "paper_sarsa_study.md", _markdown(rows, seeds, notes, table)),
         plot_curves(rows, out / "paper_learning_curves.png"),
         plot_boards(solved, out / "paper_value_policy.png"),
     ]
+    for case in CASES:
+        if case.figure is not None and case.key in rows:
+            written.append(plot_case_figure(case, rows[case.key], solved[case.key], out / f"paper_fig{case.figure}.png"))
+    return written

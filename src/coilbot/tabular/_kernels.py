@@ -95,36 +95,51 @@ def _eps_greedy(Q, s, A, eps, key, ctr):
 
 
 @njit(cache=True, inline="always")
-def _behaviour_action(Q, behaviour, method, s, A, eps, key, ctr):
-    # The paper's SARSA explores around a frozen greedy table; the others
-    # around the current Q.
+def _refresh(Q, behaviour, S, A, key, ctr):
+    # The paper's SARSA: the frozen greedy table is rebuilt from Q, one tie-break draw per state.
+    for s in range(S):
+        behaviour[s] = _argmax_random(Q, s, A, _u(key, ctr))
+        ctr += _ONE
+    return ctr
+
+
+@njit(cache=True, inline="always")
+def _behaviour_action(Q, behaviour, method, s, S, A, eps, key, ctr, window_steps, window, since):
+    # The paper's SARSA explores around a frozen greedy table (refreshed here
+    # first when the window counts steps and W transitions have passed since
+    # the last refresh); the others around the current Q.
     if method == PAPER_SARSA:
+        if window_steps and since >= window:
+            ctr = _refresh(Q, behaviour, S, A, key, ctr)
+            since = 0
         u1 = _u(key, ctr)
         u2 = _u(key, ctr + _ONE)
         if u1 < eps:
-            return int(u2 * A), ctr + _TWO
-        return behaviour[s], ctr + _TWO
-    return _eps_greedy(Q, s, A, eps, key, ctr)
+            return int(u2 * A), ctr + _TWO, since
+        return behaviour[s], ctr + _TWO, since
+    a, ctr = _eps_greedy(Q, s, A, eps, key, ctr)
+    return a, ctr, since
 
 
 @njit(cache=True)
 def _td_control_one(key, indptr, indices, cum, rewards, terminal, S, A, method, alpha_mode, alpha_ep,
-                    eps_ep, gamma, max_steps, window, start_cum, Q, returns, lengths, snap_at, Q_snap):
+                    eps_ep, gamma, max_steps, window, window_steps, start_cum, Q, returns, lengths, snap_at,
+                    Q_snap):
     E = alpha_ep.shape[0]
     N = np.zeros((S, A), dtype=np.int64)
     behaviour = np.zeros(S, dtype=np.int64)
     ctr = np.uint64(0)
+    since = window  # transitions since the last refresh (a window in steps refreshes at the first choice)
     for e in range(E):
         eps = eps_ep[e]
-        if method == PAPER_SARSA and e % window == 0:
-            for s in range(S):
-                behaviour[s] = _argmax_random(Q, s, A, _u(key, ctr))
-                ctr += _ONE
+        if method == PAPER_SARSA and not window_steps and e % window == 0:
+            ctr = _refresh(Q, behaviour, S, A, key, ctr)
         s = _pick(start_cum, 0, S, _u(key, ctr))
         ctr += _ONE
         a = 0
         if method == SARSA or method == PAPER_SARSA:
-            a, ctr = _behaviour_action(Q, behaviour, method, s, A, eps, key, ctr)
+            a, ctr, since = _behaviour_action(Q, behaviour, method, s, S, A, eps, key, ctr, window_steps, window,
+                                              since)
         G = 0.0
         t = 0
         while t < max_steps:
@@ -137,6 +152,7 @@ def _td_control_one(key, indptr, indices, cum, rewards, terminal, S, A, method, 
             r = rewards[j]
             done = terminal[s2]
             G += r
+            since += 1
             if alpha_mode == 0:
                 alpha = alpha_ep[e]
             elif alpha_mode == 1:
@@ -148,7 +164,8 @@ def _td_control_one(key, indptr, indices, cum, rewards, terminal, S, A, method, 
             a2 = 0
             if method == SARSA or method == PAPER_SARSA:
                 if not done:
-                    a2, ctr = _behaviour_action(Q, behaviour, method, s2, A, eps, key, ctr)
+                    a2, ctr, since = _behaviour_action(Q, behaviour, method, s2, S, A, eps, key, ctr, window_steps,
+                                                       window, since)
                 q_next = Q[s2, a2]
             elif method == Q_LEARNING:
                 q_next = Q[s2, 0]
@@ -179,17 +196,19 @@ def _td_control_one(key, indptr, indices, cum, rewards, terminal, S, A, method, 
 
 @njit(cache=True, parallel=True)
 def td_control_many(keys, indptr, indices, cum, rewards, terminal, S, A, method, alpha_mode, alpha_ep, eps_ep,
-                    gamma, max_steps, window, start_cum, Q, returns, lengths, snap_at, Q_snap):
+                    gamma, max_steps, window, window_steps, start_cum, Q, returns, lengths, snap_at, Q_snap):
     """SARSA / Q-learning / Expected SARSA / paper SARSA for every seed.
 
     ``Q`` (K, S, A) holds the initial values on entry and the learned ones
     on exit; ``returns`` (K, E) float and ``lengths`` (K, E) int are filled;
-    ``Q_snap`` (K, M, S, A) receives Q after episode ``snap_at[m]``.
+    ``Q_snap`` (K, M, S, A) receives Q after episode ``snap_at[m]``.  The
+    paper SARSA's ``window`` counts episodes, or transitions when
+    ``window_steps`` is true.
     """
     for k in prange(keys.shape[0]):
         _td_control_one(keys[k], indptr, indices, cum, rewards, terminal, S, A, method, alpha_mode, alpha_ep,
-                        eps_ep, gamma, max_steps, window, start_cum, Q[k], returns[k], lengths[k], snap_at,
-                        Q_snap[k])
+                        eps_ep, gamma, max_steps, window, window_steps, start_cum, Q[k], returns[k], lengths[k],
+                        snap_at, Q_snap[k])
 
 
 @njit(cache=True)

@@ -40,6 +40,8 @@ from coilbot.tabular.schedules import (
 )
 
 METHODS = {"sarsa": K.SARSA, "q-learning": K.Q_LEARNING, "expected-sarsa": K.EXPECTED_SARSA, "paper-sarsa": K.PAPER_SARSA}
+#: What the paper SARSA's policy-update window W counts.
+WINDOW_UNITS = ("episodes", "steps")
 
 
 # -- update rules ---------------------------------------------------------------
@@ -90,7 +92,7 @@ def _step_size(alpha: Schedule, alpha_ep: np.ndarray, e: int, t: int, visits: np
 
 
 def td_control_reference(model, method: str, Q: np.ndarray, *, alpha: Schedule, epsilon: np.ndarray, gamma: float,
-                         max_steps: int, window: int, key: int, snap_at=()) -> tuple:
+                         max_steps: int, window: int, key: int, snap_at=(), window_unit: str = "episodes") -> tuple:
     """The reference TD control loop on one seed; ``Q`` (S, A) is updated in place.
 
     Parameters
@@ -101,6 +103,9 @@ def td_control_reference(model, method: str, Q: np.ndarray, *, alpha: Schedule, 
         ``"sarsa"``, ``"q-learning"``, ``"expected-sarsa"`` or ``"paper-sarsa"``.
     epsilon : ndarray, shape (E,)
         ε of each episode.
+    window, window_unit : int, {"episodes", "steps"}
+        The paper SARSA's policy-update window W and what it counts (see
+        :func:`paper_sarsa`).
 
     Returns
     -------
@@ -114,18 +119,27 @@ def td_control_reference(model, method: str, Q: np.ndarray, *, alpha: Schedule, 
     behaviour = np.zeros(S, dtype=np.int64)
     returns, lengths, snaps = np.zeros(E), np.zeros(E, dtype=np.int64), {}
     on_policy = method in ("sarsa", "paper-sarsa")
+    in_steps = window_unit == "steps"
+    since = window  # transitions since the last refresh: a window in steps refreshes at the first choice
+
+    def refresh() -> None:
+        for s in range(S):
+            behaviour[s] = argmax_random(Q[s], rng.uniform())
 
     def act(s: int, eps: float) -> int:
+        nonlocal since
         if method == "paper-sarsa":  # explore around the frozen greedy table
+            if in_steps and since >= window:
+                refresh()
+                since = 0
             u_explore, u_pick = rng.uniform(), rng.uniform()
             return int(u_pick * A) if u_explore < eps else int(behaviour[s])
         return epsilon_greedy(Q[s], eps, rng.uniform(), rng.uniform())
 
     for e in range(E):
         eps = float(epsilon[e])
-        if method == "paper-sarsa" and e % window == 0:
-            for s in range(S):
-                behaviour[s] = argmax_random(Q[s], rng.uniform())
+        if method == "paper-sarsa" and not in_steps and e % window == 0:
+            refresh()
         s = model.reset(rng.uniform())
         a = act(s, eps) if on_policy else None
         G, t = 0.0, 0
@@ -134,6 +148,7 @@ def td_control_reference(model, method: str, Q: np.ndarray, *, alpha: Schedule, 
                 a = act(s, eps)
             s2, r, terminated, truncated = model.step(s, a, rng.uniform())
             G += r
+            since += 1
             step = _step_size(alpha, alpha_ep, e, t, visits, s, a)
             discount = 0.0 if terminated else gamma
             if on_policy:
@@ -198,13 +213,14 @@ def _q_init(q_init, S, A, terminal) -> np.ndarray:
 
 
 def _td_control(algo, problem, *, episodes, alpha, epsilon, gamma, start, max_steps, q_init, seed, seeds, snapshots,
-                engine, window=1):
+                engine, window=1, window_unit="episodes"):
     E, max_steps = _check_common(episodes, max_steps)
     prob = resolve(problem, gamma=gamma, start=start)
     engine = check_engine(engine, prob)
     alpha = as_schedule(alpha, "alpha")
     eps_ep = as_schedule(epsilon, "epsilon", allow_step=False).per_episode(E)
     window = _checks.positive_int(window, "window")
+    _checks.choice(window_unit, "window_unit", WINDOW_UNITS)
     plain, keys = seed_keys(seed, seeds)
     S, A = prob.n_states, prob.n_actions
     snap_at = np.array(sorted({m for m in (_checks.positive_int(m, "snapshot episode") for m in snapshots) if m <= E}),
@@ -221,7 +237,7 @@ def _td_control(algo, problem, *, episodes, alpha, epsilon, gamma, start, max_st
         Q_snap = np.zeros((K_, len(snap_at), S, A))
         K.td_control_many(keys, P.indptr, P.indices, mdp.cumprob, mdp.rewards, mdp.terminal, S, A,
                           METHODS[algo], alpha.mode, alpha.per_episode(E), eps_ep, float(prob.gamma), max_steps,
-                          window, prob.start_cum, Q, returns, lengths, snap_at, Q_snap)
+                          window, window_unit == "steps", prob.start_cum, Q, returns, lengths, snap_at, Q_snap)
         for k, sd in enumerate(plain):
             snaps = {int(m): Q_snap[k, i] for i, m in enumerate(snap_at)}
             results.append(make_result(algo, Q[k], None, returns[k], lengths[k], sd, prob, snaps))
@@ -231,7 +247,7 @@ def _td_control(algo, problem, *, episodes, alpha, epsilon, gamma, start, max_st
             Q = Q0.copy()
             rets, lens, snaps = td_control_reference(model, algo, Q, alpha=alpha, epsilon=eps_ep, gamma=prob.gamma,
                                                      max_steps=max_steps, window=window, key=int(keys[k]),
-                                                     snap_at=set(int(m) for m in snap_at))
+                                                     snap_at=set(int(m) for m in snap_at), window_unit=window_unit)
             results.append(make_result(algo, Q, None, rets, lens, sd, prob, snaps))
     return tuple(results) if seeds is not None else results[0]
 
@@ -292,23 +308,32 @@ def expected_sarsa(problem, *, episodes: int, alpha=0.5, epsilon=0.1, gamma=None
                        engine=engine)
 
 
-def paper_sarsa(problem, *, episodes: int = 500, window: int = 5, alpha=None, epsilon=None, gamma=None, start=None,
-                max_steps=DEFAULT_MAX_STEPS, q_init=0.0, seed=0, seeds=None, snapshots=(), engine="auto"):
+def paper_sarsa(problem, *, episodes: int = 500, window: int = 5, window_unit: str = "episodes", alpha=None,
+                epsilon=None, gamma=None, start=None, max_steps=DEFAULT_MAX_STEPS, q_init=0.0, seed=0, seeds=None,
+                snapshots=(), engine="auto"):
     """The paper's SARSA (its section IV.C).
 
     Q is updated at every step as in SARSA, but the behaviour policy is a
-    greedy table frozen for ``window`` episodes and refreshed from Q at the
-    start of episodes 1, W+1, 2W+1, ...; actions are ε-greedy around that
-    table.  Defaults: ε = exp(-3 e/E), α = exp(-4 e/E), W = 5.
+    greedy table (ties broken at random) frozen for a window of W and
+    refreshed from Q; actions are ε-greedy around that table.  The paper
+    gives "policy update window = 5" without a unit, so both readings exist:
 
-    Other parameters as for :func:`sarsa`; ``window`` is the policy-update
-    window W in episodes.
+    * ``window_unit="episodes"``: refreshed at the start of episodes
+      1, W+1, 2W+1, ...;
+    * ``window_unit="steps"``: refreshed before the first action choice of
+      the run and then before the first choice after each W transitions
+      (counted over the whole run, across episode ends).  With W = 1 the
+      table is refreshed before every choice, which is SARSA with ε-greedy
+      exploration of the current Q (it draws its tie-breaks differently).
+
+    Defaults: ε = exp(-3 e/E), α = exp(-4 e/E), W = 5 episodes.  Other
+    parameters as for :func:`sarsa`.
     """
     alpha = paper_alpha() if alpha is None else alpha
     epsilon = paper_epsilon() if epsilon is None else epsilon
     return _td_control("paper-sarsa", problem, episodes=episodes, alpha=alpha, epsilon=epsilon, gamma=gamma,
                        start=start, max_steps=max_steps, q_init=q_init, seed=seed, seeds=seeds, snapshots=snapshots,
-                       engine=engine, window=window)
+                       engine=engine, window=window, window_unit=window_unit)
 
 
 for _f in (sarsa, q_learning, expected_sarsa):
