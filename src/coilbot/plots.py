@@ -163,7 +163,8 @@ def mark_start_goal(ax, lattice: Lattice, start: int | None, goal: int | None) -
 # -- grid worlds, in cell coordinates ------------------------------------------------------------
 
 
-def value_heatmap(ax, values: np.ndarray, *, title: str = "", fmt: str = "{:.2f}", mask=None, cmap="viridis"):
+def value_heatmap(ax, values: np.ndarray, *, title: str = "", fmt: str = "{:.2f}", mask=None, cmap="viridis",
+                  clim=None):
     """Draw a (rows, cols) grid of values as a heatmap with the numbers written in.
 
     Parameters
@@ -172,17 +173,21 @@ def value_heatmap(ax, values: np.ndarray, *, title: str = "", fmt: str = "{:.2f}
         NaN cells (walls, unused) are left blank.
     mask : ndarray of bool, shape (rows, cols), optional
         Cells to leave blank.
+    clim : (float, float), optional
+        Colour limits (default the values' range).  With limits given, each
+        number is written white on dark cells and black on light ones (what a
+        diverging map needs); without, white below the middle of the range.
     """
     grid = np.array(values, dtype=float)
     if mask is not None:
         grid[np.asarray(mask)] = np.nan
-    im = ax.imshow(grid, cmap=cmap)
+    im = ax.imshow(grid, cmap=cmap, **({} if clim is None else {"vmin": clim[0], "vmax": clim[1]}))
     finite = grid[np.isfinite(grid)]
     mid = (finite.min() + finite.max()) / 2 if finite.size else 0.0
     for (r, c), v in np.ndenumerate(grid):
         if np.isfinite(v):
-            ax.text(c, r, fmt.format(v), ha="center", va="center", fontsize=8,
-                    color="white" if v < mid else "black")
+            dark = v < mid if clim is None else float(np.dot(im.cmap(im.norm(v))[:3], [0.299, 0.587, 0.114])) < 0.5
+            ax.text(c, r, fmt.format(v), ha="center", va="center", fontsize=8, color="white" if dark else "black")
     ax.set_xticks(range(grid.shape[1]))
     ax.set_yticks(range(grid.shape[0]))
     ax.set_title(title, fontsize=10)

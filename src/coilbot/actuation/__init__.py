@@ -2,11 +2,12 @@
 
 * :mod:`coilbot.actuation.patterns` — the currents: :class:`PatternParams`,
   :class:`ActuationPattern` (every coil slot with a ``present`` mask), one
-  function per kind of move, :func:`pattern_for_move`, :func:`batch_patterns`.
+  function per kind of move, :func:`pattern_for_move`, :func:`batch_patterns`,
+  :func:`neighbourhood_pattern` (centre → corner with four or nine coils).
 * :mod:`coilbot.actuation.paths` — moves in the simulator: one pattern, a
   planned waypoint path, the rest position of each waypoint's hold.
 * :mod:`coilbot.actuation.verify` — Monte Carlo verification: :class:`MoveReport`,
-  :func:`verify_move`, :func:`representative_moves`.
+  :func:`verify_move`, :func:`verify_pattern`, :func:`representative_moves`.
 * :mod:`coilbot.actuation.estimate` — outcome statistics of every move from
   rollouts (counts, probabilities, Wilson intervals); the MDP built from them
   is :func:`coilbot.mdp.physics.physics_mdp`.
@@ -24,9 +25,10 @@ from coilbot.actuation.patterns import (
     PatternParams,
     batch_patterns,
     coil_array,
+    neighbourhood_pattern,
     pattern_for_move,
 )
-from coilbot.actuation.verify import MoveReport, report_from_rollout, representative_moves, verify_move
+from coilbot.actuation.verify import MoveReport, report_from_rollout, representative_moves, verify_move, verify_pattern
 
 __all__ = [
     "DEFAULT_PARAMS",
@@ -42,6 +44,7 @@ __all__ = [
     "coil_array",
     "estimate_outcomes",
     "move_outcome_counts",
+    "neighbourhood_pattern",
     "path_actions",
     "pattern_for_move",
     "report_from_rollout",
@@ -50,5 +53,6 @@ __all__ = [
     "simulate_path",
     "simulate_pattern",
     "verify_move",
+    "verify_pattern",
     "wilson_interval",
 ]

@@ -461,3 +461,69 @@ def batch_patterns(board: CoilArray, patterns) -> tuple[np.ndarray, np.ndarray]:
         xy[k, np.flatnonzero(pat.present)] = pat.coil_xy(board)
         amps[:, k, :K] = pat.slot_currents * pat.present
     return xy, amps
+
+
+def neighbourhood_pattern(board, start, action: str, *, coils: int = 9, staged: bool = True, push: float = 0.6,
+                          params: PatternParams = DEFAULT_PARAMS) -> ActuationPattern:
+    """Centre → corner with the target corner's four coils only, or with all nine coils around the robot.
+
+    The paper (section II.A, Fig. 1(iv)(c)) says a centre → corner move needs
+    "all nine neighbouring coils".  The nine are the robot's coil C and its
+    eight neighbours.  The four around the target corner K (C and three
+    others) repel, as in :func:`pattern_for_move`; the five on the far side
+    *attract* at ``push`` of full current: the robot lies outside them, where
+    an attracting coil's field points against the moment, so they push it
+    toward K (the mirror coils at the board edge work the same way).
+
+    Parameters
+    ----------
+    board : CoilArray or Lattice
+    start : (int, int)
+        A coil centre whose eight neighbouring coils all exist.
+    action : str
+        NE, SE, SW or NW.
+    coils : {4, 9}
+        The corner's four coils, or all nine.
+    staged : bool
+        True: :func:`pattern_for_move`'s pull → ramp → hold phases (with nine
+        coils the five pushers are on during pull and ramp, off for the
+        hold; four staged coils *are* ``pattern_for_move``).  False: one
+        phase, every coil at its final current (the four at full repulsion)
+        for the staged pattern's total time.
+    push : float
+        Attracting fraction of full current of the five far coils.
+    params : PatternParams
+
+    Returns
+    -------
+    ActuationPattern
+        Slots: C, the corner's three other coils, then (nine) the five far
+        coils in row-major order.
+    """
+    arr = coil_array(board)
+    base = pattern_for_move(arr, start, action, params=params)
+    i, j = _coil_of(*base.start)
+    block = [(i + a, j + b) for a in (-1, 0, 1) for b in (-1, 0, 1)]
+    if action == "STAY" or not arr.lattice.is_centre(*base.start) or not all(arr.has_coil(*ij) for ij in block):
+        raise BadInput(f"a neighbourhood pattern moves from a coil centre with all eight neighbouring coils to a "
+                       f"corner; got {action} from {tuple(base.start)} on the {arr.n}x{arr.n} board")
+    if coils not in (4, 9):
+        raise BadInput(f"coils must be 4 or 9, got {coils!r}")
+    if not 0 <= push <= 1:
+        raise BadInput(f"push must be a fraction of full current in [0, 1], got {push!r}")
+    far = [ij for ij in block if ij not in base.slots] if coils == 9 else []
+    full = params.current
+    if staged:
+        col = np.full((len(base.durations), len(far)), push * full)
+        col[-1] = 0.0  # the hold needs no push
+        rows, durs, names = np.hstack([base.slot_currents, col]), base.durations, base.phase_names
+    else:
+        rows = np.array([[-full] * 4 + [push * full] * len(far)])
+        durs = np.array([base.duration])
+        names = (f"one step: the corner's four coils repel{', the far five attract' if far else ''}",)
+    slots = (*base.slots, *far)
+    present = np.ones(len(slots), dtype=bool)
+    present.setflags(write=False)
+    return ActuationPattern(start=base.start, action=action, target=base.target, slots=slots,
+                            slot_currents=rows, durations=np.asarray(durs, dtype=float), phase_names=tuple(names),
+                            present=present)

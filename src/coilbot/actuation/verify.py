@@ -162,9 +162,19 @@ def verify_move(
     arr = coil_array(board)
     sim = sim if sim is not None else Simulator(arr)
     pat = pattern_for_move(arr, start, action, params=params)
-    xy = rest_positions(sim, [pat.start], params=params)[0] if from_rest else None
-    roll = simulate_pattern(sim, pat, xy, rollouts=rollouts, noise=noise, seed=seed)
-    return report_from_rollout(sim, pat, roll)
+    return verify_pattern(sim, pat, rollouts=rollouts, noise=noise, seed=seed, params=params, from_rest=from_rest)
+
+
+def verify_pattern(sim: Simulator, pattern: ActuationPattern, *, rollouts: int = 1000, noise: Noise = NOMINAL_NOISE,
+                   seed=0, params: PatternParams = DEFAULT_PARAMS, from_rest: bool = True) -> MoveReport:
+    """Monte Carlo check of any pattern (one of :func:`pattern_for_move`'s or another) under noise.
+
+    Parameters as for :func:`verify_move`; ``params`` gives the hold of the
+    start waypoint that ``from_rest`` starts from.
+    """
+    xy = rest_positions(sim, [pattern.start], params=params)[0] if from_rest else None
+    roll = simulate_pattern(sim, pattern, xy, rollouts=rollouts, noise=noise, seed=seed)
+    return report_from_rollout(sim, pattern, roll)
 
 
 def representative_moves(n: int) -> list[tuple[str, tuple[int, int], str]]:

@@ -17,8 +17,10 @@ REPRODUCE_STEPS: tuple[str, ...] = (
     "planning",
     "physics",
     "paper",
+    "paper_figures",
     "dqn",
     "closed_loop",
+    "fidelity",
 )
 
 
