@@ -62,7 +62,7 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
 
         import numpy as np
 
-        from coilbot.control.loop import run_loop
+        from coilbot.control.loop import HARDWARE_PERIOD, run_loop
         from coilbot.hardware.board import CoilBoard
         from coilbot.hardware.board_map import default_board_map, load_board_map
         from coilbot.hardware.camera import OpenCVCamera
@@ -82,8 +82,7 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
             tracker.calibrate(cam.read())
             rec = Recorder() if log_dir else None
             with CoilBoard.open(board, bm) as dev:
-                # The paper's camera runs at 1 Hz: one observation per second at most.
-                result = run_loop(dev, cam, tracker, lat, pol, goal, wait=time.sleep, period=1.0,
+                result = run_loop(dev, cam, tracker, lat, pol, goal, wait=time.sleep, period=HARDWARE_PERIOD,
                                   max_steps=max_steps, on_frame=rec, clock=time.monotonic)
         finally:
             cam.close()

@@ -148,6 +148,10 @@ def dp_policy(n: int, goal: int, *, case: str = "deterministic") -> Callable[[in
     return policy_from_mapping({mdp.states[s]: mdp.actions[int(a)] for s, a in enumerate(res.policy)}, Lattice(n))
 
 
+#: Loop period on hardware, s: the paper's camera runs at 1 Hz, one observation per second at most.
+HARDWARE_PERIOD = 1.0
+
+
 def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], str], goal: int, *,
              wait: Callable[[float], None] = time.sleep, max_steps: int = 60, period: float = 0.0,
              truth: Callable[[], object] | None = None, on_frame: Callable[[np.ndarray, StepLog], None] | None = None,
@@ -169,7 +173,7 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
     max_steps : int
         Moves before giving up.
     period : float
-        Minimum time per loop step (1.0 for the paper's 1 Hz camera on hardware); the
+        Minimum time per loop step (:data:`HARDWARE_PERIOD` on hardware); the
         remainder after the pattern is waited with the last (hold) currents on.
     truth : callable, optional
         True robot position (m) for the log, in simulation.
