@@ -81,11 +81,11 @@ def test_without_results_only_the_codes_constants_are_filled(tmp_path):
 
 
 def test_reproduce_writes_the_table_from_other_steps_files(tmp_path):
-    (tmp_path / "paper_nine_coils.json").write_text(json.dumps({"verdict": "Four coils suffice: ..."}))
+    (tmp_path / "paper_nine_coils.json").write_text(json.dumps({"coils_needed": 4}))
     written = fidelity.reproduce(tmp_path, quick=True, full=False)
     assert sorted(p.name for p in written) == ["paper_fidelity.json", "paper_fidelity.md"]
     rows = {r["quantity"]: r for r in json.loads((tmp_path / "paper_fidelity.json").read_text())["rows"]}
     nine = rows["coils a centre -> corner move needs"]
-    assert (nine["paper"], nine["ours"], nine["verdict"]) == ("nine", "Four coils suffice: ...", "mismatch")
+    assert (nine["paper"], nine["ours"], nine["verdict"]) == ("nine", "4", "mismatch")
     md = (tmp_path / "paper_fidelity.md").read_text()
     assert "| II.A | coils a centre -> corner move needs | nine |" in md

@@ -83,6 +83,7 @@ def test_four_staged_coils_suffice_and_one_step_lifts():
         if not r["staged"]:
             assert r["worst_lift"] > 0 and r["lifted_rate"] == 1.0 and r["success_rate"] < 0.95, r["variant"]
     assert paper_figures.nine_coil_verdict(rows).startswith("Four coils suffice")
+    assert paper_figures.coils_needed(rows) == 4
 
 
 def test_verdict_reads_the_rows():
@@ -92,5 +93,7 @@ def test_verdict_reads_the_rows():
 
     rows = [row("a", 4, True, 0.9, False), row("b", 4, False, 0.5, False), row("c", 9, False, 0.99, True)]
     assert paper_figures.nine_coil_verdict(rows).startswith("Nine coils are needed: only 'c'")
+    assert paper_figures.coils_needed(rows) == 9
     rows[2]["meets_bar"] = False
     assert paper_figures.nine_coil_verdict(rows).startswith("Neither four nor nine")
+    assert paper_figures.coils_needed(rows) is None

@@ -255,7 +255,7 @@ ROWS: tuple[Row, ...] = (
     Row("II", "turns per coil", "5", "have 5 turns each", _coils("turns"), reading="concentric square turns"),
     Row("II", "trace width (mm)", "0.36", "traces of each coil winding measures 0.36 mm", _coils("trace_width", 1e3)),
     Row("II.A", "coils a centre -> corner move needs", "nine", "all nine neighboring coils of the robot are needed",
-        lookup("paper_nine_coils.json", "verdict"), rule=("holds", "Nine coils are needed"),
+        lookup("paper_nine_coils.json", "coils_needed"), rule=("range", 9, 9),
         reading="four vs nine coils, one step and staged, noisy rollouts (paper_nine_coils.md)",
         why="in the simulator four staged coils reach the corner every time, pressed down; nine in one step lift "
         "and tip the magnet"),

@@ -98,8 +98,16 @@ def nine_coil_rows(sim: Simulator, *, rollouts: int, seed: int = 0) -> list[dict
     return rows
 
 
+def coils_needed(rows: list[dict]) -> int | None:
+    """4 when a four-coil variant meets the bar, else 9 when a nine-coil one does, else None."""
+    for k in (4, 9):
+        if any(r["meets_bar"] for r in rows if r["coils"] == k):
+            return k
+    return None
+
+
 def nine_coil_verdict(rows: list[dict]) -> str:
-    """Whether four coils suffice or nine are needed, from the variants' numbers."""
+    """Whether four coils suffice or nine are needed, from the variants' numbers, as a sentence."""
     four = [r for r in rows if r["coils"] == 4]
     nine = [r for r in rows if r["coils"] == 9]
     best4 = max(four, key=lambda r: (r["meets_bar"], r["success_rate"]))
@@ -369,7 +377,8 @@ def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
         plot_coil_states(BOARD, out / "paper_fig01_coil_states.png"),
         write_json(out / "paper_nine_coils.json", {"board": BOARD, "start": list(CENTRE), "action": MOVE,
                                                    "rollouts": rollouts, "noise": NOMINAL_NOISE.__dict__,
-                                                   "rows": nine, "verdict": nine_coil_verdict(nine)}),
+                                                   "rows": nine, "coils_needed": coils_needed(nine),
+                                                   "verdict": nine_coil_verdict(nine)}),
         write_text(out / "paper_nine_coils.md", _nine_markdown(nine, rollouts)),
         plot_cliff(curves, runs, out / "paper_fig05_cliff.png"),
         plot_alpha_sweep(sweep, out / "paper_fig07_td_alpha.png"),
