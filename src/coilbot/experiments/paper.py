@@ -175,18 +175,15 @@ def _learner_stats(model: TabularMDP, vi, s0: int, runs, opt_len: int, opt_retur
         "last_episode_optimal": None if opt_return is None else float(np.mean(R[:, -1] >= opt_return - 1e-9)),
         "last_episode_length_median": float(np.median([r.lengths[-1] for r in runs])),
     }
-    v_star = vi.V[s0]
     for ep in SNAPSHOTS:
-        pols = [greedy_from_q(r.snapshots[ep], model.terminal, tol=0.0)[0] for r in runs]
-        values = np.array([evaluate_exact(model, p).V[s0] for p in pols])
-        paths = [greedy_path(model, p, s0) for p in pols]
-        at_goal = [ok and model.states[p[-1]] != OFF for p, ok in paths]
-        stats[f"optimal_from_start_{ep}"] = float(np.mean(values >= v_star - VALUE_TOL * max(1.0, abs(v_star))))
-        stats[f"value_loss_median_{ep}"] = float(np.median(v_star - values))
-        stats[f"optimal_path_{ep}"] = float(np.mean([g and len(p) == opt_len for (p, _), g in zip(paths, at_goal)]))
-        stats[f"reaches_goal_{ep}"] = float(np.mean(at_goal))
-        path, reached = paths[0]
-        stats[f"seed0_path_{ep}"] = [model.states[k] for k in path] + ([] if reached else ["..."])
+        qs = [start_quality(model, greedy_from_q(r.snapshots[ep], model.terminal, tol=0.0)[0], s0,
+                            float(vi.V[s0]), opt_len - 1) for r in runs]
+        stats[f"optimal_from_start_{ep}"] = float(np.mean([q["optimal_from_start"] for q in qs]))
+        stats[f"value_loss_median_{ep}"] = float(np.median([q["value_loss"] for q in qs]))
+        stats[f"optimal_path_{ep}"] = float(np.mean([q["optimal_path"] for q in qs]))
+        stats[f"reaches_goal_{ep}"] = float(np.mean([q["reaches_goal"] for q in qs]))
+        path, ends = qs[0]["path"], model.terminal[qs[0]["path"][-1]]
+        stats[f"seed0_path_{ep}"] = [model.states[k] for k in path] + ([] if ends else ["..."])
     return stats
 
 
@@ -227,6 +224,38 @@ def study_case(title: str, mdp: TabularMDP, start_label, seeds: list[int], paper
     if PAPER_READING in readings:
         row["learners"][PAPER_READING.label] = row["learners"]["paper-sarsa"]
     return row, keep
+
+
+def start_quality(model: TabularMDP, policy: np.ndarray, s0: int, v_star: float, optimal_moves: int) -> dict:
+    """How good a greedy policy is from the start state ``s0``.
+
+    Parameters
+    ----------
+    model : TabularMDP
+    policy : ndarray of int, shape (S,)
+        Action index per state.
+    s0 : int
+        Start state index.
+    v_star, optimal_moves : float, int
+        V*(start) and the moves of value iteration's greedy path from it.
+
+    Returns
+    -------
+    dict
+        ``optimal_from_start`` (the policy's exact value at the start is
+        V*(start) within :data:`VALUE_TOL`), ``value_loss`` (V* - V_pi
+        there), ``optimal_path`` (following each action's most likely
+        outcome reaches the goal in ``optimal_moves``), ``reaches_goal``
+        (that path ends in a terminal state other than ``"off"``: leaving
+        the board is not reaching the goal), and that ``path`` (state
+        indices).
+    """
+    value = float(evaluate_exact(model, policy).V[s0])
+    path, ended = greedy_path(model, policy, s0)
+    reached = bool(ended and model.states[path[-1]] != OFF)
+    return {"optimal_from_start": value >= v_star - VALUE_TOL * max(1.0, abs(v_star)), "value_loss": v_star - value,
+            "optimal_path": bool(reached and len(path) == optimal_moves + 1), "reaches_goal": reached,
+            "path": path}
 
 
 def _undiscounted(mdp: TabularMDP, policy: np.ndarray, s0: int) -> float | None:
