@@ -9,6 +9,8 @@ fails under every reading, and -15 takes more steps than -5, not fewer as
 in the paper's runs (26875 < 28143).
 """
 
+import json
+
 import numpy as np
 import pytest
 
@@ -65,3 +67,40 @@ def test_case2_claim_fails_under_every_reading(quick_readings):
         assert cl["reaches_goal_minus15"] <= cl["reaches_goal_minus5"], label
         # The paper's -15 run took fewer steps than its -5 run; here it takes more under every reading.
         assert e["totals"]["11-det-15"]["mean"] > e["totals"]["11-det-5"]["mean"], label
+
+
+def test_learn_cli_runs_the_paper_reading(capsys):
+    from coilbot.cli import main
+    from coilbot.tabular import paper_sarsa
+
+    argv = ["learn", "--algo", "paper-sarsa", "--board", "4", "--actions", "4", "--window-unit", "steps",
+            "--episodes", "60", "--seeds", "2", "--json"]
+    assert main(argv) == 0
+    obj = json.loads(capsys.readouterr().out)
+    assert set(obj["Q"]["36"]) == {"NE", "SE", "SW", "NW"}
+    case = paper.CASES[3]
+    direct = paper.PAPER_READING.run(paper.with_actions(case.mdp(), 4), episodes=60, seeds=[0, 1], start=36)
+    assert obj["total_steps"] == [r.total_steps for r in direct]
+    # The episode reading is another run (and the CLI's default).
+    episodes = paper_sarsa(paper.with_actions(case.mdp(), 4), episodes=60, seeds=[0, 1], start=36)
+    assert [r.total_steps for r in episodes] != obj["total_steps"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--algo", "q-learning", "--board", "4", "--window", "3"], "--window applies to --algo paper-sarsa only"),
+    (["--algo", "paper-sarsa", "--board", "4", "--actions", "3"], "--actions must be 4"),
+    (["--algo", "sarsa", "--env", "CliffWalking-v1", "--actions", "4"], "--actions applies to --board only"),
+])
+def test_learn_cli_refuses_misplaced_reading_options(capsys, argv, message):
+    from coilbot.cli import main
+
+    assert main(["learn", *argv, "--episodes", "5"]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_leaving_the_board_is_not_reaching_the_goal():
+    mdp = paper.with_actions(paper.CASES[3].mdp(), 4)
+    se = np.full(mdp.n_states, mdp.action_index("SE"))  # from the start (centre of coil (4, 4)) SE leaves the board
+    q = paper.start_quality(mdp, se, mdp.state_index(36), 274.77, 6)
+    assert mdp.states[q["path"][-1]] == "off"
+    assert not q["reaches_goal"] and not q["optimal_path"] and not q["optimal_from_start"]
