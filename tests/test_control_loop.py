@@ -111,8 +111,8 @@ def test_cli_run_json_and_policy_file(tmp_path, capsys):
     assert main(["run", "--policy", str(pol), "--start", "109", "--goal", "85", "--json"]) == 1
     doc = json.loads(capsys.readouterr().out)
     assert not doc["reached"] and doc["stop_reason"].startswith("no coil pattern")
-    assert main(["run", "--camera", "sim", "--board", "/dev/ttyACM9"]) == 2
-    assert "only --board virtual moves" in capsys.readouterr().err
+    assert main(["run", "--camera", "sim", "--port", "/dev/ttyACM9"]) == 2
+    assert "only --port virtual moves" in capsys.readouterr().err
     assert main(["run", "--policy", str(tmp_path / "none.json")]) == 2
 
 

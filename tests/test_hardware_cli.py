@@ -20,7 +20,7 @@ from coilbot.hardware.virtual_board import VirtualBoard, VirtualBoardServer
 def virtual(tmp_path):
     link = tmp_path / "tty"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "coilbot.cli", "hw", "virtual", "--board", "8x8", "--link", str(link), "--port", "0",
+        [sys.executable, "-m", "coilbot.cli", "hw", "virtual", "--board", "8", "--link", str(link), "--listen", "0",
          "--duration", "60"],
         stdout=subprocess.PIPE, text=True,
     )
@@ -37,12 +37,12 @@ def virtual(tmp_path):
 
 def test_check_passes_on_the_pty_and_over_tcp(virtual, capsys):
     link, url = virtual
-    assert main(["hw", "check", "--port", link, "--board", "8x8"]) == 0
+    assert main(["hw", "check", "--port", link, "--board", "8"]) == 0
     out = capsys.readouterr().out
     for step in ("hello", "configure", "each coil", "all off", "watchdog"):
         assert any(line.startswith(step) and "PASS" in line for line in out.splitlines()), out
     assert "64 coils at 0.2 A" in out and out.strip().endswith("self-test passed")
-    assert main(["hw", "check", "--port", url, "--board", "8x8", "--json"]) == 0
+    assert main(["hw", "check", "--port", url, "--map", "8x8", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["passed"] and [s["step"] for s in doc["steps"]] == ["open", "hello", "configure", "each coil", "all off", "watchdog"]
 
@@ -50,19 +50,21 @@ def test_check_passes_on_the_pty_and_over_tcp(virtual, capsys):
 def test_a_failing_board_exits_1_with_the_table_and_one_summary_line(virtual, capsys):
     link, url = virtual
     # An 11x11 map expects units behind a mux at 0x74 that the 8x8 board lacks.
-    assert main(["hw", "check", "--port", link, "--board", "11x11"]) == 1
+    assert main(["hw", "check", "--port", link, "--map", "11x11"]) == 1
     out, err = capsys.readouterr()
     assert "configure  FAIL" in out and "I2C_ERROR while configuring unit 0" in out
     assert out.strip().endswith("self-test FAILED")
     assert err.count("\n") == 1 and err.startswith(f"coilbot: hw check failed on {link}: 1 of 3 steps failed, "
                                                      "first 'configure': board on")
-    assert main(["hw", "check", "--port", url, "--board", "11x11", "--json"]) == 1
+    assert main(["hw", "check", "--port", url, "--map", "11x11", "--json"]) == 1
     out, err = capsys.readouterr()
     assert json.loads(out)["passed"] is False and err.count("\n") == 1 and "first 'configure'" in err
 
 
 @pytest.mark.parametrize("args, words", [
-    (["--port", "PORT", "--board", "7x7"], "no shipped board map"),
+    (["--port", "PORT", "--map", "7x7"], "no shipped board map"),
+    (["--port", "PORT", "--board", "7"], "shipped board maps exist for 8x8 and 11x11"),
+    (["--port", "PORT", "--map", "11x11", "--board", "8"], "is a 11x11 board, but --board says 8"),
     (["--port", "MISSING"], "cannot open serial port"),
     (["--current", "0"], "--current must be a number of amperes in (0, 1.0]"),
     (["--current", "-0.2"], "got -0.2"),
@@ -74,13 +76,14 @@ def test_a_failing_board_exits_1_with_the_table_and_one_summary_line(virtual, ca
 def test_bad_input_exits_2_with_one_line(virtual, capsys, tmp_path, args, words):
     link, _ = virtual
     args = [a.replace("MISSING", str(tmp_path / "nope")).replace("PORT", link) for a in args]
-    argv = ["hw", "check", "--board", "8x8", *args] + ([] if "--port" in args else ["--port", link])
+    argv = ["hw", "check", *args] + ([] if "--board" in args or "--map" in args else ["--board", "8"]) + (
+        [] if "--port" in args else ["--port", link])
     assert main(argv) == 2
     out, err = capsys.readouterr()
     assert out == "" and err.count("\n") == 1 and words in err and "Traceback" not in err
 
 
-_CHECK = [sys.executable, "-m", "coilbot.cli", "hw", "check", "--board", "8x8", "--port"]
+_CHECK = [sys.executable, "-m", "coilbot.cli", "hw", "check", "--board", "8", "--port"]
 
 
 @pytest.mark.parametrize("sig", [signal.SIGHUP, signal.SIGQUIT, signal.SIGTERM])
@@ -104,3 +107,34 @@ def test_a_signal_during_hw_check_switches_the_coils_off(sig):
         assert not np.any(vb.currents()) and vb.core.energised_count() == 0
         assert not (vb.core.flags & P.STATUS_WATCHDOG_TRIPPED)
     assert child.returncode == 128 + sig, child.stderr.read()
+
+
+def test_the_0_1_spellings_still_work_with_one_deprecation_line_each(virtual, capsys):
+    link, _ = virtual
+    assert main(["hw", "check", "--port", link, "--board", "8x8", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out)["passed"] and json.loads(out)["map"].startswith("coilbot 8x8")
+    assert err == ("coilbot: warning: hw check --board MAP is deprecated, write --map MAP "
+                   "(the old spelling goes in the next release)\n")
+    # A deprecated spelling and bad input: still exactly one line, the error with the note appended.
+    assert main(["hw", "check", "--port", link, "--board", "8x8", "--current", "0"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and err.startswith("coilbot: error: --current must be")
+    assert err.rstrip().endswith("(note: hw check --board MAP is deprecated, write --map MAP "
+                                 "(the old spelling goes in the next release))")
+
+
+def test_hw_virtual_old_port_and_board_spellings(tmp_path):
+    link = tmp_path / "tty"
+    proc = subprocess.run(
+        [sys.executable, "-m", "coilbot.cli", "hw", "virtual", "--board", "8x8", "--link", str(link), "--port", "0",
+         "--duration", "0.5", "--json"],
+        capture_output=True, text=True, timeout=60,
+    )
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc["map"].startswith("coilbot 8x8") and doc["link"] == str(link) and doc["port"].startswith("socket://127.0.0.1:")
+    assert proc.stderr.splitlines() == [
+        "coilbot: warning: hw virtual --port N is deprecated, write --listen N (the old spelling goes in the next release)",
+        "coilbot: warning: hw virtual --board MAP is deprecated, write --map MAP (the old spelling goes in the next release)",
+    ]

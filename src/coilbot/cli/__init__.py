@@ -5,7 +5,9 @@ imported here in order.  Heavy libraries (torch, magpylib, opencv) are
 imported inside the command functions so ``coilbot --help`` stays fast.
 
 Any :class:`~coilbot.errors.CoilbotError` becomes one line on stderr and
-exit status 2, never a traceback.
+exit status 2, never a traceback.  The option vocabulary shared by every
+command, and the deprecated spellings it still accepts, are in
+:mod:`coilbot.cli._options`.
 """
 
 from __future__ import annotations
@@ -51,17 +53,36 @@ def _load_commands() -> None:
 
 
 def _error_line(message: str) -> int:
-    """Print one error line on stderr; return exit status 2."""
-    first = " ".join(message.split())
+    """Print one error line on stderr (with this call's deprecation notes); return exit status 2."""
+    from coilbot.cli._options import take_notes
+
+    notes = take_notes()
+    first = " ".join(message.split()) + (f" (note: {'; '.join(notes)})" if notes else "")
     typer.echo(f"coilbot: error: {first}", err=True)
     return 2
 
 
+def _warn_deprecated() -> None:
+    from coilbot.cli._options import take_notes
+
+    for note in take_notes():
+        typer.echo(f"coilbot: warning: {note}", err=True)
+
+
+#: The arguments of the running :func:`main` call (recorded in run metadata).
+ARGV: list[str] = []
+
+
 def main(argv: list[str] | None = None) -> int:
     """Console-script entry point."""
+    from coilbot.cli._options import expand_multi_values, take_notes
+
     _load_commands()
+    take_notes()
+    args = expand_multi_values(list(sys.argv[1:] if argv is None else argv))
+    ARGV[:] = ["coilbot", *(sys.argv[1:] if argv is None else argv)]
     try:
-        rc = typer.main.get_command(app).main(args=argv, prog_name="coilbot", standalone_mode=False)
+        rc = typer.main.get_command(app).main(args=args, prog_name="coilbot", standalone_mode=False)
     except CoilbotError as exc:
         return _error_line(str(exc) or type(exc).__name__)
     except typer.TyperException as exc:  # usage errors: unknown option, bad value, ...
@@ -71,8 +92,10 @@ def main(argv: list[str] | None = None) -> int:
         hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
         return _error_line(exc.format_message() + hint)
     except (typer.Abort, KeyboardInterrupt):
+        _warn_deprecated()
         typer.echo("coilbot: interrupted", err=True)
         return 130
+    _warn_deprecated()
     return rc if isinstance(rc, int) else 0
 
 

@@ -40,7 +40,7 @@ def _env_kwargs(env: str, board: Optional[int], goal: Optional[str], start: Opti
 def train_dqn(
     out: Path = typer.Option(..., "--out", help="Run directory (checkpoint, config.json, train.csv, eval.csv)."),
     env: str = typer.Option("coilbot/Pixels-v0", "--env", help="Gymnasium id: coilbot/Pixels-v0, coilbot/Lattice-v0, coilbot/Waypoint-v0, ..."),
-    board: Optional[int] = typer.Option(None, "--board", help="Coils per side (default 11)."),
+    board: Optional[int] = typer.Option(None, "--board", help="Board size: coils per side (default 11)."),
     steps: int = typer.Option(300_000, "--steps", help="Environment steps of training (lecture: episodes = steps / 20)."),
     variant: str = typer.Option("coilbot", "--variant", help="lecture, paper, double, dueling, nstep or coilbot."),
     seed: int = typer.Option(0, "--seed"),

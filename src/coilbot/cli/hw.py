@@ -10,28 +10,57 @@ from pathlib import Path
 
 import typer
 
-from coilbot.cli import app
+from coilbot.cli import _options, app
 from coilbot.errors import BadInput, CoilbotError, HardwareError
 
 hw = typer.Typer(help="Coil controller: virtual board and self-test.", no_args_is_help=True)
 app.add_typer(hw, name="hw")
 
 
+def board_map_of(command: str, board: str | None, board_map: str | None):
+    """The :class:`BoardMap` of ``--map`` (or of 0.1's ``--board MAP``), else the shipped map of ``--board N``."""
+    from coilbot.hardware.board_map import default_board_map, load_board_map
+
+    n = None if board is None else _options.board_size(board, f"hw {command} --board MAP", "--map MAP")
+    if board is not None and n is None:
+        if board_map is not None:
+            raise BadInput(f"--board is the board size (coils per side), got {board!r} beside --map {board_map}; "
+                           f"drop --board {board}")
+        board_map = board
+    if board_map is not None:
+        bm = load_board_map(board_map)
+        if n is not None and bm.n != n:
+            raise BadInput(f"--map {board_map} is a {bm.n}x{bm.n} board, but --board says {n}; drop one")
+        return bm
+    return default_board_map(11 if n is None else n)
+
+
 @hw.command("virtual")
 def virtual(
-    board: str = typer.Option("11x11", help="Board map: '8x8', '11x11' or a .toml file."),
-    link: Path = typer.Option(None, help="Symlink this path to the pseudo-terminal (e.g. /tmp/coilbot-tty)."),
-    port: int = typer.Option(None, help="Also listen on TCP 127.0.0.1:PORT (0: any free port) for socket:// URLs."),
-    duration: float = typer.Option(None, help="Stop after this many seconds (default: until Ctrl-C)."),
+    board: str = typer.Option(None, "--board", help=_options.BOARD_HELP + " Default 11."),
+    board_map: str = typer.Option(None, "--map", help=_options.MAP_HELP),
+    link: Path = typer.Option(None, "--link", help="Symlink this path to the pseudo-terminal (e.g. /tmp/coilbot-tty)."),
+    listen: int = typer.Option(
+        None, "--listen", help="Also serve on TCP 127.0.0.1:N (0: any free port); clients use --port socket://127.0.0.1:N."),
+    port: int = typer.Option(None, "--port", hidden=True, help="Deprecated spelling of --listen N."),
+    duration: float = typer.Option(None, "--duration", help="Stop after this many seconds (default: until Ctrl-C)."),
+    as_json: bool = typer.Option(False, "--json", help='Print {"map", "pty", "link", "port"} (the --port values '
+                                 "that reach it) as one JSON line once serving."),
 ):
     """Serve a virtual controller (firmware + PCA9685/SX1509 models) on a pty and optionally TCP."""
-    from coilbot.hardware.board_map import load_board_map
     from coilbot.hardware.virtual_board import VirtualBoard, VirtualBoardServer
 
     import signal
 
-    board_map = load_board_map(board)
-    server = VirtualBoardServer(VirtualBoard(board_map))
+    if port is not None:
+        _options.deprecated("hw virtual --port N", "--listen N")
+        if listen is not None and listen != port:
+            raise BadInput(f"--port {port} and --listen {listen} disagree; give only --listen N")
+        listen = port
+    if listen is not None and not 0 <= listen < 65536:
+        raise BadInput(f"--listen must be a TCP port in 0..65535, got {listen}")
+    bm = board_map_of("virtual", board, board_map)
+    server = VirtualBoardServer(VirtualBoard(bm))
 
     def _stop(signum, frame):
         raise KeyboardInterrupt  # unwind to `finally`: close the pty, remove the --link symlink
@@ -39,9 +68,14 @@ def virtual(
     signal.signal(signal.SIGTERM, _stop)
     try:
         path = server.serve_pty(link)
-        typer.echo(f"virtual board {board_map.name!r} on {path}" + (f" (link {link})" if link else ""))
-        if port is not None:
-            typer.echo(f"virtual board {board_map.name!r} on socket://127.0.0.1:{server.serve_tcp(port)}")
+        url = None if listen is None else f"socket://127.0.0.1:{server.serve_tcp(listen)}"
+        if as_json:
+            typer.echo(json.dumps({"map": bm.name, "pty": str(path), "link": None if link is None else str(link),
+                                   "port": url}))
+        else:
+            typer.echo(f"virtual board {bm.name!r} on {path}" + (f" (link {link})" if link else ""))
+            if url is not None:
+                typer.echo(f"virtual board {bm.name!r} on {url}")
         sys.stdout.flush()
         deadline = None if duration is None else time.monotonic() + duration
         while deadline is None or time.monotonic() < deadline:
@@ -67,17 +101,16 @@ def _test_duty(board_map, test_current: float) -> int:
     return duty
 
 
-def self_test(port: str, board: str, *, test_current: float = 0.2) -> list[dict]:
+def self_test(port: str, board_map, *, test_current: float = 0.2) -> list[dict]:
     """Run the self-test; return one row per step ``{"step", "ok", "detail"}``.
 
-    Bad input (the map, ``test_current``) and a port that cannot be opened raise
+    ``board_map`` is a :class:`~coilbot.hardware.board_map.BoardMap`.  Bad input
+    (``test_current``) and a port that cannot be opened raise
     :class:`~coilbot.errors.CoilbotError`; a board that fails a step gives a row with ``ok`` false.
     """
     from coilbot.hardware import protocol as P
     from coilbot.hardware.board import CoilBoard, SerialTransport
-    from coilbot.hardware.board_map import load_board_map
 
-    board_map = load_board_map(board)
     duty = _test_duty(board_map, test_current)
     rows: list[dict] = []
 
@@ -140,20 +173,22 @@ def self_test(port: str, board: str, *, test_current: float = 0.2) -> list[dict]
 
 @hw.command("check")
 def check(
-    port: str = typer.Option(..., help="Serial port, pty path or socket://127.0.0.1:PORT."),
-    board: str = typer.Option("11x11", help="Board map: '8x8', '11x11' or a .toml file."),
-    current: float = typer.Option(0.2, help="Test current per coil, A."),
+    port: str = typer.Option(..., "--port", help="The controller: a serial port, pty path or socket://HOST:PORT."),
+    board: str = typer.Option(None, "--board", help=_options.BOARD_HELP + " Default 11."),
+    board_map: str = typer.Option(None, "--map", help=_options.MAP_HELP),
+    current: float = typer.Option(0.2, "--current", help="Test current per coil, A."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
 ):
     """Self-test a controller: hello, configure, each coil, all-off, watchdog.
 
     Exit 0 if every step passed, 1 if the board failed one (summary on stderr), 2 on bad input.
     """
-    rows = self_test(port, board, test_current=current)
+    bm = board_map_of("check", board, board_map)
+    rows = self_test(port, bm, test_current=current)
     failed = [r for r in rows if not r["ok"]]
     ok = not failed and any(r["step"] == "watchdog" for r in rows)
     if as_json:
-        typer.echo(json.dumps({"port": port, "board": board, "passed": ok, "steps": rows}))
+        typer.echo(json.dumps({"port": port, "map": bm.name, "board": bm.n, "passed": ok, "steps": rows}))
     else:
         width = max(len(r["step"]) for r in rows)
         typer.echo(f"{'step':<{width}}  result  detail")

@@ -117,7 +117,8 @@ def to_json(algo: str, episodes: int, results) -> dict:
 @app.command()
 def learn(
     algo: Algo = typer.Option(..., "--algo", help="Learner."),
-    board: int = typer.Option(None, "--board", help="Learn on the paper's waypoint MDP of an N x N board."),
+    board: int = typer.Option(
+        None, "--board", help="Board size, coils per side: learn on the paper's waypoint MDP of that board."),
     case: Case = typer.Option(Case.deterministic, "--case", help="Board transitions (with --board)."),
     step_reward: float = typer.Option(None, "--step-reward", help="Reward per ordinary transition (with --board; default -5)."),
     env: str = typer.Option(None, "--env", help="Gymnasium environment id with discrete spaces (e.g. CliffWalking-v1)."),

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from coilbot.cli import app
+from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
 
@@ -73,7 +73,7 @@ def _refuse_rollouts(kind: str, rollouts, seed) -> None:
 @app.command("mdp")
 def mdp_command(
     kind: Kind = typer.Argument(..., help="waypoint (paper states 1..W + 'off'), lattice ('r,c' + 'off'), or physics."),
-    board: int = typer.Option(11, "--board", help="Coils per side."),
+    board: int = typer.Option(11, "--board", help=_options.BOARD_HELP),
     case: Case = typer.Option(None, "--case", help="deterministic (default) or stochastic (slip 0.8/0.1/0.05/0.05)."),
     step_reward: float = typer.Option(
         None, "--step-reward", help="Reward per ordinary move (default -5 waypoint, -0.01 lattice; paper case 2: -15)."
@@ -82,16 +82,25 @@ def mdp_command(
     rollouts: int = typer.Option(None, "--rollouts", help="Physics MDP: simulated rollouts per (state, action) (default 200)."),
     seed: int = typer.Option(None, "--seed", help="Physics MDP: random seed (default 0)."),
     obstacle: list[str] = typer.Option(
-        None, "--obstacle", help="Blocked state: a paper number (waypoint) or 'r,c' (lattice); repeat for more."
+        None, "--obstacle", help="Blocked states: paper numbers (waypoint, physics) or 'r,c' (lattice): "
+        "--obstacle 100 101 ..."
     ),
-    out: Path = typer.Option(..., "--out", help="Output file: .json (labels kept) or .npz."),
+    out: Path = typer.Option(..., "--out", help="Output file: .json or .npz (both keep the state labels)."),
+    as_json: bool = typer.Option(False, "--json", help='Print {"out", "name", "states", "actions", "gamma"}.'),
 ) -> None:
     """Write a waypoint, lattice or physics-estimated MDP for ``coilbot solve``."""
     from coilbot.mdp.io import write_mdp
 
+    _options.out_file(out, (".json", ".npz"))
     mdp = build_mdp(
         kind.value, board, case=None if case is None else case.value, step_reward=step_reward, gamma=gamma,
         rollouts=rollouts, seed=seed, obstacles=list(obstacle or []),
     )
     write_mdp(mdp, out)
+    if as_json:
+        import json
+
+        typer.echo(json.dumps({"out": str(out), "name": mdp.name, "states": mdp.n_states, "actions": mdp.n_actions,
+                               "gamma": mdp.gamma}))
+        return
     typer.echo(f"wrote {out}: {mdp.name}, {mdp.n_states} states, {mdp.n_actions} actions, gamma {mdp.gamma:g}")

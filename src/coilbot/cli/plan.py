@@ -7,7 +7,7 @@ from enum import Enum
 
 import typer
 
-from coilbot.cli import app
+from coilbot.cli import _options, app
 
 
 class Cost(str, Enum):
@@ -29,14 +29,14 @@ def plan_path(board: int, start: int | None, goal: int | None, cost: str, obstac
 
 @app.command()
 def plan(
-    board: int = typer.Option(11, "--board", help="Coils per side (11 for the paper's PCB)."),
+    board: int = typer.Option(11, "--board", help=_options.BOARD_HELP),
     start: int = typer.Option(None, "--start", help="Start state, paper numbering (default: centre of coil (n, n))."),
     goal: int = typer.Option(None, "--goal", help="Goal state, paper numbering (default: centre of coil (1, 1))."),
     cost: Cost = typer.Option(
         Cost.distance, "--cost",
         help="Running cost: 'distance' from the predicted state to the goal (the paper's, lattice units) or 'steps'.",
     ),
-    obstacle: list[int] = typer.Option(None, "--obstacle", help="Blocked state, paper numbering; repeat for more."),
+    obstacle: list[int] = typer.Option(None, "--obstacle", help="Blocked states, paper numbering: --obstacle 100 101 ..."),
     as_json: bool = typer.Option(False, "--json", help='Print {"path", "actions", "moves", "cost"} as one JSON object.'),
 ) -> None:
     """Optimal waypoint path by backward recursion (free final time, obstacles blocked)."""

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-from coilbot.cli import app
+from coilbot.cli import _options, app
 
 
 @app.command()
@@ -17,6 +17,7 @@ def reproduce(
     quick: bool = typer.Option(False, "--quick", help="Fewer seeds and rollouts: a fast look."),
     full: bool = typer.Option(False, "--full", help="Also retrain what is otherwise loaded from shipped files."),
     only: list[str] = typer.Option(None, "--only", help="Run only these steps (repeatable)."),
+    as_json: bool = typer.Option(False, "--json", help='Print {"out", "steps": [{"name", "files", "wall_s"}]}.'),
 ) -> None:
     """Reproduce the lecture's examples and the paper's experiments on the built-in simulator."""
     from coilbot.errors import BadInput
@@ -26,15 +27,23 @@ def reproduce(
     unknown = [s for s in steps if s not in REPRODUCE_STEPS]
     if unknown:
         raise BadInput(f"unknown reproduce step(s) {', '.join(unknown)}; choose from {', '.join(REPRODUCE_STEPS)}")
+    _options.out_dir(out)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
+    done = []
     for name in steps:
         t = time.perf_counter()
         typer.echo(f"[{name}] ...", err=True)
         module = importlib.import_module(f"coilbot.experiments.{name}")
         paths = module.reproduce(out, quick=quick, full=full)
         written += paths
+        done.append({"name": name, "files": [str(p) for p in paths], "wall_s": round(time.perf_counter() - t, 3)})
         typer.echo(f"[{name}] wrote {len(paths)} file(s) in {time.perf_counter() - t:.1f} s", err=True)
+    if as_json:
+        import json
+
+        typer.echo(json.dumps({"out": str(out), "steps": done}))
+        return
     typer.echo(f"{len(written)} file(s) under {out}/:")
     for p in written:
         typer.echo(f"  {p}")

@@ -8,7 +8,7 @@ from pathlib import Path
 import typer
 
 from coilbot import _checks
-from coilbot.cli import app
+from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
 
@@ -33,7 +33,7 @@ def load_policy(spec: str, n: int, goal: int):
     return policy_from_mapping(mapping, Lattice(n))
 
 
-def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal: int | None, size: int,
+def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal: int | None, size: int,
                 board_map: str | None, max_steps: int, seed: int, intrinsics: str | None, log_dir: Path | None):
     """Run the loop from the CLI arguments; return ``(LoopResult, written paths)``."""
     from coilbot.experiments.closed_loop import Recorder, log_csv
@@ -47,8 +47,8 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
         lat.waypoint_point(s)  # BadInput when out of range
     pol = load_policy(policy, size, goal)
     simulated = camera == "sim"
-    if simulated != (board == "virtual"):
-        raise BadInput("--camera sim shows the simulated robot, which only --board virtual moves: use both or neither")
+    if simulated != (port == "virtual"):
+        raise BadInput("--camera sim shows the simulated robot, which only --port virtual moves: use both or neither")
     if simulated:
         from coilbot.control.loop import VirtualRig
         from coilbot.hardware.board_map import load_board_map
@@ -81,7 +81,7 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
             tracker = Tracker(lat, K, dist)
             tracker.calibrate(cam.read())
             rec = Recorder() if log_dir else None
-            with CoilBoard.open(board, bm) as dev:
+            with CoilBoard.open(port, bm) as dev:
                 # The paper's camera runs at 1 Hz: one observation per second at most.
                 result = run_loop(dev, cam, tracker, lat, pol, goal, wait=time.sleep, period=1.0,
                                   max_steps=max_steps, on_frame=rec, clock=time.monotonic)
@@ -98,24 +98,46 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
     return result, paths
 
 
+def _connection(ctx: typer.Context, port: str, board: str, size: int | None) -> tuple[str, int]:
+    """``(port, board size)`` from the options, accepting 0.1's ``--board PORT`` and ``--size N``."""
+    n = _options.board_size(board, "run --board PORT", "--port PORT")
+    size_given = n is not None and ctx.get_parameter_source("board").name == "COMMANDLINE"
+    if n is None:  # 0.1: --board named the connection
+        if ctx.get_parameter_source("port").name == "COMMANDLINE":
+            raise BadInput(f"--board is the board size (coils per side), got {board!r} beside --port {port}; "
+                           f"drop --board {board}")
+        port, n = board, 11
+    if size is not None:
+        _options.deprecated("run --size N", "--board N")
+        if size_given and n != size:
+            raise BadInput(f"--size {size} and --board {board} disagree; give only --board N")
+        n = size
+    return port, n
+
+
 @app.command()
 def run(
+    ctx: typer.Context,
     policy: str = typer.Option("dp", "--policy", help="'dp' (value iteration) or a JSON policy file ({state: action})."),
-    board: str = typer.Option("virtual", "--board", help="'virtual' or a serial port / socket:// URL."),
+    port: str = typer.Option("virtual", "--port", help=_options.PORT_HELP),
     camera: str = typer.Option("sim", "--camera", help="'sim', a camera index, or a video file / URL."),
     start: int = typer.Option(None, "--start", help="Start state (paper number; default the centre of coil (N, N))."),
     goal: int = typer.Option(None, "--goal", help="Goal state (paper number; default the centre of coil (1, 1))."),
-    size: int = typer.Option(11, "--size", help="Coils per side."),
-    board_map: str = typer.Option(None, "--map", help="Board map TOML (default: the shipped map for --size)."),
+    board: str = typer.Option("11", "--board", help=_options.BOARD_HELP),
+    size: int = typer.Option(None, "--size", hidden=True, help="Deprecated spelling of --board N."),
+    board_map: str = typer.Option(None, "--map", help=_options.MAP_HELP),
     max_steps: int = typer.Option(60, "--max-steps", help="Moves before giving up."),
     seed: int = typer.Option(0, "--seed", help="Seed of the simulated noise."),
     intrinsics: str = typer.Option(None, "--intrinsics", help="Camera intrinsics JSON (real camera only)."),
-    log_dir: Path = typer.Option(None, "--log", help="Write run.csv and run.avi here."),
+    log_dir: Path = typer.Option(None, "--log", help="Write run.csv and run.avi into this directory."),
     as_json: bool = typer.Option(False, "--json", help='Print {"reached", "steps", "path", "final_error_mm", ...}.'),
 ) -> None:
     """Closed loop: camera -> waypoint state -> policy -> coil pattern -> board, until the goal or a stop."""
+    port, n = _connection(ctx, port, board, size)
     _checks.positive_int(max_steps, "--max-steps")
-    result, paths = closed_loop(policy=policy, board=board, camera=camera, start=start, goal=goal, size=size,
+    if log_dir is not None:
+        _options.out_dir(log_dir, "--log")
+    result, paths = closed_loop(policy=policy, port=port, camera=camera, start=start, goal=goal, size=n,
                                 board_map=board_map, max_steps=max_steps, seed=seed, intrinsics=intrinsics,
                                 log_dir=log_dir)
     if as_json:

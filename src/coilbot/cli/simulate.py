@@ -8,13 +8,13 @@ from pathlib import Path
 import typer
 
 from coilbot import _checks
-from coilbot.cli import app
+from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
 
-def _parse_path(first: list[str] | None, extra: list[str]) -> list[int]:
+def _parse_path(given: list[str] | None) -> list[int]:
     tokens = []
-    for tok in list(first or []) + list(extra):
+    for tok in list(given or []):
         tokens.extend(t for t in str(tok).replace(",", " ").split() if t)
     if not tokens:
         raise BadInput("--path needs at least two states in paper numbering, e.g. --path 138 149 160")
@@ -67,10 +67,9 @@ def render_gif(board: int, run, out: Path, *, fps: int = 10, speed: float = 2.0)
     return plots.save_animation(fig, anim, out, fps=fps)
 
 
-@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
+@app.command()
 def simulate(
-    ctx: typer.Context,
-    board: int = typer.Option(11, "--board", help="Coils per side."),
+    board: int = typer.Option(11, "--board", help=_options.BOARD_HELP),
     path: list[str] = typer.Option(None, "--path", help="States along the path, paper numbering: --path 138 149 160 ..."),
     out: Path = typer.Option(..., "--out", help="Animated GIF to write."),
     noise: str = typer.Option("nominal", "--noise", help="'nominal' (0.2 mm start, 5 % currents, 5 % moment) or 'none'."),
@@ -84,12 +83,11 @@ def simulate(
     from coilbot.layout import CoilArray, Lattice
     from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE, Simulator
 
-    states = _parse_path(path, ctx.args)
+    states = _parse_path(path)
     _checks.choice(noise, "--noise", ("nominal", "none"))
     _checks.positive_int(fps, "--fps")
     _checks.positive_float(speed, "--speed")
-    if out.suffix.lower() != ".gif":
-        raise BadInput(f"--out must name a .gif file, got {str(out)!r}")
+    _options.out_file(out, (".gif",))
     lat = Lattice(board)
     points = [lat.waypoint_point(s) for s in states]
     sim = Simulator(CoilArray(board))
