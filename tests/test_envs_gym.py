@@ -127,7 +127,7 @@ def test_pixels_rewards_equal_the_mdp_rewards_for_a_fixed_goal():
 def test_pixels_observation_render_stack_and_truncation():
     env = PixelsEnv(4, frame_stack=3, max_steps=5, render_mode="rgb_array", start=(7, 7))
     obs, info = env.reset(seed=0)
-    assert obs.shape == (112, 112, 9) and info["state"] == Lattice(4).point_index(7, 7)
+    assert obs.shape == (112, 112, 9) and env.s == Lattice(4).point_index(7, 7) and info["point"] == (7, 7)
     assert np.array_equal(obs[..., :3], obs[..., 6:])
     stay = LATTICE_ACTIONS.index("STAY")
     north = LATTICE_ACTIONS.index("N")
@@ -144,10 +144,11 @@ def test_random_goal_and_starts_cover_the_board():
     goals, starts = set(), set()
     for k in range(400):
         _, info = env.reset(seed=k)
-        assert info["state"] != info["goal"]
+        assert info["point"] != info["goal"] and env.s == Lattice(2).point_index(*info["point"])
         goals.add(info["goal"])
-        starts.add(info["state"])
-    assert goals == set(range(25)) and starts == set(range(25))
+        starts.add(info["point"])
+    every = {(r, c) for r in range(5) for c in range(5)}
+    assert goals == every and starts == every
 
 
 def test_bad_arguments():

@@ -25,14 +25,16 @@ def test_env_checkers(kwargs):
 
 def test_four_nw_patterns_reach_the_goal_from_the_paper_start(env3):
     # Start at the centre of coil (3,3), lattice (5,5), x = y... = (+5.04, -5.04) mm; goal (1,1) at (-5.04, +5.04).
+    # Observations are in metres, like goal_radius.
     obs, _ = env3.reset(seed=0)
-    assert np.allclose(obs, [5.04, -5.04, -5.04, 5.04], atol=1e-4)
+    assert np.allclose(obs, [5.04e-3, -5.04e-3, -5.04e-3, 5.04e-3], atol=1e-7)
     nw = WAYPOINT_ACTIONS.index("NW")
     for k in range(4):
         obs, r, term, trunc, info = env3.step(nw)
         # Each move ends within 0.5 mm of the next waypoint along the diagonal: 2.52 mm per step.
-        want = np.array([5.04, -5.04]) - (k + 1) * 2.52 * np.array([1, -1])
-        assert np.linalg.norm(obs[:2] - want) < 0.5
+        want = np.array([5.04e-3, -5.04e-3]) - (k + 1) * 2.52e-3 * np.array([1, -1])
+        assert np.linalg.norm(obs[:2] - want) < 0.5e-3
+        assert info["waypoint"] == Lattice(3).waypoint_number(4 - k, 4 - k) and info["point"] == (4 - k, 4 - k)
     assert term and info["is_success"] and r == 1.0
     frame = env3.render()
     assert frame.shape == (112, 112, 3)
@@ -53,7 +55,7 @@ def test_currents_mode_attracting_one_coil_pulls_the_robot_to_it():
     a[4] = 1.0  # coil (2,2), centre lattice (3,3) = board origin; the corner (4,4) is inside its basin
     obs, *_ = env.step(a)
     lat = Lattice(3)
-    assert np.linalg.norm(obs[:2] * 1e-3 - lat.position(3, 3)) < np.linalg.norm(lat.position(4, 4) - lat.position(3, 3)) / 4
+    assert np.linalg.norm(obs[:2] - lat.position(3, 3)) < np.linalg.norm(lat.position(4, 4) - lat.position(3, 3)) / 4
 
 
 def test_seeded_noise_is_reproducible():

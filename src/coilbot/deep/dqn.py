@@ -201,10 +201,10 @@ def make_env(cfg: DQNConfig):
     """The (unwrapped) env of a config."""
     import gymnasium as gym
 
-    import coilbot.envs  # noqa: F401  (registers the ids)
+    from coilbot.envs import make_unwrapped
 
     try:
-        return gym.make(cfg.env_id, **cfg.env_kwargs).unwrapped
+        return make_unwrapped(cfg.env_id, **cfg.env_kwargs)
     except gym.error.Error as exc:
         raise BadInput(f"cannot make env {cfg.env_id!r} with {cfg.env_kwargs}: {exc}") from None
 
@@ -538,10 +538,15 @@ class _Episode:
     actions: list = field(default_factory=list)
     ret: float = 0.0
 
-    def add(self, info: dict, action: int, reward: float) -> None:
-        self.states.append(info.get("state", 0))
+    def add(self, state: int, action: int, reward: float) -> None:
+        self.states.append(state)
         self.actions.append(action)
         self.ret += reward
+
+
+def _hidden_state(env) -> int:
+    """The env's discrete hidden state (Pixels-v0's lattice index ``env.s``), for hindsight relabelling."""
+    return int(getattr(env, "s", 0))
 
 
 def evaluate_greedy(q, env, episodes: int, seed: int) -> dict:
@@ -699,7 +704,7 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
     n_actions = int(env.action_space.n)
     start_step, last_eval, first_at_target, eval_s = step, None, None, 0.0
     obs, info = env.reset(seed=cfg.seed + episode)
-    ep = _Episode([info.get("state", 0)])
+    ep = _Episode([_hidden_state(env)])
     with RunLog(out, cfg, resume=resume, step=step, wall_s=wall0, progress=progress) as log:
         while step < cfg.total_steps:
             # -- act ----------------------------------------------------------
@@ -709,7 +714,7 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
                 action = learner.act(obs)
             next_obs, reward, terminated, truncated, info = env.step(action)
             step += 1
-            ep.add(info, action, float(reward))
+            ep.add(_hidden_state(env), action, float(reward))
             # -- store --------------------------------------------------------
             replay.store(obs, action, float(reward), next_obs, terminated, truncated)
             obs = next_obs
@@ -718,7 +723,7 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
                 log.episode(step, episode, ep, success=int(bool(info.get("is_success", False))))
                 replay.end_episode(ep.states, ep.actions)
                 obs, info = env.reset(seed=cfg.seed + episode)
-                ep = _Episode([info.get("state", 0)])
+                ep = _Episode([_hidden_state(env)])
             # -- learn --------------------------------------------------------
             if step >= start_step + cfg.learning_starts and step % cfg.train_freq == 0:
                 for _ in range(cfg.gradient_steps):

@@ -12,8 +12,10 @@ import numpy as np
 from gymnasium import spaces
 
 from coilbot import _checks
-from coilbot.envs.rendering import COLOURS
+from coilbot.envs import board_info
+from coilbot.envs.rendering import COLOURS, RENDER_MODES, HumanWindow, check_render_mode, render_or_show
 from coilbot.errors import BadInput
+from coilbot.layout import Lattice
 from coilbot.mdp.builders import board_mdp
 from coilbot.mdp.model import TabularMDP
 from coilbot.mdp.task import RANDOM, BoardTask
@@ -35,8 +37,9 @@ class TabularEnv(gym.Env):
     Observations are state indices (``Discrete(S)``, the MDP's own order,
     terminal states included); actions are the MDP's action indices.  An
     episode ends (``terminated``) on entering a terminal state and is cut
-    (``truncated``) after ``max_steps`` steps.  ``info["is_success"]`` is
-    true when the episode terminated in one of the ``success`` states.
+    (``truncated``) after ``max_steps`` steps.  ``info`` has the keys of
+    :data:`coilbot.envs.INFO_KEYS`; ``info["is_success"]`` is true when the
+    episode terminated in one of the ``success`` states.
 
     Parameters
     ----------
@@ -50,16 +53,17 @@ class TabularEnv(gym.Env):
         Start state index, or a uniform draw over non-terminal states.
     success : sequence of int
         State indices that count as reaching the goal.
-    max_steps : int
-        Step limit of an episode.
-    render_mode : {"rgb_array", None}
+    max_steps : int or None
+        Step limit of an episode (None: no limit of its own; ``gymnasium.make``
+        passes None and lets its ``TimeLimit`` cut the episode).
+    render_mode : {"rgb_array", "human", None}
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+    metadata = {"render_modes": RENDER_MODES, "render_fps": 4}
 
-    def __init__(self, mdp: TabularMDP, points, n: int, *, start, success, max_steps: int, render_mode=None):
-        self.render_mode = _checks.choice(render_mode, "render_mode", self.metadata["render_modes"] + [None])
-        self.max_steps = _checks.positive_int(max_steps, "max_steps")
+    def __init__(self, mdp: TabularMDP, points, n: int, *, start, success, max_steps: int | None, render_mode=None):
+        self.render_mode = check_render_mode(render_mode)
+        self.max_steps = None if max_steps is None else _checks.positive_int(max_steps, "max_steps")
         self.mdp = mdp
         self.points = np.asarray(points, dtype=np.int64)
         self.n = int(n)
@@ -75,8 +79,29 @@ class TabularEnv(gym.Env):
                 raise BadInput(f"start must be a non-terminal state index in 0..{mdp.n_states - 1} or 'random', got {start!r}")
             self._start = s0
         self._renderer = None
+        self._window = HumanWindow(self.metadata["render_fps"]) if render_mode == "human" else None
+        self._lattice = Lattice(self.n)
         self.s = int(self._starts[0])
         self.t = 0
+
+    @property
+    def initial_state_distrib(self) -> np.ndarray:
+        """Start distribution (S,): the fixed start, or uniform over non-terminal states (as toy-text's)."""
+        p = np.zeros(self.mdp.n_states)
+        if self._start is not None:
+            p[self._start] = 1.0
+        else:
+            p[self._starts] = 1.0 / len(self._starts)
+        return p
+
+    def _goal_point(self):
+        """Lattice point of the (first) success state, or None."""
+        g = min(self.success) if self.success else None
+        return None if g is None or g >= len(self.points) else self.points[g]
+
+    def _info(self, success: bool = False) -> dict:
+        point = self.points[self.s] if self.s < len(self.points) else None
+        return board_info(self._lattice, point, self._goal_point(), success)
 
     def _init_task(self, task: BoardTask, max_steps, render_mode) -> None:
         """Initialise on the MDP of a board task (Waypoint-v0, Lattice-v0): start and success from the task."""
@@ -92,28 +117,33 @@ class TabularEnv(gym.Env):
         super().reset(seed=seed)
         self.s = int(self._start if self._start is not None else self.np_random.choice(self._starts))
         self.t = 0
-        return self._obs(), {}
+        if self.render_mode == "human":
+            self.render()
+        return self._obs(), self._info()
 
     def step(self, action):
         s2, r = sample_move(self, self.mdp, action)
         self.s = s2
         self.t += 1
         terminated = bool(self.mdp.terminal[s2])
-        truncated = not terminated and self.t >= self.max_steps
-        info = {"is_success": terminated and s2 in self.success}
-        return self._obs(), r, terminated, truncated, info
+        truncated = not terminated and self.max_steps is not None and self.t >= self.max_steps
+        if self.render_mode == "human":
+            self.render()
+        return self._obs(), r, terminated, truncated, self._info(terminated and s2 in self.success)
 
     def render(self):
-        if self.render_mode != "rgb_array":
-            return None
+        return render_or_show(self.render_mode, self._window, self._frame)
+
+    def close(self):
+        if self._window is not None:
+            self._window.close()
+
+    def _frame(self) -> np.ndarray:
         from coilbot.envs.rendering import BoardRenderer
 
         if self._renderer is None:
             self._renderer = BoardRenderer(self.n)
-        goal = None
-        if self.success:
-            g = min(self.success)
-            goal = self.points[g] if g < len(self.points) else None
+        goal = self._goal_point()
         if self.s < len(self.points):
             return self._renderer.frame(tuple(self.points[self.s]), goal)
         # Off the board: the empty board with the goal only.

@@ -42,8 +42,10 @@ class LatticeEnv(TabularEnv):
         Default the centre of coil (1, 1), lattice (1, 1).
     start : (int, int), "r,c" or "random"
         Default ``"random"`` (uniform over non-terminal points).
-    max_steps : int
-    render_mode : {"rgb_array", None}
+    max_steps : int or None
+        Episode limit (None: none of its own, as ``gymnasium.make`` builds it;
+        its ``TimeLimit`` then cuts at the spec's ``max_episode_steps``).
+    render_mode : {"rgb_array", "human", None}
     """
 
     def __init__(
@@ -57,7 +59,7 @@ class LatticeEnv(TabularEnv):
         slip=PAPER_SLIP,
         goal=None,
         start="random",
-        max_steps: int = 100,
+        max_steps: int | None = 100,
         render_mode=None,
     ):
         task = BoardTask(n, case, "lattice", step_reward=step_reward, goal_reward=goal_reward,

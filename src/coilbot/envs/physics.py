@@ -6,11 +6,165 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from dataclasses import dataclass
+
 from coilbot import _checks
-from coilbot.envs.rendering import BoardRenderer
+from coilbot.envs import board_info
+from coilbot.envs.rendering import RENDER_MODES, BoardRenderer, HumanWindow, check_render_mode, render_or_show
 from coilbot.errors import BadInput
 from coilbot.layout import WAYPOINT_ACTIONS, CoilArray
 from coilbot.mdp.task import RANDOM, BoardTask
+
+
+@dataclass(frozen=True, eq=False)
+class PhysicsTask:
+    """What Physics-v0 and its vector twin share: the board, the simulator, the task, one batched step.
+
+    Built once from the env's arguments (:meth:`build`); :meth:`step` moves
+    ``N`` robots at once, so one robot (:class:`PhysicsEnv`) and many
+    (:class:`~coilbot.envs.physics_vector.PhysicsVectorEnv`) follow the same
+    code and, without noise, the same trajectories.
+    """
+
+    board: CoilArray
+    sim: object
+    noise: object
+    mode: str
+    goal_rc: tuple
+    goal_xy: np.ndarray
+    start_rc: tuple | None
+    rewards: tuple
+    goal_radius: float
+    dt_action: float
+    half_side: float
+
+    @classmethod
+    def build(cls, n, actions, *, goal, start, step_reward, goal_reward, edge_reward, goal_radius, dt_action,
+              noise) -> "PhysicsTask":
+        from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE, Simulator
+
+        mode = _checks.choice(actions, "actions", ("patterns", "currents"))
+        dt_action = _checks.positive_float(dt_action, "dt_action", unit="s")
+        goal_radius = _checks.positive_float(goal_radius, "goal_radius", unit="m")
+        task = BoardTask(n, states="lattice", step_reward=step_reward, goal_reward=goal_reward,
+                         edge_reward=edge_reward, goal=goal, start=start)
+        if task.goal == RANDOM:
+            raise BadInput("Physics-v0 needs a fixed goal lattice point, got 'random'")
+        board = CoilArray(n)
+        start_rc = None if task.start == RANDOM else task.start
+        if start_rc is not None and not board.lattice.is_waypoint(*start_rc):
+            raise BadInput(f"start must be a waypoint (coil centre or corner), got {start_rc}")
+        return cls(board, Simulator(board), NOMINAL_NOISE if noise else NO_NOISE, mode, task.goal,
+                   board.lattice.position(*task.goal), start_rc,
+                   (task.step_reward, task.goal_reward, task.edge_reward), goal_radius, dt_action,
+                   n * board.pitch / 2 + board.pitch)
+
+    @property
+    def lattice(self):
+        return self.board.lattice
+
+    def action_space(self):
+        if self.mode == "patterns":
+            return spaces.Discrete(len(WAYPOINT_ACTIONS))
+        return spaces.Box(-1.0, 1.0, (self.board.n ** 2,), dtype=np.float32)
+
+    def observation_space(self):
+        h = self.half_side
+        return spaces.Box(-h, h, (4,), dtype=np.float32)
+
+    def observe(self, xy: np.ndarray) -> np.ndarray:
+        """(N, 4) float32 observations of robots at ``xy`` (N, 2), m."""
+        goal = np.broadcast_to(self.goal_xy, xy.shape)
+        return np.clip(np.concatenate([xy, goal], axis=1), -self.half_side, self.half_side).astype(np.float32)
+
+    def start_points(self, k: int, rng: np.random.Generator) -> list:
+        """Start lattice points of ``k`` robots: the fixed start, or uniform over waypoints other than the goal."""
+        if self.start_rc is not None:
+            return [self.start_rc] * k
+        wps = [tuple(p) for p in self.lattice.waypoints.tolist() if tuple(p) != self.goal_rc]
+        return [wps[int(i)] for i in rng.integers(len(wps), size=k)]
+
+    def step(self, xy: np.ndarray, actions, rng: np.random.Generator):
+        """Move robots at ``xy`` (N, 2) by ``actions`` (N,) or (N, n*n).
+
+        Returns ``(xy, reward, terminated, success, levels)``: new positions
+        (N, 2), rewards (N,), terminated and success (N,) bool, and each
+        robot's last coil levels (N, n, n) in units of the driver's current.
+        """
+        n = self.board.n
+        xy = np.array(xy, dtype=float)
+        lost = np.zeros(len(xy), dtype=bool)
+        levels = np.zeros((len(xy), n, n))
+        if self.mode == "currents":
+            lv = np.clip(np.asarray(actions, dtype=float).reshape(len(xy), n * n), -1.0, 1.0)
+            levels[:] = lv.reshape(-1, n, n)
+            roll = self.sim.run(xy, self.board.coil_centres, lv[None] * self.board.max_current, [self.dt_action],
+                                noise=self.noise, seed=rng)
+            xy, lost = roll.final, roll.lost.copy()
+        else:
+            xy, lost, levels = self._pattern_step(xy, actions, rng)
+        step_r, goal_r, edge_r = self.rewards
+        success = ~lost & (np.linalg.norm(xy - self.goal_xy, axis=1) <= self.goal_radius)
+        reward = np.where(success, goal_r, np.where(lost, edge_r, step_r))
+        return xy, reward, success | lost, success, levels
+
+    def _pattern_step(self, xy, actions, rng):
+        """Each robot runs the pattern of its move from its nearest waypoint, all in one simulator call."""
+        from coilbot.actuation import pattern_for_move
+
+        n = self.board.n
+        lost = np.zeros(len(xy), dtype=bool)
+        levels = np.zeros((len(xy), n, n))
+        moving = []
+        for k, a in enumerate(np.asarray(actions).reshape(-1)):
+            name = WAYPOINT_ACTIONS[int(a)]
+            here = self.lattice.nearest_waypoint(xy[k])
+            if not self.lattice.contains(*self.lattice.step(*here, name)):
+                lost[k] = True  # no coil can make that move: the robot is driven off the edge
+                continue
+            pat = pattern_for_move(self.board, here, name)
+            levels[k] = pat.as_grid(n)[-1] / self.board.max_current
+            moving.append((k, pat))
+        if moving:
+            idx = [k for k, _ in moving]
+            coil_xy, amps, durations = self._merged_phases([p for _, p in moving])
+            roll = self.sim.run(xy[idx], coil_xy, amps, durations, noise=self.noise, seed=rng)
+            xy[idx], lost[idx] = roll.final, roll.lost
+        return xy, lost, levels
+
+    def _merged_phases(self, patterns):
+        """Patterns of different timings on one time grid: ``(coil_xy (M, J, 2), currents (P, M, J), durations (P,))``.
+
+        Phase ends are snapped to whole simulator steps first (as the
+        simulator rounds them), then every robot holds its phase's currents
+        over each segment of the merged grid and rests (coils off) once its
+        pattern is over, so each robot takes the same steps under the same
+        currents as when run alone.
+        """
+        dt = self.sim.dt
+        ends = [np.cumsum(np.rint(np.asarray(p.durations) / dt).astype(np.int64)) for p in patterns]
+        grid = np.unique(np.concatenate([[0], *ends]))
+        J = max(len(p.slots) for p in patterns)
+        coil_xy = np.zeros((len(patterns), J, 2))
+        amps = np.zeros((len(grid) - 1, len(patterns), J))
+        for m, (pat, end) in enumerate(zip(patterns, ends)):
+            coil_xy[m, np.flatnonzero(pat.present)] = pat.coil_xy(self.board)
+            phase = np.searchsorted(end, grid[:-1], side="right")
+            live = phase < len(end)
+            amps[live, m, :len(pat.slots)] = (pat.slot_currents * pat.present)[phase[live]]
+        return coil_xy, amps, np.diff(grid) * dt
+
+    def info(self, xy, success: bool, lost: bool) -> dict:
+        """The :data:`~coilbot.envs.INFO_KEYS` dict of one robot at ``xy`` (2,), m."""
+        if lost:
+            return board_info(self.lattice, None, self.goal_rc, False)
+        rc = np.clip(np.rint(self.lattice.lattice_coords(xy)), 0, self.lattice.size - 1).astype(int)
+        out = board_info(self.lattice, rc, self.goal_rc, success)
+        out["waypoint"] = self.lattice.waypoint_number(*self.lattice.nearest_waypoint(xy))
+        out["position"] = np.array(xy, dtype=float)
+        return out
+
+
 
 
 class PhysicsEnv(gym.Env):
@@ -40,8 +194,11 @@ class PhysicsEnv(gym.Env):
 
     Observation Space
         ``Box(-h, h, (4,), float32)``: robot ``(x, y)`` and goal ``(x, y)``
-        in millimetres (board centre origin, y up), ``h`` half the board
-        side plus one pitch.
+        in metres (board centre origin, y up), ``h`` half the board side
+        plus one pitch.  Metres like every length of the env (``goal_radius``
+        too): one unit system, SI as inside coilbot.  The values are a few
+        hundredths; normalise them for a learner that needs it (SB3's
+        ``VecNormalize``).
 
     Rewards
         ``goal_reward`` (+1) on ending a step within ``goal_radius`` of the
@@ -51,7 +208,8 @@ class PhysicsEnv(gym.Env):
 
     Episode End
         Terminated at the goal (``info["is_success"]``) or off the board;
-        truncated after ``max_steps`` steps.
+        truncated after ``max_steps`` steps.  ``info`` has the keys of
+        :data:`coilbot.envs.INFO_KEYS` (``position`` the robot's, m).
 
     Parameters
     ----------
@@ -69,11 +227,12 @@ class PhysicsEnv(gym.Env):
     dt_action : float
         Duration of one ``"currents"`` action, s.
     noise : bool
-    max_steps : int
-    render_mode : {"rgb_array", None}
+    max_steps : int or None
+        Episode limit (None: none of its own, as ``gymnasium.make`` builds it).
+    render_mode : {"rgb_array", "human", None}
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+    metadata = {"render_modes": RENDER_MODES, "render_fps": 4}
 
     def __init__(
         self,
@@ -88,96 +247,61 @@ class PhysicsEnv(gym.Env):
         goal_radius: float = 0.5e-3,
         dt_action: float = 0.25,
         noise: bool = True,
-        max_steps: int = 50,
+        max_steps: int | None = 50,
         render_mode=None,
     ):
-        from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE, Simulator
-
-        self.mode = _checks.choice(actions, "actions", ("patterns", "currents"))
-        self.render_mode = _checks.choice(render_mode, "render_mode", self.metadata["render_modes"] + [None])
-        self.max_steps = _checks.positive_int(max_steps, "max_steps")
-        self.dt_action = _checks.positive_float(dt_action, "dt_action", unit="s")
-        self.goal_radius = _checks.positive_float(goal_radius, "goal_radius", unit="m")
-        self.task = BoardTask(n, states="lattice", step_reward=step_reward, goal_reward=goal_reward,
-                              edge_reward=edge_reward, goal=goal, start=start)
-        if self.task.goal == RANDOM:
-            raise BadInput("Physics-v0 needs a fixed goal lattice point, got 'random'")
-        self.board = CoilArray(n)
-        self.lattice = self.board.lattice
-        self.n = int(n)
-        self.sim = Simulator(self.board)
-        self.noise = NOMINAL_NOISE if noise else NO_NOISE
-        self.goal_rc = self.task.goal
-        self.goal_xy = self.lattice.position(*self.goal_rc)
-        self.random_start = self.task.start == RANDOM
-        self._start_rc = None if self.random_start else self.task.start
-        if self._start_rc is not None and not self.lattice.is_waypoint(*self._start_rc):
-            raise BadInput(f"start must be a waypoint (coil centre or corner), got {self._start_rc}")
-        self.rewards = (self.task.step_reward, self.task.goal_reward, self.task.edge_reward)
-        h = 1e3 * (self.n * self.board.pitch / 2 + self.board.pitch)
-        self.observation_space = spaces.Box(-h, h, (4,), dtype=np.float32)
-        if actions == "patterns":
-            self.action_space = spaces.Discrete(len(WAYPOINT_ACTIONS))
-        else:
-            self.action_space = spaces.Box(-1.0, 1.0, (self.n * self.n,), dtype=np.float32)
+        self.render_mode = check_render_mode(render_mode)
+        self.max_steps = None if max_steps is None else _checks.positive_int(max_steps, "max_steps")
+        self.core = PhysicsTask.build(n, actions, goal=goal, start=start, step_reward=step_reward,
+                                      goal_reward=goal_reward, edge_reward=edge_reward, goal_radius=goal_radius,
+                                      dt_action=dt_action, noise=noise)
+        self.mode = self.core.mode
+        self.board, self.lattice, self.n = self.core.board, self.core.lattice, int(n)
+        self.goal_rc, self.goal_xy = self.core.goal_rc, self.core.goal_xy
+        self.observation_space = self.core.observation_space()
+        self.action_space = self.core.action_space()
         self._renderer = None
+        self._window = HumanWindow(self.metadata["render_fps"]) if render_mode == "human" else None
         self.xy = self.lattice.position(*self.lattice.coil_centre(n, n))
         self.t = 0
         self.last_levels = np.zeros((self.n, self.n))
 
     def _obs(self) -> np.ndarray:
-        h = self.observation_space.high[0]
-        return np.clip(1e3 * np.concatenate([self.xy, self.goal_xy]), -h, h).astype(np.float32)
+        return self.core.observe(self.xy[None])[0]
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        if self.random_start:
-            wps = [tuple(p) for p in self.lattice.waypoints.tolist() if tuple(p) != self.goal_rc]
-            rc = wps[int(self.np_random.integers(len(wps)))]
-        else:
-            rc = self._start_rc
+        (rc,) = self.core.start_points(1, self.np_random)
         self.xy = self.lattice.position(*rc)
         self.t = 0
         self.last_levels = np.zeros((self.n, self.n))
-        return self._obs(), {"lattice": rc}
-
-    def _run(self, coil_xy, currents, durations):
-        roll = self.sim.run(self.xy, coil_xy, currents, durations, rollouts=1, noise=self.noise, seed=self.np_random)
-        return roll.final[0], bool(roll.lost[0])
+        if self.render_mode == "human":
+            self.render()
+        return self._obs(), self.core.info(self.xy, False, False)
 
     def step(self, action):
-        from coilbot.actuation import pattern_for_move
-
         if not self.action_space.contains(action if self.mode == "patterns" else np.asarray(action, np.float32)):
             raise BadInput(f"action must lie in {self.action_space}, got {action!r}")
-        step_r, goal_r, edge_r = self.rewards
-        lost = False
-        if self.mode == "patterns":
-            name = WAYPOINT_ACTIONS[int(action)]
-            here = self.lattice.nearest_waypoint(self.xy)
-            target = self.lattice.step(*here, name)
-            if not self.lattice.contains(*target):
-                lost = True  # no coil can make that move: the robot is driven off the edge
-            else:
-                pat = pattern_for_move(self.board, here, name)
-                self.xy, lost = self._run(pat.coil_xy(self.board), pat.currents, pat.durations)
-                self.last_levels = pat.as_grid(self.n)[-1] / self.board.max_current
-        else:
-            levels = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
-            self.last_levels = levels.reshape(self.n, self.n)
-            self.xy, lost = self._run(self.board.coil_centres, levels[None, :] * self.board.max_current, [self.dt_action])
+        xy, reward, terminated, success, levels = self.core.step(self.xy[None], [action], self.np_random)
+        lost = bool(terminated[0] and not success[0])
+        self.xy, self.last_levels = xy[0], levels[0]
         self.t += 1
-        success = not lost and float(np.linalg.norm(self.xy - self.goal_xy)) <= self.goal_radius
-        reward = goal_r if success else edge_r if lost else step_r
-        terminated = bool(success or lost)
-        truncated = not terminated and self.t >= self.max_steps
-        return self._obs(), reward, terminated, truncated, {"is_success": bool(success), "position": self.xy.copy()}
+        truncated = not terminated[0] and self.max_steps is not None and self.t >= self.max_steps
+        if self.render_mode == "human":
+            self.render()
+        return (self._obs(), float(reward[0]), bool(terminated[0]), bool(truncated),
+                self.core.info(self.xy, bool(success[0]), lost))
 
     def render(self):
-        if self.render_mode != "rgb_array":
-            return None
+        return render_or_show(self.render_mode, self._window, self._frame)
+
+    def _frame(self) -> np.ndarray:
         if self._renderer is None:
             self._renderer = BoardRenderer(self.n)
         rc = self.lattice.lattice_coords(self.xy)
         rc = np.clip(rc, 0, self.lattice.size - 1)
         return self._renderer.frame((float(rc[0]), float(rc[1])), self.goal_rc, coils=self.last_levels)
+
+    def close(self):
+        if self._window is not None:
+            self._window.close()

@@ -7,8 +7,9 @@ import numpy as np
 from gymnasium import spaces
 
 from coilbot import _checks
+from coilbot.envs import board_info
 from coilbot.envs.discrete import sample_move
-from coilbot.envs.rendering import BoardRenderer
+from coilbot.envs.rendering import RENDER_MODES, BoardRenderer, HumanWindow, check_render_mode, render_or_show
 from coilbot.layout import LATTICE_ACTIONS, STEPS
 from coilbot.mdp.builders import motion_mdp
 from coilbot.mdp.task import PAPER_SLIP, RANDOM, BoardTask
@@ -55,17 +56,22 @@ class PixelsEnv(gym.Env):
         Goal lattice point, or ``"random"`` for a uniform draw each episode.
     start : (int, int), "r,c" or "random"
         Start point, or ``"random"``: uniform over the points other than the goal.
-    max_steps : int
+    max_steps : int or None
+        Episode limit (None: none of its own, as ``gymnasium.make`` builds it).
     pixels : int
         Image side (112 as in the paper).
     grayscale : bool
     frame_stack : int
-    render_mode : {"rgb_array", None}
+    render_mode : {"rgb_array", "human", None}
         ``render()`` returns the latest frame, the same image as the observation
-        (a grayscale frame repeated over three channels).
+        (a grayscale frame repeated over three channels); ``"human"`` shows it.
+
+    The hidden state is ``env.s`` (row-major lattice index, ``size**2`` off
+    the board) and the goal ``env.goal``; ``info`` has the keys of
+    :data:`coilbot.envs.INFO_KEYS`.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+    metadata = {"render_modes": RENDER_MODES, "render_fps": 4}
 
     def __init__(
         self,
@@ -78,14 +84,15 @@ class PixelsEnv(gym.Env):
         slip=PAPER_SLIP,
         goal=(1, 1),
         start="random",
-        max_steps: int = 100,
+        max_steps: int | None = 100,
         pixels: int = 112,
         grayscale: bool = False,
         frame_stack: int = 1,
         render_mode=None,
     ):
-        self.render_mode = _checks.choice(render_mode, "render_mode", self.metadata["render_modes"] + [None])
-        self.max_steps = _checks.positive_int(max_steps, "max_steps")
+        self.render_mode = check_render_mode(render_mode)
+        self._window = HumanWindow(self.metadata["render_fps"]) if render_mode == "human" else None
+        self.max_steps = None if max_steps is None else _checks.positive_int(max_steps, "max_steps")
         self.frame_stack = _checks.positive_int(frame_stack, "frame_stack")
         self.task = BoardTask(n, case, "lattice", step_reward=step_reward, goal_reward=goal_reward,
                               edge_reward=edge_reward, slip=slip, goal=goal, start=start)
@@ -130,6 +137,11 @@ class PixelsEnv(gym.Env):
     def _frame(self) -> np.ndarray:
         return self.frame_of(self.s, self.goal)
 
+    def _info(self, success: bool = False) -> dict:
+        size = self.lattice.size
+        point = None if self.s == self.off else divmod(self.s, size)
+        return board_info(self.lattice, point, divmod(self.goal, size), success)
+
     def _obs(self) -> np.ndarray:
         if self.frame_stack == 1:
             return self._frames[-1]
@@ -152,20 +164,24 @@ class PixelsEnv(gym.Env):
         self.t = 0
         frame = self._frame()
         self._frames = [frame] * self.frame_stack
-        return self._obs(), {"state": self.s, "goal": self.goal}
+        if self.render_mode == "human":
+            self.render()
+        return self._obs(), self._info()
 
     def step(self, action):
         s2, _ = sample_move(self, self.motion, action)
         self.s = s2
         self.t += 1
         reward, terminated, success = self.outcome(s2, self.goal)
-        truncated = not terminated and self.t >= self.max_steps
+        truncated = not terminated and self.max_steps is not None and self.t >= self.max_steps
         frame = self._frame()
         if self.frame_stack == 1:
             self._frames[0] = frame
         else:
             self._frames = self._frames[1:] + [frame]
-        return self._obs(), reward, terminated, truncated, {"is_success": bool(success), "state": s2, "goal": self.goal}
+        if self.render_mode == "human":
+            self.render()
+        return self._obs(), reward, terminated, truncated, self._info(success)
 
     def symmetries(self) -> list[tuple[int, bool, np.ndarray]]:
         """Board symmetries that leave the task unchanged, for data augmentation.
@@ -202,8 +218,13 @@ class PixelsEnv(gym.Env):
         return out
 
     def render(self):
-        if self.render_mode != "rgb_array":
-            return None
+        return render_or_show(self.render_mode, self._window, self._rgb_frame)
+
+    def _rgb_frame(self) -> np.ndarray:
         frame = self._frames[-1] if self._frames else self._frame()
         # rgb_array is (H, W, 3): a grayscale frame is repeated over the three channels.
         return np.repeat(frame, 3, axis=-1) if frame.shape[-1] == 1 else frame.copy()
+
+    def close(self):
+        if self._window is not None:
+            self._window.close()

@@ -228,3 +228,62 @@ class BoardRenderer:
         else:
             img[self.sprite_box(float(rr), float(cc))] = pal["robot"]
         return img
+
+
+#: Render modes of every board env: ``rgb_array`` frames, or a ``human`` window (pygame).
+RENDER_MODES = ["rgb_array", "human"]
+
+
+def check_render_mode(render_mode):
+    """``render_mode`` if an env can honour it; BadInput at construction otherwise (never at render time)."""
+    _checks.choice(render_mode, "render_mode", RENDER_MODES + [None])
+    if render_mode == "human":
+        try:
+            import pygame  # noqa: F401
+        except ImportError:
+            raise BadInput("render_mode='human' shows the board in a pygame window, and pygame is not installed: "
+                           "pip install pygame, or use render_mode='rgb_array'") from None
+    return render_mode
+
+
+def render_or_show(render_mode, window, frame_fn):
+    """``render()`` of a board env: the frame (``rgb_array``), shown in ``window`` (``human``), or None."""
+    if render_mode is None:
+        return None
+    frame = frame_fn()
+    if window is None:
+        return frame
+    window.show(frame)
+    return None
+
+
+class HumanWindow:
+    """A pygame window showing RGB frames (``render_mode="human"``), opened on the first frame."""
+
+    def __init__(self, fps: float):
+        self.fps = float(fps)
+        self.screen = None
+        self.clock = None
+
+    def show(self, frame: np.ndarray) -> None:
+        """Draw one (H, W, 3) uint8 frame and wait out the frame period."""
+        import pygame
+
+        if self.screen is None:
+            pygame.init()
+            pygame.display.init()
+            self.screen = pygame.display.set_mode((frame.shape[1], frame.shape[0]))
+            self.clock = pygame.time.Clock()
+        pygame.event.pump()
+        surface = pygame.surfarray.make_surface(np.ascontiguousarray(np.swapaxes(frame, 0, 1)))
+        self.screen.blit(surface, (0, 0))
+        pygame.display.flip()
+        self.clock.tick(self.fps)
+
+    def close(self) -> None:
+        if self.screen is not None:
+            import pygame
+
+            pygame.display.quit()
+            pygame.quit()
+            self.screen = None

@@ -23,7 +23,9 @@ class WaypointEnv(TabularEnv):
 
     Observation Space
         ``Discrete(W + 1)``: the waypoint index (paper state number − 1,
-        ``W = (n+1)**2 + n**2``), and ``W`` for "off the board".
+        ``W = (n+1)**2 + n**2``), and ``W`` for "off the board".  A
+        Discrete space starts at 0 (Stable-Baselines3 supports no other
+        start); ``info["waypoint"]`` gives the 1-based paper number.
 
     Rewards
         ``goal_reward`` (+500) on entering the goal, ``edge_reward`` (−500)
@@ -47,8 +49,10 @@ class WaypointEnv(TabularEnv):
     start : int, (int, int) or "random"
         Start as a paper state number, a lattice point, or a uniform draw over
         non-terminal waypoints; default the centre of coil (n, n).
-    max_steps : int
-    render_mode : {"rgb_array", None}
+    max_steps : int or None
+        Episode limit (None: none of its own, as ``gymnasium.make`` builds it;
+        its ``TimeLimit`` then cuts at the spec's ``max_episode_steps``).
+    render_mode : {"rgb_array", "human", None}
     """
 
     def __init__(
@@ -62,7 +66,7 @@ class WaypointEnv(TabularEnv):
         slip=PAPER_SLIP,
         goal=None,
         start=None,
-        max_steps: int = 200,
+        max_steps: int | None = 200,
         render_mode=None,
     ):
         task = BoardTask(n, case, "waypoint", step_reward=step_reward, goal_reward=goal_reward,
