@@ -98,3 +98,16 @@ def test_progress_chunks_give_the_same_results():
 def test_json_run_prints_nothing_on_stderr(capsys):
     assert main(["learn", "--algo", "sarsa", "--board", "2", "--episodes", "3000", "--json"]) == 0
     assert capsys.readouterr().err == ""
+
+
+def test_learning_on_coilbots_own_env_id_uses_its_mdp_and_paper_numbers(capsys):
+    # 0.1 failed with "Namespace coilbot not found": learn never registered coilbot's envs.
+    _, obj = _json(capsys, ["learn", "--algo", "q-learning", "--env", "coilbot/Waypoint-v0", "--episodes", "200",
+                            "--json"])
+    ref = waypoint_mdp(11)
+    # Keys are the env MDP's labels: 1-based paper numbers and "off", not observation indices 0..265.
+    assert set(obj["policy"]) == {str(s) for s in ref.states} and "0" not in obj["policy"]
+    # The env starts at the centre of coil (11, 11), state 253, as the board MDP does: the returns agree.
+    _, board = _json(capsys, ["learn", "--algo", "q-learning", "--board", "11", "--episodes", "200", "--json"])
+    assert obj["total_steps"][0] > 0 and len(obj["returns"][0]) == 200
+    assert board["policy"].keys() == obj["policy"].keys()

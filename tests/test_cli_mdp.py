@@ -40,6 +40,8 @@ def test_lattice_json_and_npz_round_trip(tmp_path, capsys):
     assert main(["mdp", "waypoint", "--board", "3", "--out", str(g)]) == 0
     n = read_mdp(g)
     ref = waypoint_mdp(3)
+    # 1-based paper state numbers and "off" in NPZ as in JSON: state 1 is the first waypoint.
+    assert n.states == ref.states and n.states[0] == 1 and n.states[-1] == "off" and n.actions == ref.actions
     np.testing.assert_allclose(n.dense_P(), ref.dense_P())
     np.testing.assert_allclose(n.R, ref.R)
     np.testing.assert_array_equal(n.terminal, ref.terminal)

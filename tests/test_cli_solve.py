@@ -89,9 +89,15 @@ def test_integer_labels_round_trip_and_npz(tmp_path, capsys):
     back = read_mdp(npz)
     np.testing.assert_allclose(back.dense_P(), m.dense_P())
     np.testing.assert_allclose(back.R, m.R)
-    assert back.terminal.tolist() == m.terminal.tolist() and back.states == tuple(range(16))
+    # NPZ keeps the labels (as JSON text), so solving it names the states as the JSON file does.
+    assert back.terminal.tolist() == m.terminal.tolist() and back.states == m.states and back.actions == m.actions
     res = run_json(capsys, npz, "--method", "value-iteration")
     assert res["V"]["6"] == pytest.approx(-3.0)
+    # An NPZ without label arrays (the 0.1 format) is labelled by its 0-based indices.
+    with np.load(npz) as z:
+        bare = {k: z[k] for k in z.files if not k.endswith("_labels")}
+    np.savez(tmp_path / "bare.npz", **bare)
+    assert read_mdp(tmp_path / "bare.npz").states == tuple(range(16))
 
 
 def test_json_round_trip_keeps_labels_and_policy(tmp_path):

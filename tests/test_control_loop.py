@@ -116,6 +116,20 @@ def test_cli_run_json_and_policy_file(tmp_path, capsys):
     assert main(["run", "--policy", str(tmp_path / "none.json")]) == 2
 
 
+def test_a_solve_json_policy_feeds_run(tmp_path, capsys):
+    # 0.1 refused it: `solve --json` prints null for terminal states.
+    board = tmp_path / "board.json"
+    assert main(["mdp", "waypoint", "--board", "11", "--out", str(board)]) == 0
+    capsys.readouterr()
+    assert main(["solve", str(board), "--json"]) == 0
+    policy = tmp_path / "policy.json"
+    policy.write_text(capsys.readouterr().out)
+    assert json.loads(policy.read_text())["policy"]["13"] is None  # the goal, centre of coil (1, 1)
+    # 37 is the centre of coil (2, 2): NW to corner 25, NW to 13.
+    assert main(["run", "--policy", str(policy), "--port", "virtual", "--start", "37", "--goal", "13", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["path"] == [37, 25, 13]
+
+
 def test_reproduce_module_writes_the_run_and_its_video(tmp_path):
     from coilbot.experiments import closed_loop
 

@@ -62,3 +62,14 @@ def test_cli_bad_input_exits_2(tmp_path, capsys, args):
     err = capsys.readouterr().err
     assert err.startswith("coilbot: error:") and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "x.gif").exists()
+
+
+def test_an_illegal_step_names_the_states_one_move_reaches(tmp_path, capsys):
+    # The README of 0.1 showed --path 138 127 116: 127 is lattice (10, 22), 116 is (10, 0).
+    # From (10, 22) the diagonal moves reach (9, 21) = 115 (NW) and (11, 21) = 138 (SW); NE/SE leave the lattice.
+    rc = main(["simulate", "--board", "11", "--path", "138", "127", "116", "--out", str(tmp_path / "m.gif")])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "--path 127 -> 116 is not one diagonal move; from 127 one move reaches 115 (NW), 138 (SW)." in err
+    assert "`coilbot plan --board 11 --start 127 --goal 116` prints a legal path" in err

@@ -31,6 +31,24 @@ def _parse_path(given: list[str] | None) -> list[int]:
     return out
 
 
+def check_moves(lat, states: list[int]) -> list[tuple[int, int]]:
+    """Lattice points of ``states``; BadInput naming the legal next states when a step is not one diagonal move."""
+    from coilbot.layout import WAYPOINT_ACTIONS
+
+    points = [lat.waypoint_point(s) for s in states]
+    for (a, p), (b, q) in zip(zip(states, points), zip(states[1:], points[1:])):
+        reach = {}
+        for name in WAYPOINT_ACTIONS:
+            t = lat.step(*p, name)
+            if name != "STAY" and lat.contains(*t):
+                reach[lat.waypoint_number(*t)] = name
+        if b not in reach:
+            options = ", ".join(f"{s} ({name})" for s, name in sorted(reach.items()))
+            raise BadInput(f"--path {a} -> {b} is not one diagonal move; from {a} one move reaches {options}. "
+                           f"`coilbot plan --board {lat.n} --start {a} --goal {b}` prints a legal path")
+    return points
+
+
 def render_gif(board: int, run, out: Path, *, fps: int = 10, speed: float = 2.0) -> Path:
     """Write an animated GIF of a :class:`~coilbot.actuation.PathRun` (robot 0) atomically."""
     import numpy as np
@@ -89,7 +107,7 @@ def simulate(
     _checks.positive_float(speed, "--speed")
     _options.out_file(out, (".gif",))
     lat = Lattice(board)
-    points = [lat.waypoint_point(s) for s in states]
+    points = check_moves(lat, states)
     sim = Simulator(CoilArray(board))
     run = simulate_path(sim, points, rollouts=1, noise=NOMINAL_NOISE if noise == "nominal" else NO_NOISE, seed=seed)
     render_gif(board, run, out, fps=fps, speed=speed)

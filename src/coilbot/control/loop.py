@@ -116,13 +116,19 @@ class LoopResult:
 
 
 def policy_from_mapping(mapping: Mapping, lattice: Lattice) -> Callable[[int], str]:
-    """A policy ``state number -> action name`` from ``{state: action}`` (keys may be strings)."""
+    """A policy ``state number -> action name`` from ``{state: action}`` (keys may be strings).
+
+    ``null`` actions (terminal states in ``coilbot solve --json``) and
+    non-numeric states (the MDP's ``"off"``) are skipped.
+    """
     table = {}
     for k, a in mapping.items():
         try:
             s = int(k)
         except (TypeError, ValueError):
             continue  # e.g. the MDP's "off" state
+        if a is None:
+            continue  # a terminal state: no action is ever asked for there
         if isinstance(a, Mapping):  # stochastic {action: p}: take the most likely
             a = max(a.items(), key=lambda kv: kv[1])[0]
         table[s] = _checks.choice(a, f"policy action for state {s}", WAYPOINT_ACTIONS)

@@ -14,7 +14,11 @@ labels by their text.  Terminal states need no transitions.
 
 NPZ: int64 arrays ``s``, ``a``, ``s_next``, float64 ``p``, ``r`` (one entry
 per transition), scalars ``gamma``, ``n_states``, ``n_actions``, optional
-int64 ``terminal`` (state indices).  Labels are the indices.
+int64 ``terminal`` (state indices).  ``s``, ``a``, ``s_next`` and
+``terminal`` are 0-based indices; the optional unicode arrays
+``state_labels`` (S,) and ``action_labels`` (A,) hold each label as JSON
+text (``"138"``, ``"\"off\""``), so an MDP written from a board keeps its
+1-based paper state numbers.  Without them the labels are the indices.
 """
 
 from __future__ import annotations
@@ -175,7 +179,7 @@ def read_json_file(path: str | os.PathLike):
 def write_mdp(mdp: TabularMDP, path: str | os.PathLike, *, policy=None) -> Path:
     """Write an MDP atomically as JSON, or as NPZ when the suffix is ``.npz``.
 
-    NPZ keeps indices only (labels are dropped) and no policy.
+    NPZ keeps the labels as JSON text (``state_labels``, ``action_labels``) and no policy.
     """
     path = Path(path)
     if path.suffix.lower() == ".npz":
@@ -189,6 +193,8 @@ def write_mdp(mdp: TabularMDP, path: str | os.PathLike, *, policy=None) -> Path:
             p=T.data.astype(np.float64), r=mdp.rewards.astype(np.float64), gamma=np.float64(mdp.gamma),
             n_states=np.int64(mdp.n_states), n_actions=np.int64(mdp.n_actions),
             terminal=np.flatnonzero(mdp.terminal).astype(np.int64),
+            state_labels=np.array([json.dumps(x) for x in mdp.states], dtype=str),
+            action_labels=np.array([json.dumps(x) for x in mdp.actions], dtype=str),
         )
     return write_json(path, mdp_to_json(mdp, policy), indent=None)
 
@@ -207,11 +213,25 @@ def _read_npz(path: Path) -> TabularMDP:
     for k in ("s", "a", "s_next", "terminal"):
         if k in data and data[k].size and not np.issubdtype(data[k].dtype, np.integer):
             raise BadInput(f"{path}: array '{k}' must hold integers, got dtype {data[k].dtype}")
+    labels = {key: _npz_labels(path, data, key) for key in ("state_labels", "action_labels")}
     return TabularMDP.from_transitions(
         int(data["n_states"]), int(data["n_actions"]), data["s"], data["a"], data["s_next"], data["p"], data["r"],
         gamma=float(data["gamma"]), terminal=data.get("terminal", np.zeros(0, np.int64)).astype(np.int64),
-        name=path.stem,
+        name=path.stem, states=labels["state_labels"], actions=labels["action_labels"],
     )
+
+
+def _npz_labels(path: Path, data: dict, key: str) -> list | None:
+    """The labels in NPZ array ``key`` (JSON text per entry), or None when the file has none."""
+    if key not in data:
+        return None
+    arr = data[key]
+    if arr.ndim != 1 or arr.dtype.kind != "U":
+        raise BadInput(f"{path}: array '{key}' must be a 1-D unicode array of JSON labels, got {arr.dtype} {arr.shape}")
+    try:
+        return [json.loads(x) for x in arr.tolist()]
+    except json.JSONDecodeError as exc:
+        raise BadInput(f"{path}: array '{key}' holds a label that is not JSON text ({exc.msg})") from None
 
 
 def _index_table(labels: list, what: str, source: str) -> dict:

@@ -2,7 +2,8 @@
 
 A learner takes a :class:`~coilbot.mdp.model.TabularMDP` or a Gymnasium
 environment id (or instance) with discrete spaces.  An environment whose
-``unwrapped`` has toy-text's transition table ``P`` is turned into a
+``unwrapped`` has toy-text's transition table ``P``, or a coilbot board env
+(its ``mdp``, labels kept: paper state numbers), is turned into a
 TabularMDP and learned on by the compiled kernels; any other is stepped
 through its own ``step`` by the reference loops.
 
@@ -172,7 +173,11 @@ def resolve(problem, *, gamma: float | None = None, start=None) -> Problem:
         g = 1.0 if gamma is None else gamma
         P = getattr(env.unwrapped, "P", None)
         init = getattr(env.unwrapped, "initial_state_distrib", None)
-        if isinstance(P, dict) and P:
+        own = getattr(env.unwrapped, "mdp", None)
+        if isinstance(own, TabularMDP) and own.n_states == env.observation_space.n:
+            # coilbot's board envs sample their own TabularMDP: learn on it, with its labels (paper numbers).
+            mdp, env = own.with_gamma(g), None
+        elif isinstance(P, dict) and P:
             mdp = TabularMDP.from_gymnasium(P, gamma=g, name=str(getattr(env.spec, "id", "gymnasium")))
             env = None
         else:
