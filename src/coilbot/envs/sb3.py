@@ -9,10 +9,14 @@ arrays of infos into SB3's list of dicts with ``terminal_observation`` and
 
     import gymnasium, coilbot
     from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor
     from coilbot.envs.sb3 import SB3VecEnv
 
-    venv = SB3VecEnv(gymnasium.make_vec("coilbot/Physics-v0", num_envs=8))
+    venv = VecMonitor(SB3VecEnv(gymnasium.make_vec("coilbot/Physics-v0", num_envs=8)))
     PPO("MlpPolicy", venv, n_steps=64).learn(2_000)
+
+(``VecMonitor`` records episode returns and lengths, as ``Monitor`` does for
+one env.)
 """
 
 from __future__ import annotations
