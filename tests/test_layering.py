@@ -26,6 +26,7 @@ LAYER_OF = {
     "files": "leaf",
     "_checks": "leaf",
     "registration": "leaf",
+    "progress": "leaf",
     "layout": "layout",
     "physics": "physics",
     "actuation": "actuation",

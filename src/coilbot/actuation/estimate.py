@@ -44,6 +44,7 @@ from coilbot.actuation.patterns import (
 )
 from coilbot.layout import WAYPOINT_ACTIONS, Lattice
 from coilbot.physics.simulator import NOMINAL_NOISE, Noise, Simulator
+from coilbot.progress import Task
 
 #: Coils within this many lattice steps (Chebyshev) of the start define a move's neighbourhood.
 WINDOW = 5
@@ -231,6 +232,7 @@ def move_outcome_counts(
         batches.setdefault(sched, []).append(key)
     order = sorted(batches)
     offsets: dict[tuple, dict] = {}
+    task = Task(f"physics rollouts ({rollouts} per move)", len(members))
     for sched, b_seed in zip(order, np.random.SeedSequence(seed).spawn(len(order))):
         keys = batches[sched]
         pats = [patterns[key] for key in keys]
@@ -239,6 +241,8 @@ def move_outcome_counts(
             sim, pats, np.array(sched[1]), rollouts=rollouts, noise=noise, rng=np.random.default_rng(b_seed), rest=rest
         )
         offsets.update(zip(keys, hists))
+        task.advance(len(keys))
+    task.close()
     out = {}
     for key, mem in members.items():
         for r, c, a in mem:

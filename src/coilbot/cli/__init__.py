@@ -42,8 +42,21 @@ def _root(
     version: bool = typer.Option(
         False, "--version", help="Print the version and exit.", is_eager=True, callback=_print_version
     ),
+    verbose: bool = typer.Option(False, "--verbose", "-v", help="Also print debug log lines (on stderr)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress or log lines, only warnings and errors."),
 ) -> None:
-    """Steer magnetic microrobots across a planar coil array."""
+    """Steer magnetic microrobots across a planar coil array.
+
+    Long commands show progress on stderr: a bar on a terminal, a log line
+    every 10 s otherwise (COILBOT_PROGRESS_INTERVAL sets the seconds).
+    """
+    from coilbot import progress
+
+    if verbose and quiet:
+        from coilbot.errors import BadInput
+
+        raise BadInput("give --verbose or --quiet, not both")
+    progress.setup(1 if verbose else -1 if quiet else 0)
 
 
 def _load_commands() -> None:
@@ -81,6 +94,15 @@ def main(argv: list[str] | None = None) -> int:
     take_notes()
     args = expand_multi_values(list(sys.argv[1:] if argv is None else argv))
     ARGV[:] = ["coilbot", *(sys.argv[1:] if argv is None else argv)]
+    try:
+        return _run(args)
+    finally:
+        from coilbot import progress
+
+        progress.teardown()
+
+
+def _run(args: list[str]) -> int:
     try:
         rc = typer.main.get_command(app).main(args=args, prog_name="coilbot", standalone_mode=False)
     except CoilbotError as exc:

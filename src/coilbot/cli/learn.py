@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import sys
 from enum import Enum
 
 import typer
@@ -28,7 +27,7 @@ class Case(str, Enum):
     stochastic = "stochastic"
 
 
-#: Runs with more episodes than this (over all seeds) show a progress bar.
+#: Runs with more episodes than this (over all seeds) report progress, seed chunk by seed chunk.
 PROGRESS_EPISODES = 2000
 
 
@@ -75,7 +74,8 @@ def learner_kwargs(algo: str, alpha, epsilon, max_steps) -> dict:
 
 
 def run_learner(algo: str, problem, start, *, episodes: int, seeds: list[int], kwargs: dict, progress: bool):
-    """Run ``algo`` on every seed, in chunks so a progress bar can advance; returns the results."""
+    """Run ``algo`` on every seed, in chunks so the progress can advance; returns the results."""
+    from coilbot.progress import Task
     from coilbot.tabular import CONTROL
 
     fn = CONTROL[algo]
@@ -83,19 +83,15 @@ def run_learner(algo: str, problem, start, *, episodes: int, seeds: list[int], k
         kwargs = dict(kwargs, start=start)
     if not progress:
         return list(fn(problem, episodes=episodes, seeds=seeds, **kwargs))
-    from rich.console import Console
-    from rich.progress import Progress
-
     import numba
 
     chunk = max(1, numba.get_num_threads())
     out = []
-    with Progress(console=Console(file=sys.stderr), transient=True) as bar:
-        task = bar.add_task(f"{algo}: {len(seeds)} seed(s) x {episodes} episodes", total=len(seeds))
+    with Task(f"{algo}: seeds of {episodes} episodes", len(seeds)) as task:
         for i in range(0, len(seeds), chunk):
             part = seeds[i:i + chunk]
             out.extend(fn(problem, episodes=episodes, seeds=part, **kwargs))
-            bar.advance(task, len(part))
+            task.advance(len(part))
     return out
 
 
@@ -137,7 +133,7 @@ def learn(
     problem, start = build_problem(board, case.value, step_reward, env, mdp)
     kwargs = learner_kwargs(algo.value, alpha, epsilon, max_steps)
     seed_list = list(range(seed, seed + seeds))
-    progress = not as_json and episodes * seeds > PROGRESS_EPISODES
+    progress = episodes * seeds > PROGRESS_EPISODES
     results = run_learner(algo.value, problem, start, episodes=episodes, seeds=seed_list, kwargs=kwargs,
                           progress=progress)
     if as_json:

@@ -27,18 +27,23 @@ def reproduce(
     unknown = [s for s in steps if s not in REPRODUCE_STEPS]
     if unknown:
         raise BadInput(f"unknown reproduce step(s) {', '.join(unknown)}; choose from {', '.join(REPRODUCE_STEPS)}")
+    from coilbot.progress import LOGGER, Task
+
     _options.out_dir(out)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     done = []
-    for name in steps:
-        t = time.perf_counter()
-        typer.echo(f"[{name}] ...", err=True)
-        module = importlib.import_module(f"coilbot.experiments.{name}")
-        paths = module.reproduce(out, quick=quick, full=full)
-        written += paths
-        done.append({"name": name, "files": [str(p) for p in paths], "wall_s": round(time.perf_counter() - t, 3)})
-        typer.echo(f"[{name}] wrote {len(paths)} file(s) in {time.perf_counter() - t:.1f} s", err=True)
+    with Task("reproduce: steps", len(steps)) as task:
+        for name in steps:
+            t = time.perf_counter()
+            LOGGER.info("[%s] ...", name)
+            task.update(len(done), note=name)
+            module = importlib.import_module(f"coilbot.experiments.{name}")
+            paths = module.reproduce(out, quick=quick, full=full)
+            written += paths
+            done.append({"name": name, "files": [str(p) for p in paths], "wall_s": round(time.perf_counter() - t, 3)})
+            task.update(len(done))
+            LOGGER.info("[%s] wrote %d file(s) in %.1f s", name, len(paths), time.perf_counter() - t)
     if as_json:
         import json
 

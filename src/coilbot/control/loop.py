@@ -25,6 +25,7 @@ import numpy as np
 from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, Lattice
+from coilbot.progress import Task
 
 
 @dataclass
@@ -197,8 +198,10 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
     log: list[StepLog] = []
     path: list[int] = []
     reason, last_xy = "max steps", None
+    task = Task("closed loop: moves", None)
     try:
         for step in range(max_steps + 1):
+            task.update(step, note="" if not path else f"state {path[-1]}")
             frame = camera.read()
             ob = tracker.locate(frame)
             true_xy = truth() if truth is not None else None
@@ -236,6 +239,7 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
                 waited(period - spent)
     finally:
         board.all_off()
+        task.close()
     err = None if last_xy is None else float(np.linalg.norm(last_xy - lattice.position(*goal_rc)) * 1e3)
     steps = max(len(path) - 1, 0)
     return LoopResult(reached=reason == "goal", steps=steps, path=path, final_error_mm=err, stop_reason=reason, log=log)

@@ -63,6 +63,7 @@ from coilbot import _checks
 from coilbot.deep.replay import HindsightEpisodes, NStep, ReplayBuffer
 from coilbot.errors import BadInput
 from coilbot.files import atomic_path, write_json, write_text
+from coilbot.progress import Task
 
 #: Named hyper-parameter sets layered over :class:`DQNConfig`'s defaults.
 VARIANTS: dict[str, dict] = {
@@ -265,7 +266,8 @@ def evaluate_policy(act, env, episodes: int, seed: int, batch: int = 50) -> dict
 
     Episode ``i`` is reset with seed ``seed + i``, so results do not depend
     on the batching.  Copies of ``env`` are stepped in lockstep and their
-    observations stacked for one network call per step.
+    observations stacked for one network call per step.  Progress (episodes
+    finished) is reported through :mod:`coilbot.progress`.
 
     Returns
     -------
@@ -283,6 +285,7 @@ def evaluate_policy(act, env, episodes: int, seed: int, batch: int = 50) -> dict
         obs[k], _ = e.reset(seed=seed + next_ep)
         live[k] = (next_ep, 0.0, 0)
         next_ep += 1
+    task = Task("evaluation episodes", episodes)
     while live:
         slots = sorted(live)
         actions = act(np.stack([obs[k] for k in slots]))
@@ -293,6 +296,7 @@ def evaluate_policy(act, env, episodes: int, seed: int, batch: int = 50) -> dict
             obs[k] = o
             if term or trunc:
                 results.append((ep, bool(info.get("is_success", False)), n, ret))
+                task.advance()
                 if next_ep < episodes:
                     obs[k], _ = envs[k].reset(seed=seed + next_ep)
                     live[k] = (next_ep, 0.0, 0)
@@ -301,6 +305,7 @@ def evaluate_policy(act, env, episodes: int, seed: int, batch: int = 50) -> dict
                     del live[k]
             else:
                 live[k] = (ep, ret, n)
+    task.close()
     results.sort()
     succ = np.array([r[1] for r in results])
     return {
@@ -586,7 +591,7 @@ def _tensorboard(out: Path):
 
 
 class RunLog:
-    """The record of one training run: every file it writes under ``out``, and its progress bar.
+    """The record of one training run: every file it writes under ``out``, and its progress.
 
     ``train`` writes nothing itself; each file goes through
     :mod:`coilbot.files` (temporary name, then rename):
@@ -679,7 +684,8 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
     """Train a DQN; write checkpoints and logs under ``out`` (see :class:`RunLog`).
 
     ``resume`` continues from ``out/train_state.pt`` (:func:`resume_training`);
-    ``progress`` shows a rich progress bar with the rolling success rate.
+    ``progress`` reports the steps and the rolling success rate through
+    :mod:`coilbot.progress` (shown by the CLI; nothing is printed here).
 
     Returns
     -------
@@ -752,32 +758,23 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
 
 
 class _Progress:
-    """A rich progress bar showing the rolling training success rate (or nothing)."""
+    """Training progress (steps, rolling success) as a :class:`coilbot.progress.Task`, or nothing."""
 
     def __init__(self, total: int, done: int, *, enabled: bool):
-        self.p = None
-        if not enabled:
-            return
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-        self.p = Progress(
-            TextColumn("DQN"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-            TextColumn("success {task.fields[success]:.0%} {task.fields[note]}"),
-        )
-        self.p.start()
-        self.task = self.p.add_task("train", total=total, completed=done, success=0.0, note="")
+        self.task = Task("DQN training steps", total) if enabled else None
         self._last = done
+        self._note = ""
+        if self.task is not None:
+            self.task.update(done)
 
     def update(self, step: int, success: float) -> None:
-        if self.p is not None and step - self._last >= 500:
-            self.p.update(self.task, completed=step, success=success)
+        if self.task is not None and step - self._last >= 500:
+            self.task.update(step, note=f"success {success:.0%} {self._note}".strip())
             self._last = step
 
     def note(self, text: str) -> None:
-        if self.p is not None:
-            self.p.update(self.task, note=text)
+        self._note = text
 
     def close(self) -> None:
-        if self.p is not None:
-            self.p.stop()
-
+        if self.task is not None:
+            self.task.close()
