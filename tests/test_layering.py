@@ -27,6 +27,7 @@ LAYER_OF = {
     "_checks": "leaf",
     "registration": "leaf",
     "progress": "leaf",
+    "runinfo": "leaf",
     "layout": "layout",
     "physics": "physics",
     "actuation": "actuation",

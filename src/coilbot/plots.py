@@ -248,3 +248,38 @@ def save_animation(fig, anim, path: str | Path, *, fps: int) -> Path:
         anim.save(tmp, writer=PillowWriter(fps=fps))
     plt.close(fig)
     return path
+
+
+#: Suffixes :func:`save_video` writes.
+VIDEO_SUFFIXES = (".gif", ".mp4")
+
+
+def save_video(frames, path: str | Path, *, fps: float = 4.0, scale: int = 1) -> Path:
+    """Write RGB frames (each (H, W, 3) uint8) as an animated GIF (Pillow) or an MP4 (OpenCV), atomically.
+
+    ``scale`` enlarges every pixel to ``scale`` × ``scale`` (nearest), so a
+    112-pixel env frame stays sharp.
+    """
+    from coilbot.errors import BadInput
+
+    path = Path(path)
+    if path.suffix.lower() not in VIDEO_SUFFIXES:
+        raise BadInput(f"a video must be a .gif or .mp4 file, got {str(path)!r}")
+    frames = [np.repeat(np.repeat(np.asarray(f, dtype=np.uint8), scale, axis=0), scale, axis=1) for f in frames]
+    if not frames:
+        raise BadInput("no frames to write")
+    with atomic_path(path) as tmp:
+        if path.suffix.lower() == ".gif":
+            from PIL import Image
+
+            images = [Image.fromarray(f) for f in frames]
+            images[0].save(tmp, save_all=True, append_images=images[1:], duration=int(round(1000 / fps)), loop=0)
+        else:
+            import cv2
+
+            h, w = frames[0].shape[:2]
+            writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (w, h))
+            for f in frames:
+                writer.write(cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
+            writer.release()
+    return path

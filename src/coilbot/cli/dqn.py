@@ -9,7 +9,7 @@ from typing import Optional
 import typer
 
 from coilbot import _checks
-from coilbot.cli import app
+from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
 
@@ -36,9 +36,100 @@ def _env_kwargs(env: str, board: Optional[int], goal: Optional[str], start: Opti
     return kw
 
 
+#: train-dqn option -> DQNConfig field, for the options that set one field each (``--config`` overrides).
+CONFIG_FIELDS = {
+    "env": "env_id", "steps": "total_steps", "seed": "seed", "stop_success": "stop_success",
+    "eval_every": "eval_every", "target_update": "target_update", "train_freq": "train_freq", "augment": "augment",
+    "her": "her", "lr": "lr", "gamma": "gamma", "batch_size": "batch_size", "buffer_size": "buffer_size",
+}
+#: Options that edit the env's constructor arguments.
+ENV_OPTIONS = ("board", "goal", "start", "case")
+
+
+def _given(ctx: typer.Context, name: str) -> bool:
+    return ctx.get_parameter_source(name).name == "COMMANDLINE"
+
+
+def check_run_dir(out: Path, *, resume: bool, overwrite: bool) -> None:
+    """Refuse to train into an existing run unless ``--resume`` or ``--overwrite``; clear it for ``--overwrite``."""
+    import shutil
+
+    _options.out_dir(out)
+    if resume and overwrite:
+        raise BadInput("give --resume (continue the run in --out) or --overwrite (replace it), not both")
+    held = out.is_dir() and any(out.iterdir())
+    if resume and not (out / "config.json").is_file():
+        raise BadInput(f"--resume needs a run in {out} (its config.json); train without --resume first")
+    if held and not (resume or overwrite):
+        raise BadInput(f"--out {out} already holds files (a run?); add --resume to continue it, --overwrite to "
+                       "replace it, or pick another --out")
+    if held and overwrite:
+        if not (out / "config.json").is_file():
+            raise BadInput(f"--overwrite replaces a coilbot run, but {out} has no config.json; remove it yourself "
+                           "or pick another --out")
+        shutil.rmtree(out)
+
+
+def build_config(ctx: typer.Context, values: dict, *, config: Optional[Path], resume: bool, out: Path):
+    """The DQNConfig of a train-dqn call: a base (``--config``, the run being resumed, or the options), then
+    every option given on the command line overriding its field."""
+    from coilbot.deep.dqn import VARIANTS, DQNConfig
+
+    base = None
+    if config is not None:
+        base = _read_config(config, f"--config {config}")
+    elif resume:
+        base = _read_config(out / "config.json", f"the config of {out}")
+    if base is None:
+        steps = values["steps"]
+        kw = _env_kwargs(values["env"], values["board"], values["goal"], values["start"], values["case"])
+        optional = {k: values[k] for k in ("train_freq", "lr", "gamma", "batch_size", "buffer_size")
+                    if values[k] is not None}
+        return DQNConfig.from_variant(
+            values["variant"], env_id=values["env"], env_kwargs=kw, total_steps=steps, seed=values["seed"],
+            stop_success=values["stop_success"], eval_every=values["eval_every"],
+            target_update=values["target_update"], augment=values["augment"], her=values["her"], **optional,
+            # Short runs explore for a fifth of their steps (at most 30k) and start learning after a tenth.
+            eps_steps=max(1_000, min(30_000, steps // 5)), learning_starts=max(100, min(2_000, steps // 10)),
+        )
+    fields = base.to_json()
+    if _given(ctx, "variant"):
+        if values["variant"] not in VARIANTS:
+            raise BadInput(f"unknown DQN variant {values['variant']!r}; expected one of {', '.join(VARIANTS)}")
+        fields.update(VARIANTS[values["variant"]], variant=values["variant"])
+    fields.update({field: values[opt] for opt, field in CONFIG_FIELDS.items() if _given(ctx, opt)})
+    given_env = [o for o in ENV_OPTIONS if _given(ctx, o)]
+    if given_env:
+        kw = _env_kwargs(fields["env_id"], *(values[o] if o in given_env else None for o in ENV_OPTIONS))
+        fields["env_kwargs"] = {**fields["env_kwargs"], **kw}
+    return DQNConfig.from_json(fields)
+
+
+def _read_config(path: Path, what: str):
+    from coilbot.deep.dqn import DQNConfig
+
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise BadInput(f"--config needs a readable JSON file, got {path}: {exc}") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("config", doc), dict):
+        raise BadInput(f"{what}: expected a JSON object (a DQN config, or a checkpoint's config.json)")
+    if doc.get("kind") == "lecture":
+        raise BadInput(f"{what} is a lecture-DQN run; it cannot be resumed or reused with --config")
+    return DQNConfig.from_json(doc.get("config", doc))
+
+
+def _record(mode: str, seeds: list, **extra) -> dict:
+    from coilbot.cli import ARGV
+    from coilbot.runinfo import run_record
+
+    return run_record(ARGV, seeds=seeds, mode=mode, **extra)
+
+
 @app.command("train-dqn")
 def train_dqn(
-    out: Path = typer.Option(..., "--out", help="Run directory (checkpoint, config.json, train.csv, eval.csv)."),
+    ctx: typer.Context,
+    out: Path = typer.Option(..., "--out", help="Run directory (checkpoint, config.json, train.csv, eval.csv, run.json)."),
     env: str = typer.Option("coilbot/Pixels-v0", "--env", help="Gymnasium id: coilbot/Pixels-v0, coilbot/Lattice-v0, coilbot/Waypoint-v0, ..."),
     board: Optional[int] = typer.Option(None, "--board", help="Board size: coils per side (default 11)."),
     steps: int = typer.Option(300_000, "--steps", help="Environment steps of training (lecture: episodes = steps / 20)."),
@@ -53,67 +144,106 @@ def train_dqn(
     train_freq: Optional[int] = typer.Option(None, "--train-freq", help="Env steps per gradient update (default 4; the shipped fixed-goal run used 8, the random-goal run 4)."),
     augment: bool = typer.Option(False, "--augment", help="Board-symmetry augmentation of minibatches (Pixels-v0)."),
     her: float = typer.Option(0.0, "--her", help="Fraction of each minibatch relabelled with hindsight goals (Pixels-v0, random goal)."),
-    resume: bool = typer.Option(False, "--resume", help="Continue the run in --out from its train_state.pt."),
+    lr: Optional[float] = typer.Option(None, "--lr", help="Learning rate (default 5e-4; paper variant 2.5e-4)."),
+    gamma: Optional[float] = typer.Option(None, "--gamma", help="Discount of the learner (default 0.99)."),
+    batch_size: Optional[int] = typer.Option(None, "--batch-size", help="Minibatch size (default 32)."),
+    buffer_size: Optional[int] = typer.Option(None, "--buffer-size", help="Replay buffer transitions (default 30000)."),
+    resume: bool = typer.Option(False, "--resume", help="Continue the run in --out from its train_state.pt (its config, "
+                                "with the options given here overriding fields, e.g. a larger --steps)."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace the run already in --out (otherwise refused)."),
     config: Optional[Path] = typer.Option(
-        None, "--config", help="Train exactly the config in this JSON file (a checkpoint's config.json reruns its recipe); "
-        "the options above are then not used."),
-    progress: bool = typer.Option(True, "--progress/--no-progress"),
+        None, "--config", help="Start from the config in this JSON file (a checkpoint's config.json reruns its "
+        "recipe); every option given on the command line overrides its field."),
+    tensorboard: bool = typer.Option(False, "--tensorboard", help="Also log scalars for TensorBoard into --out/tb "
+                                     "(needs: pip install tensorboard)."),
+    progress: bool = typer.Option(True, "--progress/--no-progress", help="Report training progress on stderr."),
     as_json: bool = typer.Option(False, "--json", help="Print the run summary as one JSON object."),
 ) -> None:
-    """Train a DQN (or the lecture's NumPy DQN) and write a checkpoint directory."""
-    if config is not None:
-        from coilbot.deep.dqn import DQNConfig, train
+    """Train a DQN (or the lecture's NumPy DQN) and write a run directory.
 
-        try:
-            doc = json.loads(config.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
-            raise BadInput(f"--config needs a readable JSON file, got {config}: {exc}") from None
-        if not isinstance(doc, dict) or not isinstance(doc.get("config", doc), dict):
-            raise BadInput(f"--config {config}: expected a JSON object (a DQN config, or a checkpoint's config.json)")
-        cfg = DQNConfig.from_json(doc.get("config", doc))
-        summary = train(cfg, out, resume=resume, progress=progress and not as_json)
-    elif variant == "lecture":
+    An existing --out is refused unless --resume (continue it) or --overwrite (replace it) is given.
+    """
+    import importlib.util
+
+    if tensorboard and importlib.util.find_spec("tensorboard") is None:
+        raise BadInput("--tensorboard needs the tensorboard package, which is not installed: pip install tensorboard")
+    values = {k: v for k, v in ctx.params.items()}
+    check_run_dir(out, resume=resume, overwrite=overwrite)
+    if variant == "lecture" and config is None:
+        if resume:
+            raise BadInput("the lecture DQN cannot be resumed; train it again with --overwrite")
         kw = _env_kwargs(env, board, goal, start, case)
         summary = _train_lecture(out, env, kw, steps, seed)
     else:
-        from coilbot.deep.dqn import DQNConfig, train
+        from coilbot.deep.dqn import train
 
-        kw = _env_kwargs(env, board, goal, start, case)
-        cfg = DQNConfig.from_variant(
-            variant, env_id=env, env_kwargs=kw, total_steps=steps, seed=seed, stop_success=stop_success,
-            eval_every=eval_every, target_update=target_update, augment=augment, her=her,
-            **({} if train_freq is None else {"train_freq": train_freq}),
-            # Short runs explore for a fifth of their steps (at most 30k) and start learning after a tenth.
-            eps_steps=max(1_000, min(30_000, steps // 5)), learning_starts=max(100, min(2_000, steps // 10)),
-        )
-        if resume:
-            saved = out / "config.json"
-            if saved.is_file():
-                prev = DQNConfig.from_json(json.loads(saved.read_text(encoding="utf-8"))["config"])
-                cfg = DQNConfig.from_json({**prev.to_json(), "total_steps": steps})
-        summary = train(cfg, out, resume=resume, progress=progress and not as_json)
+        cfg = build_config(ctx, values, config=config, resume=resume, out=out)
+        mode = "resume" if resume else "overwrite" if overwrite else "new"
+        record = _record(mode, [cfg.seed], total_steps=cfg.total_steps, variant=cfg.variant, env_id=cfg.env_id)
+        summary = train(cfg, out, resume=resume, progress=progress, record=record, tensorboard=tensorboard)
     typer.echo(json.dumps(summary) if as_json else "\n".join(f"{k}: {v}" for k, v in summary.items()))
 
 
 def _train_lecture(out: Path, env_id: str, kw: dict, steps: int, seed: int) -> dict:
-    import gymnasium as gym
     import numpy as np
 
-    import coilbot.envs  # noqa: F401
     from coilbot.deep.lecture_dqn import train_lecture_dqn
+    from coilbot.envs import make_unwrapped
     from coilbot.files import write_json, write_npz
 
     if env_id not in ("coilbot/Waypoint-v0", "coilbot/Lattice-v0"):
         raise BadInput(f"the lecture DQN needs a tabular env (coilbot/Waypoint-v0 or coilbot/Lattice-v0), got {env_id}")
     kw = {"start": "random", **kw}
-    env = gym.make(env_id, **kw).unwrapped
+    env = make_unwrapped(env_id, **kw)
     scale = 1 / 500 if env_id == "coilbot/Waypoint-v0" else 1.0
     episodes = max(1, steps // 20)
     res = train_lecture_dqn(env, episodes=episodes, hidden=(16,), eta=0.2, reward_scale=scale, seed=seed)
     write_npz(out / "lecture.npz", **{f"W{l + 1}": W for l, W in enumerate(res.net.weights)})
     write_json(out / "config.json", {"kind": "lecture", "env_id": env_id, "env_kwargs": kw,
                                      "acts": [list(a) for a in res.net.acts], "episodes": episodes, "seed": seed})
+    write_json(out / "run.json", {"sessions": [_record("new", [seed], episodes=episodes, variant="lecture",
+                                                       env_id=env_id)]})
     return {"episodes": episodes, "train_success_last_10pct": float(np.mean(res.successes[-max(1, episodes // 10):]))}
+
+
+def load_actor(path: Path, doc: dict, render_mode: str | None = None):
+    """``(act, env)`` of a run directory: its greedy policy (a batch of observations -> actions) and its env."""
+    import numpy as np
+
+    from coilbot.envs import make_unwrapped
+
+    if doc.get("kind") == "lecture":
+        from coilbot.deep.mlp import MLP
+
+        with np.load(path / "lecture.npz", allow_pickle=False) as z:
+            Ws = [z[f"W{l + 1}"] for l in range(len(z.files))]
+        net = MLP(Ws, [tuple(a) for a in doc["acts"]])
+        env = make_unwrapped(doc["env_id"], render_mode=render_mode, **doc["env_kwargs"])
+        eye = np.eye(env.observation_space.n)
+        return (lambda obs: net(eye[obs]).argmax(axis=1)), env
+    import torch
+
+    from coilbot.deep.dqn import greedy_actor, load_checkpoint
+
+    torch.set_num_threads(1)
+    cfg, q, _ = load_checkpoint(path)
+    return greedy_actor(q), make_unwrapped(cfg.env_id, render_mode=render_mode, **cfg.env_kwargs)
+
+
+def episode_frames(act, env, episodes: int, seed: int) -> list:
+    """Rendered frames of greedy episodes reset with ``seed``, ``seed + 1``, ... (the evaluation's first ones)."""
+    import numpy as np
+
+    frames = []
+    for i in range(episodes):
+        obs, _ = env.reset(seed=seed + i)
+        frames.append(env.render())
+        done = False
+        while not done:
+            obs, _, term, trunc, _ = env.step(int(act(np.asarray(obs)[None])[0]))
+            frames.append(env.render())
+            done = term or trunc
+    return frames
 
 
 @app.command("evaluate")
@@ -121,41 +251,37 @@ def evaluate(
     checkpoint: Path = typer.Argument(..., help="A train-dqn run directory (or a file in it)."),
     episodes: int = typer.Option(500, "--episodes", help="Greedy evaluation episodes."),
     seed: int = typer.Option(10_000, "--seed", help="Episode i is reset with seed + i."),
+    video: Optional[Path] = typer.Option(None, "--video", help="Also record the first evaluation episodes as a "
+                                         ".gif or .mp4 (.mp4 needs OpenCV)."),
+    video_episodes: int = typer.Option(3, "--video-episodes", help="Episodes in the --video."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
     """Greedy success rate, mean steps and mean return of a trained checkpoint on its env."""
+    from coilbot.deep.dqn import evaluate_policy
+
     _checks.positive_int(episodes, "--episodes")
+    _checks.positive_int(video_episodes, "--video-episodes")
+    if video is not None:
+        _options.out_file(video, (".gif", ".mp4"), "--video")
     path = checkpoint.parent if checkpoint.is_file() else checkpoint
     cfg_file = path / "config.json"
     if not cfg_file.is_file():
         raise BadInput(f"{checkpoint} is not a checkpoint: no config.json in {path}")
     doc = json.loads(cfg_file.read_text(encoding="utf-8"))
-    if doc.get("kind") == "lecture":
-        result = _evaluate_lecture(path, doc, episodes, seed)
-    else:
-        from coilbot.deep.dqn import evaluate_checkpoint
+    act, env = load_actor(path, doc)
+    result = evaluate_policy(act, env, episodes, seed)
+    if video is not None:
+        from coilbot.plots import save_video
 
-        result = evaluate_checkpoint(path, episodes=episodes, seed=seed)
+        _, shown = load_actor(path, doc, render_mode="rgb_array")
+        frames = episode_frames(act, shown, min(video_episodes, episodes), seed)
+        save_video(frames, video, fps=shown.metadata.get("render_fps", 4), scale=4)
+        result = {**result, "video": str(video), "video_frames": len(frames)}
     if as_json:
         typer.echo(json.dumps(result))
     else:
         typer.echo(
             f"episodes {result['episodes']}  success {result['success_rate']:.1%}  "
             f"mean steps {result['mean_steps']:.2f}  mean return {result['mean_return']:.3f}"
+            + (f"  video {video} ({result['video_frames']} frames)" if video is not None else "")
         )
-
-
-def _evaluate_lecture(path: Path, doc: dict, episodes: int, seed: int) -> dict:
-    import gymnasium as gym
-    import numpy as np
-
-    import coilbot.envs  # noqa: F401
-    from coilbot.deep.dqn import evaluate_policy
-    from coilbot.deep.mlp import MLP
-
-    with np.load(path / "lecture.npz", allow_pickle=False) as z:
-        Ws = [z[f"W{l + 1}"] for l in range(len(z.files))]
-    net = MLP(Ws, [tuple(a) for a in doc["acts"]])
-    env = gym.make(doc["env_id"], **doc["env_kwargs"]).unwrapped
-    eye = np.eye(env.observation_space.n)
-    return evaluate_policy(lambda obs: net(eye[obs]).argmax(axis=1), env, episodes, seed)

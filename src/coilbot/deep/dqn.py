@@ -42,7 +42,7 @@ Checkpoints are a directory: ``model.safetensors`` (online network),
 ``config.json`` (the config and run metadata), and for ``--resume``
 ``train_state.pt`` (target network, optimizer, counters; loaded with
 ``weights_only=True``).  Logs: ``train.csv`` (one row per episode),
-``eval.csv`` (one row per evaluation), TensorBoard when installed.  The
+``eval.csv`` (one row per evaluation), ``run.json`` (what ran it), TensorBoard on request.  The
 network of the best greedy evaluation so far is kept in ``best/``.  All of
 them are written by :class:`RunLog` through :mod:`coilbot.files`
 (temporary file, then rename).
@@ -581,13 +581,26 @@ EVAL_HEADER = ["step", "episodes", "success_rate", "mean_steps", "mean_return", 
 
 
 def _tensorboard(out: Path):
-    """A TensorBoard ``SummaryWriter`` on ``out/tb``, or None when TensorBoard is not installed."""
+    """A TensorBoard ``SummaryWriter`` on ``out/tb``; BadInput naming the package when it is not installed."""
     try:
         from torch.utils.tensorboard import SummaryWriter
+    except ImportError:  # TensorBoard is optional: CSV logs are always written
+        raise BadInput("TensorBoard logging needs the tensorboard package: pip install tensorboard") from None
+    return SummaryWriter(str(out / "tb"))
 
-        return SummaryWriter(str(out / "tb"))
-    except Exception:  # TensorBoard is optional: CSV logs are always written
-        return None
+
+def _record_session(out: Path, record: dict | None, resume: bool) -> None:
+    """Append this session's run record (:func:`coilbot.runinfo.run_record`) to ``run.json``."""
+    if record is None:
+        return
+    path = out / "run.json"
+    sessions = []
+    if resume and path.is_file():
+        try:
+            sessions = list(json.loads(path.read_text(encoding="utf-8")).get("sessions", []))
+        except (ValueError, AttributeError):
+            sessions = []  # an unreadable record is replaced, not fatal
+    write_json(path, {"sessions": sessions + [record]})
 
 
 class RunLog:
@@ -604,22 +617,26 @@ class RunLog:
       rewritten after each :meth:`evaluation`;
     * ``best/``: ``model.safetensors`` + ``config.json`` of the best greedy
       evaluation of this session (ties: the later one);
-    * ``tb/``: TensorBoard scalars when TensorBoard is installed
-      (train/return, train/success, train/loss every 1000 steps,
-      eval/success_rate).
+    * ``tb/``: TensorBoard scalars with ``tensorboard=True`` (train/return,
+      train/success, train/loss every 1000 steps, eval/success_rate);
+    * ``run.json``: one record per session (``record``: version, git
+      commit, command line, seeds, mode), a resumed run appending its own.
 
     A resumed run reads its ``train.csv`` and ``eval.csv`` back and extends
     them.  Use as a context manager: leaving it closes TensorBoard and the bar.
     """
 
-    def __init__(self, out, cfg: DQNConfig, *, resume: bool, step: int, wall_s: float, progress: bool):
+    def __init__(self, out, cfg: DQNConfig, *, resume: bool, step: int, wall_s: float, progress: bool,
+                 record: dict | None = None, tensorboard: bool = False):
         self.out, self.cfg = Path(out), cfg
+        self.out.mkdir(parents=True, exist_ok=True)
+        _record_session(self.out, record, resume)
         self.train_rows = _read_csv(self.out / "train.csv") if resume else []
         self.eval_rows = _read_csv(self.out / "eval.csv") if resume else []
         self.recent: list[int] = []  # success of the last 100 episodes, for the bar
         self.best_success = -1.0
         self.wall0 = wall_s
-        self.writer = _tensorboard(self.out)
+        self.writer = _tensorboard(self.out) if tensorboard else None
         self.bar = _Progress(cfg.total_steps, step, enabled=progress)
         self.t0 = time.perf_counter()
 
@@ -680,12 +697,14 @@ class RunLog:
         self.bar.update(step, np.mean(self.recent) if self.recent else 0.0)
 
 
-def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -> dict:
+def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True, record: dict | None = None,
+          tensorboard: bool = False) -> dict:
     """Train a DQN; write checkpoints and logs under ``out`` (see :class:`RunLog`).
 
     ``resume`` continues from ``out/train_state.pt`` (:func:`resume_training`);
     ``progress`` reports the steps and the rolling success rate through
-    :mod:`coilbot.progress` (shown by the CLI; nothing is printed here).
+    :mod:`coilbot.progress` (shown by the CLI; nothing is printed here);
+    ``record`` goes to ``run.json`` and ``tensorboard`` adds ``tb/`` (see :class:`RunLog`).
 
     Returns
     -------
@@ -711,7 +730,8 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
     start_step, last_eval, first_at_target, eval_s = step, None, None, 0.0
     obs, info = env.reset(seed=cfg.seed + episode)
     ep = _Episode([_hidden_state(env)])
-    with RunLog(out, cfg, resume=resume, step=step, wall_s=wall0, progress=progress) as log:
+    with RunLog(out, cfg, resume=resume, step=step, wall_s=wall0, progress=progress, record=record,
+                tensorboard=tensorboard) as log:
         while step < cfg.total_steps:
             # -- act ----------------------------------------------------------
             if rng.random() < epsilon(step, cfg):

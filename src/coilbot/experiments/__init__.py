@@ -8,6 +8,9 @@ order.  Each such module defines::
 which writes its tables (markdown + JSON) and figures under ``out`` and
 returns the paths it wrote.  ``quick`` trims seeds and rollouts for a fast
 look; ``full`` also retrains what is otherwise loaded from shipped files.
+A module whose seeds depend on ``quick`` also defines
+``run_seeds(quick) -> list[int]``, recorded in ``results/run.json`` (the
+others use fixed seeds, written in their code).
 Experiments are the only modules below the CLI that write files or plot.
 """
 

@@ -323,10 +323,15 @@ def run_study(seeds: list[int]) -> tuple[dict, dict, list[str]]:
     return rows, solved, notes
 
 
+def run_seeds(quick: bool) -> list[int]:
+    """The SARSA seeds of the study (recorded in ``results/run.json``)."""
+    return list(range(QUICK_SEEDS if quick else SEEDS))
+
+
 def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
     """Run the study and write its tables and figures under ``out``; return the paths."""
     out = Path(out)
-    seeds = list(range(QUICK_SEEDS if quick else SEEDS))
+    seeds = run_seeds(quick)
     rows, solved, notes = run_study(seeds)
     payload = {"episodes": EPISODES, "window": WINDOW, "gamma": GAMMA, "seeds": seeds, "cases": rows,
                "verdict": claim_verdict(rows), "notes": notes}
