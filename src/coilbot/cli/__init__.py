@@ -5,9 +5,10 @@ imported here in order.  Heavy libraries (torch, magpylib, opencv) are
 imported inside the command functions so ``coilbot --help`` stays fast.
 
 Any :class:`~coilbot.errors.CoilbotError` becomes one line on stderr and
-exit status 2, never a traceback.  The option vocabulary shared by every
-command, and the deprecated spellings it still accepts, are in
-:mod:`coilbot.cli._options`.
+exit status 2, never a traceback; so does a missing optional dependency,
+with the extra that provides it (:data:`EXTRAS`).  The option vocabulary
+shared by every command, and the deprecated spellings it still accepts,
+are in :mod:`coilbot.cli._options`.
 """
 
 from __future__ import annotations
@@ -57,6 +58,15 @@ def _root(
 
         raise BadInput("give --verbose or --quiet, not both")
     progress.setup(1 if verbose else -1 if quiet else 0)
+
+
+#: Optional modules -> (what to call them, the extra of pyproject.toml that installs them).
+EXTRAS: dict[str, tuple[str, str]] = {
+    "torch": ("PyTorch", "deep"),
+    "safetensors": ("safetensors", "deep"),
+    "cv2": ("OpenCV", "hardware"),
+    "serial": ("pyserial", "hardware"),
+}
 
 
 def _load_commands() -> None:
@@ -113,6 +123,12 @@ def _run(args: list[str]) -> int:
         ctx = getattr(exc, "ctx", None)
         hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
         return _error_line(exc.format_message() + hint)
+    except ModuleNotFoundError as exc:
+        top = (exc.name or "").partition(".")[0]
+        if top not in EXTRAS:
+            raise
+        what, extra = EXTRAS[top]
+        return _error_line(f"this command needs {what}, which is not installed: pip install 'coilbot[{extra}]'")
     except (typer.Abort, KeyboardInterrupt):
         _warn_deprecated()
         typer.echo("coilbot: interrupted", err=True)

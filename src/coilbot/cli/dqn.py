@@ -116,7 +116,7 @@ def _read_config(path: Path, what: str):
         raise BadInput(f"{what}: expected a JSON object (a DQN config, or a checkpoint's config.json)")
     if doc.get("kind") == "lecture":
         raise BadInput(f"{what} is a lecture-DQN run; it cannot be resumed or reused with --config")
-    return DQNConfig.from_json(doc.get("config", doc))
+    return DQNConfig.from_json(doc.get("config", doc), source=what)
 
 
 def _record(mode: str, seeds: list, **extra) -> dict:
