@@ -57,6 +57,7 @@ def render_gif(board: int, run, out: Path, *, fps: int = 10, speed: float = 2.0)
 
     from coilbot import plots
     from coilbot.layout import Lattice
+    from coilbot.progress import Task
 
     lat = Lattice(board)
     fig, ax = plots.plt.subplots(figsize=(5, 5), dpi=80)
@@ -74,15 +75,19 @@ def render_gif(board: int, run, out: Path, *, fps: int = 10, speed: float = 2.0)
     frame_t = np.append(np.arange(0.0, times[-1], speed / fps), times[-1])  # always show the end
     idx = np.minimum(np.searchsorted(times, frame_t), len(times) - 1)
 
+    task = Task("simulate: GIF frames", len(idx))
+
     def draw(k):
         i = idx[k]
         trail.set_data(path[: i + 1, 0], path[: i + 1, 1])
         robot.center = (path[i, 0], path[i, 1])
         title.set_text(f"t = {times[i]:.2f} s")
+        task.update(k + 1)
         return trail, robot, title
 
     anim = FuncAnimation(fig, draw, frames=len(idx), blit=False)
-    return plots.save_animation(fig, anim, out, fps=fps)
+    with task:
+        return plots.save_animation(fig, anim, out, fps=fps)
 
 
 @app.command()
