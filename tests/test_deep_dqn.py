@@ -258,7 +258,7 @@ def test_training_reproduces_the_pre_split_loop(tmp_path, recorded_scalars, vari
     cfg = DQNConfig.from_variant(variant, env_id="coilbot/Lattice-v0", env_kwargs={"n": 2}, total_steps=2000,
                                  learning_starts=200, eps_steps=1000, eval_every=1000, eval_episodes=20,
                                  target_update=100, buffer_size=2000, hidden=[16, 16])
-    res = train(cfg, tmp_path, progress=False)
+    res = train(cfg, tmp_path, progress=False, tensorboard=True)  # TensorBoard is opt-in: the writer records
     want = PRE_SPLIT_RUNS[variant]
     rows = [line.split(",") for line in (tmp_path / "train.csv").read_text().splitlines()[1:]]
     assert res["episodes"] == len(rows) == want["episodes"]
