@@ -45,10 +45,8 @@ class PhysicsVectorEnv(gym.vector.VectorEnv):
         spec's ``max_episode_steps``); default 50.
     render_mode : None
         No rendering (refused at construction).
-    **kwargs
-        The arguments of :class:`~coilbot.envs.physics.PhysicsEnv` (``n``,
-        ``actions``, ``goal``, ``start``, rewards, ``goal_radius``,
-        ``dt_action``, ``noise``).
+    n, actions, goal, start, step_reward, goal_reward, edge_reward, goal_radius, dt_action, noise
+        As for :class:`~coilbot.envs.physics.PhysicsEnv`.
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.SAME_STEP}

@@ -44,6 +44,9 @@ class PixelsEnv(gym.Env):
         Terminated on reaching the goal (``info["is_success"]`` true) or on
         leaving the board; truncated after ``max_steps`` steps (default 100,
         over four times the longest shortest path on the 11×11 board).
+        ``info`` has the keys of :data:`coilbot.envs.INFO_KEYS`; the hidden
+        state is ``env.s`` (row-major lattice index, ``size**2`` off the
+        board) and the goal ``env.goal``.
 
     Parameters
     ----------
@@ -65,10 +68,6 @@ class PixelsEnv(gym.Env):
     render_mode : {"rgb_array", "human", None}
         ``render()`` returns the latest frame, the same image as the observation
         (a grayscale frame repeated over three channels); ``"human"`` shows it.
-
-    The hidden state is ``env.s`` (row-major lattice index, ``size**2`` off
-    the board) and the goal ``env.goal``; ``info`` has the keys of
-    :data:`coilbot.envs.INFO_KEYS`.
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": 4}
