@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import sys
 from enum import Enum
 
 import typer
@@ -33,7 +32,7 @@ class WindowUnit(str, Enum):
     steps = "steps"
 
 
-#: Runs with more episodes than this (over all seeds) show a progress bar.
+#: Runs with more episodes than this (over all seeds) report progress, seed chunk by seed chunk.
 PROGRESS_EPISODES = 2000
 
 
@@ -89,7 +88,8 @@ def learner_kwargs(algo: str, alpha, epsilon, max_steps, window=None, window_uni
 
 
 def run_learner(algo: str, problem, start, *, episodes: int, seeds: list[int], kwargs: dict, progress: bool):
-    """Run ``algo`` on every seed, in chunks so a progress bar can advance; returns the results."""
+    """Run ``algo`` on every seed, in chunks so the progress can advance; returns the results."""
+    from coilbot.progress import Task
     from coilbot.tabular import CONTROL
 
     fn = CONTROL[algo]
@@ -97,19 +97,15 @@ def run_learner(algo: str, problem, start, *, episodes: int, seeds: list[int], k
         kwargs = dict(kwargs, start=start)
     if not progress:
         return list(fn(problem, episodes=episodes, seeds=seeds, **kwargs))
-    from rich.console import Console
-    from rich.progress import Progress
-
     import numba
 
     chunk = max(1, numba.get_num_threads())
     out = []
-    with Progress(console=Console(file=sys.stderr), transient=True) as bar:
-        task = bar.add_task(f"{algo}: {len(seeds)} seed(s) x {episodes} episodes", total=len(seeds))
+    with Task(f"{algo}: seeds of {episodes} episodes", len(seeds)) as task:
         for i in range(0, len(seeds), chunk):
             part = seeds[i:i + chunk]
             out.extend(fn(problem, episodes=episodes, seeds=part, **kwargs))
-            bar.advance(task, len(part))
+            task.advance(len(part))
     return out
 
 
@@ -131,7 +127,8 @@ def to_json(algo: str, episodes: int, results) -> dict:
 @app.command()
 def learn(
     algo: Algo = typer.Option(..., "--algo", help="Learner."),
-    board: int = typer.Option(None, "--board", help="Learn on the paper's waypoint MDP of an N x N board."),
+    board: int = typer.Option(
+        None, "--board", help="Board size, coils per side: learn on the paper's waypoint MDP of that board."),
     case: Case = typer.Option(Case.deterministic, "--case", help="Board transitions (with --board)."),
     step_reward: float = typer.Option(None, "--step-reward", help="Reward per ordinary transition (with --board; default -5)."),
     env: str = typer.Option(None, "--env", help="Gymnasium environment id with discrete spaces (e.g. CliffWalking-v1)."),
@@ -156,7 +153,7 @@ def learn(
     kwargs = learner_kwargs(algo.value, alpha, epsilon, max_steps, window,
                             None if window_unit is None else window_unit.value)
     seed_list = list(range(seed, seed + seeds))
-    progress = not as_json and episodes * seeds > PROGRESS_EPISODES
+    progress = episodes * seeds > PROGRESS_EPISODES
     results = run_learner(algo.value, problem, start, episodes=episodes, seeds=seed_list, kwargs=kwargs,
                           progress=progress)
     if as_json:
