@@ -25,7 +25,7 @@ def _coilbot(args, interval="0.5"):
 def test_a_long_command_under_a_pipe_logs_periodic_progress_lines(tmp_path):
     # stdout and stderr are pipes, as under nohup or a batch scheduler: no bar, plain lines.
     proc = _coilbot(["mdp", "physics", "--board", "3", "--rollouts", "5", "--out", str(tmp_path / "p.json"),
-                     "--json"])
+                     "--json"], interval="0.2")
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["states"] == 26  # stdout stays one JSON object
     lines = proc.stderr.splitlines()
@@ -33,9 +33,11 @@ def test_a_long_command_under_a_pipe_logs_periodic_progress_lines(tmp_path):
     assert all(parsed), lines
     done = [int(m.group(1)) for m in parsed]
     elapsed = [float(m.group(3)) for m in parsed]
-    # Several lines, while the rollouts ran (the command took well over 2 s), counts and times growing,
-    # the last one the finished task (97 move neighbourhoods on the 3x3 board).
-    assert len(lines) >= 3 and elapsed[-1] > 2.0
+    # Several lines while the rollouts ran (about 1.5 s on a quiet machine), no two periodic lines closer than
+    # the 0.2 s interval (times print to 0.1 s), counts and times growing, the last one the finished task
+    # (97 move neighbourhoods on the 3x3 board). Nothing here depends on how fast the machine is.
+    assert len(lines) >= 3
+    assert all(later - earlier >= 0.1 for earlier, later in zip(elapsed[:-2], elapsed[1:-1]))
     assert done == sorted(done) and elapsed == sorted(elapsed) and done[0] < 97
     assert lines[-1].endswith("97/97 (100%), " + f"{elapsed[-1]:.1f} s elapsed (done)")
     assert "\x1b[" not in proc.stderr  # no terminal escapes off a terminal
