@@ -23,8 +23,9 @@ $(STAMP): pyproject.toml | $(BIN)/python
 
 install: $(STAMP)
 
-demo: $(STAMP)
+demo: $(STAMP) browser-tools
 	$(BIN)/coilbot reproduce --out results
+	$(BIN)/coilbot lab --screenshot results/lab_dashboard.png
 
 # Installs the firmware toolchain with apt when it is missing (root, Debian).
 firmware-tools:

@@ -44,18 +44,26 @@ def test_a_port_in_use_is_bad_input(capsys):
     assert "cannot listen on 127.0.0.1" in capsys.readouterr().err
 
 
-def test_the_command_serves_the_page_and_stops_on_sigterm_with_the_coils_off():
+@pytest.mark.parametrize("as_json", [False, True])
+def test_the_command_serves_the_page_and_stops_on_sigterm_with_the_coils_off(as_json):
     need_lab_extra()
     token = "cli-test-token-0123456789"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen([sys.executable, "-m", "coilbot.cli", "lab", "--http-port", "0", "--token", token,
-                             "--board", "8", "--start", "41"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=env)
+                             "--board", "8", "--start", "41", *(["--json"] if as_json else [])],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
         first = proc.stdout.readline()
-        assert first.startswith("coilbot lab: http://127.0.0.1:") and first.strip().endswith(f"/?token={token}")
-        assert proc.stdout.readline().strip() == f"token: {token}"
-        base = first.split()[-1].split("/?")[0]
+        if as_json:
+            doc = json.loads(first)
+            assert doc["url"].startswith("http://127.0.0.1:") and doc["url"].endswith(f"/?token={token}")
+            assert doc["token"] == token and doc["url"] == f"http://127.0.0.1:{doc['http_port']}/?token={token}"
+            assert (doc["board"], doc["port"], doc["camera"]) == (8, "virtual", "sim")
+            base = doc["url"].split("/?")[0]
+        else:
+            assert first.startswith("coilbot lab: http://127.0.0.1:") and first.strip().endswith(f"/?token={token}")
+            assert proc.stdout.readline().strip() == f"token: {token}"
+            base = first.split()[-1].split("/?")[0]
         with urllib.request.urlopen(f"{base}/api/state?token={token}", timeout=10) as resp:
             state = json.loads(resp.read())
         assert state["mode"] == "idle" and state["robots"][0]["state"] == 41
@@ -72,6 +80,8 @@ def test_the_command_serves_the_page_and_stops_on_sigterm_with_the_coils_off():
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert "coilbot lab: stopped, every coil off" in err
     assert "Traceback" not in err
+    if as_json:
+        assert out == ""  # stdout held the one JSON object, nothing more
 
 
 def test_the_screenshot_is_skipped_with_a_reason_without_chromium(tmp_path, monkeypatch, capsys):
@@ -81,20 +91,37 @@ def test_the_screenshot_is_skipped_with_a_reason_without_chromium(tmp_path, monk
     assert screenshot(tmp_path / "page.png") is None
     err = capsys.readouterr().err
     assert err.startswith("coilbot lab: screenshot skipped: no chromium at") and "apt-get install -y chromium" in err
+    # The command (make demo's last step) fails instead, in one line.
+    assert main(["lab", "--screenshot", str(tmp_path / "page.png")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("coilbot: error: --screenshot needs a browser: no chromium at") and err.count("\n") == 1
     assert not (tmp_path / "page.png").exists()
 
 
-def test_the_screenshot_shows_the_page_during_a_run(tmp_path):
+@pytest.mark.parametrize("args, message", [
+    (["--screenshot", "page.jpg"], "--screenshot must name a .png file, got"),
+    (["--screenshot", "page.png", "--port", "/dev/ttyUSB7", "--camera", "0"],
+     "--screenshot shows a run on the virtual rig, got --port /dev/ttyUSB7 --camera 0"),
+])
+def test_a_screenshot_the_command_cannot_take_is_refused(tmp_path, monkeypatch, capsys, args, message):
+    need_lab_extra()
+    monkeypatch.chdir(tmp_path)
+    assert main(["lab", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("coilbot: error: ") and message in err and err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_screenshot_shows_the_page_during_a_run(tmp_path, capsys):
     import cv2
     import numpy as np
     from lab_helpers import need_browser
 
-    from coilbot.lab import screenshot
-
     need_lab_extra()
     need_browser()
-    path = screenshot(tmp_path / "results" / "lab.png", n=8, seconds=1.0)
-    assert path == tmp_path / "results" / "lab.png"
+    path = tmp_path / "results" / "lab.png"
+    assert main(["lab", "--board", "8", "--screenshot", str(path), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out) == {"screenshot": str(path)}
     image = cv2.imread(str(path))
     assert image.shape == (860, 1280, 3)
     header = image[:46].reshape(-1, 3).astype(int)

@@ -27,7 +27,7 @@ def test_shipped_paper_spec_matches_the_study_on_the_4x4_cases(tmp_path):
     with open(tmp_path / "paper" / "results.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     for case in (c for c in CASES if c.n == 4):
-        study, _, _ = study_case(case.title, case.mdp(), case.start(), SEEDS)
+        study, _ = study_case(case.title, case.mdp(), case.start(), SEEDS, readings=())
         st = study["learners"]["paper-sarsa"]
         mine = [r for r in rows if r["param.case"] == case.case]
         assert [int(r["seed"]) for r in mine] == SEEDS

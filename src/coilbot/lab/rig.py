@@ -89,7 +89,7 @@ def simulated_camera(lattice: Lattice, *, seed: int = 0, scale: float = SIM_CAME
 
 
 def virtual_rig(n: int = 11, start: int | None = None, *, seed: int = 0, board_map=None) -> Rig:
-    """The simulated rig of ``coilbot run --board virtual --camera sim``, with the lab's camera.
+    """The simulated rig of ``coilbot run --port virtual --camera sim``, with the lab's camera.
 
     Parameters
     ----------

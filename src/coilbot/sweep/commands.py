@@ -93,16 +93,16 @@ def learn_metrics(doc: dict, params: dict) -> dict[str, float]:
 def _board_policy_quality(policy_labels: dict, params: dict) -> dict[str, float]:
     import numpy as np
 
-    from coilbot.experiments.paper import start_quality
+    from coilbot.experiments.paper import start_quality, with_actions
     from coilbot.layout import Lattice
     from coilbot.mdp.builders import paper_start, waypoint_mdp
     from coilbot.mdp.policy import greedy_path
     from coilbot.planning import value_iteration
 
-    # The MDP and start that `learn --board` builds (its defaults: deterministic, -5 per transition).
+    # The MDP and start that `learn --board` builds (its defaults: deterministic, -5 per transition, 5 actions).
     n = params["board"]
     step = {} if params.get("step-reward") is None else {"step_reward": params["step-reward"]}
-    mdp = waypoint_mdp(n, params.get("case", "deterministic"), **step)
+    mdp = with_actions(waypoint_mdp(n, params.get("case", "deterministic"), **step), params.get("actions") or 5)
     s0 = mdp.state_index(Lattice(n).waypoint_number(*paper_start(n)))
     vi = value_iteration(mdp)
     optimal, _ = greedy_path(mdp, vi.policy, s0)
