@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 import pytest
-from lab_helpers import energised, far_waypoint, moves_away, settle, wait_for
+from lab_helpers import energised, far_waypoint, moves_away, settle, wait_for, waypoint_moves_away
 
 from coilbot.lab.browser import claim_control, click_waypoint, open_page, wait_until
 
@@ -155,6 +155,51 @@ def test_the_emergency_stop_switches_every_coil_off_within_100_ms(session, page)
     finally:
         board.on_change = forward
         session.reset()
+
+
+# In the page: open a WebSocket to /ws with the query ``q``; resolve to what happened first.
+SOCKET_JS = """q => new Promise(done => {
+  const ws = new WebSocket(`ws://${location.host}/ws${q}`);
+  ws.onopen = () => { ws.close(); done("open"); };
+  ws.onclose = () => done("closed");
+})"""
+
+# In the page: a second socket with the page's token sends each text (or, for null, a binary frame)
+# and resolves to the error replies, in order.
+MALFORMED_JS = """texts => new Promise(done => {
+  const ws = new WebSocket(`ws://${location.host}/ws${location.search}`), errors = [];
+  ws.onopen = () => texts.forEach(t => ws.send(t === null ? new Uint8Array([0, 1, 2]) : t));
+  ws.onmessage = ev => {
+    if (typeof ev.data !== "string") return;
+    const doc = JSON.parse(ev.data);
+    if (doc.type === "error") errors.push(doc.error);
+    if (errors.length === texts.length) { ws.close(); done(errors); }
+  };
+})"""
+
+
+def test_from_the_browser_a_bad_token_is_refused_and_malformed_messages_leave_the_run_going(session, page, server):
+    settle(session)
+    # HTTP and WebSocket, from the page's own origin: no token or a wrong one, refused (401), nothing served.
+    bad = server.token[:-1] + ("A" if server.token[-1] != "A" else "B")
+    for query in ("", f"?token={bad}"):
+        assert page.evaluate("q => fetch('/api/state' + q).then(r => r.status)", query) == 401
+        assert page.evaluate(SOCKET_JS, query) == "closed"
+    assert page.evaluate(SOCKET_JS, f"?token={server.token}") == "open"
+    # Malformed messages while a run goes: each refused with a reason; the run reaches its goal.
+    claim_control(page)
+    goal = waypoint_moves_away(session.rig.lattice, session.snapshot()["robots"][0]["state"], 3)
+    click_waypoint(page, goal)
+    wait_until(page, f"window.coilbotLab.state.robots[0].goal === {goal}")
+    page.click("#start")
+    wait_for(lambda: energised(session), what="the coils to carry current")
+    texts = ["not json", '{"type": "fly"}', '{"type": "goal", "robot": 0, "waypoint": "85"}', "x" * 2000, None]
+    errors = page.evaluate(MALFORMED_JS, texts)
+    assert [e.split(" (")[0].split(":")[0] for e in errors[:3]] == ["malformed command"] * 3, errors
+    assert "at most 1024 bytes" in errors[3] and "binary messages are refused" in errors[4], errors
+    assert session.snapshot()["robots"][0]["goal"] == goal
+    wait_until(page, "document.querySelector('#mode').textContent === 'reached'", timeout=60)
+    assert session.snapshot()["robots"][0]["state"] == goal
 
 
 def test_the_page_reconnects_by_itself_after_the_server_restarts(session, page, server):

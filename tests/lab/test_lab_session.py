@@ -231,3 +231,26 @@ def test_closing_the_session_switches_every_coil_off():
     assert not np.any(board.currents())
     assert not session.loop_alive()
     session.close()  # idempotent
+
+
+def test_the_physics_warm_up_leaves_the_plant_as_it_was():
+    """virtual_rig compiles the kernels before serving; the simulated run it then drives is unchanged."""
+    from coilbot.control.loop import VirtualRig
+    from coilbot.lab.rig import warm_up_physics
+
+    currents = np.zeros((8, 8))
+    currents[3, 4] = 0.8
+    ends = []
+    for warm in (False, True):
+        with VirtualRig(8, 28, seed=5) as vr:
+            plant = vr.plant
+            before = plant.xy.copy(), plant.t, plant.rng.bit_generator.state
+            if warm:
+                warm_up_physics(plant)
+            assert np.array_equal(plant.xy, before[0]) and plant.t == before[1]
+            assert plant.rng.bit_generator.state == before[2]
+            plant.set_currents(currents)
+            plant.advance(0.2)
+            ends.append(plant.xy.copy())
+    assert not np.array_equal(ends[0], before[0])  # the coil moved the magnet ...
+    assert np.array_equal(ends[0], ends[1])  # ... along the same noisy path, warm-up or not

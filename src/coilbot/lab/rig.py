@@ -88,6 +88,21 @@ def simulated_camera(lattice: Lattice, *, seed: int = 0, scale: float = SIM_CAME
     return SimulatedCamera(lattice, model=model, seed=seed, noise=0.0)
 
 
+def warm_up_physics(plant) -> None:
+    """Compile (or load from numba's cache) the physics kernels of ``plant`` now, with every coil off.
+
+    The first simulated phase with a coil on otherwise compiles them inside the lab's loop: a
+    second or more (tens of seconds on a fresh install) without a frame while a coil is on, which
+    the session's supervisor rightly takes for a stalled loop and stops.  The plant itself, its
+    position, time and random stream, is left as it was.
+    """
+    from coilbot.physics.simulator import NO_NOISE
+
+    coil_xy = plant.sim.coils.coil_xy(np.array([1]), np.array([1]))
+    plant.sim.run(plant.xy, coil_xy, np.ones((1, 1)), [1e-3], noise=plant.noise or NO_NOISE,
+                  seed=np.random.default_rng(0))
+
+
 def virtual_rig(n: int = 11, start: int | None = None, *, seed: int = 0, board_map=None) -> Rig:
     """The simulated rig of ``coilbot run --port virtual --camera sim``, with the lab's camera.
 
@@ -111,6 +126,7 @@ def virtual_rig(n: int = 11, start: int | None = None, *, seed: int = 0, board_m
     vr = VirtualRig(n, start, seed=seed, camera=simulated_camera(lattice, seed=seed), board_map=board_map)
     try:
         vr.__enter__()
+        warm_up_physics(vr.plant)
     except BaseException:
         vr.__exit__(None, None, None)
         raise
