@@ -38,7 +38,15 @@ COLOURS: dict[str, tuple[int, int, int]] = {
     "repel": (200, 40, 40),
     "goal": (0, 230, 40),
     "robot": (255, 255, 255),
+    "other": (255, 200, 0),
 }
+
+#: Colours of robot ``k`` and its goal in a frame of several robots (:meth:`BoardRenderer.frame_many`),
+#: cycled for more robots; the goal is the robot's colour at half brightness.
+ROBOT_COLOURS: tuple[tuple[int, int, int], ...] = (
+    (255, 255, 255), (255, 200, 0), (0, 220, 255), (255, 90, 200),
+    (120, 255, 120), (255, 140, 60), (170, 140, 255), (200, 200, 120),
+)
 
 _LUMA = np.array([0.299, 0.587, 0.114])
 
@@ -228,3 +236,55 @@ class BoardRenderer:
         else:
             img[self.sprite_box(float(rr), float(cc))] = pal["robot"]
         return img
+
+    def frame_many(self, robots, goals=(), robot_colours=None, goal_colours=None,
+                   out: np.ndarray | None = None) -> np.ndarray:
+        """One frame with several robots and goals on lattice points.
+
+        The coils under every robot are shaded energised (as :meth:`frame`
+        does for one), then the goals, then the robots are stamped in.
+
+        Parameters
+        ----------
+        robots : sequence of (r, c)
+            Integer lattice points of the robots.
+        goals : sequence of (r, c)
+            Lattice points of goals to draw (any number).
+        robot_colours, goal_colours : sequence of RGB triples, optional
+            One per robot / goal; default :data:`ROBOT_COLOURS` and the same at half
+            brightness (grayscale frames take the luma of each).
+        out : ndarray, optional
+            Frame buffer of :attr:`shape`.
+
+        Returns
+        -------
+        ndarray of uint8, shape (pixels, pixels, C)
+        """
+        img = self.background.copy() if out is None else out
+        if out is not None:
+            np.copyto(img, self.background)
+        size = self.size
+        robots = [(int(r), int(c)) for r, c in robots]
+        goals = [(int(r), int(c)) for r, c in goals]
+        for r, c in robots + goals:
+            if not (0 <= r < size and 0 <= c < size):
+                raise BadInput(f"lattice point ({r}, {c}) is off the {size}x{size} lattice")
+        if robot_colours is None:
+            robot_colours = [ROBOT_COLOURS[k % len(ROBOT_COLOURS)] for k in range(len(robots))]
+        if goal_colours is None:
+            goal_colours = [tuple(x // 2 for x in ROBOT_COLOURS[k % len(ROBOT_COLOURS)]) for k in range(len(goals))]
+        active = self._palette["active"]
+        for r, c in robots:
+            for box in self._point_coils[r * size + c]:
+                img[box] = active
+        for (r, c), col in zip(goals, goal_colours):
+            img[self._sprites[r * size + c]] = self._paint(col)
+        for (r, c), col in zip(robots, robot_colours):
+            img[self._sprites[r * size + c]] = self._paint(col)
+        return img
+
+    def _paint(self, rgb) -> np.ndarray:
+        rgb = np.asarray(rgb, dtype=float)
+        if self.grayscale:
+            return np.array([round(float(_LUMA @ rgb))], dtype=np.uint8)
+        return rgb.astype(np.uint8)

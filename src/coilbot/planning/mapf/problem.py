@@ -223,11 +223,35 @@ def make_plan(problem: Problem, paths: Sequence[np.ndarray], planner: str, optim
     return JointPlan(out, labels, costs, planner, optimal, objective, dict(stats))
 
 
+def random_placement(rule: MoveRule, n_robots: int, rng: np.random.Generator) -> list[int] | None:
+    """``n_robots`` distinct nodes whose holds the rule allows pairwise, or None when the board fills up.
+
+    Drawn one robot at a time uniformly among the nodes whose hold is
+    compatible with the holds of the robots placed so far.
+    """
+    from coilbot.planning.mapf.rules import conflict_table
+
+    graph = rule.graph
+    holds = graph.moves.hold(np.arange(graph.n_nodes))
+    table = conflict_table(rule)
+    free = np.ones(graph.n_nodes, dtype=bool)
+    nodes = []
+    for _r in range(n_robots):
+        cand = np.flatnonzero(free)
+        if not len(cand):
+            return None
+        u = int(rng.choice(cand))
+        nodes.append(u)
+        bad = table.conflicts(int(holds[u]))
+        free[graph.moves.src[bad[np.isin(bad, holds)]]] = False
+        free[u] = False
+    return nodes
+
+
 def random_problem(rule: MoveRule, n_robots: int, rng: np.random.Generator | int, *, max_tries: int = 1000) -> Problem:
     """Random starts and goals that the rule allows (pairwise compatible holds), each goal reachable.
 
-    Starts are drawn one robot at a time uniformly among the nodes whose hold
-    is compatible with the holds of the robots placed so far; goals likewise.
+    Starts are drawn by :func:`random_placement`, then goals likewise.
 
     Parameters
     ----------
@@ -240,27 +264,9 @@ def random_problem(rule: MoveRule, n_robots: int, rng: np.random.Generator | int
     """
     rng = np.random.default_rng(rng)
     graph = rule.graph
-    holds = graph.moves.hold(np.arange(graph.n_nodes))
-    from coilbot.planning.mapf.rules import conflict_table
-
-    table = conflict_table(rule)
     for _ in range(max_tries):
-        picks = []
-        for _side in range(2):
-            free = np.ones(graph.n_nodes, dtype=bool)
-            nodes = []
-            for _r in range(n_robots):
-                cand = np.flatnonzero(free)
-                if not len(cand):
-                    break
-                u = int(rng.choice(cand))
-                nodes.append(u)
-                bad = table.conflicts(int(holds[u]))
-                free[graph.moves.src[bad[np.isin(bad, holds)]]] = False
-                free[u] = False
-            picks.append(nodes)
-        s, g = picks
-        if len(s) == len(g) == n_robots and all(graph.distances(gi)[si] >= 0 for si, gi in zip(s, g)):
+        s, g = random_placement(rule, n_robots, rng), random_placement(rule, n_robots, rng)
+        if s is not None and g is not None and all(graph.distances(gi)[si] >= 0 for si, gi in zip(s, g)):
             return Problem.from_nodes(rule, s, g)
     raise BadInput(f"could not place {n_robots} robots on {graph.name} under the rule in {max_tries} tries; "
                    "use fewer robots or a smaller separation")
