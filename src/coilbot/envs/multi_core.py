@@ -224,7 +224,7 @@ def resolve_phase(board: JointBoard, nodes, actions, mode: str = "hold") -> tupl
     lost : ndarray of bool, shape (R,)
         Robots whose action would take them off the board.
     """
-    code = _checks.choice(mode, "on_conflict", CONFLICT_MODES)
+    code = CONFLICT_MODES.index(_checks.choice(mode, "on_conflict", CONFLICT_MODES))
     src = np.asarray(nodes, dtype=np.int64)
     act = np.asarray(actions, dtype=np.int64)
     R = len(src)
@@ -239,7 +239,7 @@ def resolve_phase(board: JointBoard, nodes, actions, mode: str = "hold") -> tupl
         changed = False
         for i in range(R):
             for j in range(i + 1, R):
-                if mode == "penalise":
+                if code == PENALISE:
                     clash = _classic_clash(src, dst, i, j)
                 else:
                     clash = board.refuses(mid[i], mid[j])
