@@ -37,6 +37,7 @@ LAYER_OF = {
     "control": "control",
     "experiments": "experiments",
     "plots": "experiments",
+    "bench": "experiments",  # the benchmark suite: planners, learners, DQN checkpoints; experiments write its files
     "sweep": "experiments",  # runs CLI commands as subprocesses; the CLI hands it its click group
     "cli": "cli",
 }

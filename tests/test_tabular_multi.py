@@ -11,11 +11,11 @@ from coilbot.planning.mapf import Problem, cbs_plan, random_problem
 from coilbot.tabular import _multi_kernels as MK
 from coilbot.tabular.multi import (
     JointTask,
-    greedy_paths,
     independent_learning,
     joint_action_learning,
     joint_mdp,
     resolve_observe,
+    rollout,
     valid_starts,
 )
 
@@ -70,7 +70,7 @@ def test_independent_q_learning_matches_cbs_makespan_on_4x4():
     res = independent_learning(task, episodes=200_000, seed=0)
     ok, ours, best = [], 0, 0
     for start in task.starts:
-        run = greedy_paths(res, start)
+        run = rollout(task, res.actions, start)
         ok.append(run["success"])
         if run["success"]:
             ours += run["makespan"]
@@ -103,7 +103,7 @@ def test_joint_mdp_hand_checked_transitions():
 def test_joint_action_learner_reaches_every_goal_on_4x4():
     task = _task()
     res = joint_action_learning(task, episodes=100_000, seed=0)
-    runs = [greedy_paths(res, s) for s in task.starts[::7]]
+    runs = [rollout(task, res.actions, s) for s in task.starts[::7]]
     assert np.mean([r["success"] for r in runs]) >= 0.99
 
 

@@ -22,6 +22,35 @@ def energy(currents: np.ndarray, durations: np.ndarray) -> float:
     return float(np.sum(np.asarray(currents) ** 2 * np.asarray(durations)[:, None]))
 
 
+def phase_currents(coils: CoilArray, points, actions) -> tuple[np.ndarray, np.ndarray]:
+    """One board frame for every robot's waypoint move (STAY: its hold pattern).
+
+    Parameters
+    ----------
+    coils : CoilArray
+    points : array_like of int, shape (R, 2)
+        Lattice point of each robot's waypoint.
+    actions : array_like of int, shape (R,)
+        :data:`~coilbot.layout.WAYPOINT_ACTIONS` indices; each move's target must be on the lattice.
+
+    Returns
+    -------
+    currents (P, C), durations (P,)
+        :func:`~coilbot.physics.multi.board_currents` of the robots' patterns.
+
+    Raises
+    ------
+    BadInput
+        When two patterns drive one coil with different currents.
+    """
+    from coilbot.actuation import pattern_for_move
+    from coilbot.physics.multi import board_currents
+
+    pats = [pattern_for_move(coils, (int(p[0]), int(p[1])), WAYPOINT_ACTIONS[int(a)]) for p, a in zip(points, actions)]
+    index = [np.array([coils.coil_index(i, j) for i, j in p.coils], dtype=np.int64) for p in pats]
+    return board_currents(coils.n_coils, index, [p.currents for p in pats], [p.durations for p in pats])
+
+
 class MultiPhysicsEnv(MultiWaypointEnv):
     """Drive ``R`` disc magnets to their goals on the multi-magnet simulator.
 
@@ -187,25 +216,16 @@ class MultiPhysicsEnv(MultiWaypointEnv):
         return run_robots(self.sim, self.xy, currents, durations, noise=self.noise, seed=self._rng,
                           pair_force=self.pair_force)
 
-    def _patterns(self, nodes, acts):
-        from coilbot.actuation import pattern_for_move
-        from coilbot.physics.multi import board_currents
-
-        pts = self.board.points(nodes)
-        pats = [pattern_for_move(self.coils, tuple(p), WAYPOINT_ACTIONS[int(a)]) for p, a in zip(pts, acts)]
-        index = [np.array([self.coils.coil_index(i, j) for i, j in p.coils], dtype=np.int64) for p in pats]
-        return board_currents(self.coils.n_coils, index, [p.currents for p in pats], [p.durations for p in pats])
-
     def _pattern_frame(self, nodes, actions):
         acts = np.asarray(actions, dtype=np.int64)
         dst, refused, violations, lost = resolve_phase(self.board, nodes, acts, self.on_conflict)
         made = np.where((dst == nodes) | lost, STAY, acts)
         try:
-            currents, durations = self._patterns(nodes, made)
+            currents, durations = phase_currents(self.coils, self.board.points(nodes), made)
         except BadInput:  # two patterns drive one coil differently: the coil-sharing rule refuses the phase
             refused = refused | (made != STAY)
             try:
-                currents, durations = self._patterns(nodes, np.full_like(made, STAY))
+                currents, durations = phase_currents(self.coils, self.board.points(nodes), np.full_like(made, STAY))
             except BadInput as exc:
                 raise CoilbotError(f"the robots' hold patterns share a coil: {exc}") from None
         return currents, durations, refused, violations, lost
@@ -250,4 +270,4 @@ class MultiPhysicsEnv(MultiWaypointEnv):
         return self.renderer.frame_many(rc, self.board.points(self.goals))
 
 
-__all__ = ["ACTION_MODES", "MultiPhysicsEnv", "OFF", "energy"]
+__all__ = ["ACTION_MODES", "MultiPhysicsEnv", "OFF", "energy", "phase_currents"]

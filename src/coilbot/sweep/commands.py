@@ -112,6 +112,18 @@ def _board_policy_quality(policy_labels: dict, params: dict) -> dict[str, float]
             "reaches_goal": int(q["reaches_goal"]), "value_loss_start": q["value_loss"]}
 
 
+def bench_metrics(doc: dict, params: dict) -> dict[str, float]:
+    """Metrics of one ``bench --json`` run: ``<task>.<controller>.<model>.<field>`` of every summary row, and ``wall_s``."""
+    out: dict[str, float] = {"wall_s": float(doc["wall_s"])}
+    for row in doc["summary"]:
+        key = f"{row['task']}.{row['controller']}.{row['model']}"
+        for name in ("success_rate", "makespan", "sum_of_moves", "contacts", "separation_violations", "energy_A2s",
+                     "final_error_mm", "time_s"):
+            if row[name] is not None:
+                out[f"{key}.{name}"] = row[name]
+    return out
+
+
 @dataclass(frozen=True)
 class SweepCommand:
     """How a sweep runs one coilbot command (see the module docstring)."""
@@ -137,6 +149,8 @@ COMMANDS: dict[str, SweepCommand] = {
     "train-dqn": SweepCommand("train-dqn", fixed_argv=("--no-progress", "--json"), out_option="out",
                               reserved=("progress", "resume", "config"), timing=("wall_s", "steps_per_s", "eval_s")),
     "evaluate": SweepCommand("evaluate", metrics=partial(flat_metrics, skip=("episodes",))),  # echoes --episodes
+    # bench: one metric per summary row and field, "<task>.<controller>.<model>.<field>"
+    "bench": SweepCommand("bench", out_option="out", reserved=("list",), metrics=bench_metrics, timing=("wall_s",)),
 }
 
 

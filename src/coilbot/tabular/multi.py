@@ -30,8 +30,8 @@ the pair as one agent over the 25 joint actions on the joint MDP
 learned by coilbot's single-robot Q-learning or SARSA
 (:mod:`coilbot.tabular.td`, its kernels unchanged).
 
-Greedy joint roll-outs of either (:func:`greedy_paths`) give joint plans to
-compare with the planners'.
+Greedy joint roll-outs of either (:func:`rollout` of ``result.actions``) give
+joint plans to compare with the planners'.
 """
 
 from __future__ import annotations
@@ -396,8 +396,10 @@ def joint_action_learning(task: JointTask, *, method: str = "q-learning", episod
 # -- greedy roll-outs -----------------------------------------------------------------
 
 
-def greedy_paths(result: MultiLearnResult, start, *, max_steps: int | None = None) -> dict:
-    """The greedy joint roll-out of a learned result from ``start`` (node ids, shape (R,)).
+def rollout(task: JointTask, policy, start, *, max_steps: int | None = None) -> dict:
+    """A joint roll-out of ``policy`` (joint nodes (R,) -> actions (R,)) from ``start`` (node ids (R,)).
+
+    ``MultiLearnResult.actions`` is the greedy policy of a learned result.
 
     Returns
     -------
@@ -406,12 +408,11 @@ def greedy_paths(result: MultiLearnResult, start, *, max_steps: int | None = Non
         every robot is on its goal, or T), ``moves`` (waypoint moves made),
         ``refused`` (refused moves), ``violations`` (rule-refused pairs of made moves).
     """
-    task = result.task
     nodes = np.asarray(start, dtype=np.int64).copy()
     limit = task.max_steps if max_steps is None else _checks.positive_int(max_steps, "max_steps")
     path, moves, refused, violations, ok = [nodes.copy()], 0, 0, 0, False
     for _ in range(limit):
-        out = task.step(nodes, result.actions(nodes))
+        out = task.step(nodes, policy(nodes))
         moves += int(out["moved"].sum())
         refused += int(out["refused"].sum())
         violations += int(out["violations"])
@@ -424,5 +425,5 @@ def greedy_paths(result: MultiLearnResult, start, *, max_steps: int | None = Non
             "refused": refused, "violations": violations}
 
 
-__all__ = ["JointTask", "MultiLearnResult", "greedy_paths", "independent_learning", "joint_action_learning",
+__all__ = ["JointTask", "MultiLearnResult", "rollout", "independent_learning", "joint_action_learning",
            "joint_mdp", "valid_starts", "OFF", "STAY"]

@@ -1,0 +1,62 @@
+"""``coilbot bench``: the named multi-robot benchmark suite (:mod:`coilbot.bench`)."""
+
+from __future__ import annotations
+
+import json
+from enum import Enum
+from pathlib import Path
+
+import typer
+
+from coilbot.cli import app
+
+
+class Controller(str, Enum):
+    exact = "exact"
+    cbs = "cbs"
+    prioritized = "prioritized"
+    iql = "iql"
+    jal = "jal"
+    dqn = "dqn"
+
+
+class Model(str, Enum):
+    waypoint = "waypoint"
+    sim = "sim"
+
+
+@app.command()
+def bench(
+    task: list[str] = typer.Argument(None, help="Task names (default: every task; see --list)."),
+    quick: bool = typer.Option(False, "--quick", help="The quick suite: fewer instances, shorter training."),
+    controller: list[Controller] = typer.Option(None, "--controller", help="Run only these controllers (repeat)."),
+    model: list[Model] = typer.Option(None, "--model", help="Measure only on these models (repeat)."),
+    seed: int = typer.Option(0, "--seed", help="Offset of the random instances' seeds and the learners' seed."),
+    out: Path = typer.Option(None, "--out", help="Also write bench.md and bench.json into this folder."),
+    list_tasks: bool = typer.Option(False, "--list", help="List the tasks and exit."),
+    as_json: bool = typer.Option(False, "--json", help="Print the results document (docs/bench_schema.json) as JSON."),
+) -> None:
+    """Joint planners and learned policies on named multi-robot tasks: one metrics record for every controller."""
+    from coilbot.bench import MODELS, TASKS, run_suite
+    from coilbot.bench.suite import markdown
+
+    if list_tasks:
+        for t in TASKS.values():
+            typer.echo(f"{t.name:18s} {t.board}x{t.board}, {t.n_robots} robots: {t.description}")
+        return
+    doc = run_suite(task or [], quick=quick, controllers=[c.value for c in controller or []],
+                    models=[m.value for m in model] if model else MODELS, seed=seed,
+                    progress=lambda line: typer.echo(line, err=True))
+    if out is not None:
+        write_results(doc, out)
+    if as_json:
+        typer.echo(json.dumps(doc, allow_nan=False))
+    else:
+        typer.echo(markdown(doc))
+
+
+def write_results(doc: dict, out: Path) -> list[Path]:
+    """``bench.json`` and ``bench.md`` of a results document under ``out``."""
+    from coilbot.experiments.bench import write_bench
+
+    return write_bench(doc, Path(out))
