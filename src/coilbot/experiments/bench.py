@@ -1,7 +1,8 @@
 """The multi-robot benchmark suite in ``coilbot reproduce``: ``results/bench.md`` and ``results/bench.json``.
 
-``quick`` runs the quick suite (:func:`coilbot.bench.run_suite` with
-``quick=True``, what ``make demo`` runs); otherwise the full suite.  The
+Every reproduction runs the quick suite (:func:`coilbot.bench.run_suite`
+with ``quick=True``: what ``make demo`` runs, about a minute); ``full``
+runs the full suite (more instances, longer training: tens of minutes).  The
 JSON document follows ``docs/bench_schema.json``.  The learning curve and
 a fresh greedy evaluation of the shipped shared DQN (``pixels-2``) are
 written too (``results/bench_dqn.md|json``, ``results/bench_dqn_curve.png``).
@@ -44,9 +45,9 @@ def dqn_results(out: Path, *, quick: bool) -> list[Path]:
 
 
 def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
-    """The quick or the full benchmark suite into ``out``; the shipped shared DQN's evaluation and curve."""
+    """The quick (or, under ``full``, the full) benchmark suite into ``out``; the shipped shared DQN's evaluation and curve."""
     from coilbot.bench import run_suite
 
     out = Path(out)
-    doc = run_suite(quick=quick)
+    doc = run_suite(quick=not full)
     return write_bench(doc, out) + dqn_results(out, quick=quick)
