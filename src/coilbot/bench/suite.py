@@ -85,6 +85,10 @@ def _max_steps(problem: Problem) -> int:
 
 
 def _dqn_policy(problem: Problem):
+    import importlib.util
+
+    if importlib.util.find_spec("torch") is None:
+        raise BadInput("the dqn controller needs torch: pip install 'coilbot[deep]'")
     from coilbot.deep.shared_dqn import greedy_actions, load_shared
     from coilbot.experiments.dqn import checkpoint_dir
 

@@ -27,14 +27,16 @@ def write_bench(doc: dict, out: Path) -> list[Path]:
 
 
 def dqn_results(out: Path, *, quick: bool) -> list[Path]:
-    """Greedy evaluation and learning curve of the shipped shared DQN (skipped when none is shipped)."""
+    """Greedy evaluation and learning curve of the shipped shared DQN (skipped when none is shipped or torch is missing)."""
     from coilbot.bench.suite import DQN_CHECKPOINT
     from coilbot.deep.shared_dqn import evaluate_shared_checkpoint
     from coilbot.experiments import md_table
     from coilbot.experiments.dqn import checkpoint_dir, plot_curves
 
+    import importlib.util
+
     d = checkpoint_dir(DQN_CHECKPOINT)
-    if not (d / "model.safetensors").is_file():
+    if not (d / "model.safetensors").is_file() or importlib.util.find_spec("torch") is None:
         return []
     ev = evaluate_shared_checkpoint(d, episodes=50 if quick else 500, seed=20_000)
     table = md_table(["checkpoint", "episodes", "joint success", "mean phases", "violations"],
