@@ -63,5 +63,6 @@ nav:
       - coilbot.hardware: api/hardware.md
       - coilbot.control: api/control.md
       - coilbot.experiments: api/experiments.md
+      - coilbot.bench: api/bench.md
       - coilbot.sweep: api/sweep.md
       - Utilities: api/utilities.md

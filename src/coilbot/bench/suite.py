@@ -31,6 +31,13 @@ SCHEMA = "coilbot.bench/1"
 DQN_CHECKPOINT = "multi_pixels11"
 
 
+def dqn_checkpoint():
+    """Directory of the shipped shared-DQN checkpoint (it may be absent)."""
+    from coilbot.physics.table import shipped_dir
+
+    return shipped_dir() / "checkpoints" / DQN_CHECKPOINT
+
+
 def _applicable(task: BenchTask, controller: str, problem: Problem) -> str:
     """Empty when ``controller`` runs on the task, else why not."""
     V, R = problem.graph.n_nodes, problem.n_robots
@@ -90,9 +97,8 @@ def _dqn_policy(problem: Problem):
     if importlib.util.find_spec("torch") is None:
         raise BadInput("the dqn controller needs torch: pip install 'coilbot[deep]'")
     from coilbot.deep.shared_dqn import greedy_actions, load_shared
-    from coilbot.experiments.dqn import checkpoint_dir
 
-    path = checkpoint_dir(DQN_CHECKPOINT)
+    path = dqn_checkpoint()
     if not (path / "model.safetensors").is_file():
         raise BadInput(f"no shipped shared-DQN checkpoint at {path}")
     _, q, env = load_shared(path)
@@ -300,19 +306,3 @@ def summarise(records: list[dict]) -> list[dict]:
                      "energy_A2s": mean("energy_A2s"), "final_error_mm": mean("final_error_mm"),
                      "time_s": mean("time_s")})
     return rows
-
-
-def markdown(doc: dict) -> str:
-    """The summary as a markdown table (for ``results/bench.md``)."""
-    from coilbot.experiments import md_table
-
-    def f(x, fmt):
-        return "–" if x is None else format(x, fmt)
-
-    rows = [[r["task"], r["controller"], r["model"], r["instances"], f"{r['success_rate']:.0%}",
-             f(r["makespan"], ".1f"), f(r["sum_of_moves"], ".1f"), r["contacts"], r["separation_violations"],
-             f(r["energy_A2s"], ".1f"), f(r["final_error_mm"], ".2f"), f(r["time_s"], ".3f")]
-            for r in doc["summary"]]
-    head = ["task", "controller", "model", "n", "success", "makespan", "moves", "contacts", "violations",
-            "energy (A²·s)", "final error (mm)", "time (s)"]
-    return md_table(head, rows, align="lllrrrrrrrrr")

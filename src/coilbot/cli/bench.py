@@ -38,7 +38,7 @@ def bench(
 ) -> None:
     """Joint planners and learned policies on named multi-robot tasks: one metrics record for every controller."""
     from coilbot.bench import MODELS, TASKS, run_suite
-    from coilbot.bench.suite import markdown
+    from coilbot.experiments.bench import markdown
 
     if list_tasks:
         for t in TASKS.values():

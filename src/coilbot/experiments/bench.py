@@ -12,13 +12,26 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from coilbot.experiments import md_table
 from coilbot.files import write_json, write_text
+
+
+def markdown(doc: dict) -> str:
+    """The summary as a markdown table (for ``results/bench.md``)."""
+    def f(x, fmt):
+        return "–" if x is None else format(x, fmt)
+
+    rows = [[r["task"], r["controller"], r["model"], r["instances"], f"{r['success_rate']:.0%}",
+             f(r["makespan"], ".1f"), f(r["sum_of_moves"], ".1f"), r["contacts"], r["separation_violations"],
+             f(r["energy_A2s"], ".1f"), f(r["final_error_mm"], ".2f"), f(r["time_s"], ".3f")]
+            for r in doc["summary"]]
+    head = ["task", "controller", "model", "n", "success", "makespan", "moves", "contacts", "violations",
+            "energy (A²·s)", "final error (mm)", "time (s)"]
+    return md_table(head, rows, align="lllrrrrrrrrr")
 
 
 def write_bench(doc: dict, out: Path) -> list[Path]:
     """``bench.json`` (the document) and ``bench.md`` (its summary table) under ``out``."""
-    from coilbot.bench.suite import markdown
-
     out.mkdir(parents=True, exist_ok=True)
     head = (f"# Multi-robot benchmark ({'quick' if doc['quick'] else 'full'} suite, seed {doc['seed']}, "
             f"{doc['wall_s']:.0f} s)\n\n")
@@ -27,27 +40,28 @@ def write_bench(doc: dict, out: Path) -> list[Path]:
 
 
 def dqn_results(out: Path, *, quick: bool) -> list[Path]:
-    """Greedy evaluation and learning curve of the shipped shared DQN (skipped when none is shipped or torch is missing)."""
-    from coilbot.bench.suite import DQN_CHECKPOINT
-    from coilbot.deep.shared_dqn import evaluate_shared_checkpoint
-    from coilbot.experiments import md_table
-    from coilbot.experiments.dqn import checkpoint_dir, plot_curves
-
+    """Greedy evaluation and learning curve of the shipped shared DQN (none without it or without torch)."""
     import importlib.util
 
-    d = checkpoint_dir(DQN_CHECKPOINT)
+    from coilbot.bench.suite import DQN_CHECKPOINT, dqn_checkpoint
+    from coilbot.experiments.dqn import plot_curves
+
+    d = dqn_checkpoint()
     if not (d / "model.safetensors").is_file() or importlib.util.find_spec("torch") is None:
         return []
+    from coilbot.deep.shared_dqn import evaluate_shared_checkpoint
+
     ev = evaluate_shared_checkpoint(d, episodes=50 if quick else 500, seed=20_000)
     table = md_table(["checkpoint", "episodes", "joint success", "mean phases", "violations"],
                      [[DQN_CHECKPOINT, ev["episodes"], f"{ev['success_rate']:.1%}", f"{ev['mean_steps']:.2f}",
                        ev["violations"]]], align="lrrrr")
     return [write_json(out / "bench_dqn.json", ev), write_text(out / "bench_dqn.md", table + "\n"),
-            plot_curves({"shared DQN, 2 robots": d}, out / "bench_dqn_curve.png")]
+            plot_curves({"shared DQN, 2 robots": d}, out / "bench_dqn_curve.png",
+                        title="Parameter-shared DQN, 2 robots on the 11×11 pixel env (joint success)")]
 
 
 def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
-    """The quick (or, under ``full``, the full) benchmark suite into ``out``; the shipped shared DQN's evaluation and curve."""
+    """The quick suite (the full one under ``full``) into ``out``; the shipped shared DQN's evaluation and curve."""
     from coilbot.bench import run_suite
 
     out = Path(out)

@@ -50,7 +50,8 @@ def _rolling(x: np.ndarray, w: int) -> np.ndarray:
     return np.concatenate([head, (c[w:] - c[:-w]) / w])
 
 
-def plot_curves(runs: dict[str, Path], target: Path) -> Path:
+def plot_curves(runs: dict[str, Path], target: Path,
+                title: str = "DQN on Pixels-v0, 11×11 board (paper: no visible trend after 3000 episodes)") -> Path:
     """Greedy success (eval.csv) and rolling training success (train.csv) vs env steps."""
     from coilbot import plots
 
@@ -68,7 +69,7 @@ def plot_curves(runs: dict[str, Path], target: Path) -> Path:
     ax.set_xlabel("environment steps")
     ax.set_ylabel("success rate (%)")
     ax.set_ylim(-2, 102)
-    ax.set_title("DQN on Pixels-v0, 11×11 board (paper: no visible trend after 3000 episodes)", fontsize=9)
+    ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     return plots.save(fig, target, tight=False)
