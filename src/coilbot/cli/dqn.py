@@ -62,7 +62,7 @@ def train_dqn(
 ) -> None:
     """Train a DQN (or the lecture's NumPy DQN) and write a checkpoint directory."""
     if config is not None:
-        from coilbot.deep.dqn import DQNConfig, train
+        from coilbot.deep.dqn import DQNConfig
 
         try:
             doc = json.loads(config.read_text(encoding="utf-8"))
@@ -71,7 +71,7 @@ def train_dqn(
         if not isinstance(doc, dict) or not isinstance(doc.get("config", doc), dict):
             raise BadInput(f"--config {config}: expected a JSON object (a DQN config, or a checkpoint's config.json)")
         cfg = DQNConfig.from_json(doc.get("config", doc), source=f"--config {config}")
-        summary = train(cfg, out, resume=resume, progress=progress and not as_json)
+        summary = _train_config(cfg, out, resume, progress and not as_json)
     elif variant == "lecture":
         kw = _env_kwargs(env, board, goal, start, case)
         summary = _train_lecture(out, env, kw, steps, seed)
@@ -93,6 +93,20 @@ def train_dqn(
                 cfg = DQNConfig.from_json({**prev.to_json(), "total_steps": steps})
         summary = train(cfg, out, resume=resume, progress=progress and not as_json)
     typer.echo(json.dumps(summary) if as_json else "\n".join(f"{k}: {v}" for k, v in summary.items()))
+
+
+def _train_config(cfg, out: Path, resume: bool, progress: bool) -> dict:
+    """Train a config: the single-robot DQN, or the shared DQN when ``env_id`` names a multi-robot env."""
+    from coilbot.deep.dqn import train
+    from coilbot.envs.multi import ENV_NAMES
+
+    if cfg.env_id not in ENV_NAMES:
+        return train(cfg, out, resume=resume, progress=progress)
+    from coilbot.deep.shared_dqn import train_shared
+
+    if resume:
+        raise BadInput(f"--resume is not supported for the shared multi-robot DQN ({cfg.env_id!r}); train afresh")
+    return train_shared(cfg, out, progress=progress)
 
 
 def _train_lecture(out: Path, env_id: str, kw: dict, steps: int, seed: int) -> dict:
@@ -132,6 +146,10 @@ def evaluate(
     doc = json.loads(cfg_file.read_text(encoding="utf-8"))
     if doc.get("kind") == "lecture":
         result = _evaluate_lecture(path, doc, episodes, seed)
+    elif doc.get("config", {}).get("env_id") in _multi_env_names():
+        from coilbot.deep.shared_dqn import evaluate_shared_checkpoint
+
+        result = evaluate_shared_checkpoint(path, episodes=episodes, seed=seed)
     else:
         from coilbot.deep.dqn import evaluate_checkpoint
 
@@ -143,6 +161,12 @@ def evaluate(
             f"episodes {result['episodes']}  success {result['success_rate']:.1%}  "
             f"mean steps {result['mean_steps']:.2f}  mean return {result['mean_return']:.3f}"
         )
+
+
+def _multi_env_names() -> tuple[str, ...]:
+    from coilbot.envs.multi import ENV_NAMES
+
+    return ENV_NAMES
 
 
 def _evaluate_lecture(path: Path, doc: dict, episodes: int, seed: int) -> dict:
