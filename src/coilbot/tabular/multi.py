@@ -18,7 +18,7 @@ as if the others were part of the environment (Tan 1993).  Its state
   the rule then has to keep apart.
 
 ``observe="auto"`` picks ``"joint"`` while ``V^R`` is at most
-:data:`MAX_JOINT_STATES` (about 1e6: 2 robots on any board up to 31×31, 3
+:data:`MAX_JOINT_STATES` (about 1e6: 2 robots on boards up to 22×22, 3
 robots up to 6×6, 4 robots up to 3×3), ``"own"`` beyond.  The readable loop
 is :func:`independent_td_reference`; the compiled twin
 :func:`coilbot.tabular._multi_kernels.independent_td_many` is the default
