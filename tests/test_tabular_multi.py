@@ -108,7 +108,13 @@ def test_joint_action_learner_reaches_every_goal_on_4x4():
 
 
 def test_observation_encoding_limits():
+    from coilbot.layout import Lattice
+
     assert resolve_observe("auto", 41, 2) is True
+    # the module docstring's limits: 2 robots up to 22x22, 3 up to 6x6, 4 up to 3x3
+    for robots, n in ((2, 22), (3, 6), (4, 3)):
+        assert resolve_observe("auto", Lattice(n).n_waypoints, robots)
+        assert not resolve_observe("auto", Lattice(n + 1).n_waypoints, robots)
     assert resolve_observe("auto", 265, 3) is False  # 265^3 = 18.6e6 > 2^20
     with pytest.raises(BadInput, match="observe='own'"):
         resolve_observe("joint", 265, 3)
