@@ -78,6 +78,14 @@ def test_leaving_the_board_loses_the_robot_and_ends_the_episode():
     assert rew["robot_0"] == pytest.approx(-1.01) and rew["robot_1"] == pytest.approx(-0.01)
 
 
+def test_off_board_hold_makes_the_edge_a_wall():
+    env = _env(starts=(1, 41), goals=(5, 37), off_board="hold")
+    env.reset(seed=0)
+    _, rew, term, _, infos = env.step({"robot_0": NW, "robot_1": STAY})
+    assert not infos["robot_0"]["lost"] and not any(term.values())
+    assert _labels(env, infos) == [1, 41] and rew["robot_0"] == pytest.approx(-0.01)
+
+
 def test_joint_success_pays_every_agent_and_sum_cost_pays_per_robot():
     env = _env(starts=(6, 8), goals=(11, 8))
     env.reset(seed=0)

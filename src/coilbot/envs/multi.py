@@ -88,12 +88,14 @@ class MultiWaypointEnv(ParallelEnv):
     Rewards
         Per :class:`~coilbot.envs.multi_core.Rewards`: ``step_reward``
         (−0.01, paid as ``cost`` says), ``goal_reward`` (+1 to every agent on
-        joint success), ``edge_reward`` (−1 to a robot driven off the board),
+        joint success), ``edge_reward`` (−1 to a robot driven off the board,
+        with ``off_board="lose"``),
         ``conflict_reward`` (−0.05 per refused move).
 
     Episode End
         Terminated for every agent when all robots stand on their goals
-        (``infos[agent]["is_success"]``), when a robot leaves the board, or,
+        (``infos[agent]["is_success"]``), when a robot leaves the board
+        (``off_board="lose"``), or,
         with ``on_conflict="end"``, when a move is refused; truncated after
         ``max_steps`` phases.
 
@@ -116,6 +118,8 @@ class MultiWaypointEnv(ParallelEnv):
     rule : MoveRule, optional
         The move rule; its graph must be this board's waypoint graph.
     on_conflict : {"hold", "penalise", "end"}
+    off_board : {"lose", "hold"}
+        A move off the board loses the robot and ends the episode, or is a hold.
     cost : {"makespan", "sum"}
     step_reward, goal_reward, edge_reward, conflict_reward : float
     max_steps : int
@@ -126,14 +130,15 @@ class MultiWaypointEnv(ParallelEnv):
 
     def __init__(self, n_robots: int = 2, board: int = 11, *, starts=RANDOM, goals=RANDOM, obstacles=(),
                  separation: float = DEFAULT_SEPARATION, rule=None, on_conflict: str = "hold",
-                 cost: str = "makespan", step_reward: float = -0.01, goal_reward: float = 1.0,
+                 off_board: str = "lose", cost: str = "makespan", step_reward: float = -0.01, goal_reward: float = 1.0,
                  edge_reward: float = -1.0, conflict_reward: float = -0.05, max_steps: int = 100,
                  render_mode=None):
         self.n_robots = _checks.positive_int(n_robots, "n_robots")
         self.render_mode = _checks.choice(render_mode, "render_mode", self.metadata["render_modes"] + [None])
         self.on_conflict = _checks.choice(on_conflict, "on_conflict", CONFLICT_MODES)
         self.max_steps = _checks.positive_int(max_steps, "max_steps")
-        self.board = JointBoard.build(board, obstacles=obstacles, separation=separation, rule=rule)
+        self.board = JointBoard.build(board, obstacles=obstacles, separation=separation, rule=rule,
+                                      off_board=off_board)
         self.rewards = Rewards(step_reward, goal_reward, edge_reward, conflict_reward, cost)
         self.start_labels = _labels(starts, "starts", self.n_robots)
         self.goal_labels = _labels(goals, "goals", self.n_robots)

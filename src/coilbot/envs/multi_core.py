@@ -33,8 +33,11 @@ planners and the validator call too.
     As ``"hold"``, and the episode ends (terminated) in a phase where any
     move was refused.
 
-A move off the board loses the robot: the episode ends, that robot's agent
-receives ``edge_reward``.  The episode succeeds (terminated, ``goal_reward``
+A move off the board (``off_board="lose"``, the default, as the single-robot
+waypoint MDP) loses the robot: the episode ends, that robot's agent receives
+``edge_reward``.  With ``off_board="hold"`` such a move is a hold: no coil
+can drive a robot off the board (the actuation layer has no pattern for
+it), so the robot stays where it is.  The episode succeeds (terminated, ``goal_reward``
 to every agent) in the phase after which every robot stands on its goal.
 
 **Costs.**  ``cost="makespan"``: every agent receives ``step_reward`` in
@@ -68,6 +71,9 @@ MAKESPAN, SUM = 0, 1
 
 #: ``target[u, a]`` of a move that would leave the board.
 OFF = -1
+
+#: What a move off the board does (see the module docstring).
+OFF_BOARD: tuple[str, ...] = ("lose", "hold")
 
 #: Index of STAY in :data:`~coilbot.layout.WAYPOINT_ACTIONS`.
 STAY = WAYPOINT_ACTIONS.index("STAY")
@@ -114,14 +120,21 @@ class JointBoard:
     rule : MoveRule
         Its ``graph`` must be the board's waypoint graph
         (:func:`~coilbot.planning.mapf.graph.board_graph`, obstacles removed).
+    off_board : {"lose", "hold"}
+        A move off the board loses the robot (:data:`OFF` in :attr:`target`)
+        or is a hold (``target[u, a] = u``).
     """
 
     n: int
     rule: MoveRule
+    off_board: str = "lose"
+
+    def __post_init__(self) -> None:
+        _checks.choice(self.off_board, "off_board", OFF_BOARD)
 
     @classmethod
     def build(cls, n: int, *, obstacles=(), separation: float = DEFAULT_SEPARATION,
-              rule: MoveRule | None = None) -> "JointBoard":
+              rule: MoveRule | None = None, off_board: str = "lose") -> "JointBoard":
         """A board with ``rule``, or by default a :class:`SeparationRule` of ``separation`` lattice units."""
         n = _checks.positive_int(n, "board (coils per side)")
         if rule is None:
@@ -133,7 +146,7 @@ class JointBoard:
         if graph.n_nodes + len(graph.obstacles) != lat.n_waypoints or graph.unit_m <= 0:
             raise BadInput(f"the rule's graph must be the waypoint graph of the {n}x{n} board "
                            f"(coilbot.planning.mapf.board_graph({n}, obstacles)), got {graph.name}")
-        return cls(n, rule)
+        return cls(n, rule, off_board)
 
     @property
     def graph(self) -> Graph:
@@ -149,7 +162,7 @@ class JointBoard:
 
     @cached_property
     def target(self) -> np.ndarray:
-        """Node reached by action ``a`` from node ``u``, shape (V, 5) int64 (:data:`OFF` off the board)."""
+        """Node reached by action ``a`` from node ``u``, shape (V, 5) int64 (off the board: :data:`OFF`, or ``u``)."""
         graph, lat = self.graph, self.lattice
         blocked = set(graph.obstacles)
         out = np.empty((graph.n_nodes, len(WAYPOINT_ACTIONS)), dtype=np.int64)
@@ -158,7 +171,7 @@ class JointBoard:
                 dr, dc = STEPS[name]
                 r2, c2 = r + dr, c + dc
                 if not lat.contains(r2, c2):
-                    out[u, a] = OFF
+                    out[u, a] = OFF if self.off_board == "lose" else u
                 elif lat.waypoint_number(r2, c2) in blocked:
                     out[u, a] = u  # an obstacle cannot be entered: the robot holds
                 else:
