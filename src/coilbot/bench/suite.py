@@ -78,7 +78,7 @@ def _learned(controller: str, task: BenchTask, problem: Problem, quick: bool, se
     t0 = time.perf_counter()
     if controller == "dqn":
         return _dqn_policy(problem), time.perf_counter() - t0, ""
-    world = JointTask(JointBoard(task.board, problem.rule), problem.goals, problem.starts[None],
+    world = JointTask(JointBoard(task.board, problem.rule, task.off_board), problem.goals, problem.starts[None],
                       max_steps=_max_steps(problem))
     episodes = 20_000 if quick else 100_000
     learn = independent_learning if controller == "iql" else joint_action_learning
@@ -123,12 +123,15 @@ def _record(task, instance, controller, model, **fields) -> dict:
 
 
 def plan_actions(board, paths: np.ndarray) -> np.ndarray:
-    """The waypoint action of every robot in every phase of a joint plan, shape (T, R)."""
+    """The waypoint action of every robot in every phase of a joint plan, shape (T, R) (STAY for a hold)."""
+    from coilbot.envs.multi_core import STAY
+
     T = paths.shape[1] - 1
-    out = np.empty((T, paths.shape[0]), dtype=np.int64)
+    out = np.full((T, paths.shape[0]), STAY, dtype=np.int64)
     for t in range(T):
         for i, (u, v) in enumerate(zip(paths[:, t], paths[:, t + 1])):
-            out[t, i] = int(np.flatnonzero(board.target[u] == v)[0])
+            if u != v:
+                out[t, i] = int(np.flatnonzero(board.target[u] == v)[0])
     return out
 
 
@@ -171,7 +174,8 @@ def sim_metrics(task: BenchTask, problem: Problem, policy, phases: int, seed: in
 
     labels = problem.graph.labels
     env = MultiPhysicsEnv(problem.n_robots, task.board, starts=labels[problem.starts].tolist(),
-                          goals=labels[problem.goals].tolist(), rule=problem.rule, max_steps=phases)
+                          goals=labels[problem.goals].tolist(), rule=problem.rule, max_steps=phases,
+                          off_board=task.off_board)
     env.reset(seed=seed)
     t0 = time.perf_counter()
     t, moves, contacts, refused, joules, ok = 0, 0, 0, 0, 0.0, False
@@ -201,7 +205,7 @@ def _run_controller(task, k, problem, controller, quick, models, seed) -> list[d
     why = _applicable(task, controller, problem)
     if why:
         return []
-    board = JointBoard(task.board, problem.rule)
+    board = JointBoard(task.board, problem.rule, task.off_board)
     if controller in ("exact", "cbs", "prioritized"):
         paths, secs, note = _plan(controller, problem, quick)
         if paths is None:

@@ -40,6 +40,9 @@ class BenchTask:
         First seed of the random instances.
     dqn : bool
         Whether the shipped shared-DQN checkpoint was trained on this task (its goals, random starts).
+    off_board : {"lose", "hold"}
+        What a move off the board does (:mod:`coilbot.envs.multi_core`); ``"hold"`` on the DQN's task, as it
+        was trained.
     """
 
     name: str
@@ -54,6 +57,7 @@ class BenchTask:
     separation: float = DEFAULT_SEPARATION
     seed: int = 0
     dqn: bool = False
+    off_board: str = "lose"
 
     def rule(self) -> SeparationRule:
         return SeparationRule(board_graph(self.board, self.obstacles), self.separation)
@@ -73,7 +77,7 @@ class BenchTask:
         # fixed goals, random starts as the multi-robot envs draw them (the DQN's training distribution)
         from coilbot.envs.multi import MultiWaypointEnv
 
-        env = MultiWaypointEnv(self.n_robots, self.board, goals=self.goals, rule=rule)
+        env = MultiWaypointEnv(self.n_robots, self.board, goals=self.goals, rule=rule, off_board=self.off_board)
         starts, goals = env.draw_task(np.random.default_rng(seed))
         return Problem.from_nodes(rule, starts, goals)
 
@@ -93,7 +97,7 @@ def _tasks() -> dict[str, BenchTask]:
         BenchTask("gather-8", "eight robots from the rim of the 11x11 board to an inner ring", 11, 8,
                   tuple(c11(*p) for p in ring), tuple(c11(*p) for p in inner)),
         BenchTask("pixels-2", "two robots, goals at coils (1,1) and (1,11), random starts (the shared DQN's task)",
-                  11, 2, goals=(c11(1, 1), c11(1, 11)), instances=20, quick_instances=5, dqn=True),
+                  11, 2, goals=(c11(1, 1), c11(1, 11)), instances=20, quick_instances=5, dqn=True, off_board="hold"),
         BenchTask("random-2-4x4", "two robots, random starts and goals, 4x4 (separation 3 units)", 4, 2,
                   instances=20, quick_instances=5, separation=3),
         BenchTask("random-4-11", "four robots, random starts and goals, 11x11", 11, 4, instances=10, quick_instances=2),
