@@ -4,8 +4,8 @@ Every reproduction runs the quick suite (:func:`coilbot.bench.run_suite`
 with ``quick=True``: what ``make demo`` runs, about a minute); ``full``
 runs the full suite (more instances, longer training: tens of minutes).  The
 JSON document follows ``docs/bench_schema.json``.  The learning curve and
-a fresh greedy evaluation of the shipped shared DQN (``pixels-2``) are
-written too (``results/bench_dqn.md|json``, ``results/bench_dqn_curve.png``).
+a fresh greedy evaluation of the shipped shared DQN (``pixels-2``; 50
+episodes, 500 under ``full``) are written too (``results/bench_dqn.md|json``, ``results/bench_dqn_curve.png``).
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ def write_bench(doc: dict, out: Path) -> list[Path]:
     return [write_json(out / "bench.json", doc), write_text(out / "bench.md", head + tasks + "\n\n" + markdown(doc) + "\n")]
 
 
-def dqn_results(out: Path, *, quick: bool) -> list[Path]:
+def dqn_results(out: Path, *, full: bool) -> list[Path]:
     """Greedy evaluation and learning curve of the shipped shared DQN (none without it or without torch)."""
     import importlib.util
 
@@ -51,7 +51,7 @@ def dqn_results(out: Path, *, quick: bool) -> list[Path]:
         return []
     from coilbot.deep.shared_dqn import evaluate_shared_checkpoint
 
-    ev = evaluate_shared_checkpoint(d, episodes=50 if quick else 500, seed=20_000)
+    ev = evaluate_shared_checkpoint(d, episodes=500 if full else 50, seed=20_000)
     table = md_table(["checkpoint", "episodes", "joint success", "mean phases", "violations"],
                      [[DQN_CHECKPOINT, ev["episodes"], f"{ev['success_rate']:.1%}", f"{ev['mean_steps']:.2f}",
                        ev["violations"]]], align="lrrrr")
@@ -66,4 +66,4 @@ def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
 
     out = Path(out)
     doc = run_suite(quick=not full)
-    return write_bench(doc, out) + dqn_results(out, quick=quick)
+    return write_bench(doc, out) + dqn_results(out, full=full)
