@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import sys
 from enum import Enum
 
 import typer
@@ -28,24 +27,33 @@ class Case(str, Enum):
     stochastic = "stochastic"
 
 
-#: Runs with more episodes than this (over all seeds) show a progress bar.
+class WindowUnit(str, Enum):
+    episodes = "episodes"
+    steps = "steps"
+
+
+#: Runs with more episodes than this (over all seeds) report progress, seed chunk by seed chunk.
 PROGRESS_EPISODES = 2000
 
 
-def build_problem(board, case, step_reward, env, mdp_file):
+def build_problem(board, case, step_reward, env, mdp_file, actions=None):
     """The TabularMDP or env id to learn on, and its start state (or None)."""
     given = [x is not None for x in (board, env, mdp_file)]
     if sum(given) != 1:
         raise BadInput("give exactly one of --board N, --env GYMNASIUM_ID or --mdp FILE")
     if board is not None:
+        from coilbot.experiments.paper import with_actions
         from coilbot.layout import Lattice
         from coilbot.mdp.builders import paper_start, waypoint_mdp
 
         kw = {} if step_reward is None else {"step_reward": float(step_reward)}
-        mdp = waypoint_mdp(board, case, **kw)
+        if actions not in (None, 4, 5):
+            raise BadInput(f"--actions must be 4 (NE, SE, SW, NW, the paper's) or 5 (with STAY), got {actions}")
+        mdp = with_actions(waypoint_mdp(board, case, **kw), actions or 5)
         return mdp, Lattice(board).waypoint_number(*paper_start(board))
-    if step_reward is not None:
-        raise BadInput("--step-reward applies to --board only")
+    for value, flag in ((step_reward, "--step-reward"), (actions, "--actions")):
+        if value is not None:
+            raise BadInput(f"{flag} applies to --board only")
     if env is not None:
         return env, None
     from coilbot.mdp.io import read_mdp
@@ -53,11 +61,16 @@ def build_problem(board, case, step_reward, env, mdp_file):
     return read_mdp(mdp_file), None
 
 
-def learner_kwargs(algo: str, alpha, epsilon, max_steps) -> dict:
+def learner_kwargs(algo: str, alpha, epsilon, max_steps, window=None, window_unit=None) -> dict:
     """Keyword arguments of the learner for the CLI's options (None = the learner's default)."""
     kw = {}
     if max_steps is not None:
         kw["max_steps"] = max_steps
+    for value, name in ((window, "window"), (window_unit, "window_unit")):
+        if value is not None:
+            if algo != "paper-sarsa":
+                raise BadInput(f"--{name.replace('_', '-')} applies to --algo paper-sarsa only")
+            kw[name] = value
     if algo.startswith("mc-"):
         if alpha is not None:
             raise BadInput(f"{algo} averages returns and takes no step size; drop --alpha")
@@ -75,7 +88,8 @@ def learner_kwargs(algo: str, alpha, epsilon, max_steps) -> dict:
 
 
 def run_learner(algo: str, problem, start, *, episodes: int, seeds: list[int], kwargs: dict, progress: bool):
-    """Run ``algo`` on every seed, in chunks so a progress bar can advance; returns the results."""
+    """Run ``algo`` on every seed, in chunks so the progress can advance; returns the results."""
+    from coilbot.progress import Task
     from coilbot.tabular import CONTROL
 
     fn = CONTROL[algo]
@@ -83,19 +97,15 @@ def run_learner(algo: str, problem, start, *, episodes: int, seeds: list[int], k
         kwargs = dict(kwargs, start=start)
     if not progress:
         return list(fn(problem, episodes=episodes, seeds=seeds, **kwargs))
-    from rich.console import Console
-    from rich.progress import Progress
-
     import numba
 
     chunk = max(1, numba.get_num_threads())
     out = []
-    with Progress(console=Console(file=sys.stderr), transient=True) as bar:
-        task = bar.add_task(f"{algo}: {len(seeds)} seed(s) x {episodes} episodes", total=len(seeds))
+    with Task(f"{algo}: seeds of {episodes} episodes", len(seeds)) as task:
         for i in range(0, len(seeds), chunk):
             part = seeds[i:i + chunk]
             out.extend(fn(problem, episodes=episodes, seeds=part, **kwargs))
-            bar.advance(task, len(part))
+            task.advance(len(part))
     return out
 
 
@@ -117,7 +127,8 @@ def to_json(algo: str, episodes: int, results) -> dict:
 @app.command()
 def learn(
     algo: Algo = typer.Option(..., "--algo", help="Learner."),
-    board: int = typer.Option(None, "--board", help="Learn on the paper's waypoint MDP of an N x N board."),
+    board: int = typer.Option(
+        None, "--board", help="Board size, coils per side: learn on the paper's waypoint MDP of that board."),
     case: Case = typer.Option(Case.deterministic, "--case", help="Board transitions (with --board)."),
     step_reward: float = typer.Option(None, "--step-reward", help="Reward per ordinary transition (with --board; default -5)."),
     env: str = typer.Option(None, "--env", help="Gymnasium environment id with discrete spaces (e.g. CliffWalking-v1)."),
@@ -128,15 +139,21 @@ def learn(
     epsilon: float = typer.Option(None, "--epsilon", help="Constant exploration rate (default 0.1; paper-sarsa: exp(-3e/E))."),
     seed: int = typer.Option(0, "--seed", help="First seed."),
     max_steps: int = typer.Option(None, "--max-steps", help="Step cap per episode (default 10000; mc-es 1000)."),
+    actions: int = typer.Option(None, "--actions", help="With --board: 5 (NE, SE, SW, NW, STAY; default) or the "
+                                "paper's 4 (no STAY)."),
+    window: int = typer.Option(None, "--window", help="paper-sarsa: policy-update window W (default 5)."),
+    window_unit: WindowUnit = typer.Option(None, "--window-unit", help="paper-sarsa: what W counts (default "
+                                           "episodes; the paper reading: steps)."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object: algo, episodes, total_steps, returns, policy, Q."),
 ) -> None:
     """Learn a policy with a tabular model-free method; board runs start at the centre of coil (N, N)."""
     _checks.positive_int(seeds, "--seeds")
     _checks.non_negative_int(seed, "--seed")
-    problem, start = build_problem(board, case.value, step_reward, env, mdp)
-    kwargs = learner_kwargs(algo.value, alpha, epsilon, max_steps)
+    problem, start = build_problem(board, case.value, step_reward, env, mdp, actions)
+    kwargs = learner_kwargs(algo.value, alpha, epsilon, max_steps, window,
+                            None if window_unit is None else window_unit.value)
     seed_list = list(range(seed, seed + seeds))
-    progress = not as_json and episodes * seeds > PROGRESS_EPISODES
+    progress = episodes * seeds > PROGRESS_EPISODES
     results = run_learner(algo.value, problem, start, episodes=episodes, seeds=seed_list, kwargs=kwargs,
                           progress=progress)
     if as_json:

@@ -96,8 +96,12 @@ def evaluate_shared(q, env, episodes: int, seed: int) -> dict:
             "mean_return": float(np.mean(rets)), "violations": int(viol)}
 
 
-def train_shared(cfg: DQNConfig, out, *, progress: bool = False) -> dict:
+def train_shared(cfg: DQNConfig, out, *, progress: bool = False, record: dict | None = None,
+                 tensorboard: bool = False) -> dict:
     """Train one Q-network for every agent of a multi-robot env; write checkpoints and logs under ``out``.
+
+    ``record`` goes to ``run.json`` and ``tensorboard`` adds ``tb/``
+    (both as in :func:`coilbot.deep.dqn.train`, through :class:`RunLog`).
 
     ``cfg.her`` and ``cfg.augment`` are single-robot tools and must be off.
     ``train_freq``, ``target_update``, ``eval_every``, ``checkpoint_every``
@@ -127,7 +131,8 @@ def train_shared(cfg: DQNConfig, out, *, progress: bool = False) -> dict:
     step, episode, last_eval, first_at_target = 0, 0, None, None
     obs, _ = env.reset(seed=cfg.seed)
     ep = _Episode([0])
-    with RunLog(out, cfg, resume=False, step=0, wall_s=0.0, progress=progress) as log:
+    with RunLog(out, cfg, resume=False, step=0, wall_s=0.0, progress=progress, record=record,
+                tensorboard=tensorboard) as log:
         while step < cfg.total_steps:
             # -- act: ε-greedy per agent around one batched greedy pass ------
             eps = epsilon(step, cfg)
