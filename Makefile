@@ -21,6 +21,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 
 install: $(STAMP)
 
+# reproduce's last step is the quick multi-robot bench (`coilbot bench --quick`): results/bench.md|json.
 demo: $(STAMP)
 	$(BIN)/coilbot reproduce --out results
 
