@@ -11,6 +11,7 @@ from coilbot.bench.tasks import BenchTask, get_tasks
 from coilbot.errors import BadInput
 from coilbot.physics.robot import N52_DISC
 from coilbot.planning.mapf import InfeasiblePlan, Problem
+from coilbot.progress import Task
 
 #: Controllers in the order they run.
 CONTROLLERS: tuple[str, ...] = ("exact", "cbs", "prioritized", "iql", "jal", "dqn")
@@ -244,8 +245,10 @@ def _run_controller(task, k, problem, controller, quick, models, seed) -> list[d
 
 
 def run_suite(names: Sequence[str] = (), *, quick: bool = False, controllers: Sequence[str] = (),
-              models: Sequence[str] = MODELS, seed: int = 0, progress=None) -> dict:
+              models: Sequence[str] = MODELS, seed: int = 0) -> dict:
     """Every applicable controller on every instance of the named tasks; the JSON document.
+
+    Progress (one unit per task) goes through :mod:`coilbot.progress`.
 
     Parameters
     ----------
@@ -259,8 +262,6 @@ def run_suite(names: Sequence[str] = (), *, quick: bool = False, controllers: Se
         Subset of :data:`MODELS`.
     seed : int
         Offset of the random instances' seeds and the learners' seed.
-    progress : callable, optional
-        Called with one line of text per task.
 
     Returns
     -------
@@ -276,16 +277,17 @@ def run_suite(names: Sequence[str] = (), *, quick: bool = False, controllers: Se
             raise BadInput(f"unknown bench {what}(s) {', '.join(bad)}; choose from {', '.join(allowed)}")
     t0 = time.perf_counter()
     records, described = [], []
-    for task in tasks:
-        problems = task.problems(quick=quick, seed_offset=seed)
-        described.append({"name": task.name, "description": task.description, "board": task.board,
-                          "n_robots": task.n_robots, "obstacles": list(task.obstacles), "instances": len(problems),
-                          "separation": task.separation})
-        for k, problem in enumerate(problems):
-            for c in ctrls:
-                records += _run_controller(task, k, problem, c, quick, list(models), seed)
-        if progress is not None:
-            progress(f"{task.name}: {len(problems)} instance(s), {time.perf_counter() - t0:.1f} s")
+    with Task("bench: tasks", len(tasks)) as bar:
+        for task in tasks:
+            bar.update(bar.done, note=task.name)
+            problems = task.problems(quick=quick, seed_offset=seed)
+            described.append({"name": task.name, "description": task.description, "board": task.board,
+                              "n_robots": task.n_robots, "obstacles": list(task.obstacles),
+                              "instances": len(problems), "separation": task.separation})
+            for k, problem in enumerate(problems):
+                for c in ctrls:
+                    records += _run_controller(task, k, problem, c, quick, list(models), seed)
+            bar.advance()
     return {"schema": SCHEMA, "quick": bool(quick), "seed": int(seed), "tasks": described, "records": records,
             "summary": summarise(records), "wall_s": time.perf_counter() - t0}
 

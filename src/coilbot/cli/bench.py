@@ -8,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-from coilbot.cli import app
+from coilbot.cli import _options, app
 
 
 class Controller(str, Enum):
@@ -34,7 +34,7 @@ def bench(
     seed: int = typer.Option(0, "--seed", help="Offset of the random instances' seeds and the learners' seed."),
     out: Path = typer.Option(None, "--out", help="Also write bench.md and bench.json into this folder."),
     list_tasks: bool = typer.Option(False, "--list", help="List the tasks and exit."),
-    as_json: bool = typer.Option(False, "--json", help="Print the results document (docs/bench_schema.json) as JSON."),
+    as_json: bool = typer.Option(False, "--json", help=_options.JSON_HELP + " The results document (docs/bench_schema.json)."),
 ) -> None:
     """Joint planners and learned policies on named multi-robot tasks: one metrics record for every controller."""
     from coilbot.bench import MODELS, TASKS, run_suite
@@ -44,9 +44,10 @@ def bench(
         for t in TASKS.values():
             typer.echo(f"{t.name:18s} {t.board}x{t.board}, {t.n_robots} robots: {t.description}")
         return
+    if out is not None:
+        _options.out_dir(out)
     doc = run_suite(task or [], quick=quick, controllers=[c.value for c in controller or []],
-                    models=[m.value for m in model] if model else MODELS, seed=seed,
-                    progress=lambda line: typer.echo(line, err=True))
+                    models=[m.value for m in model] if model else MODELS, seed=seed)
     if out is not None:
         write_results(doc, out)
     if as_json:
