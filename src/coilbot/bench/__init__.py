@@ -10,9 +10,12 @@ applicable controller of :data:`CONTROLLERS` on every instance:
   ``prioritized``, all for the sum of costs;
 * the learned policies: ``iql`` (independent Q-learning per robot,
   :func:`coilbot.tabular.multi.independent_learning`, trained on the
-  instance), ``jal`` (the two-robot joint-action learner) and ``dqn`` (the
-  shipped parameter-shared DQN on the pixel env, on the task it was
-  trained for).
+  instance), ``jal`` (the two-robot joint-action learner) and ``dqn`` (a
+  parameter-shared DQN checkpoint on the pixel env, read from
+  ``data/checkpoints/multi_pixels11``, on the task it was trained for,
+  pixels-2).  No such checkpoint is shipped yet (training one to 90 %
+  needs more compute than the runs so far had); until one is, every
+  ``dqn`` record says so in its ``note``.
 
 Each result is measured on two models:
 

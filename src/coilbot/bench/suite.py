@@ -28,7 +28,7 @@ CBS_ROBOTS = 8
 #: Schema id written into every document.
 SCHEMA = "coilbot.bench/1"
 
-#: The shipped shared-DQN checkpoint (``coilbot/data/checkpoints/<name>``).
+#: The slot of the shared-DQN checkpoint (``coilbot/data/checkpoints/<name>``; empty: none is shipped yet).
 DQN_CHECKPOINT = "multi_pixels11"
 
 

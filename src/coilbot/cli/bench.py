@@ -34,7 +34,8 @@ def bench(
     seed: int = typer.Option(0, "--seed", help="Offset of the random instances' seeds and the learners' seed."),
     out: Path = typer.Option(None, "--out", help="Also write bench.md and bench.json into this folder."),
     list_tasks: bool = typer.Option(False, "--list", help="List the tasks and exit."),
-    as_json: bool = typer.Option(False, "--json", help=_options.JSON_HELP + " The results document (docs/bench_schema.json)."),
+    as_json: bool = typer.Option(False, "--json", help=_options.JSON_HELP
+                                 + " The results document (docs/bench_schema.json)."),
 ) -> None:
     """Joint planners and learned policies on named multi-robot tasks: one metrics record for every controller."""
     from coilbot.bench import MODELS, TASKS, run_suite

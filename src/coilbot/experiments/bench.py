@@ -3,9 +3,11 @@
 Every reproduction runs the quick suite (:func:`coilbot.bench.run_suite`
 with ``quick=True``: what ``make demo`` runs, about a minute); ``full``
 runs the full suite (more instances, longer training: tens of minutes).  The
-JSON document follows ``docs/bench_schema.json``.  The learning curve and
-a fresh greedy evaluation of the shipped shared DQN (``pixels-2``; 50
-episodes, 500 under ``full``) are written too (``results/bench_dqn.md|json``, ``results/bench_dqn_curve.png``).
+JSON document follows ``docs/bench_schema.json``.  When a shared-DQN
+checkpoint is in its slot (:func:`coilbot.bench.suite.dqn_checkpoint`; none
+is shipped yet), its learning curve and a fresh greedy evaluation
+(``pixels-2``; 50 episodes, 500 under ``full``) are written too
+(``results/bench_dqn.md|json``, ``results/bench_dqn_curve.png``).
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ def write_bench(doc: dict, out: Path) -> list[Path]:
 
 
 def dqn_results(out: Path, *, full: bool) -> list[Path]:
-    """Greedy evaluation and learning curve of the shipped shared DQN (none without it or without torch)."""
+    """Greedy evaluation and learning curve of the shared DQN in the checkpoint slot (none without it or torch)."""
     import importlib.util
 
     from coilbot.bench.suite import DQN_CHECKPOINT, dqn_checkpoint
@@ -61,7 +63,7 @@ def dqn_results(out: Path, *, full: bool) -> list[Path]:
 
 
 def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
-    """The quick suite (the full one under ``full``) into ``out``; the shipped shared DQN's evaluation and curve."""
+    """The quick suite (the full one under ``full``) into ``out``; the slot's shared DQN's evaluation and curve."""
     from coilbot.bench import run_suite
 
     out = Path(out)
