@@ -1,8 +1,9 @@
 """The multi-robot benchmark suite in ``coilbot reproduce``: ``results/bench.md`` and ``results/bench.json``.
 
 Every reproduction runs the quick suite (:func:`coilbot.bench.run_suite`
-with ``quick=True``: what ``make demo`` runs, about a minute); ``full``
-runs the full suite (more instances, longer training: tens of minutes).  The
+with ``quick=True``, as ``coilbot bench --quick``: what ``make demo`` runs,
+about 2.5 minutes on two busy cores); ``full`` runs the full suite (more
+instances, longer training: tens of minutes).  The
 JSON document follows ``docs/bench_schema.json``.  When a shared-DQN
 checkpoint is in its slot (:func:`coilbot.bench.suite.dqn_checkpoint`; none
 is shipped yet), its learning curve and a fresh greedy evaluation
