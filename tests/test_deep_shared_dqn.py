@@ -57,3 +57,15 @@ def test_shared_network_learns_the_tiny_joint_task(tmp_path):
     assert res["first_step_at_target"] is not None
     assert res["final_eval"]["success_rate"] == 1.0 and res["final_eval"]["mean_steps"] == 2.0  # both in 2 phases
     assert np.isfinite(res["final_eval"]["mean_return"])
+
+
+def test_train_dqn_config_trains_the_shared_dqn_with_a_run_record(tmp_path, capsys):
+    cfg = tmp_path / "tiny.json"
+    cfg.write_text(json.dumps(_cfg().to_json()))
+    assert main(["train-dqn", "--config", str(cfg), "--steps", "40", "--out", str(tmp_path / "run"), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["steps"] == 40 and set(summary["final_eval"]) >= {"success_rate", "violations"}  # the shared eval
+    sessions = json.loads((tmp_path / "run" / "run.json").read_text())["sessions"]
+    assert len(sessions) == 1 and sessions[0]["env_id"] == "pixels" and sessions[0]["total_steps"] == 40
+    assert main(["train-dqn", "--out", str(tmp_path / "run"), "--resume"]) == 2
+    assert "not supported for the shared multi-robot DQN" in capsys.readouterr().err
