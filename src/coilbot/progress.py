@@ -63,6 +63,7 @@ class Task:
         self._emit("update")
 
     def close(self) -> None:
+        """Report the task finished."""
         self._emit("end")
 
     def __enter__(self) -> "Task":
@@ -116,6 +117,7 @@ class PlainHandler(logging.Handler):
         self.setFormatter(logging.Formatter("coilbot: %(message)s"))
 
     def emit(self, record: logging.LogRecord) -> None:
+        """Write a log record, or a progress line when the task's interval has passed."""
         state = getattr(record, "coilbot_progress", None)
         if state is None:
             self._write(self.format(record))
@@ -161,6 +163,7 @@ class PlainHandler(logging.Handler):
                     self._line(task, now)
 
     def close(self) -> None:
+        """Stop the ticker thread."""
         self._stop.set()
         super().close()
 
@@ -187,6 +190,7 @@ class RichHandler(logging.Handler):
                                   console=console, transient=True)
 
     def emit(self, record: logging.LogRecord) -> None:
+        """Write a log record above the bar, or update the task's bar."""
         if self._progress is None:
             self._start()
         state = getattr(record, "coilbot_progress", None)
@@ -206,6 +210,7 @@ class RichHandler(logging.Handler):
                     self._progress.stop()
 
     def close(self) -> None:
+        """Stop the bar."""
         if self._progress is not None and self._tasks:
             self._progress.stop()
         super().close()

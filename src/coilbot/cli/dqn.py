@@ -71,8 +71,11 @@ def check_run_dir(out: Path, *, resume: bool, overwrite: bool) -> None:
 
 
 def build_config(ctx: typer.Context, values: dict, *, config: Optional[Path], resume: bool, out: Path):
-    """The DQNConfig of a train-dqn call: a base (``--config``, the run being resumed, or the options), then
-    every option given on the command line overriding its field."""
+    """The DQNConfig of a train-dqn call.
+
+    The base is ``--config``, the run being resumed, or the options; every option given on the command line
+    then overrides its field.
+    """
     from coilbot.deep.dqn import VARIANTS, DQNConfig
 
     base = None

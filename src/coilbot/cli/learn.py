@@ -13,6 +13,8 @@ from coilbot.errors import BadInput
 
 
 class Algo(str, Enum):
+    """The learners ``coilbot learn --algo`` offers."""
+
     sarsa = "sarsa"
     paper_sarsa = "paper-sarsa"
     q_learning = "q-learning"
@@ -23,11 +25,15 @@ class Algo(str, Enum):
 
 
 class Case(str, Enum):
+    """Which waypoint MDP the learner runs on: the paper's deterministic or stochastic case."""
+
     deterministic = "deterministic"
     stochastic = "stochastic"
 
 
 class WindowUnit(str, Enum):
+    """What the paper-SARSA refresh window ``W`` counts."""
+
     episodes = "episodes"
     steps = "steps"
 

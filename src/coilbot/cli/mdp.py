@@ -12,12 +12,16 @@ from coilbot.errors import BadInput
 
 
 class Kind(str, Enum):
+    """The MDP builders of ``coilbot mdp``."""
+
     waypoint = "waypoint"
     lattice = "lattice"
     physics = "physics"
 
 
 class Case(str, Enum):
+    """The paper's deterministic or stochastic move model."""
+
     deterministic = "deterministic"
     stochastic = "stochastic"
 

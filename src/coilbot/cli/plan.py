@@ -19,16 +19,22 @@ from coilbot.errors import BadInput
 
 
 class Cost(str, Enum):
+    """Edge costs of ``coilbot plan``: one per move, or the centre-to-centre distance."""
+
     steps = "steps"
     distance = "distance"
 
 
 class Objective(str, Enum):
+    """What a multi-robot plan minimises: the sum of the robots' costs, or the last arrival."""
+
     sum = "sum"
     makespan = "makespan"
 
 
 class Planner(str, Enum):
+    """The multi-robot planners; ``auto`` picks exact, CBS or prioritized by problem size."""
+
     auto = "auto"
     exact = "exact"
     cbs = "cbs"

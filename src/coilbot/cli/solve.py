@@ -13,6 +13,8 @@ from coilbot.errors import BadInput
 
 
 class Method(str, Enum):
+    """The dynamic-programming methods of ``coilbot solve``."""
+
     evaluate = "evaluate"
     policy_iteration = "policy-iteration"
     value_iteration = "value-iteration"
@@ -21,6 +23,8 @@ class Method(str, Enum):
 
 
 class Sweep(str, Enum):
+    """Synchronous (Jacobi) or in-place (Gauss-Seidel) sweeps."""
+
     sync = "sync"
     in_place = "in-place"
 

@@ -92,6 +92,8 @@ def pattern_currents(pattern, n: int) -> list[tuple[np.ndarray, float]]:
 
 @dataclass(frozen=True)
 class StepLog:
+    """One closed-loop step as logged: what was tracked, commanded and measured."""
+
     step: int
     time_s: float
     state: int | None
@@ -104,6 +106,8 @@ class StepLog:
 
 @dataclass(frozen=True)
 class LoopResult:
+    """The outcome of one closed-loop run."""
+
     reached: bool
     steps: int
     path: list[int]
@@ -112,6 +116,7 @@ class LoopResult:
     log: list[StepLog]
 
     def as_json(self) -> dict:
+        """The result as a JSON object (the fields of ``run --json``)."""
         return {"reached": self.reached, "steps": self.steps, "path": self.path,
                 "final_error_mm": self.final_error_mm, "stop_reason": self.stop_reason}
 
@@ -305,5 +310,6 @@ class VirtualRig:
                 self._server.stop()
 
     def run(self, policy: Callable[[int], str], goal: int, **kwargs) -> LoopResult:
+        """Run ``policy`` to ``goal`` on the simulated rig; keyword arguments go to :func:`run_loop`."""
         return run_loop(self.board, self.camera, self.tracker, self.lattice, policy, goal,
                         wait=self.plant.advance, truth=self.plant.position, **kwargs)

@@ -181,6 +181,7 @@ class DQNConfig:
         return cls(**{**VARIANTS[variant], "variant": variant, **overrides})
 
     def to_json(self) -> dict:
+        """The configuration as a JSON object; :meth:`from_json` reads it back."""
         return dataclasses.asdict(self)
 
     @classmethod

@@ -180,6 +180,7 @@ class MLP:
 
     @property
     def sizes(self) -> tuple[int, ...]:
+        """Layer widths ``(n_0, n_1, ..., n_L)``, input first."""
         return (self.weights[0].shape[1] - 1, *(W.shape[0] for W in self.weights))
 
     def __call__(self, x) -> np.ndarray:

@@ -26,6 +26,7 @@ class Scale(nn.Module):
         self.n = n
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Float inputs: images (B, H, W, C) uint8 to (B, C, H, W) in [0, 1], states one-hot, vectors as float."""
         if self.kind == "image":
             return x.permute(0, 3, 1, 2).float().mul_(1.0 / 255.0)
         if self.kind == "discrete":
@@ -58,6 +59,7 @@ class PaperCNN(nn.Module):
         self.out_features = 256
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Features (B, F) of a batch of images (B, C, H, W)."""
         return self.fc(self.conv(x))
 
 
@@ -74,6 +76,7 @@ class MLPTorso(nn.Module):
         self.out_features = in_features
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Features (B, F) of a batch of vectors (B, n)."""
         return self.body(x)
 
 
@@ -109,6 +112,7 @@ class QNetwork(nn.Module):
             self.head = nn.Linear(f, n_actions)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Action values (B, n_actions) of a batch of raw observations."""
         h = self.torso(self.scale(obs))
         if self.dueling:
             a = self.advantage(h)

@@ -95,6 +95,7 @@ class NStep:
         return (o, a, G, o_next, done, disc)
 
     def push(self, o_tm1, a_tm1: int, r_t: float, o_t, terminated: bool, truncated: bool) -> list[tuple]:
+        """Add one transition; return the n-step transitions it completes (all of them at an episode end)."""
         self.queue.append((o_tm1, int(a_tm1), float(r_t)))
         out = []
         if terminated or truncated:
@@ -107,6 +108,7 @@ class NStep:
         return out
 
     def clear(self) -> None:
+        """Drop the pending transitions (a new episode starts)."""
         self.queue.clear()
 
 

@@ -114,6 +114,7 @@ class TabularEnv(gym.Env):
         return self.s
 
     def reset(self, *, seed=None, options=None):
+        """Gymnasium ``reset``: a start state (the fixed start, else drawn from the starts) and its info."""
         super().reset(seed=seed)
         self.s = int(self._start if self._start is not None else self.np_random.choice(self._starts))
         self.t = 0
@@ -122,6 +123,7 @@ class TabularEnv(gym.Env):
         return self._obs(), self._info()
 
     def step(self, action):
+        """Gymnasium ``step``: sample the move's outcome from the MDP."""
         s2, r = sample_move(self, self.mdp, action)
         self.s = s2
         self.t += 1
@@ -132,9 +134,11 @@ class TabularEnv(gym.Env):
         return self._obs(), r, terminated, truncated, self._info(terminated and s2 in self.success)
 
     def render(self):
+        """Gymnasium ``render``: an RGB frame, or a window in ``human`` mode."""
         return render_or_show(self.render_mode, self._window, self._frame)
 
     def close(self):
+        """Close the ``human`` render window, if one is open."""
         if self._window is not None:
             self._window.close()
 

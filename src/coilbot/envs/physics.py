@@ -41,6 +41,7 @@ class PhysicsTask:
     @classmethod
     def build(cls, n, actions, *, goal, start, step_reward, goal_reward, edge_reward, goal_radius, dt_action,
               noise) -> "PhysicsTask":
+        """The task of a Physics-v0 env from its constructor arguments, each one checked."""
         from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE, Simulator
 
         mode = _checks.choice(actions, "actions", ("patterns", "currents"))
@@ -61,14 +62,17 @@ class PhysicsTask:
 
     @property
     def lattice(self):
+        """The board's waypoint lattice."""
         return self.board.lattice
 
     def action_space(self):
+        """Discrete move patterns, or one current level in [-1, 1] per coil."""
         if self.mode == "patterns":
             return spaces.Discrete(len(WAYPOINT_ACTIONS))
         return spaces.Box(-1.0, 1.0, (self.board.n ** 2,), dtype=np.float32)
 
     def observation_space(self):
+        """Robot and goal positions ``(x, y, gx, gy)`` in metres from the board centre."""
         h = self.half_side
         return spaces.Box(-h, h, (4,), dtype=np.float32)
 
@@ -270,6 +274,7 @@ class PhysicsEnv(gym.Env):
         return self.core.observe(self.xy[None])[0]
 
     def reset(self, *, seed=None, options=None):
+        """Gymnasium ``reset``: a start waypoint and its observation."""
         super().reset(seed=seed)
         (rc,) = self.core.start_points(1, self.np_random)
         self.xy = self.lattice.position(*rc)
@@ -280,6 +285,7 @@ class PhysicsEnv(gym.Env):
         return self._obs(), self.core.info(self.xy, False, False)
 
     def step(self, action):
+        """Gymnasium ``step``: simulate one actuation period of the chosen pattern or currents."""
         if not self.action_space.contains(action if self.mode == "patterns" else np.asarray(action, np.float32)):
             raise BadInput(f"action must lie in {self.action_space}, got {action!r}")
         xy, reward, terminated, success, levels = self.core.step(self.xy[None], [action], self.np_random)
@@ -293,6 +299,7 @@ class PhysicsEnv(gym.Env):
                 self.core.info(self.xy, bool(success[0]), lost))
 
     def render(self):
+        """Gymnasium ``render``: an RGB frame, or a window in ``human`` mode."""
         return render_or_show(self.render_mode, self._window, self._frame)
 
     def _frame(self) -> np.ndarray:
@@ -303,5 +310,6 @@ class PhysicsEnv(gym.Env):
         return self._renderer.frame((float(rc[0]), float(rc[1])), self.goal_rc, coils=self.last_levels)
 
     def close(self):
+        """Close the ``human`` render window, if one is open."""
         if self._window is not None:
             self._window.close()

@@ -73,6 +73,7 @@ class PhysicsVectorEnv(gym.vector.VectorEnv):
         self.t = np.zeros(self.num_envs, dtype=np.int64)
 
     def reset(self, *, seed=None, options=None):
+        """Gymnasium vector ``reset``: fresh starts for every sub-env."""
         super().reset(seed=seed, options=options)
         self._start(np.arange(self.num_envs))
         return self.core.observe(self.xy), self._infos(np.zeros(self.num_envs, bool), np.zeros(self.num_envs, bool))
@@ -84,6 +85,7 @@ class PhysicsVectorEnv(gym.vector.VectorEnv):
         self.t[idx] = 0
 
     def step(self, actions):
+        """Gymnasium vector ``step``: one actuation period for every sub-env, finished ones reset."""
         actions = np.asarray(actions)
         if not self.action_space.contains(actions.astype(self.action_space.dtype)):
             raise BadInput(f"actions must lie in {self.action_space}, got shape {actions.shape}")

@@ -149,6 +149,7 @@ class PixelsEnv(gym.Env):
     # -- API --------------------------------------------------------------------
 
     def reset(self, *, seed=None, options=None):
+        """Gymnasium ``reset``: a start (and, with random goals, a goal) and the first stacked frames."""
         super().reset(seed=seed)
         P = self.lattice.n_points
         rng = self.np_random
@@ -168,6 +169,7 @@ class PixelsEnv(gym.Env):
         return self._obs(), self._info()
 
     def step(self, action):
+        """Gymnasium ``step``: sample the move and render the next frame."""
         s2, _ = sample_move(self, self.motion, action)
         self.s = s2
         self.t += 1
@@ -217,6 +219,7 @@ class PixelsEnv(gym.Env):
         return out
 
     def render(self):
+        """Gymnasium ``render``: an RGB frame, or a window in ``human`` mode."""
         return render_or_show(self.render_mode, self._window, self._rgb_frame)
 
     def _rgb_frame(self) -> np.ndarray:
@@ -225,5 +228,6 @@ class PixelsEnv(gym.Env):
         return np.repeat(frame, 3, axis=-1) if frame.shape[-1] == 1 else frame.copy()
 
     def close(self):
+        """Close the ``human`` render window, if one is open."""
         if self._window is not None:
             self._window.close()

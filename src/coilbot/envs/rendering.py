@@ -281,6 +281,7 @@ class HumanWindow:
         self.clock.tick(self.fps)
 
     def close(self) -> None:
+        """Close the pygame display, if one was opened."""
         if self.screen is not None:
             import pygame
 

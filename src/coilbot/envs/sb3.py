@@ -41,6 +41,7 @@ class SB3VecEnv(VecEnv):
         super().__init__(env.num_envs, env.single_observation_space, env.single_action_space)
 
     def reset(self):
+        """SB3 ``reset``: seeded by the last ``seed()`` call, if any; observations of every sub-env."""
         seed = self._seeds[0]
         obs, infos = self.env.reset(seed=seed)
         self.reset_infos = self._split(infos)
@@ -49,9 +50,11 @@ class SB3VecEnv(VecEnv):
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
+        """SB3 ``step_async``: keep the actions for :meth:`step_wait`."""
         self._actions = actions
 
     def step_wait(self):
+        """SB3 ``step_wait``: step the vector env; finished sub-envs report their terminal observation."""
         obs, rewards, terminated, truncated, infos = self.env.step(self._actions)
         dones = terminated | truncated
         out = self._split(infos.get("final_info", infos) if dones.any() else infos)
@@ -66,16 +69,21 @@ class SB3VecEnv(VecEnv):
         return [{k: infos[k][i] for k in keys} for i in range(self.num_envs)]
 
     def close(self) -> None:
+        """Close the wrapped vector env."""
         self.env.close()
 
     def get_attr(self, attr_name, indices=None):
+        """The vector env's attribute, once per requested sub-env."""
         return [getattr(self.env, attr_name)] * len(self._get_indices(indices))
 
     def set_attr(self, attr_name, value, indices=None) -> None:
+        """Refused: a native vector env has no separate sub-envs to set."""
         raise BadInput("SB3VecEnv cannot set attributes of single sub-envs of a native vector env")
 
     def env_method(self, method_name, *method_args, indices=None, **method_kwargs):
+        """Refused: a native vector env has no separate sub-envs to call."""
         raise BadInput("SB3VecEnv cannot call methods of single sub-envs of a native vector env")
 
     def env_is_wrapped(self, wrapper_class, indices=None):
+        """No sub-env is wrapped (there are none to wrap)."""
         return [False] * len(self._get_indices(indices))

@@ -28,6 +28,7 @@ class Recorder:
         self.frames: list[np.ndarray] = []
 
     def __call__(self, frame, entry) -> None:
+        """Keep a half-size, captioned copy of the frame of one loop step."""
         import cv2
 
         small = cv2.resize(frame, (frame.shape[1] // 2, frame.shape[0] // 2), interpolation=cv2.INTER_AREA)
@@ -36,6 +37,7 @@ class Recorder:
         self.frames.append(small)
 
     def write_video(self, path: Path, fps: float = 2.0) -> Path | None:
+        """Write the kept frames as a Motion-JPEG video at ``path``; ``None`` if there are none."""
         import cv2
 
         if not self.frames:

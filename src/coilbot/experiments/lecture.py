@@ -103,6 +103,7 @@ def grid_4x3_results() -> dict:
 
 
 def cliff_results() -> dict:
+    """Value iteration on the lecture's cliff walking: values, greedy policy, value of the start."""
     mdp = examples.cliff_walking()
     vi = value_iteration(mdp, theta=1e-12)
     return {"V": vi.V.tolist(), "policy": [mdp.actions[a] for a in vi.policy], "V_start": float(vi.V[examples.CLIFF_START])}

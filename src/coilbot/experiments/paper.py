@@ -79,9 +79,11 @@ class Case:
     short: str = ""
 
     def mdp(self) -> TabularMDP:
+        """The case's waypoint MDP."""
         return waypoint_mdp(self.n, self.case, step_reward=self.step_reward, gamma=GAMMA)
 
     def start(self) -> int:
+        """The paper's start waypoint on this board."""
         return Lattice(self.n).waypoint_number(*paper_start(self.n))
 
 
@@ -118,6 +120,7 @@ class Reading:
         return with_actions(mdp, self.actions)
 
     def run(self, model: TabularMDP, **kw):
+        """Learn on ``model`` under this reading: plain SARSA without a window, else paper-SARSA."""
         if self.window is None:
             return sarsa(model, alpha=paper_alpha(), epsilon=paper_epsilon(), **kw)
         return paper_sarsa(model, window=self.window, window_unit=self.unit, **kw)
@@ -446,6 +449,7 @@ def _markdown(rows: dict, seeds: list[int], notes: list[str], table: list[dict])
 
 
 def plot_curves(rows: dict, path: Path) -> Path:
+    """Plot each row's learning curves (steps per episode) side by side and save to ``path``."""
     from coilbot import plots
 
     fig, axes = plots.plt.subplots(1, len(rows), figsize=(4.2 * len(rows), 3.6), squeeze=False)
@@ -495,6 +499,7 @@ def _draw_path(ax, lat: Lattice, path_idx, **style) -> None:
 
 
 def plot_boards(solved: dict, path: Path) -> Path:
+    """Plot each case's values (top) and greedy paths (bottom) on the board and save to ``path``."""
     from coilbot import plots
 
     fig, axes = plots.plt.subplots(2, len(solved), figsize=(3.2 * len(solved), 6.6), squeeze=False)

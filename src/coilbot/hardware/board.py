@@ -42,12 +42,14 @@ class Transport(Protocol):
 
     name: str
 
-    def write(self, data: bytes) -> None: ...
+    def write(self, data: bytes) -> None:
+        """Send all of ``data``."""
 
     def read(self, n: int, timeout: float) -> bytes:
         """Up to ``n`` bytes; return as soon as any arrive, ``b""`` after ``timeout`` s."""
 
-    def close(self) -> None: ...
+    def close(self) -> None:
+        """Release the connection."""
 
 
 class CurrentLimitError(BadInput, HardwareError):
@@ -72,6 +74,7 @@ class SerialTransport:
         self._exc = (serial.SerialException, OSError)
 
     def write(self, data: bytes) -> None:
+        """Send all of ``data`` and flush it to the device."""
         try:
             self._ser.write(data)
             self._ser.flush()
@@ -79,6 +82,7 @@ class SerialTransport:
             raise HardwareError(f"serial port {self.name} failed while writing (unplugged?): {exc}") from None
 
     def read(self, n: int, timeout: float) -> bytes:
+        """Up to ``n`` bytes; return as soon as any arrive, ``b""`` after ``timeout`` s."""
         deadline = time.monotonic() + max(timeout, 0.0)
         try:
             while True:
@@ -92,6 +96,7 @@ class SerialTransport:
             raise HardwareError(f"serial port {self.name} is closed: {exc}") from None
 
     def close(self) -> None:
+        """Close the port; errors while closing are ignored (the port may be gone)."""
         try:
             self._ser.close()
         except self._exc:
@@ -264,9 +269,11 @@ class CoilBoard:
         return P.parse_limits(self.request(Cmd.LIMITS, P.pack_limits(coil, total)))
 
     def heartbeat(self) -> None:
+        """Reset the firmware's watchdog."""
         self.request(Cmd.HEARTBEAT)
 
     def status(self) -> P.Status:
+        """The board's status record."""
         return P.parse_status(self.request(Cmd.STATUS))
 
     def read_unit(self, unit: int) -> list[tuple[int, int]]:

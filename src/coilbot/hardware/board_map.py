@@ -122,6 +122,7 @@ class BoardMap:
             raise BadInput(f"coil ({row}, {col}) is not on the {self.n}x{self.n} board {self.name!r}") from None
 
     def unit(self, uid: int) -> Unit:
+        """The control unit with id ``uid``."""
         for u in self.units:
             if u.id == uid:
                 return u

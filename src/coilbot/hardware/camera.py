@@ -38,7 +38,8 @@ FIDUCIAL_RADIUS = 1.2e-3
 class Camera(Protocol):
     """Anything that returns frames: ``read() -> (H, W, 3) uint8 BGR``."""
 
-    def read(self) -> np.ndarray: ...
+    def read(self) -> np.ndarray:
+        """The next frame, (H, W, 3) uint8 BGR."""
 
 
 class OpenCVCamera:
@@ -55,12 +56,14 @@ class OpenCVCamera:
             raise HardwareError(f"cannot open camera {source!r}: no such device, file or stream")
 
     def read(self) -> np.ndarray:
+        """The next frame, (H, W, 3) uint8 BGR; a lost device or the end of a file is an error."""
         ok, frame = self._cap.read()
         if not ok or frame is None:
             raise HardwareError(f"camera {self.source!r} returned no frame (end of file or device lost)")
         return frame
 
     def close(self) -> None:
+        """Release the capture device."""
         self._cap.release()
 
 

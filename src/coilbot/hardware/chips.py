@@ -27,6 +27,7 @@ class PCA9685:
         self.power_on()
 
     def power_on(self) -> None:
+        """Registers as at power-on: asleep, all outputs full off."""
         self.regs = np.zeros(256, dtype=np.uint8)
         self.regs[PCA_MODE1] = PCA_MODE1_SLEEP | PCA_MODE1_ALLCALL
         self.regs[PCA_MODE2] = 0x04
@@ -36,10 +37,12 @@ class PCA9685:
         self.regs[0x02:0x06] = (0xE2, 0xE4, 0xE8, 0xE0)  # SUBADR1..3, ALLCALLADR
 
     def answers(self, address: int) -> bool:
+        """Whether the chip acknowledges ``address`` (its own, or the all-call address when enabled)."""
         allcall = bool(self.regs[PCA_MODE1] & PCA_MODE1_ALLCALL) and address == self.regs[0x05] >> 1
         return address == self.address or allcall
 
     def write(self, data: bytes) -> None:
+        """An I2C write: the first byte selects the register, the rest fill it and the next ones."""
         if not data:
             return
         reg = data[0]
@@ -89,14 +92,17 @@ class SX1509:
         self.power_on()
 
     def power_on(self) -> None:
+        """Registers as at power-on: every pin an input, outputs high."""
         self.regs = np.zeros(128, dtype=np.uint8)
         self.regs[[SX_DIR_B, SX_DIR_A, SX_DATA_B, SX_DATA_A]] = 0xFF
         self._reset_armed = False
 
     def answers(self, address: int) -> bool:
+        """Whether the chip acknowledges ``address``."""
         return address == self.address
 
     def write(self, data: bytes) -> None:
+        """An I2C write: the first byte selects the register, the rest fill it and the next ones."""
         if not data:
             return
         reg = data[0]
@@ -136,9 +142,11 @@ class TCA9548A:
         self.control = 0
 
     def answers(self, address: int) -> bool:
+        """Whether the multiplexer acknowledges ``address``."""
         return address == self.address
 
     def write(self, data: bytes) -> None:
+        """An I2C write: the last byte selects the open channels."""
         if data:
             self.control = data[-1]
 
@@ -160,6 +168,7 @@ class I2CBus:
         self.log: list[tuple[int, bytes]] | None = [] if record else None
 
     def reachable(self):
+        """The devices on the bus now: the root ones, plus those behind the open multiplexer channels."""
         devices = list(self.root)
         if self.mux is not None:
             devices.append(self.mux)
@@ -169,6 +178,7 @@ class I2CBus:
         return devices
 
     def write(self, address: int, data: bytes) -> bool:
+        """One I2C write to ``address``; whether any device acknowledged it."""
         if self.log is not None:
             self.log.append((address, bytes(data)))
         devices = self.reachable()

@@ -27,6 +27,8 @@ _OFF = 0x10  # PCA9685 LEDn_OFF_H full-off bit
 
 @dataclass
 class UnitConfig:
+    """Where one control unit sits on the bus: multiplexer channel and chip addresses."""
+
     mux_address: int
     mux_channel: int
     pca: int
@@ -108,9 +110,11 @@ class FirmwareCore:
     # -- state ---------------------------------------------------------------
 
     def energised_count(self) -> int:
+        """The number of channels driven now."""
         return sum(1 for u in range(MAX_UNITS) for v in self.active[u] if v & 0x0FFF)
 
     def energised(self) -> bool:
+        """Whether any channel is driven."""
         return self.energised_count() > 0
 
     # -- frames ----------------------------------------------------------------

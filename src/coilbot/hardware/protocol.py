@@ -320,10 +320,12 @@ class Status:
 
     @property
     def energised(self) -> bool:
+        """Whether any coil is driven."""
         return bool(self.flags & STATUS_ENERGISED)
 
     @property
     def watchdog_tripped(self) -> bool:
+        """Whether the watchdog has turned the coils off since the last reset."""
         return bool(self.flags & STATUS_WATCHDOG_TRIPPED)
 
 
@@ -331,6 +333,7 @@ STATUS_FORMAT = "<BBIHHBH"
 
 
 def pack_status(s: Status) -> bytes:
+    """The firmware's STATUS payload for ``s``: the inverse of :func:`parse_status`."""
     return struct.pack(STATUS_FORMAT, s.flags, s.energised_coils, s.uptime_ms & 0xFFFFFFFF,
                        s.frames_ok & 0xFFFF, s.frames_bad & 0xFFFF, s.last_error, s.i2c_errors & 0xFFFF)
 

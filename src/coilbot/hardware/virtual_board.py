@@ -222,6 +222,7 @@ class VirtualBoardServer:
         self._threads.append(t)
 
     def stop(self) -> None:
+        """Stop the board's threads and close its file descriptors."""
         self._stop.set()
         for t in self._threads:
             t.join(timeout=2)

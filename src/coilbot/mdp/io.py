@@ -1,4 +1,4 @@
-"""Reading and writing MDP files: JSON (labelled) and NPZ (large, indexed).
+r"""Reading and writing MDP files: JSON (labelled) and NPZ (large, indexed).
 
 JSON (what ``coilbot solve FILE`` reads)::
 

@@ -128,10 +128,10 @@ def mirror_quadrant(quad: np.ndarray) -> np.ndarray:
 
 
 def cache_dir() -> Path:
-    """Directory of computed tables: ``$COILBOT_CACHE``, else the platform's user cache directory.
+    r"""Directory of computed tables: ``$COILBOT_CACHE``, else the platform's user cache directory.
 
     That is ``$XDG_CACHE_HOME/coilbot`` (``~/.cache/coilbot`` when unset) on
-    Linux, ``~/Library/Caches/coilbot`` on macOS, ``%LOCALAPPDATA%\\coilbot\\Cache``
+    Linux, ``~/Library/Caches/coilbot`` on macOS, ``%LOCALAPPDATA%\coilbot\Cache``
     on Windows (:func:`platformdirs.user_cache_dir`).
     """
     env = os.environ.get("COILBOT_CACHE")

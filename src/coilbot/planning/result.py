@@ -126,10 +126,12 @@ def check_terminates(mdp: TabularMDP, pi: np.ndarray | None, what: str) -> None:
 
 
 def check_sweep(sweep: str) -> str:
+    """``sweep`` if it is ``sync`` or ``in-place``, else a one-line error."""
     return _checks.choice(sweep, "sweep", ("sync", "in-place"))
 
 
 def check_max_iter(max_iter: int | None) -> int | None:
+    """``max_iter`` as a non-negative int, or ``None`` (no limit)."""
     return None if max_iter is None else _checks.non_negative_int(max_iter, "max_iter")
 
 
@@ -177,6 +179,7 @@ def iterate_sweeps(x: np.ndarray, sweep_once, done, max_iter: int | None, trace:
 
 
 def initial_values(mdp: TabularMDP, V0) -> np.ndarray:
+    """Starting values (n_states,): zeros, or ``V0`` checked for shape and finiteness."""
     if V0 is None:
         return np.zeros(mdp.n_states)
     V = np.array(V0, dtype=np.float64).reshape(-1)

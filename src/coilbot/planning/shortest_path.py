@@ -73,6 +73,7 @@ class WaypointGraph:
 
     @property
     def lattice(self) -> Lattice:
+        """The waypoint lattice of this board."""
         return Lattice(self.n)
 
 

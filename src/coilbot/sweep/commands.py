@@ -211,8 +211,10 @@ def format_value(value) -> str:
 
 def command_argv(cmd: SweepCommand, opts: dict[str, OptionInfo], params: dict, seed: int | None,
                  trial_dir: Path) -> list[str]:
-    """The argument list after ``coilbot`` for one trial (positional arguments first); ``opts`` from
-    :func:`command_options`."""
+    """The argument list after ``coilbot`` for one trial, positional arguments first.
+
+    ``opts`` comes from :func:`command_options`.
+    """
     positional, options = [], []
     for key, value in params.items():
         info = opts[key]

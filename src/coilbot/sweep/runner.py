@@ -43,6 +43,7 @@ class SweepSummary:
     seconds: float
 
     def as_json(self) -> dict:
+        """The summary as a JSON object (``coilbot sweep --json``)."""
         return {"out": str(self.out), "backend": self.backend, "trials": self.trials, "skipped": self.skipped,
                 "ran": self.trials - self.skipped, "ok": self.ok, "failed": self.failed,
                 "tables": [str(p) for p in self.tables], "seconds": self.seconds}

@@ -76,6 +76,7 @@ class Trial:
     seed: int | None
 
     def to_json(self) -> dict:
+        """The trial as a JSON object."""
         return {"id": self.id, "command": self.command, "params": self.params, "seed": self.seed}
 
 

@@ -59,11 +59,13 @@ class RunSettings:
     launcher: tuple[str, ...] = ()
 
     def to_json(self) -> dict:
+        """These settings as a JSON object."""
         return {"threads": self.threads, "retries": self.retries, "timeout": self.timeout,
                 "launcher": list(self.launcher)}
 
     @classmethod
     def from_json(cls, doc: dict) -> RunSettings:
+        """Settings from :meth:`to_json`'s object."""
         return cls(doc["threads"], doc["retries"], doc["timeout"], tuple(doc["launcher"]))
 
 
@@ -77,10 +79,12 @@ class TrialJob:
     cwd: Path
 
     def to_json(self) -> dict:
+        """The job as a JSON object (what a Ray worker receives)."""
         return {"trial": self.trial.to_json(), "dir": str(self.dir), "argv": list(self.argv), "cwd": str(self.cwd)}
 
     @classmethod
     def from_json(cls, doc: dict) -> TrialJob:
+        """A job from :meth:`to_json`'s object."""
         t = doc["trial"]
         return cls(Trial(t["id"], t["command"], t["params"], t["seed"]), Path(doc["dir"]), tuple(doc["argv"]),
                    Path(doc["cwd"]))
@@ -118,6 +122,7 @@ class ChildProcesses:
                 kill_group(proc)
 
     def discard(self, proc: subprocess.Popen) -> None:
+        """Forget a finished process."""
         with self._lock:
             self._procs.discard(proc)
 

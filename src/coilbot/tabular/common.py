@@ -245,11 +245,13 @@ class EnvModel:
         self.fresh = True
 
     def reset(self, u: float) -> int:
+        """A fresh episode's start state (the env is seeded on the first reset only)."""
         obs, _ = self.env.reset(seed=self.seed if self.fresh else None)
         self.fresh = False
         return int(obs)
 
     def step(self, s: int, a: int, u: float) -> tuple[int, float, bool, bool]:
+        """One env step: next state, reward, terminated, truncated."""
         obs, r, terminated, truncated, _ = self.env.step(int(a))
         return int(obs), float(r), bool(terminated), bool(truncated)
 

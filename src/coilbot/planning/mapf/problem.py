@@ -44,6 +44,7 @@ class InfeasiblePlan(BadInput):
 
 
 def check_objective(objective: str) -> str:
+    """``objective`` if it is one of :data:`OBJECTIVES`, else a one-line error."""
     if objective not in OBJECTIVES:
         raise BadInput(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
     return objective
@@ -69,10 +70,12 @@ class Problem:
 
     @property
     def graph(self) -> Graph:
+        """The graph the robots move on."""
         return self.rule.graph
 
     @property
     def n_robots(self) -> int:
+        """The number of robots."""
         return len(self.starts)
 
     @classmethod
@@ -114,6 +117,7 @@ class Problem:
         return problem
 
     def label(self, node: int) -> int:
+        """The waypoint number of graph node ``node``."""
         return int(self.graph.labels[node])
 
     def _distance_note(self, a: int, b: int) -> str:
@@ -198,10 +202,12 @@ class JointPlan:
 
     @property
     def makespan(self) -> int:
+        """The time step at which the last robot arrives."""
         return int(self.costs.max())
 
     @property
     def sum_of_costs(self) -> int:
+        """The sum of the robots' arrival times."""
         return int(self.costs.sum())
 
 

@@ -202,6 +202,7 @@ class ControlComparison:
     decoupled_policy: np.ndarray
 
     def to_json(self) -> dict:
+        """The result as a JSON object."""
         return {"joint_success": self.joint_success, "decoupled_success": self.decoupled_success,
                 "horizon": self.horizon, "n_states": self.n_states}
 

@@ -34,14 +34,17 @@ class Validation:
 
     @property
     def ok(self) -> bool:
+        """Whether the plan has no violation."""
         return not self.violations
 
     @property
     def sum_of_costs(self) -> int:
+        """The sum of the robots' arrival times."""
         return sum(self.costs)
 
     @property
     def makespan(self) -> int:
+        """The time step at which the last robot arrives."""
         return max(self.costs, default=0)
 
 
