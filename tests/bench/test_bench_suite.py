@@ -16,7 +16,7 @@ from coilbot.envs.multi_core import JointBoard
 from coilbot.envs.multi_physics import energy
 from coilbot.errors import BadInput
 from coilbot.layout import WAYPOINT_ACTIONS, CoilArray
-from coilbot.planning.mapf import Problem, cbs_plan, exact_plan
+from coilbot.planning.mapf import Problem, exact_plan
 from coilbot.sweep.commands import COMMANDS
 
 SCHEMA = json.loads((Path(__file__).resolve().parents[2] / "docs" / "bench_schema.json").read_text())
@@ -54,7 +54,8 @@ def test_planner_records_are_the_plans_numbers(small_doc):
     assert rec["makespan"] == exact.makespan
     assert rec["sum_of_moves"] == int(np.sum(exact.paths[:, 1:] != exact.paths[:, :-1]))
     assert rec["final_error_mm"] == 0.0
-    cbs = next(r for r in small_doc["records"] if (r["task"], r["controller"], r["model"]) == ("swap-2-4x4", "cbs", "waypoint"))
+    cbs = next(r for r in small_doc["records"]
+               if (r["task"], r["controller"], r["model"]) == ("swap-2-4x4", "cbs", "waypoint"))
     assert cbs["sum_of_moves"] == rec["sum_of_moves"]  # both optimal for the sum of costs: one move per cost unit
 
 

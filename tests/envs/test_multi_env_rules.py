@@ -6,7 +6,6 @@ row 1 states 6..9 (centres, c = 1, 3, 5, 7), row 2 states 10..14, ...
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from coilbot.envs.multi import parallel_env
@@ -108,7 +107,7 @@ def test_an_obstacle_cannot_be_entered():
 def test_truncation_after_max_steps():
     env = _env(starts=(6, 9), goals=(37, 41), max_steps=3)
     env.reset(seed=0)
-    for t in range(3):
+    for _ in range(3):
         _, _, term, trunc, _ = env.step({a: STAY for a in env.agents})
     assert all(trunc.values()) and not any(term.values()) and env.agents == []
 

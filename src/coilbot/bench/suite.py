@@ -199,7 +199,7 @@ def sim_metrics(task: BenchTask, problem: Problem, policy, phases: int, seed: in
 
 
 def _run_controller(task, k, problem, controller, quick, models, seed) -> list[dict]:
-    from coilbot.envs.multi_core import JointBoard, STAY
+    from coilbot.envs.multi_core import STAY, JointBoard
     from coilbot.layout import CoilArray
     from coilbot.tabular.multi import JointTask, rollout
 

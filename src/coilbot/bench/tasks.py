@@ -60,6 +60,7 @@ class BenchTask:
     off_board: str = "lose"
 
     def rule(self) -> SeparationRule:
+        """The task's move rule: its board graph (obstacles removed) and separation."""
         return SeparationRule(board_graph(self.board, self.obstacles), self.separation)
 
     def problems(self, *, quick: bool, seed_offset: int = 0) -> list[Problem]:
@@ -103,8 +104,10 @@ def _tasks() -> dict[str, BenchTask]:
         BenchTask("random-4-11", "four robots, random starts and goals, 11x11", 11, 4, instances=10, quick_instances=2),
         BenchTask("random-4-11-wall", "four robots, random, 11x11 with a wall of seven blocked coil centres", 11, 4,
                   obstacles=wall, instances=10, quick_instances=2),
-        BenchTask("random-8-11", "eight robots, random starts and goals, 11x11", 11, 8, instances=10, quick_instances=1),
-        BenchTask("random-8-16", "eight robots, random starts and goals, 16x16", 16, 8, instances=10, quick_instances=1),
+        BenchTask("random-8-11", "eight robots, random starts and goals, 11x11", 11, 8, instances=10,
+                  quick_instances=1),
+        BenchTask("random-8-16", "eight robots, random starts and goals, 16x16", 16, 8, instances=10,
+                  quick_instances=1),
         BenchTask("random-16-16", "sixteen robots, random starts and goals, 16x16", 16, 16, instances=5,
                   quick_instances=0),
     ]

@@ -12,6 +12,8 @@ from coilbot.cli import _options, app
 
 
 class Controller(str, Enum):
+    """The controllers ``--controller`` may name (:data:`coilbot.bench.CONTROLLERS`)."""
+
     exact = "exact"
     cbs = "cbs"
     prioritized = "prioritized"
@@ -21,6 +23,8 @@ class Controller(str, Enum):
 
 
 class Model(str, Enum):
+    """The models ``--model`` may name (:data:`coilbot.bench.MODELS`)."""
+
     waypoint = "waypoint"
     sim = "sim"
 

@@ -271,8 +271,10 @@ def evaluate(
     video_episodes: int = typer.Option(3, "--video-episodes", help="Episodes in the --video."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
-    """Greedy success rate, mean steps and mean return of a trained checkpoint on its env (joint success for a
-    shared multi-robot DQN)."""
+    """Greedy success rate, mean steps and mean return of a trained checkpoint on its env.
+
+    A shared multi-robot DQN reports joint success (every robot on its goal).
+    """
     _checks.positive_int(episodes, "--episodes")
     _checks.positive_int(video_episodes, "--video-episodes")
     if video is not None:

@@ -41,6 +41,7 @@ class AgentSpaces:
 
     @classmethod
     def of(cls, env) -> "AgentSpaces":
+        """The spaces of ``env``'s agents; BadInput unless every agent has the same ones."""
         agent = env.possible_agents[0]
         spaces = [(env.observation_space(a), env.action_space(a)) for a in env.possible_agents]
         if any(o != spaces[0][0] or a != spaces[0][1] for o, a in spaces):

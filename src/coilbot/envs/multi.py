@@ -191,10 +191,12 @@ class MultiWaypointEnv(ParallelEnv):
 
     @functools.lru_cache(maxsize=None)
     def observation_space(self, agent):
+        """Own node, own goal, the other robots' nodes (0-based graph nodes, as Gym observations are)."""
         return spaces.MultiDiscrete([self.board.n_nodes] * (self.n_robots + 1))
 
     @functools.lru_cache(maxsize=None)
     def action_space(self, agent):
+        """One of :data:`~coilbot.envs.multi_core.WAYPOINT_ACTIONS` (the eight moves and STAY)."""
         return spaces.Discrete(len(WAYPOINT_ACTIONS))
 
     def observe(self, i: int):
@@ -215,6 +217,7 @@ class MultiWaypointEnv(ParallelEnv):
     # -- API ----------------------------------------------------------------------------
 
     def reset(self, seed=None, options=None):
+        """Start an episode (a new task drawn from ``seed`` unless starts and goals are fixed); ``(obs, infos)``."""
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         self.nodes, self.goals = self.draw_task(self._rng)
@@ -247,6 +250,7 @@ class MultiWaypointEnv(ParallelEnv):
         return step
 
     def step(self, actions):
+        """Move every agent at once under the move rule; ``(obs, rewards, terminations, truncations, infos)``."""
         if not self.agents:
             raise BadInput("step called after the episode ended; call reset() first")
         step = self._advance(self.actions_array(actions))
@@ -270,11 +274,13 @@ class MultiWaypointEnv(ParallelEnv):
 
     @property
     def renderer(self) -> BoardRenderer:
+        """The board renderer of ``render()`` (made on first use)."""
         if self._renderer is None:
             self._renderer = BoardRenderer(self.board.n)
         return self._renderer
 
     def render(self):
+        """The shared picture (``rgb_array``) or the lattice as text (``ansi``); None without a render mode."""
         if self.render_mode is None:
             return None
         if self.render_mode == "ansi":
@@ -296,6 +302,7 @@ class MultiWaypointEnv(ParallelEnv):
         return "\n".join("".join(row) for row in grid) + "\n"
 
     def close(self) -> None:
+        """Drop the renderer."""
         self._renderer = None
 
 
@@ -339,6 +346,7 @@ class MultiPixelsEnv(MultiWaypointEnv):
 
     @functools.lru_cache(maxsize=None)
     def observation_space(self, agent):
+        """The agent's frame, ``(pixels, pixels, C)`` uint8."""
         return spaces.Box(0, 255, self.frames.shape, dtype=np.uint8)
 
     def observe(self, i: int) -> np.ndarray:

@@ -150,14 +150,17 @@ class JointBoard:
 
     @property
     def graph(self) -> Graph:
+        """The waypoint graph of the rule."""
         return self.rule.graph
 
     @property
     def n_nodes(self) -> int:
+        """Nodes of the waypoint graph."""
         return self.graph.n_nodes
 
     @cached_property
     def lattice(self) -> Lattice:
+        """The board's lattice (coil centres, waypoints, paper numbers)."""
         return Lattice(self.n)
 
     @cached_property
@@ -211,7 +214,8 @@ def _classic_clash(src: np.ndarray, dst: np.ndarray, i: int, j: int) -> bool:
     return bool(dst[i] == dst[j] or (src[i] == dst[j] and dst[i] == src[j] and src[i] != dst[i]))
 
 
-def resolve_phase(board: JointBoard, nodes, actions, mode: str = "hold") -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
+def resolve_phase(board: JointBoard, nodes, actions,
+                  mode: str = "hold") -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
     """Which of the robots' proposed moves are made in one phase.
 
     Parameters

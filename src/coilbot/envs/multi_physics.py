@@ -139,16 +139,19 @@ class MultiPhysicsEnv(MultiWaypointEnv):
 
     @functools.lru_cache(maxsize=None)
     def observation_space(self, agent):
+        """Own position, goal and the other robots' positions, mm (a float32 Box)."""
         h = 1e3 * (self.board.n * self.coils.pitch / 2 + self.coils.pitch)
         return spaces.Box(-h, h, (2 * self.n_robots + 2,), dtype=np.float32)
 
     @functools.lru_cache(maxsize=None)
     def action_space(self, agent):
+        """A waypoint move (``patterns``), or nine levels in [-1, 1] for the 3×3 coils around the robot."""
         if self.mode == "patterns":
             return spaces.Discrete(len(WAYPOINT_ACTIONS))
         return spaces.Box(-1.0, 1.0, (9,), dtype=np.float32)
 
     def observe(self, i: int) -> np.ndarray:
+        """Robot ``i``'s observation: its position and goal, then the other robots, mm, clipped to the box."""
         others = np.delete(self.xy, i, axis=0).reshape(-1)
         h = float(self.observation_space(None).high[0])
         return np.clip(1e3 * np.concatenate([self.xy[i], self.goal_xy[i], others]), -h, h).astype(np.float32)
@@ -174,6 +177,7 @@ class MultiPhysicsEnv(MultiWaypointEnv):
         return np.array(out, dtype=np.int64)
 
     def actions_array(self, actions: dict):
+        """The phase's actions as an array: waypoint moves, or (R, 9) coil levels clipped to [-1, 1] (``currents``)."""
         if self.mode == "patterns":
             return super().actions_array(actions)
         if set(actions) != set(self.agents):
@@ -263,6 +267,7 @@ class MultiPhysicsEnv(MultiWaypointEnv):
     # -- rendering ----------------------------------------------------------------------------
 
     def render(self):
+        """The board, each robot at the lattice point nearest its position (``rgb_array``); else as the waypoint env."""
         if self.render_mode != "rgb_array":
             return super().render()
         rc = np.array([self.board.lattice.lattice_coords(xy) for xy in self.xy])

@@ -39,7 +39,8 @@ def write_bench(doc: dict, out: Path) -> list[Path]:
     head = (f"# Multi-robot benchmark ({'quick' if doc['quick'] else 'full'} suite, seed {doc['seed']}, "
             f"{doc['wall_s']:.0f} s)\n\n")
     tasks = "\n".join(f"- **{t['name']}**: {t['description']} ({t['instances']} instance(s))" for t in doc["tasks"])
-    return [write_json(out / "bench.json", doc), write_text(out / "bench.md", head + tasks + "\n\n" + markdown(doc) + "\n")]
+    md = head + tasks + "\n\n" + markdown(doc) + "\n"
+    return [write_json(out / "bench.json", doc), write_text(out / "bench.md", md)]
 
 
 def dqn_results(out: Path, *, full: bool) -> list[Path]:

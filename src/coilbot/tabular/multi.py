@@ -129,6 +129,7 @@ class JointTask:
 
     @property
     def n_robots(self) -> int:
+        """Number of robots."""
         return len(self.goals)
 
     def step(self, nodes, actions) -> dict:
@@ -249,6 +250,7 @@ class MultiLearnResult:
 
     @property
     def total_steps(self) -> int:
+        """Env steps (phases) over all episodes."""
         return int(self.lengths.sum())
 
     def actions(self, nodes) -> np.ndarray:
