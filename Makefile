@@ -23,6 +23,8 @@ $(STAMP): pyproject.toml | $(BIN)/python
 
 install: $(STAMP)
 
+# reproduce's last step is the quick multi-robot bench (`coilbot bench --quick`): results/bench.md|json;
+# then a screenshot of the lab dashboard during a run: results/lab_dashboard.png.
 demo: $(STAMP) browser-tools
 	$(BIN)/coilbot reproduce --out results
 	$(BIN)/coilbot lab --screenshot results/lab_dashboard.png

@@ -65,5 +65,6 @@ nav:
       - coilbot.control: api/control.md
       - coilbot.lab: api/lab.md
       - coilbot.experiments: api/experiments.md
+      - coilbot.bench: api/bench.md
       - coilbot.sweep: api/sweep.md
       - Utilities: api/utilities.md

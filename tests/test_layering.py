@@ -41,7 +41,8 @@ LAYER_OF = {
     "control": "control",
     "experiments": "experiments",
     "plots": "experiments",
-    "lab": "experiments",  # the dashboard: uses control and hardware; reproduce may call its screenshot
+    "bench": "experiments",  # the benchmark suite: planners, learners, DQN checkpoints; experiments write its files
+    "lab": "experiments",  # the dashboard: uses control and hardware and experiments.closed_loop's recorder
     "sweep": "experiments",  # runs CLI commands as subprocesses; the CLI hands it its click group
     "cli": "cli",
 }

@@ -24,6 +24,7 @@ REPRODUCE_STEPS: tuple[str, ...] = (
     "dqn",
     "closed_loop",
     "fidelity",
+    "bench",
 )
 
 
