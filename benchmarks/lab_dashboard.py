@@ -23,6 +23,7 @@ There is no peer to race: the issue's targets are printed beside the figures
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import subprocess
 import sys
@@ -43,7 +44,14 @@ def main() -> int:
     ap.add_argument("--fps", type=float, default=12.0)
     args = ap.parse_args()
 
-    from coilbot.lab.browser import browser_missing, claim_control, click_waypoint, launch_chromium, open_page, wait_until
+    from coilbot.lab.browser import (
+        browser_missing,
+        claim_control,
+        click_waypoint,
+        launch_chromium,
+        open_page,
+        wait_until,
+    )
     from coilbot.lab.server import bind_socket
 
     reason = browser_missing()
@@ -56,14 +64,15 @@ def main() -> int:
     port = sock.getsockname()[1]
     sock.close()
     token = "benchmark-token-0123456789"
-    cmd = [sys.executable, "-m", "coilbot.cli", "lab", "--http-port", str(port), "--token", token, "--fps", str(args.fps)]
+    cmd = [sys.executable, "-m", "coilbot.cli", "lab", "--http-port", str(port), "--token", token,
+           "--fps", str(args.fps), "--json"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         line = proc.stdout.readline()
-        if "http://" not in line:
+        if not line.startswith("{"):
             print(f"coilbot lab did not start: {line}{proc.stdout.read()}")
             return 1
-        url = line.split()[-1]
+        url = json.loads(line)["url"]
         with sync_playwright() as pw:
             browser = launch_chromium(pw)
             page = open_page(browser, url)

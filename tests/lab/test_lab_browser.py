@@ -68,7 +68,7 @@ def test_a_second_viewer_sees_the_same_state_and_cannot_control(session, browser
     claim_control(page)
     second = open_page(browser, server.url)
     try:
-        first_id, second_id = page.evaluate("() => window.coilbotLab.you"), second.evaluate("() => window.coilbotLab.you")
+        first_id, second_id = (p.evaluate("() => window.coilbotLab.you") for p in (page, second))
         assert first_id != second_id
         wait_until(second, f"window.coilbotLab.controller === {first_id} && window.coilbotLab.viewers === 2")
         # Same state: an idle rig, so both pages hold the same robot, goal and mode.

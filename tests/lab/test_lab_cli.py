@@ -15,7 +15,7 @@ from lab_helpers import need_lab_extra
 from coilbot.cli import main
 
 
-@pytest.mark.parametrize("args, message", [
+@pytest.mark.parametrize(("args", "message"), [
     (["--token", "short"], "--token must be 16 to 256 characters"),
     (["--token", "a" * 15 + "/"], "--token must be 16 to 256 characters"),
     (["--port", "/dev/ttyUSB7"], "--camera sim shows the simulated robot, which only --port virtual moves"),
@@ -98,7 +98,7 @@ def test_the_screenshot_is_skipped_with_a_reason_without_chromium(tmp_path, monk
     assert not (tmp_path / "page.png").exists()
 
 
-@pytest.mark.parametrize("args, message", [
+@pytest.mark.parametrize(("args", "message"), [
     (["--screenshot", "page.jpg"], "--screenshot must name a .png file, got"),
     (["--screenshot", "page.png", "--port", "/dev/ttyUSB7", "--camera", "0"],
      "--screenshot shows a run on the virtual rig, got --port /dev/ttyUSB7 --camera 0"),

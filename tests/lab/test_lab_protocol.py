@@ -55,6 +55,12 @@ def reply(ws, timeout: float = 10.0) -> dict:
                 return doc
 
 
+def drain(ws) -> None:
+    """Read ``ws`` until it closes (ConnectionClosed) or stays silent for 10 s (TimeoutError)."""
+    while True:
+        ws.recv(timeout=10)
+
+
 def command(ws, doc) -> dict:
     ws.send(doc if isinstance(doc, (str, bytes)) else json.dumps(doc))
     return reply(ws)
@@ -91,9 +97,9 @@ def test_websocket_without_the_token_is_refused(server):
         with pytest.raises(InvalidStatus) as err:
             connect(server, token=token)
         assert err.value.response.status_code == 401
-    with pytest.raises(InvalidStatus) as err:  # no token parameter at all
-        from websockets.sync.client import connect as ws_connect
+    from websockets.sync.client import connect as ws_connect
 
+    with pytest.raises(InvalidStatus) as err:  # no token parameter at all
         ws_connect(ws_url(server, None), open_timeout=10)
     assert err.value.response.status_code == 401
     # Right token, but a browser page of another origin: refused too.
@@ -143,8 +149,7 @@ def test_malformed_messages_are_refused_and_the_run_goes_on(session, server):
         with connect(server) as big:
             big.send("x" * 70_000)
             with pytest.raises(ConnectionClosed) as closed:
-                while True:
-                    big.recv(timeout=10)
+                drain(big)
             assert closed.value.rcvd.code == 1009
         # A burst over the rate limit is refused message by message.
         for _ in range(25):

@@ -7,8 +7,7 @@ import time
 
 import numpy as np
 import pytest
-from lab_helpers import (drive_to_far_goal, energised, far_waypoint, settle, straight_line, wait_for,
-                         waypoint_moves_away)
+from lab_helpers import drive_to_far_goal, energised, far_waypoint, settle, straight_line, wait_for, waypoint_moves_away
 
 from coilbot.errors import BadInput, HardwareError
 
@@ -23,7 +22,7 @@ def on_a_waypoint(session, tol: float = 0.5e-3) -> bool:
     return bool(np.linalg.norm(xy - lat.position(*lat.nearest_waypoint(xy))) < tol)
 
 
-@pytest.mark.parametrize("call, message", [
+@pytest.mark.parametrize(("call", "message"), [
     (lambda s: s.set_goal(1, 85), "robot must be an integer in 0..0"),
     (lambda s: s.set_goal(-1, 85), "robot must be an integer in 0..0"),
     (lambda s: s.set_goal(True, 85), "robot must be an integer in 0..0"),
@@ -202,10 +201,12 @@ def test_a_stalled_loop_is_stopped_by_the_supervisor(session):
     release = threading.Event()
 
     def hung():
-        release.wait(30)
+        # Some phases of a move have every coil off: the loop blocks in the first read with a coil on.
+        if energised(session):
+            release.wait(30)
         return read()
 
-    camera.read = hung  # the loop blocks in its next frame, coils on
+    camera.read = hung
     try:
         wait_for(lambda: not energised(session), timeout=4 * STALL_S, what="the supervisor")
         # The supervisor switched them off (the loop is still stuck in its read), and says so.

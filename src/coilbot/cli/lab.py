@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import typer
-
-from pathlib import Path
 
 from coilbot import _checks
 from coilbot.cli import _options, app

@@ -22,6 +22,7 @@ INSTALL_HINT = "apt-get update && apt-get install -y chromium (as root; `make br
 
 
 def chromium_path() -> str:
+    """The chromium executable: ``COILBOT_CHROMIUM``, else :data:`CHROMIUM`."""
     return os.environ.get("COILBOT_CHROMIUM", CHROMIUM)
 
 

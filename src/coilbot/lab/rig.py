@@ -58,6 +58,7 @@ class Rig:
 
     @property
     def simulated(self) -> bool:
+        """Whether this is the virtual rig (virtual board, simulated camera)."""
         return self.virtual is not None
 
     def close(self) -> None:

@@ -100,6 +100,7 @@ class TokenGate:
         return got is not None and secrets.compare_digest(got.encode("utf-8", "replace"), self._token)
 
     async def __call__(self, scope, receive, send) -> None:
+        """Pass the request on when it carries the token (and a WebSocket its own origin), else answer 401."""
         if scope["type"] not in ("http", "websocket") or self._allowed(scope) and _same_origin(scope):
             await self.app(scope, receive, send)
             return
@@ -184,6 +185,7 @@ class Hub:
     # -- viewers ---------------------------------------------------------------------
 
     def join(self, ws) -> _Client:
+        """Register a new viewer on WebSocket ``ws``; return its client record."""
         client = _Client(self._next_id, ws)
         self._next_id += 1
         self.clients[client.id] = client
@@ -197,6 +199,7 @@ class Hub:
         return client
 
     def leave(self, client: _Client) -> None:
+        """Forget ``client``; control is released when it held it."""
         self.clients.pop(client.id, None)
         if self.controller == client.id:
             self.controller = None
@@ -206,6 +209,7 @@ class Hub:
         self._broadcast_roles()
 
     def roles(self) -> dict:
+        """``{"controller": id or None, "viewers": count}``."""
         return {"controller": self.controller, "viewers": len(self.clients)}
 
     def _frame_published(self, seq: int) -> None:
@@ -213,10 +217,12 @@ class Hub:
         self._loop.call_soon_threadsafe(self.wake_all)
 
     def wake_all(self) -> None:
+        """Wake every viewer's sender: a new state or frame is published."""
         for c in list(self.clients.values()):
             c.wake.set()
 
     def send(self, client: _Client, doc: dict) -> None:
+        """Queue the reply ``doc`` for ``client`` (sent before the next frame)."""
         client.outbox.append(json.dumps(doc, allow_nan=False))
         client.wake.set()
 
@@ -414,6 +420,7 @@ class LabServer:
 
     @property
     def base(self) -> str:
+        """``http://HOST:PORT`` of the running server, without the token."""
         return f"http://{self.host}:{self.port}"
 
     @property
@@ -422,6 +429,7 @@ class LabServer:
         return f"{self.base}/?token={self.token}"
 
     def start(self, timeout: float = 10.0) -> LabServer:
+        """Serve from a background thread; return once it listens (``timeout`` s at most)."""
         self._thread.start()
         deadline = time.monotonic() + timeout
         while not self.server.started:
@@ -431,6 +439,7 @@ class LabServer:
         return self
 
     def stop(self) -> None:
+        """Shut the server down and wait for its thread (the session stays open)."""
         self.server.should_exit = True
         self._thread.join(timeout=10)
         self.sock.close()

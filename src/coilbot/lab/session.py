@@ -373,6 +373,7 @@ class LabSession:
         return rec.write_video(Path(self._tmp.name) / f"run-{run_id}.avi")
 
     def loop_alive(self) -> bool:
+        """Whether the loop thread runs."""
         return self._thread is not None and self._thread.is_alive()
 
     # -- the loop thread -------------------------------------------------------------------
@@ -616,7 +617,8 @@ class LabSession:
         pts = lat.position(lat.waypoints[:, 0], lat.waypoints[:, 1])
         px = board_pixels(rig.tracker.calibration, pts, rig.tracker.robot_top)
         half = lat.n * lat.pitch / 2
-        outline = board_pixels(rig.tracker.calibration, [[-half, half], [half, half], [half, -half], [-half, -half]], 0.0)
+        corners = [[-half, half], [half, half], [half, -half], [-half, -half]]
+        outline = board_pixels(rig.tracker.calibration, corners, 0.0)
         bm = rig.board_map
         return {"type": "config", "n": lat.n, "board": bm.name, "robots": self.n_robots, "simulated": rig.simulated,
                 "frame": [int(frame_shape[1]), int(frame_shape[0])], "fps": self.fps, "speed": self.speed,
