@@ -249,18 +249,17 @@ def path_moves(move_ptr, move_dst, path):
 
 
 @njit(cache=True)
-def mdd_singletons(move_ptr, move_dst, h, start, goal, forbid, req, cost):
-    """Where every optimal path must be: the singleton layers of the MDD.
+def mdd_layers(move_ptr, move_dst, h, start, goal, forbid, req, cost):
+    """The multi-valued decision diagram of one robot, as its node layers.
 
-    The multi-valued decision diagram of a robot holds, at each time
-    ``t <= cost``, the nodes that some path entering its goal at exactly
-    ``cost`` (under the same constraints as :func:`space_time_astar`, which
-    found ``cost`` optimal) visits at ``t``.
+    The MDD holds, at each time ``t <= cost``, the nodes that some path
+    entering its goal at exactly ``cost`` (under the same constraints as
+    :func:`space_time_astar`, which found ``cost`` optimal) visits at ``t``.
 
     Returns
     -------
-    ndarray of int64, shape (cost + 1,)
-        The node at time ``t`` when the layer has exactly one node, else −1.
+    ndarray of uint8, shape (cost + 1, V)
+        Nonzero where node ``u`` is in layer ``t``.
     """
     V = len(move_ptr) - 1
     T = forbid.shape[0] - 1
@@ -291,17 +290,128 @@ def mdd_singletons(move_ptr, move_dst, h, start, goal, forbid, req, cost):
                 if forbid[tau, m] == 0 and back[t + 1, move_dst[m]] != 0:
                     back[t, u] = 1
                     break
-    out = np.full(C + 1, -1, dtype=np.int64)
-    for t in range(C + 1):
+    return back
+
+
+@njit(cache=True)
+def mdd_singletons(layers):
+    """Where every optimal path must be: shape (cost + 1,), the node of each one-node layer, else −1."""
+    C1, V = layers.shape
+    out = np.full(C1, -1, dtype=np.int64)
+    for t in range(C1):
         count = 0
         last = -1
         for u in range(V):
-            if back[t, u] != 0:
+            if layers[t, u] != 0:
                 count += 1
                 last = u
         if count == 1:
             out[t] = last
     return out
+
+
+@njit(cache=True)
+def layer_moves(move_ptr, move_dst, layers, t):
+    """Moves from a node of MDD layer ``t`` to a node of layer ``t + 1`` (a superset of the MDD's moves at ``t``)."""
+    V = layers.shape[1]
+    out = []
+    for u in range(V):
+        if layers[t, u] != 0:
+            for m in range(move_ptr[u], move_ptr[u + 1]):
+                if layers[t + 1, move_dst[m]] != 0:
+                    out.append(m)
+    return np.array(out, dtype=np.int64)
+
+
+@njit(cache=True)
+def _common_conflicts(conf_ptr, conf_ids, move_src, rows, dist, t):
+    """Moves incompatible with every move in ``rows`` whose start node is within ``t`` hops (``dist``)."""
+    M = len(move_src)
+    count = np.zeros(M, dtype=np.int32)
+    for y in rows:
+        for k in range(conf_ptr[y], conf_ptr[y + 1]):
+            count[conf_ids[k]] += 1
+    n = len(rows)
+    out = []
+    for m in range(M):
+        d = dist[move_src[m]]
+        if count[m] == n and 0 <= d <= t:
+            out.append(m)
+    return np.array(out, dtype=np.int64)
+
+
+@njit(cache=True)
+def mutual_conflict_sets(conf_ptr, conf_ids, move_src, seed, candidates, dist_a, dist_b, t):
+    """Move sets ``X`` ∋ ``seed`` of robot a and ``Y`` of robot b, each move of X incompatible with each of Y.
+
+    ``Y`` starts as the ``candidates`` (robot b's MDD moves at ``t``)
+    incompatible with ``seed`` (a's move); ``X`` is every move incompatible
+    with all of them, and ``Y`` then every move incompatible with all of
+    ``X``.  Only moves a robot can make at ``t`` are kept: those leaving a
+    node within ``t`` hops of its start (``dist_a``, ``dist_b``), which
+    leaves the other set room to grow.  No plan has robot a in ``X`` and
+    robot b in ``Y`` at ``t``.
+    """
+    first = []
+    for y in candidates:
+        if contains(conf_ids, conf_ptr[seed], conf_ptr[seed + 1], y):
+            first.append(y)
+    if len(first) == 0:
+        return np.full(1, seed, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    xs = _common_conflicts(conf_ptr, conf_ids, move_src, np.array(first, dtype=np.int64), dist_a, t)
+    return xs, _common_conflicts(conf_ptr, conf_ids, move_src, xs, dist_b, t)
+
+
+@njit(cache=True)
+def _covers(sorted_ids, moves):
+    """Whether every move of ``moves`` is in ``sorted_ids``."""
+    for m in moves:
+        if not contains(sorted_ids, 0, len(sorted_ids), m):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _mdd_moves(move_ptr, move_dst, layers, move, t):
+    """A robot's MDD moves at ``t``; its own ``move`` alone when it has no MDD (an empty ``layers``)."""
+    if layers.shape[0] <= t + 1:
+        return np.full(1, move, dtype=np.int64)
+    return layer_moves(move_ptr, move_dst, layers, t)
+
+
+@njit(cache=True)
+def conflict_sets(conf_ptr, conf_ids, move_ptr, move_dst, move_src, move_a, move_b, layers_a, layers_b,
+                  dist_a, dist_b, t):
+    """The split of a conflict at ``t``: the better of :func:`mutual_conflict_sets` seeded from either robot.
+
+    Parameters
+    ----------
+    move_a, move_b : int
+        The robots' moves at ``t``.
+    layers_a, layers_b : ndarray of uint8, shape (cost + 1, V) or (0, 0)
+        Their MDDs (empty: unknown, for a merged robot).
+    dist_a, dist_b : ndarray of int64, shape (V,)
+        Hop distances from their starts.
+
+    Returns
+    -------
+    cardinality : int
+        How many robots (0-2) have every MDD move at ``t`` in their set (a
+        robot without an MDD never counts).
+    swapped : bool
+        Whether the sets were seeded from robot b (then ``X`` is b's).
+    xs, ys : ndarray of int64
+        The first robot's set and the other's (a's and b's unless swapped).
+    """
+    cand_a = _mdd_moves(move_ptr, move_dst, layers_a, move_a, t)
+    cand_b = _mdd_moves(move_ptr, move_dst, layers_b, move_b, t)
+    xa, ya = mutual_conflict_sets(conf_ptr, conf_ids, move_src, move_a, cand_b, dist_a, dist_b, t)
+    card_1 = int(layers_a.shape[0] > t + 1 and _covers(xa, cand_a)) + int(layers_b.shape[0] > t + 1 and _covers(ya, cand_b))
+    xb, yb = mutual_conflict_sets(conf_ptr, conf_ids, move_src, move_b, cand_a, dist_b, dist_a, t)
+    card_2 = int(layers_b.shape[0] > t + 1 and _covers(xb, cand_b)) + int(layers_a.shape[0] > t + 1 and _covers(yb, cand_a))
+    if card_2 > card_1 or (card_2 == card_1 and len(xb) + len(yb) > len(xa) + len(ya)):
+        return card_2, True, xb, yb
+    return card_1, False, xa, ya
 
 
 @njit(cache=True)
@@ -415,8 +525,8 @@ def replan_robot(move_ptr, move_dst, conf_ptr, conf_ids, into_ptr, into_ids, arr
     Returns
     -------
     moves : ndarray of int64, shape (cost,)
-    mdd : ndarray of int64, shape (cost + 1,)
-        See :func:`mdd_singletons`.
+    layers : ndarray of uint8, shape (cost + 1, V)
+        The robot's MDD (:func:`mdd_layers`).
     status, expansions : int
     """
     M = len(move_dst)
@@ -430,16 +540,29 @@ def replan_robot(move_ptr, move_dst, conf_ptr, conf_ids, into_ptr, into_ids, arr
     forbid, req, finish_after, ok = constraint_tables(M, cons, T, goal, conf_ptr, conf_ids,
                                                       into_ptr, into_ids, arr_ptr, arr_ids)
     empty = np.zeros(0, dtype=np.int64)
+    no_layers = np.zeros((0, 0), dtype=np.uint8)
     if not ok:
-        return empty, empty, NO_PATH, 0
+        return empty, no_layers, NO_PATH, 0
     cat = others_conflicts(T, M, moves_all, lengths, park, robot, robot, conf_ptr, conf_ids)
     path, status, n = space_time_astar(move_ptr, move_dst, h, start, goal, forbid, req, cat, finish_after,
                                        max_expansions)
     if status != FOUND:
-        return empty, empty, status, n
+        return empty, no_layers, status, n
     moves = path_moves(move_ptr, move_dst, path)
-    mdd = mdd_singletons(move_ptr, move_dst, h, start, goal, forbid, req, len(path) - 1)
-    return moves, mdd, FOUND, n
+    layers = mdd_layers(move_ptr, move_dst, h, start, goal, forbid, req, len(path) - 1)
+    return moves, layers, FOUND, n
+
+
+@njit(cache=True)
+def robot_mdd(move_ptr, move_dst, conf_ptr, conf_ids, into_ptr, into_ids, arr_ptr, arr_ids, h, start, goal, cons,
+              cost):
+    """The MDD layers (:func:`mdd_layers`) of one robot whose optimal cost under ``cons`` is ``cost``."""
+    T = cost + 1
+    for k in range(cons.shape[0]):
+        T = max(T, cons[k, 1] + 1)
+    forbid, req, _, _ = constraint_tables(len(move_dst), cons, T, goal, conf_ptr, conf_ids,
+                                          into_ptr, into_ids, arr_ptr, arr_ids)
+    return mdd_layers(move_ptr, move_dst, h, start, goal, forbid, req, cost)
 
 
 @njit(cache=True)

@@ -42,6 +42,7 @@ class Search:
         self.table = conflict_table(self.problem.rule)
         graph = self.problem.graph
         self.h = [graph.distances(int(g)) for g in self.problem.goals]
+        self.from_start = [graph.distances(int(u)) for u in self.problem.starts]
         self.park = np.asarray(self.table.moves.hold(self.problem.goals), dtype=np.int64)
         moves = self.table.moves
         self.move_ptr, self.move_dst = moves.ptr, moves.dst

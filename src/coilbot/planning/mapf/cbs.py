@@ -54,7 +54,7 @@ from coilbot.planning.mapf import _kernels as K
 from coilbot.planning.mapf._lowlevel import Search, warm_up
 from coilbot.planning.mapf.problem import InfeasiblePlan, JointPlan, Problem, check_objective, make_plan
 
-AT, FINISH_BY, FINISH_AFTER = K.AT, K.FINISH_BY, K.FINISH_AFTER
+FINISH_BY, FINISH_AFTER = K.FINISH_BY, K.FINISH_AFTER
 
 #: Default bounds on the search.
 MAX_NODES = 20_000
@@ -63,20 +63,22 @@ TIME_LIMIT = 10.0
 PAIR_NODES = 64
 #: Merge two robots into a jointly planned pair once they have been split on this often,
 #: unless their joint search needs more expansions than this.
-MERGE_AFTER = 8
+MERGE_AFTER = None
 MERGE_EXPANSIONS = 100_000
 
 
 @dataclass(eq=False)
 class _Node:
-    cons: list  # per robot: tuple of (kind, t, item) constraints
+    cons: list  # per robot: its (kind, t, item) constraints, (n, 3) int64
     moves: np.ndarray  # (R, P) move ids, each row padded with the robot's park move
     costs: np.ndarray  # (R,) moves before parking
     conflicts: np.ndarray  # (R, R) first conflict time, -1 for none
     mdds: list  # per robot: the node at each time where every optimal path must be, else -1
+    layers: list  # per robot: its MDD, (cost + 1, V) uint8, or None (merged robots)
     partner: np.ndarray  # (R,) the robot each one is merged with (planned jointly), -1 for none
     splits: np.ndarray  # (R, R) conflicts between each pair split on along the path from the root
     h: int = 0  # admissible heuristic on top of the cost
+    sets: dict = field(default_factory=dict)  # (i, j) -> mutual_sets of their conflict, for the current paths
     h_exact: bool = False  # whether h was computed for this node (else inherited)
 
     @property
@@ -103,6 +105,15 @@ def _max_matching(weights: dict[tuple[int, int], int], n: int) -> int:
         return value
 
     return go((1 << n) - 1)
+
+
+_NO_LAYERS = np.zeros((0, 0), dtype=np.uint8)
+
+
+def _layers(node: _Node, r: int) -> np.ndarray:
+    """Robot ``r``'s MDD layers, empty when it has none (a merged robot)."""
+    layers = node.layers[r]
+    return _NO_LAYERS if layers is None else layers
 
 
 class _LowLevelLimit(Exception):
@@ -146,7 +157,7 @@ class _CBS:
 
     # -- the low level -----------------------------------------------------------
 
-    def store(self, node: _Node, r: int, moves: np.ndarray, mdd: np.ndarray) -> None:
+    def store(self, node: _Node, r: int, moves: np.ndarray, layers: np.ndarray | None) -> None:
         tab = self.search.table
         L = len(moves)
         if L > node.moves.shape[1]:
@@ -156,7 +167,8 @@ class _CBS:
         node.moves[r, :L] = moves
         node.moves[r, L:] = self.park[r]
         node.costs[r] = L
-        node.mdds[r] = mdd
+        node.mdds[r] = np.full(L + 1, -1, dtype=np.int64) if layers is None else K.mdd_singletons(layers)
+        node.layers[r] = layers
         K.conflict_row(node.moves, node.costs, self.park, r, tab.ptr, tab.ids, node.conflicts[r])
         node.conflicts[:, r] = node.conflicts[r]
 
@@ -172,7 +184,7 @@ class _CBS:
         """Replace the paths of merged robots ``a`` and ``b`` by a jointly optimal pair."""
         s, tab, p = self.search, self.search.table, self.problem
         ra, rb = self.robots[a], self.robots[b]
-        cons = [np.array(node.cons[x], dtype=np.int64).reshape(-1, 3) for x in (a, b)]
+        cons = [node.cons[a], node.cons[b]]
         pa, pb, status, n = K.replan_pair(
             s.move_ptr, s.move_dst, *tab.kernel_arrays,
             s.h[ra], s.h[rb], int(p.starts[ra]), int(p.starts[rb]), int(p.goals[ra]), int(p.goals[rb]),
@@ -181,7 +193,7 @@ class _CBS:
             return False
         for x, path, robot in ((a, pa, ra), (b, pb, rb)):
             cost = int(np.max(np.flatnonzero(path != p.goals[robot]), initial=-1)) + 1
-            self.store(node, x, s.moves_of(path[:cost + 1]), np.full(cost + 1, -1, dtype=np.int64))
+            self.store(node, x, s.moves_of(path[:cost + 1]), None)
         return True
 
     def replan(self, node: _Node, r: int) -> bool:
@@ -190,24 +202,24 @@ class _CBS:
             return self.replan_merged(node, r, int(node.partner[r]))
         s, tab, p = self.search, self.search.table, self.problem
         robot = self.robots[r]
-        cons = np.array(node.cons[r], dtype=np.int64).reshape(-1, 3)
-        moves, mdd, status, n = K.replan_robot(
+        cons = node.cons[r]
+        moves, layers, status, n = K.replan_robot(
             s.move_ptr, s.move_dst, *tab.kernel_arrays, s.h[robot], int(p.starts[robot]), int(p.goals[robot]),
             cons, node.moves, node.costs, self.park, r, s.max_expansions)
         if not self.found(status, n):
             return False
-        self.store(node, r, moves, mdd)
+        self.store(node, r, moves, layers)
         return True
 
     # -- the high level ----------------------------------------------------------
 
     def root(self, base: list, given: _Node | None = None) -> _Node | None:
         R = self.R
-        node = _Node([tuple(c) for c in base], np.repeat(self.park[:, None], 1, axis=1), np.zeros(R, dtype=np.int64),
-                     np.full((R, R), -1, dtype=np.int64), [None] * R, np.full(R, -1, dtype=np.int64),
+        node = _Node([np.array(c, dtype=np.int64).reshape(-1, 3) for c in base], np.repeat(self.park[:, None], 1, axis=1), np.zeros(R, dtype=np.int64),
+                     np.full((R, R), -1, dtype=np.int64), [None] * R, [None] * R, np.full(R, -1, dtype=np.int64),
                      np.zeros((R, R), dtype=np.int64))
         if given is not None:  # optimal paths under the base constraints, from the caller
-            node.moves, node.costs, node.mdds = given
+            node.moves, node.costs, node.mdds, node.layers = given
             for r in range(R):
                 K.conflict_row(node.moves, node.costs, self.park, r, self.search.table.ptr, self.search.table.ids,
                                node.conflicts[r])
@@ -218,13 +230,13 @@ class _CBS:
         return node
 
     def child(self, parent: _Node, added: tuple, replan: list[int]) -> _Node | None:
-        cons = list(parent.cons)
+        extra: list[list] = [[] for _ in range(self.R)]
         for who, kind, t, item in added:
-            for r in range(self.R):
-                if who == r or (who < 0 and -1 - who != r):
-                    cons[r] = cons[r] + ((kind, t, item),)
+            for r in ([who] if who >= 0 else [r for r in range(self.R) if r != -1 - who]):
+                extra[r].append((kind, t, item))
+        cons = [np.concatenate([c, np.array(e, dtype=np.int64)]) if e else c for c, e in zip(parent.cons, extra)]
         node = _Node(cons, parent.moves.copy(), parent.costs.copy(), parent.conflicts.copy(), list(parent.mdds),
-                     parent.partner, parent.splits)
+                     list(parent.layers), parent.partner, parent.splits)
         self.generated += 1
         done: set[int] = set()
         for r in replan:
@@ -233,16 +245,15 @@ class _CBS:
             if not self.replan(node, r):
                 return None
             done |= {r, int(node.partner[r])}
+        node.sets = {ij: v for ij, v in parent.sets.items() if ij[0] not in done and ij[1] not in done}
         # path-max: the child's bound never falls below its parent's
         node.h = max(0, parent.h - (self.g(node) - self.g(parent))) if self.objective == "sum" else parent.h
         return node
 
     def split(self, node: _Node, i: int, j: int) -> list[tuple[tuple, list[int]]]:
         """The two children's added constraints and the robots each must replan."""
-        tab, moves = self.search.table, self.search.table.moves
+        tab = self.search.table
         t = int(node.conflicts[i, j])
-        mi, mj = self.move_at(node, i, t), self.move_at(node, j, t)
-        vi, vj = int(moves.dst[mi]), int(moves.dst[mj])
         parked = [r for r in (i, j) if t >= node.costs[r]]
         if parked:
             a = parked[0]
@@ -253,22 +264,42 @@ class _CBS:
             others = [k for k in range(self.R) if k != a and any(
                 K.contains(*banned, self.move_at(node, k, t2)) for t2 in range(t, max(t, int(node.costs[k])) + 1))]
             return [(first, [a]), (second, others)]
-        if K.contains(tab.arrival_ids, tab.arrival_ptr[vi], tab.arrival_ptr[vi + 1], mj):
-            a, v = i, vi
-        elif K.contains(tab.arrival_ids, tab.arrival_ptr[vj], tab.arrival_ptr[vj + 1], mi):
-            a, v = j, vj
-        else:
-            a, m = i, mi
-            banned = (tab.ids, tab.ptr[m], tab.ptr[m + 1])
-            first = ((a, K.NOT_MOVE, t, m),)
-            second = ((a, AT, t, int(moves.src[m])), (a, AT, t + 1, int(moves.dst[m])), (-1 - a, K.AVOID_MOVE, t, m))
-            others = [k for k in range(self.R) if k != a and K.contains(*banned, self.move_at(node, k, t))]
-            return [(first, [a]), (second, others)]
-        banned = (tab.arrival_ids, tab.arrival_ptr[v], tab.arrival_ptr[v + 1])
-        first = ((a, K.NOT_AT, t + 1, v),)
-        second = ((a, AT, t + 1, v), (-1 - a, K.AVOID_ARRIVAL, t, v))
-        others = [k for k in range(self.R) if k != a and K.contains(*banned, self.move_at(node, k, t))]
-        return [(first, [a]), (second, others)]
+        return self.mutual_split(node, i, j, t)
+
+    def mutual_sets(self, node: _Node, i: int, j: int, t: int) -> tuple:
+        """The mutually incompatible move sets of a conflict, with its cardinality.
+
+        Returns ``(cardinality, a, b, X, Y)``: cardinality counts the robots
+        (0-2) whose every optimal move at ``t`` lies in its set, so that
+        avoiding the set costs it at least one phase (see
+        :func:`~coilbot.planning.mapf._kernels.conflict_sets`).
+        """
+        tab, s = self.search.table, self.search
+        ri, rj = self.robots[i], self.robots[j]
+        card, swapped, xs, ys = K.conflict_sets(
+            tab.ptr, tab.ids, s.move_ptr, s.move_dst, tab.moves.src, self.move_at(node, i, t),
+            self.move_at(node, j, t), _layers(node, i), _layers(node, j), s.from_start[ri], s.from_start[rj], t)
+        return (card, j, i, xs, ys) if swapped else (card, i, j, xs, ys)
+
+    def mutual_split(self, node: _Node, i: int, j: int, t: int) -> list[tuple[tuple, list[int]]]:
+        """Child 1: ``a`` avoids every move of a set X at ``t``; child 2: ``b`` avoids a set Y at ``t``.
+
+        Every move of X is incompatible with every move of Y, so no plan has
+        both robots in their sets and every plan lies in one child or both.
+        """
+        _, a, b, xs, ys = node.sets.get((i, j)) or self.mutual_sets(node, i, j, t)
+        first = tuple((a, K.NOT_MOVE, t, int(x)) for x in xs)
+        second = tuple((b, K.NOT_MOVE, t, int(y)) for y in ys)
+        return [(first, [a]), (second, [b])]
+
+    def cardinality(self, node: _Node, i: int, j: int) -> int:
+        """How many of the two robots (0-2) the split of their conflict surely costs a phase."""
+        t = int(node.conflicts[i, j])
+        if t >= node.costs[i] or t >= node.costs[j]:
+            return self.cardinal(node, i, t) + self.cardinal(node, j, t)
+        if (i, j) not in node.sets:
+            node.sets[i, j] = self.mutual_sets(node, i, j, t)
+        return node.sets[i, j][0]
 
     def cardinal(self, node: _Node, r: int, t: int) -> bool:
         """Whether every optimal path of ``r`` makes the same move at ``t`` (or ``r`` is parked)."""
@@ -282,7 +313,7 @@ class _CBS:
         best, best_key = None, None
         for i, j in zip(ii.tolist(), jj.tolist()):
             t = int(c[i, j])
-            key = (-(self.cardinal(node, i, t) + self.cardinal(node, j, t)), t, i, j)
+            key = (-self.cardinality(node, i, j), t, i, j)
             if best_key is None or key < best_key:
                 best, best_key = (i, j), key
         return best
@@ -291,12 +322,13 @@ class _CBS:
 
     def pair_bound(self, node: _Node, i: int, j: int) -> int:
         """Lower bound on the pair's joint cost (sum or makespan) under the node's constraints."""
-        key = (self.robots[i], self.robots[j], node.cons[i], node.cons[j])
+        key = (self.robots[i], self.robots[j], node.cons[i].tobytes(), node.cons[j].tobytes())
         if key not in self.pair_memo:
             sub = _CBS(self.search, self.objective, [self.robots[i], self.robots[j]], PAIR_NODES, np.inf,
                        heuristic="none")
             pair = [i, j]
-            given = (node.moves[pair].copy(), node.costs[pair].copy(), [node.mdds[i], node.mdds[j]])
+            given = (node.moves[pair].copy(), node.costs[pair].copy(), [node.mdds[i], node.mdds[j]],
+                     [node.layers[i], node.layers[j]])
             _, bound = sub.run([node.cons[i], node.cons[j]], given)
             self.pair_memo[key] = bound
         return self.pair_memo[key]
@@ -311,9 +343,8 @@ class _CBS:
             # each cardinal conflict costs at least one of its two robots a phase
             edges = {}
             for i, j in zip(ii.tolist(), jj.tolist()):
-                t = int(c[i, j])
                 single = node.partner[i] < 0 and node.partner[j] < 0  # merged costs are joint, not separate
-                if single and self.cardinal(node, i, t) and self.cardinal(node, j, t):
+                if single and self.cardinality(node, i, j) == 2:
                     edges[i, j] = edges[j, i] = 1
             node.h, node.h_exact = max(node.h, _max_matching(edges, self.R) if edges else 0), True
             return
@@ -401,7 +432,8 @@ class _CBS:
         search is too large (``MERGE_EXPANSIONS``): the node stays as it was
         and the pair is not merged on this branch.
         """
-        saved = (node.partner, node.moves.copy(), node.costs.copy(), node.conflicts.copy(), list(node.mdds))
+        saved = (node.partner, node.moves.copy(), node.costs.copy(), node.conflicts.copy(), list(node.mdds),
+                 list(node.layers))
         before = self.g(node)
         node.partner = node.partner.copy()
         node.partner[i], node.partner[j] = j, i
@@ -409,7 +441,7 @@ class _CBS:
         try:
             ok = self.replan_merged(node, i, j)
         except _LowLevelLimit:
-            node.partner, node.moves, node.costs, node.conflicts, node.mdds = saved
+            node.partner, node.moves, node.costs, node.conflicts, node.mdds, node.layers = saved
             node.splits = node.splits.copy()
             node.splits[i, j] = node.splits[j, i] = -(1 << 40)  # never again on this branch
             return None
@@ -419,6 +451,7 @@ class _CBS:
             # same constraints, same optimum: what the joint plan adds to the cost leaves the heuristic
             node.h = max(0, node.h - (self.g(node) - before))
         node.h_exact = False
+        node.sets = {}
         self.merges += 1
         return ok
 
@@ -430,10 +463,25 @@ class _CBS:
         """
         for c in children:
             if self.g(c) == self.g(node) and c.n_conflicts < node.n_conflicts:
-                node.moves, node.costs, node.conflicts, node.mdds = c.moves, c.costs, c.conflicts, c.mdds
+                changed = [r for r in range(self.R) if c.layers[r] is not node.layers[r]]
+                node.moves, node.costs, node.conflicts = c.moves, c.costs, c.conflicts
+                node.mdds, node.layers = list(c.mdds), list(c.layers)
+                for r in changed:  # the child's MDD holds only the paths its extra constraint allows
+                    self.remake_mdd(node, r)
                 node.h_exact = False
+                node.sets = {}
                 return True
         return False
+
+    def remake_mdd(self, node: _Node, r: int) -> None:
+        """Robot ``r``'s MDD under ``node``'s own constraints (none for a merged robot)."""
+        if node.partner[r] >= 0:
+            node.layers[r], node.mdds[r] = None, np.full(int(node.costs[r]) + 1, -1, dtype=np.int64)
+            return
+        s, p, robot = self.search, self.problem, self.robots[r]
+        layers = K.robot_mdd(s.move_ptr, s.move_dst, *s.table.kernel_arrays, s.h[robot], int(p.starts[robot]),
+                             int(p.goals[robot]), node.cons[r], int(node.costs[r]))
+        node.layers[r], node.mdds[r] = layers, K.mdd_singletons(layers)
 
 
 def cbs_plan(
