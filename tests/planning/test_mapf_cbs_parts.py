@@ -14,8 +14,8 @@ from coilbot.planning.mapf import (
     random_problem,
 )
 from coilbot.planning.mapf import _kernels as K
-from coilbot.planning.mapf.cbs import _CBS
 from coilbot.planning.mapf._lowlevel import Search
+from coilbot.planning.mapf.cbs import _CBS
 
 RULES = [("board", 3, 2.0), ("board", 4, 3.0), ("board", 4, 4.0), ("grid", 4, 0.0)]
 
@@ -59,7 +59,7 @@ def _brute_layers(table, forbid, req, start, goal, cost):
     return layers
 
 
-@pytest.mark.parametrize("kind,n,k", RULES)
+@pytest.mark.parametrize(("kind", "n", "k"), RULES)
 def test_mdd_layers_equal_brute_force_enumeration(kind, n, k):
     rule = _rule(kind, n, k)
     table, graph = conflict_table(rule), rule.graph
@@ -86,7 +86,7 @@ def test_mdd_layers_equal_brute_force_enumeration(kind, n, k):
     assert compared >= 15
 
 
-@pytest.mark.parametrize("kind,n,k", RULES + [("board", 5, 6.0)])
+@pytest.mark.parametrize(("kind", "n", "k"), RULES + [("board", 5, 6.0)])
 def test_mutual_conflict_sets_are_incompatible_pairwise_and_maximal(kind, n, k):
     rule = _rule(kind, n, k)
     table, graph, moves = conflict_table(rule), rule.graph, conflict_table(rule).moves
@@ -111,7 +111,7 @@ def test_mutual_conflict_sets_are_incompatible_pairwise_and_maximal(kind, n, k):
             assert ys.tolist() == expected
 
 
-@pytest.mark.parametrize("heuristic,objective", [("cg", "sum"), ("wdg", "sum"), ("wdg", "makespan")])
+@pytest.mark.parametrize(("heuristic", "objective"), [("cg", "sum"), ("wdg", "sum"), ("wdg", "makespan")])
 def test_root_bound_never_above_the_optimum(heuristic, objective):  # (cg has nothing for makespan)
     # the root has no constraints, so its cost plus heuristic must not exceed the exact optimum
     checked = 0

@@ -405,10 +405,11 @@ def conflict_sets(conf_ptr, conf_ids, move_ptr, move_dst, move_src, move_a, move
     """
     cand_a = _mdd_moves(move_ptr, move_dst, layers_a, move_a, t)
     cand_b = _mdd_moves(move_ptr, move_dst, layers_b, move_b, t)
+    has_a, has_b = layers_a.shape[0] > t + 1, layers_b.shape[0] > t + 1
     xa, ya = mutual_conflict_sets(conf_ptr, conf_ids, move_src, move_a, cand_b, dist_a, dist_b, t)
-    card_1 = int(layers_a.shape[0] > t + 1 and _covers(xa, cand_a)) + int(layers_b.shape[0] > t + 1 and _covers(ya, cand_b))
+    card_1 = int(has_a and _covers(xa, cand_a)) + int(has_b and _covers(ya, cand_b))
     xb, yb = mutual_conflict_sets(conf_ptr, conf_ids, move_src, move_b, cand_a, dist_b, dist_a, t)
-    card_2 = int(layers_b.shape[0] > t + 1 and _covers(xb, cand_b)) + int(layers_a.shape[0] > t + 1 and _covers(yb, cand_a))
+    card_2 = int(has_b and _covers(xb, cand_b)) + int(has_a and _covers(yb, cand_a))
     if card_2 > card_1 or (card_2 == card_1 and len(xb) + len(yb) > len(xa) + len(ya)):
         return card_2, True, xb, yb
     return card_1, False, xa, ya

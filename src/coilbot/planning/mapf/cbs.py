@@ -4,40 +4,45 @@ CBS (Sharon et al. 2015) searches a tree of constraint sets best-first by a
 lower bound on cost; each node holds one optimal path per robot under that
 node's constraints.  A conflict is a pair of robots whose moves at some
 phase ``t`` the rule refuses (``rule.compatible``), including phases after a
-robot has arrived (it then holds on its goal).  Every split below is
-*disjoint* (Li et al. 2019): one child forbids something of robot ``a``, the
-other requires it, so each joint plan lies in exactly one child and no
-optimum is lost, whatever the rule.
+robot has arrived (it then holds on its goal).  Each split keeps every joint
+plan in at least one child, so no optimum is lost, whatever the rule.
 
-* **Target split**, when ``a`` is parked on its goal during phase ``t``:
-  child 1, ``a``'s cost is more than ``t``; child 2, ``a``'s cost is at most
-  ``t`` and every other robot avoids, at every phase from ``t`` on, each
-  move incompatible with ``a`` holding on its goal (target reasoning).
-* **Vertex split**, when ``a`` arriving on node ``v`` at ``t + 1`` conflicts
-  with the other robot's move however ``a`` gets there (the move is
-  incompatible with every move into ``v``): child 1, ``a`` is not on ``v``
-  at ``t + 1``; child 2, ``a`` is on ``v`` at ``t + 1`` and every other
-  robot avoids, at ``t``, each move incompatible with all moves into ``v``.
-* **Move split** otherwise (a conflict only during the motion, or a swap):
-  child 1, ``a`` does not make its move ``m`` at ``t``; child 2, ``a`` makes
-  ``m`` at ``t`` and every other robot avoids every move incompatible with
-  ``m`` at ``t``.
+* **Target split** (disjoint, Li et al. 2019), when ``a`` is parked on its
+  goal during phase ``t``: child 1, ``a``'s cost is more than ``t``; child 2,
+  ``a``'s cost is at most ``t`` and every other robot avoids, at every phase
+  from ``t`` on, each move incompatible with ``a`` holding on its goal
+  (target reasoning).
+* **Mutual-set split** otherwise (the mutually disjunctive constraints of
+  Li et al. 2019 for large agents): two move sets X ∋ ``a``'s move and
+  Y ∋ ``b``'s move at ``t``, every move of X incompatible with every move of
+  Y; child 1, ``a`` avoids X at ``t``; child 2, ``b`` avoids Y at ``t``.  No
+  plan has both robots in their sets, so each plan lies in a child.  Y starts
+  from ``b``'s MDD moves incompatible with ``a``'s move, X is every move
+  incompatible with all of them, Y then grows to every move incompatible
+  with all of X (only moves a robot can reach by ``t`` are kept).  Under a
+  separation rule one split pushes a robot off a whole region instead of
+  one move, and it is cardinal (costs the robot a phase) whenever the set
+  covers the robot's MDD layer.
 
 A node's cost is the sum (or the largest) of the robots' individually
 optimal costs under its constraints: a lower bound on every plan in its
 subtree.  Nodes are taken best-first by that cost raised by an admissible
 heuristic (Felner et al. 2018; Li et al. 2019): by default a maximum
 matching of the cardinal conflicts (each costs one of its two robots at
-least a phase); optionally the weighted dependency graph, for each pair of
+least a phase; cardinal as the split above sees it); optionally the weighted dependency graph, for each pair of
 conflicting robots the optimal cost of the pair alone under the node's
 constraints (a two-robot CBS, memoised) less their separate costs, matched
 (sum of costs) or maximised (makespan).  The first conflict-free node taken
 is optimal.  Speed-ups that keep optimality: cardinal conflicts first (from
 each robot's MDD), low-level ties broken by conflicts with the other robots'
 paths, a bypass (a child as cheap as its parent with fewer conflicting
-pairs replaces the parent's paths), and meta-agents (Sharon et al. 2012):
-two robots split on ``merge_after`` times along a branch are planned jointly
-from then on, by A* in their joint space under both robots' constraints.
+pairs replaces the parent's paths; their MDDs are rebuilt under the
+parent's constraints, so cardinality stays sound), and optionally
+meta-agents (Sharon et al. 2012): two robots split on ``merge_after`` times
+along a branch are planned jointly from then on, by A* in their joint space
+under both robots' constraints.  Off by default: with mutual-set splits the
+joint searches cost more than they save (8 robots on the 11×11 board, k=4:
+four times the CPU for the same nodes).
 """
 
 from __future__ import annotations
@@ -61,8 +66,9 @@ MAX_NODES = 20_000
 TIME_LIMIT = 10.0
 #: Bound on the constraint-tree nodes of one two-robot search for the heuristic.
 PAIR_NODES = 64
-#: Merge two robots into a jointly planned pair once they have been split on this often,
-#: unless their joint search needs more expansions than this.
+#: Merge two robots into a jointly planned pair once they have been split on this often
+#: (None: never, the default; see the module notes), unless their joint search needs more
+#: expansions than this.
 MERGE_AFTER = None
 MERGE_EXPANSIONS = 100_000
 
@@ -215,7 +221,8 @@ class _CBS:
 
     def root(self, base: list, given: _Node | None = None) -> _Node | None:
         R = self.R
-        node = _Node([np.array(c, dtype=np.int64).reshape(-1, 3) for c in base], np.repeat(self.park[:, None], 1, axis=1), np.zeros(R, dtype=np.int64),
+        cons = [np.array(c, dtype=np.int64).reshape(-1, 3) for c in base]
+        node = _Node(cons, np.repeat(self.park[:, None], 1, axis=1), np.zeros(R, dtype=np.int64),
                      np.full((R, R), -1, dtype=np.int64), [None] * R, [None] * R, np.full(R, -1, dtype=np.int64),
                      np.zeros((R, R), dtype=np.int64))
         if given is not None:  # optimal paths under the base constraints, from the caller
