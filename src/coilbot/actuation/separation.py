@@ -22,22 +22,30 @@ to its start, their currents and phase lengths), ``w - start`` and ``w``'s
 hold pattern, all up to one common symmetry.  :func:`configuration_keys`
 writes each configuration in a canonical frame (the lexicographically
 smallest of the eight images); a board's ~90 000 (move, neighbour) pairs
-within :data:`RADIUS` reduce to under a thousand configurations, and the
-ten *move types* are the interior and edge kinds of
+within :data:`RADIUS` reduce to a few hundred configurations, and the ten
+*move types* are the interior and edge kinds of
 :func:`~coilbot.actuation.verify.representative_moves`.
 
 **The criteria.**  Each configuration is rolled out (``rollouts`` times,
-nominal noise) from the two robots' rest positions (:func:`rest_positions`)
-for ``max(move duration, SETTLE)`` seconds, the neighbour held throughout
-and the mover held on its target after its pattern ends (the lock-step
-phase: a shorter move keeps its last phase).  A robot counts as placed when
-it ends within the success radius of its rest position on its target.  At
-the board edge some moves and holds miss 99 % even alone (an edge corner's
-hold is weak, a board corner's weaker); for those the bar is their rate
-alone minus one point, measured once per type (:attr:`SeparationTable.mover_alone`,
-:attr:`SeparationTable.hold_alone`).  Neighbours farther than
-:data:`RADIUS` from the mover's start are not simulated; the derivation
-reports the farthest refused one, which stays well inside.
+nominal noise) from the two robots' waypoints for ``max(move duration,
+SETTLE)`` seconds, the neighbour held throughout and the mover held on its
+target after its pattern ends (the lock-step phase: a shorter move keeps its
+last phase).  A robot is placed when it ends within the success radius of
+its target waypoint (the neighbour's is its own).
+
+**Holdable waypoints.**  Every move type and hold is first rolled out alone
+(:attr:`SeparationTable.mover_alone`, :attr:`SeparationTable.hold_alone`).
+A board-edge corner cannot be held within the radius even alone (with coils
+on one side only the robot settles about 1.1 mm beyond the edge, see
+:mod:`coilbot.actuation.patterns`), and the moves onto one miss the bar
+alone too, so no separation lets them meet it beside another robot: the
+rule refuses every move that starts or ends at a waypoint whose hold misses
+the bar, and every move beside a robot held there, at any distance.  One
+robot alone may still use them.  Configurations are simulated for the
+rest: moves that meet the bar alone, between holdable waypoints, beside a
+neighbour at a holdable waypoint within :data:`RADIUS` of the start;
+farther neighbours are tolerated (the derivation reports the farthest
+refused one, which stays inside).
 
 **The rule for two moves** (:class:`BoardSeparation`): moves ``a`` from
 ``u`` to ``v`` and ``b`` from ``x`` to ``y`` may share a phase when they
@@ -57,7 +65,7 @@ from pathlib import Path
 
 import numpy as np
 
-from coilbot.actuation.paths import REST_TIME, rest_positions
+from coilbot.actuation.paths import REST_TIME
 from coilbot.actuation.patterns import DEFAULT_PARAMS, SUCCESS_RADIUS, PatternParams, coil_array, pattern_for_move
 from coilbot.errors import BadInput, CoilbotError
 from coilbot.files import write_npz
@@ -78,9 +86,6 @@ SETTLE = REST_TIME
 
 #: The 99 % bar of both robots.
 SUCCESS_RATE = 0.99
-
-#: Types that miss the bar alone must do no worse than alone minus this.
-ALONE_MARGIN = 0.01
 
 #: Board sizes whose configurations the shipped table covers.
 SHIPPED_SIZES = (4, 5, 6, 8, 11)
@@ -192,8 +197,19 @@ class BoardMoves:
         return 5 * np.asarray(k) + a
 
 
-def configuration_keys(moves: BoardMoves, radius: float = RADIUS) -> dict[tuple, tuple[int, int]]:
+def configuration_keys(moves: BoardMoves, usable: np.ndarray, holdable: np.ndarray,
+                       radius: float = RADIUS) -> dict[tuple, tuple[int, int]]:
     """Every (move, held neighbour) configuration of a board within ``radius``, canonical, with one example.
+
+    Parameters
+    ----------
+    moves : BoardMoves
+    usable : ndarray of bool, shape (5 W,)
+        Moves to cover (those that meet the bar alone, between holdable waypoints).
+    holdable : ndarray of bool, shape (W,)
+        Waypoints a neighbour may be held at.
+    radius : float
+        Lattice units.
 
     Returns
     -------
@@ -204,14 +220,13 @@ def configuration_keys(moves: BoardMoves, radius: float = RADIUS) -> dict[tuple,
     types, frames = moves.frames
     pts = moves.points
     out: dict[tuple, tuple[int, int]] = {}
-    for m, t in enumerate(types):
-        if t is None:
-            continue
+    for m in np.flatnonzero(usable):
         rel = pts - pts[m // 5]
-        near = np.flatnonzero((np.sum(rel * rel, axis=1) <= radius * radius) & np.any(rel != 0, axis=1))
+        near = np.flatnonzero((np.sum(rel * rel, axis=1) <= radius * radius) & np.any(rel != 0, axis=1) & holdable)
         for w in near:
-            key = min((t, *(int(v) for v in D4[g] @ rel[w]), moves.holds[w][g]) for g in np.flatnonzero(frames[m]))
-            out.setdefault(key, (m, int(w)))
+            key = min((types[m], *(int(v) for v in D4[g] @ rel[w]), moves.holds[w][g])
+                      for g in np.flatnonzero(frames[m]))
+            out.setdefault(key, (int(m), int(w)))
     return out
 
 
@@ -233,7 +248,7 @@ class SeparationTable:
         The two patterns drive a coil with different currents (not simulated).
     mover_rate, neighbour_rate : ndarray, shape (K,)
         Fraction of rollouts in which the mover ended within the success
-        radius of its target's rest position, and the neighbour within it of its own.
+        radius of its target waypoint, and the neighbour within it of its own.
     mover_p99, neighbour_p99 : ndarray, shape (K,)
         99th percentile of those distances, m.
     contacts : ndarray of int, shape (K,)
@@ -307,7 +322,7 @@ def table_key(sim: Simulator, params: PatternParams, noise: Noise) -> str:
         "motion": [sim.drag, sim.friction, sim.dt, sim.robot.moment, sim.robot.weight],
         "params": [repr(getattr(params, f.name)) for f in fields(params)],
         "noise": [noise.start_sigma, noise.current_sigma, noise.moment_sigma, noise.diffusion],
-        "criteria": [RADIUS, SETTLE, SUCCESS_RATE, ALONE_MARGIN, SUCCESS_RADIUS],
+        "criteria": [RADIUS, SETTLE, SUCCESS_RATE, SUCCESS_RADIUS],
     }
     return geometry_hash(geom)
 
@@ -321,87 +336,97 @@ def _seed(seed: int, key: tuple) -> np.random.Generator:
     return np.random.default_rng([int(seed), int(digest[:8], 16), int(digest[8:], 16)])
 
 
-def _schedule(board: CoilArray, patterns, durations):
-    idx = [[board.coil_index(*c) for c in p.coils] for p in patterns]
-    return board_currents(board.n_coils, idx, [p.currents for p in patterns], durations)
+def lockstep(board: CoilArray, patterns):
+    """Board currents of patterns run together for ``max(longest, SETTLE)`` s (a shorter one keeps its last phase).
 
+    Returns
+    -------
+    currents : ndarray, shape (P, C)
+    durations : ndarray, shape (P,)
 
-def _lockstep(board: CoilArray, patterns):
-    """Board currents of patterns run together for ``max(longest, SETTLE)`` s; BadInput when they clash."""
-    T = max(max(p.duration for p in patterns), SETTLE)
-    return _schedule(board, patterns, [np.append(p.durations[:-1], p.durations[-1] + T - p.duration)
-                                       for p in patterns])
-
-
-def _placed(sim: Simulator, patterns, schedule, rollouts: int, noise: Noise, rng, rest=None) -> tuple[np.ndarray, int]:
-    """Distance of each robot's end from its target's rest position, (N, K) m, and rollouts with a contact.
-
-    ``rest`` (W, 2) holds the rest position of every waypoint of the board (default: computed here).
+    Raises
+    ------
+    BadInput
+        When two patterns drive a coil with different currents at the same time.
     """
-    cur, dur = schedule
+    T = max(max(p.duration for p in patterns), SETTLE)
+    idx = [[board.coil_index(*c) for c in p.coils] for p in patterns]
+    return board_currents(board.n_coils, idx, [p.currents for p in patterns],
+                          [np.append(p.durations[:-1], p.durations[-1] + T - p.duration) for p in patterns])
+
+
+def _errors(sim: Simulator, patterns, rollouts: int, noise: Noise, rng) -> tuple[np.ndarray, int]:
+    """Distance of each robot's end from its target waypoint, (N, K) m, and rollouts with a contact."""
     lat = sim.coils.lattice
-    if rest is None:
-        rest = rest_positions(sim, lat.waypoints)
-
-    def at(point):
-        return rest[lat.waypoint_number(*point) - 1]
-
-    start = np.array([at(p.start) for p in patterns])
-    goal = np.array([at(p.target) for p in patterns])
+    cur, dur = lockstep(sim.coils, patterns)
+    start = np.array([lat.position(*p.start) for p in patterns])
+    goal = np.array([lat.position(*p.target) for p in patterns])
     roll = run_robots(sim, start, cur, dur, rollouts=rollouts, noise=noise, seed=rng)
     return np.linalg.norm(roll.final - goal, axis=-1), int(np.count_nonzero(roll.contacts))
 
 
-def _bar(alone: float) -> float:
-    return SUCCESS_RATE if alone >= SUCCESS_RATE else alone - ALONE_MARGIN
-
-
 def simulate_configuration(sim: Simulator, move, neighbour, *, rollouts: int, noise: Noise = NOMINAL_NOISE,
-                           rng=None, rest=None) -> dict:
+                           rng=None) -> dict:
     """Roll out one move (an ActuationPattern) with a neighbour held by its hold pattern ``neighbour``.
 
-    ``rest``: rest positions of the board's waypoints, (W, 2) m (:func:`rest_positions`; default computed).
+    Both start on their waypoints (plus the start noise) and run for
+    ``max(move duration, SETTLE)`` seconds (:func:`lockstep`).
 
     Returns
     -------
     dict
-        ``clash`` (bool), and unless it clashes ``mover_rate``, ``neighbour_rate``,
-        ``mover_p99``, ``neighbour_p99`` (m) and ``contacts``.
+        ``clash`` (bool), ``mover_rate`` and ``neighbour_rate`` (fraction of
+        rollouts ending within the success radius of the target waypoint),
+        ``mover_p99`` and ``neighbour_p99`` (99th percentile of that distance,
+        m), ``contacts`` (rollouts with a contact) and ``allowed``.
     """
     try:
-        schedule = _lockstep(sim.coils, [move, neighbour])
-    except BadInput:
+        dist, contacts = _errors(sim, [move, neighbour], rollouts, noise, rng)
+    except BadInput as exc:
+        if "cannot share a phase" not in str(exc):
+            raise
         return {"clash": True, "mover_rate": 0.0, "neighbour_rate": 0.0, "mover_p99": np.inf,
-                "neighbour_p99": np.inf, "contacts": 0}
-    dist, contacts = _placed(sim, [move, neighbour], schedule, rollouts, noise, rng, rest)
+                "neighbour_p99": np.inf, "contacts": 0, "allowed": False}
     rate = np.mean(dist < SUCCESS_RADIUS, axis=0)
     p99 = np.percentile(dist, 99, axis=0)
     return {"clash": False, "mover_rate": float(rate[0]), "neighbour_rate": float(rate[1]),
-            "mover_p99": float(p99[0]), "neighbour_p99": float(p99[1]), "contacts": contacts}
+            "mover_p99": float(p99[0]), "neighbour_p99": float(p99[1]), "contacts": contacts,
+            "allowed": bool(contacts == 0 and min(rate) >= SUCCESS_RATE)}
 
 
-def _alone_rates(sims: dict, rests: dict, examples: dict, rollouts: int, noise: Noise, seed: int) -> dict:
-    """Rate of each move type and each hold image alone: ``{("move"|"hold", text): rate}``."""
+def _types(boards: dict) -> dict:
+    """One example of every move type and hold image: ``{("move"|"hold", text): (n, pattern)}``."""
     out = {}
-    for (what, text), (n, pattern) in examples.items():
-        dist, _ = _placed(sims[n], [pattern], _lockstep(sims[n].coils, [pattern]), rollouts, noise,
-                          _seed(seed, (what, text)), rests[n])
-        out[(what, text)] = float(np.mean(dist[:, 0] < SUCCESS_RADIUS))
+    for n, moves in boards.items():
+        types, _ = moves.frames
+        for m, t in enumerate(types):
+            if t is not None:
+                out.setdefault(("move", t), (n, moves.patterns[m]))
+        for k, images in enumerate(moves.holds):
+            out.setdefault(("hold", images[0]), (n, moves.patterns[5 * k + WAYPOINT_ACTIONS.index("STAY")]))
     return out
 
 
-def _collect(sizes, params: PatternParams):
-    """Configurations of every board size (largest board first for the examples) and the type examples."""
-    keys: dict[tuple, tuple[int, int, int]] = {}
-    alone: dict[tuple, tuple[int, object]] = {}
-    boards = {}
-    for n in sorted(set(int(s) for s in sizes), reverse=True):
-        moves = boards[n] = BoardMoves(CoilArray(n), params)
-        for key, (m, w) in configuration_keys(moves).items():
-            keys.setdefault(key, (n, m, w))
-            alone.setdefault(("move", key[0]), (n, moves.patterns[m]))
-            alone.setdefault(("hold", key[3]), (n, moves.patterns[5 * w + WAYPOINT_ACTIONS.index("STAY")]))
-    return keys, alone, boards
+def _alone(sims: dict, examples: dict, rollouts: int, noise: Noise, seed: int) -> dict:
+    """Success rate of every move type and hold image alone."""
+    return {key: float(np.mean(_errors(sims[n], [pat], rollouts, noise, _seed(seed, key))[0] < SUCCESS_RADIUS))
+            for key, (n, pat) in examples.items()}
+
+
+def usable_moves(moves: BoardMoves, move_rate: dict, hold_rate: dict) -> tuple[np.ndarray, np.ndarray]:
+    """``(usable moves (5 W,), holdable waypoints (W,))`` from the rates alone (type text -> rate).
+
+    A waypoint is holdable when its hold meets the bar alone; a move is usable
+    when it meets the bar alone and leaves and reaches holdable waypoints.
+    """
+    holdable = np.array([hold_rate.get(h[0], 0.0) >= SUCCESS_RATE for h in moves.holds])
+    types, _ = moves.frames
+    lat = moves.board.lattice
+    usable = np.zeros(len(types), dtype=bool)
+    for m, (t, pat) in enumerate(zip(types, moves.patterns)):
+        if t is not None and move_rate.get(t, 0.0) >= SUCCESS_RATE:
+            usable[m] = holdable[m // 5] and holdable[lat.waypoint_number(*pat.target) - 1]
+    return usable, holdable
 
 
 def derive_separation(sizes=SHIPPED_SIZES, *, rollouts: int = 1000, noise: Noise = NOMINAL_NOISE, seed: int = 0,
@@ -427,42 +452,42 @@ def derive_separation(sizes=SHIPPED_SIZES, *, rollouts: int = 1000, noise: Noise
     -------
     SeparationTable
     """
-    keys, examples, boards = _collect(sizes, params)
+    boards = {n: BoardMoves(CoilArray(n), params) for n in sorted({int(s) for s in sizes}, reverse=True)}
     sims = {n: Simulator(b.board) for n, b in boards.items()}
-    rests = {n: rest_positions(sim, sim.coils.lattice.waypoints, params=params) for n, sim in sims.items()}
-    alone = _alone_rates(sims, rests, examples, rollouts, noise, seed)
+    examples = _types(boards)
+    alone = _alone(sims, examples, rollouts, noise, seed)
+    move_rate = {t: r for (what, t), r in alone.items() if what == "move"}
+    hold_rate = {t: r for (what, t), r in alone.items() if what == "hold"}
+    keys: dict[tuple, tuple[int, int, int]] = {}
+    for n, moves in boards.items():  # largest board first: its examples have the most room
+        for key, (m, w) in configuration_keys(moves, *usable_moves(moves, move_rate, hold_rate)).items():
+            keys.setdefault(key, (n, m, w))
     order = sorted(keys)
-    move_types = sorted({k[0] for k in order})
-    hold_types = sorted({k[3] for k in order})
     rows = []
     for done, key in enumerate(order, 1):
         n, m, w = keys[key]
-        moves = boards[n]
-        hold = moves.patterns[5 * w + WAYPOINT_ACTIONS.index("STAY")]
-        out = simulate_configuration(sims[n], moves.patterns[m], hold, rollouts=rollouts, noise=noise,
-                                     rng=_seed(seed, key), rest=rests[n])
-        out["allowed"] = (not out["clash"] and out["contacts"] == 0
-                          and out["mover_rate"] >= _bar(alone[("move", key[0])])
-                          and out["neighbour_rate"] >= _bar(alone[("hold", key[3])]))
-        rows.append(out)
+        hold = boards[n].patterns[5 * w + WAYPOINT_ACTIONS.index("STAY")]
+        rows.append(simulate_configuration(sims[n], boards[n].patterns[m], hold, rollouts=rollouts, noise=noise,
+                                           rng=_seed(seed, key)))
         if progress is not None:
             progress(done, len(order))
+    return _table(order, rows, keys, move_rate, hold_rate, rollouts, table_key(sims[max(sims)], params, noise))
+
+
+def _table(order, rows, keys, move_rate, hold_rate, rollouts, key) -> SeparationTable:
+    move_types, hold_types = sorted(move_rate), sorted(set(hold_rate) | {k[3] for k in order})
     col = {name: np.array([r[name] for r in rows]) for name in rows[0]} if rows else {}
+    ints = {name: np.array(v, dtype=np.int64).reshape(-1) for name, v in {
+        "mover": [move_types.index(k[0]) for k in order], "dr": [k[1] for k in order], "dc": [k[2] for k in order],
+        "hold": [hold_types.index(k[3]) for k in order], "example_move": [keys[k][1] for k in order],
+        "example_neighbour": [keys[k][2] for k in order], "example_n": [keys[k][0] for k in order]}.items()}
     return SeparationTable(
-        move_types=np.array(move_types), hold_types=np.array(hold_types),
-        mover=np.array([move_types.index(k[0]) for k in order], dtype=np.int64),
-        dr=np.array([k[1] for k in order], dtype=np.int64), dc=np.array([k[2] for k in order], dtype=np.int64),
-        hold=np.array([hold_types.index(k[3]) for k in order], dtype=np.int64),
+        move_types=np.array(move_types), hold_types=np.array(hold_types), **ints,
         clash=col["clash"].astype(bool), mover_rate=col["mover_rate"], neighbour_rate=col["neighbour_rate"],
         mover_p99=col["mover_p99"], neighbour_p99=col["neighbour_p99"], contacts=col["contacts"].astype(np.int64),
-        allowed=col["allowed"].astype(bool),
-        mover_alone=np.array([alone[("move", t)] for t in move_types]),
-        hold_alone=np.array([alone[("hold", h)] for h in hold_types]),
-        example_move=np.array([keys[k][1] for k in order], dtype=np.int64),
-        example_neighbour=np.array([keys[k][2] for k in order], dtype=np.int64),
-        example_n=np.array([keys[k][0] for k in order], dtype=np.int64),
-        rollouts=int(rollouts), radius=float(RADIUS), key=table_key(sims[max(sims)], params, noise),
-    )
+        allowed=col["allowed"].astype(bool), mover_alone=np.array([move_rate[t] for t in move_types]),
+        hold_alone=np.array([hold_rate.get(h, np.nan) for h in hold_types]), rollouts=int(rollouts), radius=float(RADIUS),
+        key=key)
 
 
 _MEMO: dict[str, SeparationTable] = {}
@@ -518,30 +543,51 @@ class BoardSeparation:
     @cached_property
     def _lookup(self) -> tuple:
         # move type index per move (-1: not in the table, -2: no pattern), frames, hold index per (waypoint, g),
-        # target waypoint per move, and the dense verdicts [type, dr + R, dc + R, hold] (1, 0; -1 missing)
+        # target waypoint per move, the table row of every [type, dr + R, dc + R, hold] (-1: none),
+        # usable moves and holdable waypoints
         tab, R = self.table, int(self.table.radius)
         types, frames = self.moves.frames
         t_of = {str(t): k for k, t in enumerate(tab.move_types)}
         h_of = {str(h): k for k, h in enumerate(tab.hold_types)}
         mtype = np.array([-2 if t is None else t_of.get(t, -1) for t in types], dtype=np.int64)
         hold = np.array([[h_of.get(h, -1) for h in row] for row in self.moves.holds], dtype=np.int64)
-        verdict = np.full((len(tab.move_types), 2 * R + 1, 2 * R + 1, len(tab.hold_types)), -1, dtype=np.int8)
-        verdict[tab.mover, tab.dr + R, tab.dc + R, tab.hold] = tab.allowed
+        row = np.full((len(tab.move_types), 2 * R + 1, 2 * R + 1, len(tab.hold_types)), -1, dtype=np.int64)
+        row[tab.mover, tab.dr + R, tab.dc + R, tab.hold] = np.arange(len(tab.mover))
         lat = self.moves.board.lattice
-        target = np.full(len(types), -1, dtype=np.int64)
-        for m, pat in enumerate(self.moves.patterns):
-            if pat is not None:
-                target[m] = lat.waypoint_number(*pat.target) - 1
-        return mtype, frames, hold, target, verdict
+        target = np.array([-1 if p is None else lat.waypoint_number(*p.target) - 1 for p in self.moves.patterns])
+        rates = ({str(t): float(r) for t, r in zip(tab.move_types, tab.mover_alone)},
+                 {str(h): float(r) for h, r in zip(tab.hold_types, tab.hold_alone)})
+        usable, holdable = usable_moves(self.moves, *rates)
+        return mtype, frames, hold, target, row, usable, holdable
 
     def target(self, moves) -> np.ndarray:
         """Target waypoint index of each move (-1 where it has no pattern)."""
         return self._lookup[3][np.asarray(moves, dtype=np.int64)]
 
-    def tolerates(self, moves, neighbours) -> np.ndarray:
-        """Whether each move may run with a robot held at each neighbour waypoint (paired arrays of indices)."""
-        mtype, frames, hold, _, verdict = self._lookup
-        R = int(self.table.radius)
+    @property
+    def usable(self) -> np.ndarray:
+        """Moves that meet the bar alone between holdable waypoints, shape (5 W,)."""
+        return self._lookup[5]
+
+    @property
+    def holdable(self) -> np.ndarray:
+        """Waypoints whose hold meets the bar alone (not the edge corners), shape (W,)."""
+        return self._lookup[6]
+
+    def rows(self, moves, neighbours) -> np.ndarray:
+        """Table row of each (move, neighbour waypoint) pair.
+
+        Negative values: -1 beyond the radius, -2 on the mover's start, -3 a
+        move that is not usable or a neighbour waypoint that is not holdable
+        (no configuration is simulated for them: they are refused).
+
+        Raises
+        ------
+        CoilbotError
+            When the table lacks a configuration of this board (derive it with :func:`derive_separation`).
+        """
+        mtype, frames, hold, _, row, usable, holdable = self._lookup
+        R, H = int(self.table.radius), len(self.table.hold_types)
         m = np.asarray(moves, dtype=np.int64).reshape(-1)
         w = np.asarray(neighbours, dtype=np.int64).reshape(-1)
         if np.any(mtype[m] == -2):
@@ -549,27 +595,31 @@ class BoardSeparation:
         pts = self.moves.points
         rel = pts[w] - pts[m // 5]
         d2 = np.sum(rel * rel, axis=1)
-        near = (d2 <= R * R) & (d2 > 0)
-        out = d2 > R * R
-        if not near.any():
+        out = np.where(d2 == 0, -2, np.where(usable[m] & holdable[w], -1, -3))
+        near = np.flatnonzero((d2 <= R * R) & (out == -1))
+        if not len(near):
             return out
         mn, wn, rn = m[near], w[near], rel[near]
         best = np.full(len(mn), np.iinfo(np.int64).max)
-        for g in range(8):
+        for g in range(8):  # the canonical frame: smallest (dr, dc, hold) among the move's own frames
             go = rn @ D4[g].T
-            code = ((go[:, 0] + R) * (2 * R + 1) + go[:, 1] + R) * (len(self.table.hold_types) + 1) + hold[wn, g] + 1
+            code = ((go[:, 0] + R) * (2 * R + 1) + go[:, 1] + R) * (H + 1) + hold[wn, g] + 1
             best = np.where(frames[mn, g] & (code < best), code, best)
-        cell, h = np.divmod(best, len(self.table.hold_types) + 1)
-        v = verdict[mtype[mn], cell // (2 * R + 1), cell % (2 * R + 1), h - 1]
-        bad = (mtype[mn] < 0) | (h == 0) | (v < 0)
-        if bad.any():
-            k = int(np.flatnonzero(bad)[0])
+        cell, h = np.divmod(best, H + 1)
+        found = np.where((mtype[mn] >= 0) & (h > 0), row[mtype[mn], cell // (2 * R + 1), cell % (2 * R + 1), h - 1], -1)
+        if np.any(found < 0):
+            k = int(np.flatnonzero(found < 0)[0])
             raise CoilbotError(
                 f"the separation table has no entry for move {int(mn[k])} with a neighbour at waypoint "
                 f"{int(wn[k]) + 1} on the {self.n}x{self.n} board; derive one with "
                 f"coilbot.actuation.separation.derive_separation(sizes=({self.n},))")
-        out[near] = v == 1
+        out[near] = found
         return out
+
+    def tolerates(self, moves, neighbours) -> np.ndarray:
+        """Whether each move may run with a robot held at each neighbour waypoint (paired arrays of indices)."""
+        r = self.rows(moves, neighbours)
+        return np.where(r >= 0, self.table.allowed[np.maximum(r, 0)], r == -1)
 
     @cached_property
     def _coils(self) -> tuple[np.ndarray, np.ndarray]:
@@ -604,6 +654,61 @@ class BoardSeparation:
         for m, w in ((a, x), (a, y), (b, u), (b, v)):
             ok &= self.tolerates(m, w)
         return ok & ~self.clash(a, b)
+
+
+def refusal(table: SeparationTable, row: int) -> str:
+    """Why a configuration is refused: ``"clash"``, ``"contact"``, ``"mover"``, ``"neighbour"`` (``""``: allowed)."""
+    if table.allowed[row]:
+        return ""
+    if table.clash[row]:
+        return "clash"
+    if table.contacts[row]:
+        return "contact"
+    if table.mover_rate[row] < SUCCESS_RATE:
+        return "mover"
+    return "neighbour"
+
+
+#: Compass directions of the rays of :func:`ray_summary`, each one lattice step.
+RAY_DIRECTIONS = ("N", "NE", "E", "SE", "S", "SW", "W", "NW")
+
+
+def ray_summary(sep: BoardSeparation, start, action: str) -> list[dict]:
+    """Which held neighbours a move tolerates along each compass direction from its start.
+
+    Axis rays step two lattice units (waypoints keep the parity), diagonal
+    rays one; a ray ends at the board or at the table's radius (farther
+    neighbours are tolerated by the rule) and skips waypoints no robot can be
+    held at beside another (the edge corners).
+
+    Returns
+    -------
+    list of dict, one per direction of :data:`RAY_DIRECTIONS`
+        ``direction``; ``distance_mm`` and ``verdict`` (``""`` tolerated, else
+        :func:`refusal`'s reason) of each neighbour on the ray, nearest first;
+        ``min_mm``: the smallest distance from which every farther neighbour
+        on the ray is tolerated (``None`` for an empty ray).
+    """
+    lat = sep.moves.board.lattice
+    r0, c0 = (int(v) for v in start)
+    m = int(sep.moves.move_id(lat.waypoint_number(r0, c0) - 1, action))
+    R = sep.table.radius
+    out = []
+    for name in RAY_DIRECTIONS:
+        dr, dc = STEPS[name]
+        k = 2 if dr == 0 or dc == 0 else 1
+        pts = [(r0 + dr * j, c0 + dc * j) for j in range(k, int(R) + 1, k)]
+        pts = [p for p in pts if lat.contains(*p) and (p[0] - r0) ** 2 + (p[1] - c0) ** 2 <= R * R
+               and sep.holdable[lat.waypoint_number(*p) - 1]]
+        rows = sep.rows(np.full(len(pts), m), [lat.waypoint_number(*p) - 1 for p in pts]) if pts else []
+        verdict = [refusal(sep.table, int(r)) if r >= 0 else "" for r in rows]
+        dist = [float(np.hypot(p[0] - r0, p[1] - c0) * lat.pitch / 2 * 1e3) for p in pts]
+        refused = [d for d, v in zip(dist, verdict) if v]
+        farther = [d for d in dist if not refused or d > max(refused)]
+        step_mm = k * np.hypot(dr, dc) * lat.pitch / 2 * 1e3
+        min_mm = None if not dist else (farther[0] if farther else max(refused) + step_mm)
+        out.append({"direction": name, "distance_mm": dist, "verdict": verdict, "min_mm": min_mm})
+    return out
 
 
 _BOARDS: dict[tuple, BoardSeparation] = {}
