@@ -39,22 +39,30 @@ def test_joint_plan_json(capsys, planner):
     assert obj["min_separation_mm"] >= 4 * 2.52 - 1e-6
 
 
-def test_joint_plan_default_separation_and_objectives(capsys):
+def test_joint_plan_default_rule_is_the_physics_and_objectives(capsys):
     args = ["--robot", "138:85", "--robot", "85:138", "--json"]
     rc, out, _ = _run(capsys, *args)
     soc = json.loads(out)
     rc2, out2, _ = _run(capsys, *args, "--objective", "makespan")
     ms = json.loads(out2)
     assert rc == rc2 == 0
-    # default separation 6 lattice units = 15.12 mm; each robot needs 14 moves and they can pass
-    assert soc["min_separation_mm"] >= 15.12 - 1e-6
+    # each robot needs 14 moves and they can pass
     assert soc["sum_of_costs"] >= 28 and ms["makespan"] >= 14
     assert ms["makespan"] <= soc["makespan"] and soc["sum_of_costs"] <= ms["sum_of_costs"]
-    # the same instance through the library
-    problem = Problem.from_labels(SeparationRule(board_graph(11), 6), [138, 85], [85, 138])
-    from coilbot.planning.mapf import plan
+    # the default is the physics-derived rule: the plan passes the validator under it, and the library agrees
+    from coilbot.planning.mapf import PhysicsRule, plan
 
-    assert plan(problem).sum_of_costs == soc["sum_of_costs"]
+    rule = PhysicsRule(board_graph(11), 11)
+    g = rule.graph
+    nodes = [[g.node(s) for s in p] for p in soc["paths"]]
+    assert validate_plan(rule, [g.node(138), g.node(85)], [g.node(85), g.node(138)], nodes).ok
+    assert plan(Problem.from_labels(rule, [138, 85], [85, 138])).sum_of_costs == soc["sum_of_costs"]
+    # a fixed separation on request: 6 lattice units = 15.12 mm at every instant
+    rc, out, _ = _run(capsys, *args, "--separation", "6")
+    fixed = json.loads(out)
+    assert rc == 0 and fixed["min_separation_mm"] >= 15.12 - 1e-6
+    assert plan(Problem.from_labels(SeparationRule(board_graph(11), 6), [138, 85], [85, 138])).sum_of_costs == \
+        fixed["sum_of_costs"]
 
 
 def test_single_robot_behaves_as_before(capsys):
@@ -71,9 +79,12 @@ def test_joint_plan_table(capsys):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--robot", "1:2", "--robot", "2:3"], "robots 0 and 1 are too close at the start"),
-    (["--robot", "1:100", "--robot", "200:100"], "same goal 100"),
-    (["--robot", "1:100", "--robot", "200:112", "--obstacle", "112"], "goal 112 of robot 1 is an obstacle"),
+    (["--robot", "1:2", "--robot", "2:3", "--separation", "6"], "robots 0 and 1 are too close at the start"),
+    (["--robot", "1:100", "--robot", "200:100", "--separation", "6"], "same goal 100"),
+    (["--robot", "1:100", "--robot", "200:112", "--obstacle", "112", "--separation", "6"],
+     "goal 112 of robot 1 is an obstacle"),
+    (["--robot", "138:100", "--robot", "200:1"], "the goal of robot 1, state 1, is a board-edge corner"),
+    (["--robot", "133:85", "--robot", "134:87"], "robots 0 and 1 are too close at the start"),  # 5.04 mm
     (["--robot", "1-2", "--robot", "2:3"], "START:GOAL"),
     (["--start", "1", "--robot", "1:5"], "not both"),
 ])

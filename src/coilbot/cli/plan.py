@@ -1,10 +1,11 @@
 """``coilbot plan``: the paper's deterministic shortest path on the waypoint board, or a joint plan.
 
 One robot (``--start/--goal`` or a single ``--robot S:G``): the paper's
-backward recursion, as before.  Several ``--robot S:G``: a joint plan under
-the separation rule (``--separation``, lattice units; default 6 = 15.12 mm,
-the paper's "approximately 15 mm apart at all times", until the
-physics-derived rule lands) by :func:`coilbot.planning.mapf.plan`.
+backward recursion, as before.  Several ``--robot S:G``: a joint plan by
+:func:`coilbot.planning.mapf.plan` under the rule derived from the physics
+(:class:`~coilbot.planning.mapf.physics.PhysicsRule`: coil sharing and
+simulated disturbance, per move type), or with ``--separation K`` under a
+fixed separation of ``K`` lattice units (2.52 mm each on the paper's board).
 """
 
 from __future__ import annotations
@@ -44,13 +45,19 @@ def parse_robot(spec: str) -> tuple[int, int]:
         raise BadInput(f"--robot takes START:GOAL in paper state numbers, e.g. 138:85; got {spec!r}") from None
 
 
-def joint_plan(board: int, robots: list[tuple[int, int]], objective: str, planner: str, separation: float,
+def joint_plan(board: int, robots: list[tuple[int, int]], objective: str, planner: str, separation: float | None,
                obstacles: list[int], time_limit: float):
-    """Joint plan of several robots on the board's waypoint graph; returns (JointPlan, Graph)."""
-    from coilbot.planning.mapf import Problem, SeparationRule, board_graph, plan
+    """Joint plan of several robots on the board's waypoint graph; returns (JointPlan, Graph).
+
+    ``separation`` None: the physics-derived rule; else a fixed separation in lattice units.
+    """
+    from coilbot.planning.mapf import PhysicsRule, Problem, SeparationRule, board_graph, plan
 
     graph = board_graph(board, obstacles)
-    problem = Problem.from_labels(SeparationRule(graph, separation), [s for s, _ in robots], [g for _, g in robots])
+    rule = PhysicsRule(graph, board) if separation is None else SeparationRule(graph, separation)
+    if separation is None:
+        rule.check_robots([s for s, _ in robots], [g for _, g in robots])
+    problem = Problem.from_labels(rule, [s for s, _ in robots], [g for _, g in robots])
     return plan(problem, objective=objective, planner=planner, time_limit=time_limit), graph
 
 
@@ -100,9 +107,9 @@ def plan(
         help="Joint plans: auto (CBS up to 8 robots, else prioritized), exact, cbs or prioritized.",
     ),
     separation: float = typer.Option(
-        6.0, "--separation",
-        help="Joint plans: robots stay this many lattice units apart at every instant (default 6 = 15.12 mm, "
-        "the paper's ~15 mm, until the physics-derived rule lands).",
+        None, "--separation",
+        help="Joint plans: robots stay this many lattice units (2.52 mm each) apart at every instant, instead of "
+        "the default rule derived from the physics (coil sharing and simulated disturbance, per move type).",
     ),
     time_limit: float = typer.Option(10.0, "--time-limit", help="Joint plans: planning time limit, seconds."),
     as_json: bool = typer.Option(

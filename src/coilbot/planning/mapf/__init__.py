@@ -22,6 +22,7 @@ from coilbot.errors import BadInput
 from coilbot.planning.mapf.cbs import cbs_plan
 from coilbot.planning.mapf.graph import Graph, board_graph, grid_graph
 from coilbot.planning.mapf.joint import exact_plan
+from coilbot.planning.mapf.physics import PhysicsRule
 from coilbot.planning.mapf.prioritized import prioritized_plan
 from coilbot.planning.mapf.problem import InfeasiblePlan, JointPlan, Problem, check_objective, random_problem
 from coilbot.planning.mapf.rules import (
@@ -104,6 +105,7 @@ __all__ = [
     "InfeasiblePlan",
     "JointPlan",
     "MoveRule",
+    "PhysicsRule",
     "Problem",
     "SeparationRule",
     "board_graph",
