@@ -155,3 +155,56 @@ def test_opencv_camera_reads_a_video_file(cam, tracker, tmp_path):
     video.close()
     with pytest.raises(HardwareError, match="cannot open camera"):
         OpenCVCamera(str(tmp_path / "none.avi"))
+
+
+# -- several identical robots ---------------------------------------------------------
+
+
+def test_assignment_is_optimal_and_handles_missing_blobs():
+    from coilbot.hardware.tracker import assign_identities
+
+    prev = np.array([[0.0, 0.0], [10e-3, 0.0], [0.0, 10e-3]])
+    # blobs listed in another order, each moved a little: robot k is the blob nearest its last position
+    cur = np.array([[0.5e-3, 10e-3], [-0.3e-3, 0.2e-3], [9.6e-3, 0.4e-3]])
+    np.testing.assert_array_equal(assign_identities(prev, cur), [1, 2, 0])
+    # Robots at 0 and 1 mm, blobs at 0.6 and -1.2 mm: robot 0 taking its nearest blob first would leave
+    # robot 1 2.2 mm from the other (0.36 + 4.84 mm^2); the optimum swaps them (1.44 + 0.16 mm^2).
+    prev2 = np.array([[0.0, 0.0], [1.0e-3, 0.0]])
+    cur2 = np.array([[0.6e-3, 0.0], [-1.2e-3, 0.0]])
+    np.testing.assert_array_equal(assign_identities(prev2, cur2), [1, 0])
+    # one blob for two robots: the nearer robot gets it, the other none
+    np.testing.assert_array_equal(assign_identities(prev, cur[:2]), [1, -1, 0])
+
+
+def test_identities_survive_swapped_blob_order_and_a_lost_blob_stops(cam, tracker):
+    from coilbot.hardware.tracker import MultiTracker, TrackingLost
+
+    a, b, c = np.array([-12e-3, 5e-3]), np.array([8e-3, -6e-3]), np.array([15e-3, 15e-3])
+    mt = MultiTracker(tracker, [a, b, c])
+    first = mt.update(cam.render(np.array([a, b, c])))
+    np.testing.assert_allclose([o.xy for o in first], [a, b, c], atol=0.05e-3)
+    # Robot 0 and 1 move towards each other; the frame lists the blobs largest-first, whatever their identity.
+    a2, b2 = a + [3.5e-3, -1e-3], b + [-3.5e-3, 1e-3]
+    obs = mt.update(cam.render(np.array([c, b2, a2])))
+    np.testing.assert_allclose([o.xy for o in obs], [a2, b2, c], atol=0.05e-3)
+    assert [o.state for o in obs] == [LAT.waypoint_number(*LAT.nearest_waypoint(p)) for p in (a2, b2, c)]
+    # A frame without robot 2 stops the run, naming it.
+    with pytest.raises(TrackingLost, match="robot 2 lost"):
+        mt.update(cam.render(np.array([a2, b2])))
+
+
+def test_merged_and_extra_blobs_and_jumps_stop(cam, tracker):
+    from coilbot.hardware.tracker import MultiTracker, TrackingLost
+
+    a, b = np.array([0.0, 0.0]), np.array([10e-3, 0.0])
+    mt = MultiTracker(tracker, [a, b])
+    mt.update(cam.render(np.array([a, b])))
+    d = 3.125e-3  # touching discs: one blob of twice the area
+    with pytest.raises(TrackingLost, match="robots 0 and 1 merged"):
+        mt.update(cam.render(np.array([[4e-3, 0.0], [4e-3 + d, 0.0]])))
+    mt = MultiTracker(tracker, [a, b])
+    with pytest.raises(TrackingLost, match="3 robot-coloured blobs for 2 robots"):
+        mt.update(cam.render(np.array([a, b, [-15e-3, -15e-3]])))
+    mt = MultiTracker(tracker, [a, b], max_jump=4e-3)
+    with pytest.raises(TrackingLost, match="robot 1 moved 6.0 mm"):
+        mt.update(cam.render(np.array([a, b + [6e-3, 0.0]])))

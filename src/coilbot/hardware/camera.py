@@ -3,7 +3,7 @@
 The simulated camera renders what the paper's overhead camera sees (Fig. 1
 (iii)): the PCB with its square spiral coils, four blue fiducial dots just
 outside the coil array, and the robot — a disc magnet painted magenta —
-seen from a pinhole camera with a slight tilt, lens distortion (OpenCV's
+(every robot on the board) seen from a pinhole camera with a slight tilt, lens distortion (OpenCV's
 radial/tangential model), uneven lighting, optical blur and sensor noise.
 
 Rendering is exact inverse mapping: every pixel is undistorted, its ray is
@@ -162,7 +162,8 @@ class SimulatedCamera:
     lattice : Lattice
     position : callable, optional
         ``position() -> (x, y)`` metres of the robot, or None when it is off
-        the board; :meth:`read` calls it.  :meth:`render` takes a position.
+        the board, or ``(K, 2)`` for several robots (NaN rows: off the
+        board); :meth:`read` calls it.  :meth:`render` takes positions.
     model : CameraModel
     seed : int or numpy.random.Generator
         Seeds the sensor noise.
@@ -221,25 +222,18 @@ class SimulatedCamera:
         return img
 
     def render(self, xy=None) -> np.ndarray:
-        """One frame (H, W, 3) uint8 BGR with the robot centred at ``xy`` metres (None: no robot)."""
+        """One frame (H, W, 3) uint8 BGR with robots centred at ``xy`` metres.
+
+        ``xy`` is one position (2,), several (K, 2) (identical magnets; rows
+        with NaN are robots off the board and not drawn), or None (no robot).
+        """
         import cv2
 
         img = self._base.copy()
         if xy is not None:
-            xy = np.asarray(xy, dtype=float)
-            centre = self.model.project(np.array([xy[0], xy[1], self.robot_top]))
-            r_px = ROBOT_RADIUS / self._px
-            u0, v0 = np.floor(centre - r_px - 4).astype(int)
-            u1, v1 = np.ceil(centre + r_px + 4).astype(int)
-            u0, v0 = max(u0, 0), max(v0, 0)
-            u1, v1 = min(u1, self.model.width), min(v1, self.model.height)
-            if u1 > u0 and v1 > v0:
-                pts = self._xy_top[v0:v1, u0:u1]
-                d = np.hypot(pts[..., 0] - xy[0], pts[..., 1] - xy[1])
-                # Area coverage of the disc edge over a pixel, linear across one pixel width.
-                cover = np.clip((ROBOT_RADIUS - d) / self._px + 0.5, 0.0, 1.0)[..., None].astype(np.float32)
-                patch = img[v0:v1, u0:u1]
-                img[v0:v1, u0:u1] = patch * (1 - cover) + np.float32(ROBOT_BGR) * cover
+            for p in np.asarray(xy, dtype=float).reshape(-1, 2):
+                if np.all(np.isfinite(p)):
+                    self._draw_robot(img, p)
         img *= self._light
         if self.blur > 0:
             img = cv2.GaussianBlur(img, (0, 0), self.blur)
@@ -247,6 +241,22 @@ class SimulatedCamera:
             img += self.rng.standard_normal(img.shape, dtype=np.float32) * np.float32(self.noise)
         return np.clip(img + 0.5, 0, 255).astype(np.uint8)
 
+    def _draw_robot(self, img: np.ndarray, xy: np.ndarray) -> None:
+        # the robot's top face, antialiased, in place
+        centre = self.model.project(np.array([xy[0], xy[1], self.robot_top]))
+        r_px = ROBOT_RADIUS / self._px
+        u0, v0 = np.floor(centre - r_px - 4).astype(int)
+        u1, v1 = np.ceil(centre + r_px + 4).astype(int)
+        u0, v0 = max(u0, 0), max(v0, 0)
+        u1, v1 = min(u1, self.model.width), min(v1, self.model.height)
+        if u1 > u0 and v1 > v0:
+            pts = self._xy_top[v0:v1, u0:u1]
+            d = np.hypot(pts[..., 0] - xy[0], pts[..., 1] - xy[1])
+            # Area coverage of the disc edge over a pixel, linear across one pixel width.
+            cover = np.clip((ROBOT_RADIUS - d) / self._px + 0.5, 0.0, 1.0)[..., None].astype(np.float32)
+            patch = img[v0:v1, u0:u1]
+            img[v0:v1, u0:u1] = patch * (1 - cover) + np.float32(ROBOT_BGR) * cover
+
     def read(self) -> np.ndarray:
-        """Render the robot where ``position()`` says it is."""
+        """Render the robots where ``position()`` says they are ((2,), (K, 2) or None)."""
         return self.render(None if self.position is None else self.position())

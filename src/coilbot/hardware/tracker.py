@@ -222,14 +222,120 @@ class Tracker:
         return self.calibration
 
     def locate(self, frame: np.ndarray) -> Observation | None:
-        """The robot in ``frame``, or None when no robot-coloured blob is visible."""
+        """The robot in ``frame`` (the largest robot-coloured blob), or None when none is visible."""
+        found = self.locate_all(frame, limit=1)
+        return found[0] if found else None
+
+    def locate_all(self, frame: np.ndarray, *, limit: int | None = None) -> list[Observation]:
+        """Every robot-coloured blob in ``frame``, largest first (at most ``limit``)."""
         if self.calibration is None:
             raise BadInput("the tracker is not calibrated; call calibrate(frame) or calibrate_from_points first")
-        found = labelled_blobs(segment(frame, self.robot_hsv), min_area=self.min_area)
-        if not found:
-            return None
-        area, _, bbox, support = found[0]
-        uv = refined_centroid(frame, self.robot_hsv, bbox, support=support, background=self.background)
-        xy = self.calibration.board_point(uv, self.robot_top)
-        r, c = self.lattice.nearest_waypoint(xy)
-        return Observation(pixel=uv, xy=xy, area_px=area, point=(r, c), state=self.lattice.waypoint_number(r, c))
+        found = labelled_blobs(segment(frame, self.robot_hsv), min_area=self.min_area)[:limit]
+        out = []
+        for area, _, bbox, support in found:
+            uv = refined_centroid(frame, self.robot_hsv, bbox, support=support, background=self.background)
+            xy = self.calibration.board_point(uv, self.robot_top)
+            r, c = self.lattice.nearest_waypoint(xy)
+            out.append(Observation(pixel=uv, xy=xy, area_px=area, point=(r, c), state=self.lattice.waypoint_number(r, c)))
+        return out
+
+
+class TrackingLost(HardwareError):
+    """The robots' identities cannot be kept: a robot is not seen, or two blobs merged; the run must stop."""
+
+
+#: A blob this many times the robots' usual area is two (or more) touching robots.
+MERGED_AREA = 1.6
+
+
+def assign_identities(previous, current) -> np.ndarray:
+    """Optimal assignment of blobs to robots: the permutation minimising the summed squared distance.
+
+    Parameters
+    ----------
+    previous : array_like, shape (K, 2)
+        Each robot's last position.
+    current : array_like, shape (M, 2)
+        Blob positions now.
+
+    Returns
+    -------
+    ndarray of int, shape (K,)
+        Blob index of each robot, -1 for a robot no blob was assigned to (``M < K``).
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    prev = np.asarray(previous, dtype=float).reshape(-1, 2)
+    cur = np.asarray(current, dtype=float).reshape(-1, 2)
+    cost = np.sum((prev[:, None, :] - cur[None, :, :]) ** 2, axis=-1)
+    rows, cols = linear_sum_assignment(cost)
+    out = np.full(len(prev), -1, dtype=np.int64)
+    out[rows] = cols
+    return out
+
+
+class MultiTracker:
+    """Identities of ``n_robots`` identical magnets kept from frame to frame.
+
+    Each frame's blobs are matched to the robots' last positions by optimal
+    assignment (:func:`assign_identities`).  Anything that makes identities
+    unsafe raises :class:`TrackingLost` with a message naming the robots: a
+    robot not seen (fewer blobs than robots), two robots merged into one
+    blob (a blob over :data:`MERGED_AREA` times the usual area), extra
+    blobs, or a robot that moved more than ``max_jump`` between frames.
+
+    Parameters
+    ----------
+    tracker : Tracker
+        A calibrated single-blob tracker (segmentation, centroids, board coordinates).
+    start : array_like, shape (K, 2)
+        Where the robots are put, m (their identities: robot ``k`` is the blob nearest ``start[k]``).
+    max_jump : float
+        Largest move between two frames, m (default two coil pitches; a waypoint move is 3.6 mm).
+    """
+
+    def __init__(self, tracker: Tracker, start, *, max_jump: float = 10.08e-3):
+        self.tracker = tracker
+        self.last = np.array(start, dtype=float).reshape(-1, 2)
+        self.max_jump = float(max_jump)
+        self.area: float | None = None
+
+    @property
+    def n_robots(self) -> int:
+        return len(self.last)
+
+    def _mm(self, xy) -> str:
+        return f"({xy[0] * 1e3:.2f}, {xy[1] * 1e3:.2f}) mm"
+
+    def _check_blobs(self, found: list[Observation], order: np.ndarray) -> None:
+        K, areas = self.n_robots, np.array([o.area_px for o in found])
+        usual = self.area if self.area is not None else (float(np.median(areas)) if len(found) >= K else None)
+        if usual is not None and len(found):
+            big = int(np.argmax(areas))
+            if areas[big] > MERGED_AREA * usual and len(found) < K:
+                near = np.argsort(np.linalg.norm(self.last - found[big].xy, axis=1))[:2]
+                raise TrackingLost(f"robots {int(min(near))} and {int(max(near))} merged into one blob at "
+                                   f"{self._mm(found[big].xy)}: identities cannot be kept; stopping with every coil off")
+        if len(found) < K:
+            k = int(np.flatnonzero(order < 0)[0])
+            raise TrackingLost(f"robot {k} lost (last seen at {self._mm(self.last[k])}): {len(found)} blobs for "
+                               f"{K} robots; stopping with every coil off")
+        if len(found) > K:
+            raise TrackingLost(f"{len(found)} robot-coloured blobs for {K} robots (a reflection or a stray "
+                               "object?): identities cannot be kept; stopping with every coil off")
+
+    def update(self, frame: np.ndarray) -> list[Observation]:
+        """The robots in ``frame``, in robot order; raises :class:`TrackingLost` (see the class docstring)."""
+        found = self.tracker.locate_all(frame)
+        order = assign_identities(self.last, [o.xy for o in found]) if found else np.full(self.n_robots, -1)
+        self._check_blobs(found, order)
+        obs = [found[j] for j in order]
+        jump = np.linalg.norm(np.array([o.xy for o in obs]) - self.last, axis=1)
+        if np.any(jump > self.max_jump):
+            k = int(np.argmax(jump))
+            raise TrackingLost(f"robot {k} moved {jump[k] * 1e3:.1f} mm between frames (over {self.max_jump * 1e3:.1f} "
+                               "mm): identities are unsafe; stopping with every coil off")
+        if self.area is None:
+            self.area = float(np.median([o.area_px for o in obs]))
+        self.last = np.array([o.xy for o in obs])
+        return obs
