@@ -29,19 +29,33 @@ from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, Lattice
 
 @dataclass
 class PhysicsPlant:
-    """The simulated robot the virtual board drives.
+    """The simulated robots the virtual board drives: one, or several that feel each other.
 
     ``set_currents`` is the virtual board's ``on_change`` hook; ``advance``
-    integrates the overdamped motion under the latest currents.
+    integrates the overdamped motion under the latest currents with the
+    multi-magnet simulator (:func:`coilbot.physics.multi.run_robots`: coil
+    forces, magnet-magnet forces, hard-disc contacts).  Each phase draws
+    its noise as :meth:`~coilbot.physics.simulator.Simulator.run` would for
+    one robot (start offset, one current factor per driven coil, moment), so
+    a single robot moves exactly as it did under the single-robot simulator.
 
     Parameters
     ----------
     sim : coilbot.physics.simulator.Simulator
-    xy : array_like (2,)
-        Start position, m.
+    xy : array_like (2,) or (K, 2)
+        Start position(s), m.
     noise : coilbot.physics.simulator.Noise, optional
         Per-phase disturbances (current spread, diffusion).
     seed : int or Generator
+
+    Attributes
+    ----------
+    lost : ndarray of bool, shape (K,)
+        Robots that left the board (no longer simulated or drawn).
+    contacts : int
+        Contacts begun between any two robots so far.
+    min_separation : float
+        Smallest centre distance of any two robots so far, m (``inf`` for one robot).
     """
 
     sim: object
@@ -49,14 +63,20 @@ class PhysicsPlant:
     noise: object = None
     seed: object = 0
     t: float = 0.0
-    lost: bool = False
+    lost: np.ndarray = field(default=None)
     currents: np.ndarray = field(default=None, repr=False)
+    contacts: int = 0
+    min_separation: float = float("inf")
 
     def __post_init__(self) -> None:
-        self.xy = np.asarray(self.xy, dtype=float).copy()
+        xy = np.asarray(self.xy, dtype=float)
+        self.single = xy.ndim == 1
+        self.xy = xy.reshape(-1, 2).copy()
+        self.lost = np.zeros(len(self.xy), dtype=bool) if self.lost is None else self.lost
         n = self.sim.coils.n
         self.currents = np.zeros((n, n)) if self.currents is None else np.asarray(self.currents, float)
         self.rng = np.random.default_rng(self.seed)
+        self._walk = self.rng.spawn(1)[0]  # the simulator's own draws and the random walk, apart from rng
 
     def set_currents(self, currents: np.ndarray) -> None:
         """New coil currents, shape (n, n), A (row i-1, column j-1 for coil (i, j))."""
@@ -64,24 +84,40 @@ class PhysicsPlant:
 
     def advance(self, duration: float) -> None:
         """Let ``duration`` seconds pass under the present currents."""
-        from coilbot.physics.simulator import NO_NOISE
+        from coilbot.physics.multi import run_robots
+        from coilbot.physics.simulator import NO_NOISE, Noise
 
-        if self.lost or duration <= 0:
-            self.t += max(duration, 0.0)
+        lost = np.broadcast_to(np.asarray(self.lost, dtype=bool), (len(self.xy),)).copy()
+        on = np.flatnonzero(self.currents.ravel() != 0)
+        active = np.flatnonzero(~lost)
+        if duration <= 0 or not len(active) or (len(active) == 1 and not len(on)):
+            self.t += max(duration, 0.0)  # one robot without current does not move
             return
-        arr: CoilArray = self.sim.coils
-        on = np.argwhere(self.currents != 0)
-        if len(on):
-            coil_xy = arr.coil_xy(on[:, 0] + 1, on[:, 1] + 1)
-            cur = self.currents[on[:, 0], on[:, 1]][None, :]
-            roll = self.sim.run(self.xy, coil_xy, cur, [duration], noise=self.noise or NO_NOISE, seed=self.rng)
-            self.xy = roll.final[0].copy()
-            self.lost = bool(roll.lost[0])
+        noise = self.noise or NO_NOISE
+        K, C = len(active), self.sim.coils.n_coils
+        start = self.xy[active] + noise.start_sigma * self.rng.standard_normal((1, K, 2))
+        factor = np.ones((1, C))
+        factor[0, on] = 1 + noise.current_sigma * self.rng.standard_normal((1, len(on)))
+        moment = self.sim.robot.moment * (1 + noise.moment_sigma * self.rng.standard_normal((1, K)))
+        roll = run_robots(self.sim, start, self.currents.reshape(1, C), [duration], moment=moment,
+                          current_factor=factor, noise=Noise(diffusion=noise.diffusion), seed=self._walk)
+        self.xy[active] = roll.final[0]
+        lost[active] = roll.lost[0]
+        self.lost = lost
+        self.contacts += int(roll.contacts[0])
+        self.min_separation = min(self.min_separation, float(roll.closest[0]))
         self.t += duration
 
+    def positions(self) -> np.ndarray:
+        """Every robot's position, shape (K, 2), m; NaN rows for robots that left the board."""
+        out = self.xy.copy()
+        out[np.broadcast_to(np.asarray(self.lost, dtype=bool), (len(out),))] = np.nan
+        return out
+
     def position(self):
-        """The robot's position (m), or None once it has left the board."""
-        return None if self.lost else self.xy.copy()
+        """The (first) robot's position (m), or None once it has left the board."""
+        xy = self.positions()[0]
+        return None if np.any(np.isnan(xy)) else xy
 
 
 def pattern_currents(pattern, n: int) -> list[tuple[np.ndarray, float]]:
@@ -148,6 +184,27 @@ def dp_policy(n: int, goal: int, *, case: str = "deterministic") -> Callable[[in
     return policy_from_mapping({mdp.states[s]: mdp.actions[int(a)] for s, a in enumerate(res.policy)}, Lattice(n))
 
 
+def apply_frames(board, frames, wait: Callable[[float], None]) -> float:
+    """Drive ``(currents (n, n) A, duration s)`` frames: each one atomic board update, then wait; return the time."""
+    spent = 0.0
+    for currents, duration in frames:
+        board.set_currents(currents)
+        wait(duration)
+        spent += duration
+    return spent
+
+
+def timer(wait: Callable[[float], None], clock: Callable[[], float] | None):
+    """``(wait that also sums the time, clock)``: the clock is ``clock`` or that sum."""
+    elapsed = [0.0]
+
+    def waited(seconds: float) -> None:
+        wait(seconds)
+        elapsed[0] += seconds
+
+    return waited, clock or (lambda: elapsed[0])
+
+
 def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], str], goal: int, *,
              wait: Callable[[float], None] = time.sleep, max_steps: int = 60, period: float = 0.0,
              truth: Callable[[], object] | None = None, on_frame: Callable[[np.ndarray, StepLog], None] | None = None,
@@ -180,14 +237,7 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
     """
     from coilbot.actuation import pattern_for_move
 
-    goal_rc = lattice.waypoint_point(goal)
-    elapsed = [0.0]
-
-    def waited(seconds: float) -> None:
-        wait(seconds)
-        elapsed[0] += seconds
-
-    now = clock or (lambda: elapsed[0])
+    waited, now = timer(wait, clock)
     log: list[StepLog] = []
     path: list[int] = []
     reason, last_xy = "max steps", None
@@ -197,40 +247,30 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
             ob = tracker.locate(frame)
             true_xy = truth() if truth is not None else None
             tx, ty = (None, None) if true_xy is None else (float(true_xy[0] * 1e3), float(true_xy[1] * 1e3))
+            action = None if ob is None or ob.state == goal else policy(ob.state)
+            seen = (None, None, None) if ob is None else (ob.state, float(ob.xy[0] * 1e3), float(ob.xy[1] * 1e3))
+            log.append(StepLog(step, now(), *seen, action, tx, ty))
+            if on_frame:
+                on_frame(frame, log[-1])
             if ob is None:
-                entry = StepLog(step, now(), None, None, None, None, tx, ty)
-                log.append(entry)
-                if on_frame:
-                    on_frame(frame, entry)
                 reason = "robot lost"
                 break
             last_xy = ob.xy
             path.append(ob.state)
-            action = None if ob.state == goal else policy(ob.state)
-            entry = StepLog(step, now(), ob.state, float(ob.xy[0] * 1e3), float(ob.xy[1] * 1e3), action, tx, ty)
-            log.append(entry)
-            if on_frame:
-                on_frame(frame, entry)
-            if ob.state == goal:
-                reason = "goal"
-                break
-            if step == max_steps:
+            if ob.state == goal or step == max_steps:
+                reason = "goal" if ob.state == goal else reason
                 break
             try:
                 pattern = pattern_for_move(lattice, ob.point, action)
             except BadInput:
                 reason = f"no coil pattern for {action} from state {ob.state}"
                 break
-            spent = 0.0
-            for currents, duration in pattern_currents(pattern, lattice.n):
-                board.set_currents(currents)
-                waited(duration)
-                spent += duration
+            spent = apply_frames(board, pattern_currents(pattern, lattice.n), waited)
             if period > spent:
                 waited(period - spent)
     finally:
         board.all_off()
-    err = None if last_xy is None else float(np.linalg.norm(last_xy - lattice.position(*goal_rc)) * 1e3)
+    err = None if last_xy is None else float(np.linalg.norm(last_xy - lattice.position(*lattice.waypoint_point(goal))) * 1e3)
     steps = max(len(path) - 1, 0)
     return LoopResult(reached=reason == "goal", steps=steps, path=path, final_error_mm=err, stop_reason=reason, log=log)
 
@@ -238,22 +278,24 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
 class VirtualRig:
     """The whole simulated rig: physics, virtual board on a pty (driven through pyserial), camera, tracker.
 
-    Use as a context manager; :meth:`run` drives one closed-loop run.
-    ``camera`` may be passed in to reuse its precomputed geometry across rigs.
+    Use as a context manager; :meth:`run` drives one robot in closed loop,
+    :meth:`run_joint` several.  ``camera`` may be passed in to reuse its
+    precomputed geometry across rigs.
 
     Parameters
     ----------
     n : int
         Board size (8 or 11: a shipped board map).
-    start : int
-        Paper state number where the robot is put.
+    start : int or sequence of int
+        Paper state number(s) where the robot(s) are put; several robots feel
+        each other (the plant is the multi-magnet simulator).
     seed : int
         Seeds the physics noise and the camera noise.
     noise : coilbot.physics.simulator.Noise, optional
         Default: 3 % per-coil current spread, redrawn every phase.
     """
 
-    def __init__(self, n: int, start: int, *, seed: int = 0, noise=None, camera=None, board_map=None):
+    def __init__(self, n: int, start, *, seed: int = 0, noise=None, camera=None, board_map=None):
         from coilbot.hardware.board_map import default_board_map
         from coilbot.hardware.camera import SimulatedCamera
         from coilbot.hardware.tracker import Tracker
@@ -263,12 +305,14 @@ class VirtualRig:
         self.board_map = board_map or default_board_map(n)
         sim = Simulator(CoilArray(n))
         noise = Noise(current_sigma=0.03) if noise is None else noise
-        self.plant = PhysicsPlant(sim, self.lattice.position(*self.lattice.waypoint_point(start)), noise=noise, seed=seed)
+        starts = np.atleast_1d(np.asarray(start))
+        xy = np.array([self.lattice.position(*self.lattice.waypoint_point(int(s))) for s in starts])
+        self.plant = PhysicsPlant(sim, xy[0] if np.ndim(start) == 0 else xy, noise=noise, seed=seed)
         self.camera = camera or SimulatedCamera(self.lattice, seed=seed)
         self.camera.position = None  # calibrate on an empty board
         self.tracker = Tracker(self.lattice, self.camera.model.K, self.camera.model.dist)
         self.tracker.calibrate(self.camera.read())
-        self.camera.position = self.plant.position
+        self.camera.position = self.plant.position if self.plant.single else self.plant.positions
         self._server = None
         self.board = None
 
@@ -293,3 +337,22 @@ class VirtualRig:
     def run(self, policy: Callable[[int], str], goal: int, **kwargs) -> LoopResult:
         return run_loop(self.board, self.camera, self.tracker, self.lattice, policy, goal,
                         wait=self.plant.advance, truth=self.plant.position, **kwargs)
+
+    def run_joint(self, goals, plan_from=None, **kwargs):
+        """Several robots to ``goals`` (paper numbers) by :func:`coilbot.control.joint.run_joint_loop`.
+
+        ``plan_from`` defaults to :func:`~coilbot.control.joint.joint_planner` under the physics rule;
+        the result's ``min_separation_mm`` and ``contacts`` are the plant's (true, continuous).
+        """
+        from dataclasses import replace
+
+        from coilbot.control.joint import joint_planner, run_joint_loop
+        from coilbot.hardware.tracker import MultiTracker
+
+        plan_from = joint_planner(self.lattice.n, goals) if plan_from is None else plan_from
+        tracker = MultiTracker(self.tracker, self.plant.positions())
+        result = run_joint_loop(self.board, self.camera, tracker, self.lattice, goals, plan_from,
+                                wait=self.plant.advance, truth=self.plant.positions, **kwargs)
+        sep = self.plant.min_separation
+        return replace(result, min_separation_mm=float(sep * 1e3) if np.isfinite(sep) else None,
+                       contacts=self.plant.contacts)
