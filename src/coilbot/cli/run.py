@@ -98,6 +98,40 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
     return result, paths
 
 
+def joint_closed_loop(robots: list[str], *, port: str, camera: str, size: int, board_map: str | None,
+                      max_steps: int, seed: int, log_dir: Path | None):
+    """Several robots (``--robot S:G`` repeated) on the virtual rig; return ``(JointLoopResult, written paths)``."""
+    from coilbot.cli.plan import parse_robot
+    from coilbot.control.loop import VirtualRig
+    from coilbot.experiments.multi_robot import joint_log_csv, joint_recorder
+    from coilbot.hardware.board_map import load_board_map
+
+    if port != "virtual" or camera != "sim":
+        raise BadInput("several robots run on the virtual rig only (the virtual port and --camera sim) for now")
+    from coilbot.control.joint import joint_planner
+    from coilbot.planning.mapf import PhysicsRule
+
+    pairs = [parse_robot(r) for r in robots]
+    starts, goals = [s for s, _ in pairs], [g for _, g in pairs]
+    rule = PhysicsRule.for_board(size)
+    for i, (s, g) in enumerate(pairs):
+        rule.graph.node(s, f"start of robot {i}"), rule.graph.node(g, f"goal of robot {i}")
+    rule.check_robots(starts, goals)
+    bm = load_board_map(board_map) if board_map else None
+    rec = joint_recorder() if log_dir else None
+    with VirtualRig(size, starts, seed=seed, board_map=bm) as rig:
+        result = rig.run_joint(goals, joint_planner(size, goals, rule=rule), max_steps=max_steps, on_frame=rec)
+    paths = []
+    if log_dir:
+        from coilbot.files import write_text
+
+        paths.append(write_text(log_dir / "run.csv", joint_log_csv(result.log)))
+        video = rec.write_video(log_dir / "run.avi")
+        if video is not None:
+            paths.append(video)
+    return result, paths
+
+
 @app.command()
 def run(
     policy: str = typer.Option("dp", "--policy", help="'dp' (value iteration) or a JSON policy file ({state: action})."),
@@ -112,9 +146,20 @@ def run(
     intrinsics: str = typer.Option(None, "--intrinsics", help="Camera intrinsics JSON (real camera only)."),
     log_dir: Path = typer.Option(None, "--log", help="Write run.csv and run.avi here."),
     as_json: bool = typer.Option(False, "--json", help='Print {"reached", "steps", "path", "final_error_mm", ...}.'),
+    robot: list[str] = typer.Option(None, "--robot", help="START:GOAL of a robot; repeat for several (a joint plan "
+                                    "under the physics-derived rule, executed phase by phase)."),
 ) -> None:
     """Closed loop: camera -> waypoint state -> policy -> coil pattern -> board, until the goal or a stop."""
     _checks.positive_int(max_steps, "--max-steps")
+    if robot and len(robot) > 1:
+        _run_joint(robot, board, camera, size, board_map, max_steps, seed, log_dir, as_json)
+        return
+    if robot:
+        from coilbot.cli.plan import parse_robot
+
+        if start is not None or goal is not None:
+            raise BadInput("give the robot either with --start/--goal or with --robot START:GOAL, not both")
+        start, goal = parse_robot(robot[0])
     result, paths = closed_loop(policy=policy, board=board, camera=camera, start=start, goal=goal, size=size,
                                 board_map=board_map, max_steps=max_steps, seed=seed, intrinsics=intrinsics,
                                 log_dir=log_dir)
@@ -128,4 +173,22 @@ def run(
         for p in paths:
             typer.echo(f"wrote {p}")
     if not result.reached:
+        raise typer.Exit(code=1)
+
+
+def _run_joint(robots, port, camera, size, board_map, max_steps, seed, log_dir, as_json) -> None:
+    result, paths = joint_closed_loop(robots, port=port, camera=camera, size=size, board_map=board_map,
+                                      max_steps=max_steps, seed=seed, log_dir=log_dir)
+    if as_json:
+        typer.echo(json.dumps(result.as_json(), allow_nan=False))
+    else:
+        sep = "n/a" if result.min_separation_mm is None else f"{result.min_separation_mm:.2f} mm"
+        typer.echo(f"{sum(result.reached)}/{len(robots)} robots reached their goals in {result.steps} phases "
+                   f"({result.stop_reason}); closest approach {sep}, contacts {result.contacts}")
+        for i, (p, e) in enumerate(zip(result.paths, result.final_error_mm)):
+            err = "n/a" if e is None else f"{e:.3f} mm"
+            typer.echo(f"robot {i}: {' '.join(map(str, p))}  (final error {err})")
+        for p in paths:
+            typer.echo(f"wrote {p}")
+    if not all(result.reached):
         raise typer.Exit(code=1)
