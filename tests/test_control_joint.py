@@ -95,13 +95,13 @@ def test_a_robot_that_ends_off_its_waypoint_is_replanned(camera):
             calls.append(list(states))
             return plan(states)
 
-        advance = rig.plant.advance
+        advance, done = rig.plant.advance, []
 
-        def knocked(duration, _done=[False]):
+        def knocked(duration):
             advance(duration)
-            if not _done[0] and rig.plant.t > 1.14 - 1e-9:  # after the first phase: robot 0 knocked back
+            if not done and rig.plant.t > 1.14 - 1e-9:  # after the first phase: robot 0 knocked back
                 rig.plant.xy[0] = LAT.position(11, 11)
-                _done[0] = True
+                done.append(True)
 
         rig.plant.advance = knocked
         res = rig.run_joint(goals, counted, max_steps=20)

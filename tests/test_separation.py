@@ -6,8 +6,8 @@ import pytest
 from coilbot.actuation import pattern_for_move
 from coilbot.actuation.separation import (
     D4,
-    BoardMoves,
     SUCCESS_RATE,
+    BoardMoves,
     board_separation,
     lockstep,
     move_frames,

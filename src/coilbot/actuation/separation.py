@@ -66,7 +66,12 @@ from pathlib import Path
 import numpy as np
 
 from coilbot.actuation.paths import REST_TIME
-from coilbot.actuation.patterns import DEFAULT_PARAMS, SUCCESS_RADIUS, PatternParams, coil_array, pattern_for_move
+from coilbot.actuation.patterns import (
+    DEFAULT_PARAMS,
+    SUCCESS_RADIUS,
+    PatternParams,
+    pattern_for_move,
+)
 from coilbot.errors import BadInput, CoilbotError
 from coilbot.files import write_npz
 from coilbot.layout import STEPS, WAYPOINT_ACTIONS, CoilArray
@@ -684,10 +689,11 @@ def ray_summary(sep: BoardSeparation, start, action: str) -> list[dict]:
     Returns
     -------
     list of dict, one per direction of :data:`RAY_DIRECTIONS`
-        ``direction``; ``distance_mm`` and ``verdict`` (``""`` tolerated, else
-        :func:`refusal`'s reason) of each neighbour on the ray, nearest first;
-        ``min_mm``: the smallest distance from which every farther neighbour
-        on the ray is tolerated (``None`` for an empty ray).
+        ``direction``; ``distance_mm``, ``verdict`` (``""`` tolerated, else
+        :func:`refusal`'s reason) and table ``row`` (-1: beyond the radius) of
+        each neighbour on the ray, nearest first; ``min_mm``: the smallest
+        distance from which every farther neighbour on the ray is tolerated
+        (``None`` for an empty ray).
     """
     lat = sep.moves.board.lattice
     r0, c0 = (int(v) for v in start)
@@ -707,7 +713,8 @@ def ray_summary(sep: BoardSeparation, start, action: str) -> list[dict]:
         farther = [d for d in dist if not refused or d > max(refused)]
         step_mm = k * np.hypot(dr, dc) * lat.pitch / 2 * 1e3
         min_mm = None if not dist else (farther[0] if farther else max(refused) + step_mm)
-        out.append({"direction": name, "distance_mm": dist, "verdict": verdict, "min_mm": min_mm})
+        out.append({"direction": name, "distance_mm": dist, "verdict": verdict, "row": [int(r) for r in rows],
+                    "min_mm": min_mm})
     return out
 
 

@@ -30,7 +30,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from coilbot.actuation import DEFAULT_PARAMS, PatternParams, path_actions, pattern_for_move
+from coilbot.actuation import (
+    DEFAULT_PARAMS,
+    PatternParams,
+    path_actions,
+    pattern_for_move,
+)
 from coilbot.control.loop import apply_frames, timer
 from coilbot.errors import BadInput
 from coilbot.hardware.tracker import TrackingLost

@@ -16,7 +16,11 @@ from functools import cached_property
 
 import numpy as np
 
-from coilbot.actuation.separation import BoardSeparation, SeparationTable, board_separation
+from coilbot.actuation.separation import (
+    BoardSeparation,
+    SeparationTable,
+    board_separation,
+)
 from coilbot.errors import BadInput
 from coilbot.layout import PITCH, STEPS, WAYPOINT_ACTIONS, Lattice
 from coilbot.planning.mapf.graph import Graph, board_graph
