@@ -19,6 +19,7 @@ REPRODUCE_STEPS: tuple[str, ...] = (
     "paper",
     "dqn",
     "closed_loop",
+    "multi_robot",
 )
 
 

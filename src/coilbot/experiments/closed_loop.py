@@ -21,17 +21,22 @@ from coilbot.files import atomic_path, write_json, write_text
 START, GOAL, BOARD = 138, 85, 11
 
 
-class Recorder:
-    """``on_frame`` hook of :func:`coilbot.control.loop.run_loop`: keeps half-size annotated frames."""
+def _caption(entry) -> str:
+    return f"step {entry.step}  state {entry.state}  {entry.action or ''}"
 
-    def __init__(self):
+
+class Recorder:
+    """``on_frame`` hook of the closed loops: keeps half-size frames annotated by ``caption(entry)``."""
+
+    def __init__(self, caption=_caption):
         self.frames: list[np.ndarray] = []
+        self.caption = caption
 
     def __call__(self, frame, entry) -> None:
         import cv2
 
         small = cv2.resize(frame, (frame.shape[1] // 2, frame.shape[0] // 2), interpolation=cv2.INTER_AREA)
-        text = f"step {entry.step}  state {entry.state}  {entry.action or ''}"
+        text = self.caption(entry)
         cv2.putText(small, text, (12, 28), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (255, 255, 255), 2, cv2.LINE_AA)
         self.frames.append(small)
 
