@@ -6,7 +6,7 @@ separation rule with k = 2, 3, 4 lattice units and 2-3 robots, or k = 6 (the
 default) with 2 robots; and 4-connected grids 4x4 to 6x6 with random
 obstacles under the classic rule with 2-3 robots.  (Three robots at k = 6 on
 these boards are so crowded that CBS needs thousands of nodes; that regime
-is measured in benchmarks/multi_robot_planning.py instead.)
+is measured in benchmarks/multi_robot.py instead.)
 """
 
 from functools import lru_cache
