@@ -184,6 +184,10 @@ def dp_policy(n: int, goal: int, *, case: str = "deterministic") -> Callable[[in
     return policy_from_mapping({mdp.states[s]: mdp.actions[int(a)] for s, a in enumerate(res.policy)}, Lattice(n))
 
 
+#: Loop period on hardware, s: the paper's camera runs at 1 Hz, one observation per second at most.
+HARDWARE_PERIOD = 1.0
+
+
 def apply_frames(board, frames, wait: Callable[[float], None]) -> float:
     """Drive ``(currents (n, n) A, duration s)`` frames: each one atomic board update, then wait; return the time."""
     spent = 0.0
@@ -226,7 +230,7 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
     max_steps : int
         Moves before giving up.
     period : float
-        Minimum time per loop step (1.0 for the paper's 1 Hz camera on hardware); the
+        Minimum time per loop step (:data:`HARDWARE_PERIOD` on hardware); the
         remainder after the pattern is waited with the last (hold) currents on.
     truth : callable, optional
         True robot position (m) for the log, in simulation.

@@ -17,9 +17,11 @@ REPRODUCE_STEPS: tuple[str, ...] = (
     "planning",
     "physics",
     "paper",
+    "paper_figures",
     "dqn",
     "closed_loop",
     "multi_robot",
+    "fidelity",
 )
 
 

@@ -484,7 +484,12 @@ def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
     loops = {R: closed_loops(rule, problems[R][:size["loops"]], camera, plans=planning[R]["rows"],
                              recorder=recorder if R == 4 else None, time_limit=size["time_limit"]) for R in ROBOTS}
     lat = Lattice(BOARD)
-    doc = {"board": BOARD, "table_rollouts": table.rollouts, "table_radius_mm": table.radius * lat.pitch / 2 * 1e3,
+    rest = {r["direction"]: r["min_mm"] for r in kinds[2]["rays"]}  # interior stay at centre
+    usable = [k for k in kinds if k["usable"]]
+    doc = {"board": BOARD, "separation_mm": {
+        "rest": rest["E"], "rest_diagonal": rest["NE"], "largest": max(k["worst_mm"] for k in usable),
+        "smallest": min(r["min_mm"] for k in usable for r in k["rays"] if r["min_mm"] is not None)},
+           "table_rollouts": table.rollouts, "table_radius_mm": table.radius * lat.pitch / 2 * 1e3,
            "configurations": int(len(table.allowed)), "moves": kinds, "field_reach": reach, "reverified": checks,
            "moving_pairs": pairs,
            "planning": {R: {k: v for k, v in p.items() if k != "rows"} for R, p in planning.items()},
