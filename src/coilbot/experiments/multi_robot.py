@@ -22,6 +22,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 import time
 from pathlib import Path
 
@@ -471,7 +472,7 @@ def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
     from coilbot.layout import Lattice
     from coilbot.planning.mapf import PhysicsRule
 
-    out, t0, size = Path(out), time.perf_counter(), _sizes(quick)
+    out, t0, c0, size = Path(out), time.perf_counter(), time.process_time(), _sizes(quick)
     table = derive_separation() if full else separation_table()
     sep = board_separation(BOARD, table)
     kinds, reach = _kind_rows(sep), field_reach(sep)
@@ -495,11 +496,13 @@ def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
            "planning": {R: {k: v for k, v in p.items() if k != "rows"} for R, p in planning.items()},
            "closed_loop": {R: {k: v for k, v in c.items() if k != "rows"} for R, c in loops.items()},
            "closed_loop_runs": {R: [r["result"] for r in c["rows"]] for R, c in loops.items()},
-           "seconds": time.perf_counter() - t0}
+           "seconds": time.perf_counter() - t0, "cpu_seconds": time.process_time() - c0,
+           "load_average": os.getloadavg()[0]}
     md = ["# Several robots on the 11x11 board", "",
           f"Separation table: {len(table.allowed)} configurations, {table.rollouts} rollouts each (shipped; "
           f"`--full` derives it again).  Planning time limit {size['time_limit']:g} s per plan.  "
-          f"Step time {doc['seconds']:.0f} s.", ""]
+          f"Step time {doc['seconds']:.0f} s ({doc['cpu_seconds']:.0f} s of CPU; load average "
+          f"{doc['load_average']:.1f}: planning limits are wall-clock).", ""]
     md += _rule_md(kinds, reach, checks, pairs) + _comparison(sep, kinds, reach) + _planning_md(planning, loops)
     written = [write_json(out / "multi_robot.json", json.loads(json.dumps(doc, default=_plain))),
                write_text(out / "multi_robot.md", "\n".join(md) + "\n"), _rule_figure(sep, out / "multi_robot_rule.png"),
