@@ -11,6 +11,10 @@
 * :mod:`coilbot.actuation.estimate` — outcome statistics of every move from
   rollouts (counts, probabilities, Wilson intervals); the MDP built from them
   is :func:`coilbot.mdp.physics.physics_mdp`.
+* :mod:`coilbot.actuation.separation` — which moves of two robots may share
+  a phase, derived from two-robot rollouts (coil sharing and disturbance per
+  move type and offset), shipped as a table; the planners' rule on top of it
+  is :class:`coilbot.planning.mapf.physics.PhysicsRule`.
 
 The layer sits above :mod:`coilbot.physics` and below :mod:`coilbot.mdp`.
 """

@@ -3,7 +3,8 @@
 Robots move in lock-step phases on a :class:`~coilbot.planning.mapf.graph.Graph`
 (the waypoint graph of a coil board, or a plain grid); whether two robots'
 moves may share a phase is decided by one rule object's ``compatible``
-(:mod:`coilbot.planning.mapf.rules`).  Planners:
+(:mod:`coilbot.planning.mapf.rules`; the default on a coil board is
+:class:`~coilbot.planning.mapf.physics.PhysicsRule`, derived from the physics).  Planners:
 
 * :func:`~coilbot.planning.mapf.joint.exact_plan` — exhaustive search of the
   joint state graph, the reference (2–3 robots, small boards);
