@@ -155,8 +155,9 @@ def hold_images(pattern) -> list[str]:
 class BoardMoves:
     """Every waypoint move of one board with its type, frames and hold images.
 
-    Moves are numbered ``5 * k + a``: waypoint ``k`` (paper order, 0-based)
-    and action ``a`` (:data:`~coilbot.layout.WAYPOINT_ACTIONS`).
+    Moves are numbered ``A * k + a``: waypoint ``k`` (paper order, 0-based)
+    and action ``a``, its index in :data:`~coilbot.layout.WAYPOINT_ACTIONS`
+    (``A`` of them).
     """
 
     board: CoilArray
@@ -194,12 +195,26 @@ class BoardMoves:
     @cached_property
     def holds(self) -> list[list[str]]:
         """Hold image of every waypoint under each symmetry, (W, 8)."""
-        return [hold_images(self.patterns[5 * k + WAYPOINT_ACTIONS.index("STAY")]) for k in range(len(self.points))]
+        return [hold_images(self.hold(k)) for k in range(len(self.points))]
 
     def move_id(self, k, action) -> np.ndarray:
         """Move number of waypoint index ``k`` and action (name or index)."""
         a = WAYPOINT_ACTIONS.index(action) if isinstance(action, str) else np.asarray(action)
-        return 5 * np.asarray(k) + a
+        return len(WAYPOINT_ACTIONS) * np.asarray(k) + a
+
+    @staticmethod
+    def waypoint(moves) -> np.ndarray:
+        """Start waypoint index of move numbers."""
+        return np.asarray(moves) // len(WAYPOINT_ACTIONS)
+
+    @staticmethod
+    def is_hold(moves) -> np.ndarray:
+        """Whether move numbers are holds (STAY)."""
+        return np.asarray(moves) % len(WAYPOINT_ACTIONS) == WAYPOINT_ACTIONS.index("STAY")
+
+    def hold(self, k: int):
+        """The hold pattern of waypoint ``k``."""
+        return self.patterns[int(self.move_id(k, "STAY"))]
 
 
 def configuration_keys(moves: BoardMoves, usable: np.ndarray, holdable: np.ndarray,
@@ -226,7 +241,7 @@ def configuration_keys(moves: BoardMoves, usable: np.ndarray, holdable: np.ndarr
     pts = moves.points
     out: dict[tuple, tuple[int, int]] = {}
     for m in np.flatnonzero(usable):
-        rel = pts - pts[m // 5]
+        rel = pts - pts[moves.waypoint(m)]
         near = np.flatnonzero((np.sum(rel * rel, axis=1) <= radius * radius) & np.any(rel != 0, axis=1) & holdable)
         for w in near:
             key = min((types[m], *(int(v) for v in D4[g] @ rel[w]), moves.holds[w][g])
@@ -408,7 +423,7 @@ def _types(boards: dict) -> dict:
             if t is not None:
                 out.setdefault(("move", t), (n, moves.patterns[m]))
         for k, images in enumerate(moves.holds):
-            out.setdefault(("hold", images[0]), (n, moves.patterns[5 * k + WAYPOINT_ACTIONS.index("STAY")]))
+            out.setdefault(("hold", images[0]), (n, moves.hold(k)))
     return out
 
 
@@ -430,7 +445,7 @@ def usable_moves(moves: BoardMoves, move_rate: dict, hold_rate: dict) -> tuple[n
     usable = np.zeros(len(types), dtype=bool)
     for m, (t, pat) in enumerate(zip(types, moves.patterns)):
         if t is not None and move_rate.get(t, 0.0) >= SUCCESS_RATE:
-            usable[m] = holdable[m // 5] and holdable[lat.waypoint_number(*pat.target) - 1]
+            usable[m] = holdable[moves.waypoint(m)] and holdable[lat.waypoint_number(*pat.target) - 1]
     return usable, holdable
 
 
@@ -471,7 +486,7 @@ def derive_separation(sizes=SHIPPED_SIZES, *, rollouts: int = 1000, noise: Noise
     rows = []
     for done, key in enumerate(order, 1):
         n, m, w = keys[key]
-        hold = boards[n].patterns[5 * w + WAYPOINT_ACTIONS.index("STAY")]
+        hold = boards[n].hold(w)
         rows.append(simulate_configuration(sims[n], boards[n].patterns[m], hold, rollouts=rollouts, noise=noise,
                                            rng=_seed(seed, key)))
         if progress is not None:
@@ -598,7 +613,7 @@ class BoardSeparation:
         if np.any(mtype[m] == -2):
             raise BadInput(f"move {int(m[mtype[m] == -2][0])} leaves the {self.n}x{self.n} board: it has no pattern")
         pts = self.moves.points
-        rel = pts[w] - pts[m // 5]
+        rel = pts[w] - pts[self.moves.waypoint(m)]
         d2 = np.sum(rel * rel, axis=1)
         out = np.where(d2 == 0, -2, np.where(usable[m] & holdable[w], -1, -3))
         near = np.flatnonzero((d2 <= R * R) & (out == -1))
@@ -654,7 +669,7 @@ class BoardSeparation:
         """Whether two robots' moves may share a phase (paired arrays of move numbers); see the module docstring."""
         a = np.asarray(move_a, dtype=np.int64).reshape(-1)
         b = np.asarray(move_b, dtype=np.int64).reshape(-1)
-        u, v, x, y = a // 5, self.target(a), b // 5, self.target(b)
+        u, v, x, y = self.moves.waypoint(a), self.target(a), self.moves.waypoint(b), self.target(b)
         ok = (v != y) & ~((u == y) & (v == x)) & (u != x)
         for m, w in ((a, x), (a, y), (b, u), (b, v)):
             ok &= self.tolerates(m, w)

@@ -167,7 +167,7 @@ def reverify(sep, rows, rollouts: int, seed: int = 1) -> list[dict]:
             moves = BoardMoves(CoilArray(n))
             boards[n] = (moves, Simulator(moves.board))
         moves, sim = boards[n]
-        again = simulate_configuration(sim, moves.patterns[m], moves.patterns[5 * w + 4], rollouts=rollouts, rng=rng)
+        again = simulate_configuration(sim, moves.patterns[m], moves.hold(w), rollouts=rollouts, rng=rng)
         out.append({"row": int(r), "distance_mm": float(np.hypot(tab.dr[r], tab.dc[r]) * 2.52),
                     "table": [float(tab.mover_rate[r]), float(tab.neighbour_rate[r]), bool(tab.allowed[r])],
                     "again": [again["mover_rate"], again["neighbour_rate"], again["allowed"]]})
@@ -182,11 +182,11 @@ def moving_pairs(sep, count: int, rollouts: int, seed: int = 2) -> list[dict]:
     moves, lat = sep.moves, sep.moves.board.lattice
     sim = Simulator(moves.board)
     centre = [int(moves.move_id(lat.waypoint_number(*p) - 1, a)) for _, p, a in KINDS[:2]]
-    cand = np.flatnonzero(sep.usable & (np.arange(len(sep.usable)) % 5 != 4))
+    cand = np.flatnonzero(sep.usable & ~moves.is_hold(np.arange(len(sep.usable))))
     picks = []
     for m in centre:
         ok = cand[sep.compatible(np.full(len(cand), m), cand)]
-        d = np.linalg.norm(moves.points[ok // 5] - moves.points[m // 5], axis=1)
+        d = np.linalg.norm(moves.points[moves.waypoint(ok)] - moves.points[moves.waypoint(m)], axis=1)
         picks += [(m, int(b)) for b in ok[np.argsort(d, kind="stable")][: (count + 1) // 2]]
     rng = np.random.default_rng(seed)
     out = []

@@ -126,7 +126,7 @@ class PhysicsRule:
                                                   + np.clip(step[..., 1], -1, 1) + 1], -1)
         if np.any(action < 0):
             raise BadInput("a move must be a hold or one diagonal step of the waypoint graph")
-        return 5 * self._waypoint[src] + action
+        return self.separation.moves.move_id(self._waypoint[src], action)
 
     def compatible(self, move_a, move_b) -> bool:
         """Whether two robots may make these moves (pairs of node ids) in the same phase."""
