@@ -212,3 +212,17 @@ def test_hand_checked_entries(sep):
     assert tab.mover_rate[row] < SUCCESS_RATE and tab.neighbour_rate[row] >= SUCCESS_RATE
     rays = {r["direction"]: r["min_mm"] for r in ray_summary(sep, (11, 11), "STAY")}
     assert rays["E"] == pytest.approx(15.12) and rays["NE"] == pytest.approx(4 * np.hypot(1, 1) * 2.52)
+
+
+@pytest.mark.parametrize("n", [3, 7])
+def test_the_shipped_table_covers_boards_it_was_not_derived_on(n):
+    # shipped for 4, 5, 6, 8 and 11; the configurations of other sizes are among them (translations and symmetries)
+    sep = board_separation(n)
+    pts, holdable = sep.moves.points, np.flatnonzero(sep.holdable)
+    found = 0
+    for m in np.flatnonzero(sep.usable):
+        d2 = np.sum((pts[holdable] - pts[sep.moves.waypoint(m)]) ** 2, axis=1)
+        near = holdable[(d2 > 0) & (d2 <= sep.table.radius ** 2)]
+        rows = sep.rows(np.full(len(near), m), near)  # raises when a configuration is missing
+        found += int(np.sum(rows >= 0))
+    assert found > 0
