@@ -25,6 +25,7 @@ import numpy as np
 from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, Lattice
+from coilbot.progress import Task
 
 
 @dataclass
@@ -152,13 +153,19 @@ class LoopResult:
 
 
 def policy_from_mapping(mapping: Mapping, lattice: Lattice) -> Callable[[int], str]:
-    """A policy ``state number -> action name`` from ``{state: action}`` (keys may be strings)."""
+    """A policy ``state number -> action name`` from ``{state: action}`` (keys may be strings).
+
+    ``null`` actions (terminal states in ``coilbot solve --json``) and
+    non-numeric states (the MDP's ``"off"``) are skipped.
+    """
     table = {}
     for k, a in mapping.items():
         try:
             s = int(k)
         except (TypeError, ValueError):
             continue  # e.g. the MDP's "off" state
+        if a is None:
+            continue  # a terminal state: no action is ever asked for there
         if isinstance(a, Mapping):  # stochastic {action: p}: take the most likely
             a = max(a.items(), key=lambda kv: kv[1])[0]
         table[s] = _checks.choice(a, f"policy action for state {s}", WAYPOINT_ACTIONS)
@@ -245,8 +252,10 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
     log: list[StepLog] = []
     path: list[int] = []
     reason, last_xy = "max steps", None
+    task = Task("closed loop: moves", None)
     try:
         for step in range(max_steps + 1):
+            task.update(step, note="" if not path else f"state {path[-1]}")
             frame = camera.read()
             ob = tracker.locate(frame)
             true_xy = truth() if truth is not None else None
@@ -274,6 +283,7 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
                 waited(period - spent)
     finally:
         board.all_off()
+        task.close()
     err = None if last_xy is None else float(np.linalg.norm(last_xy - lattice.position(*lattice.waypoint_point(goal))) * 1e3)
     steps = max(len(path) - 1, 0)
     return LoopResult(reached=reason == "goal", steps=steps, path=path, final_error_mm=err, stop_reason=reason, log=log)

@@ -42,7 +42,7 @@ Checkpoints are a directory: ``model.safetensors`` (online network),
 ``config.json`` (the config and run metadata), and for ``--resume``
 ``train_state.pt`` (target network, optimizer, counters; loaded with
 ``weights_only=True``).  Logs: ``train.csv`` (one row per episode),
-``eval.csv`` (one row per evaluation), TensorBoard when installed.  The
+``eval.csv`` (one row per evaluation), ``run.json`` (what ran it), TensorBoard on request.  The
 network of the best greedy evaluation so far is kept in ``best/``.  All of
 them are written by :class:`RunLog` through :mod:`coilbot.files`
 (temporary file, then rename).
@@ -63,6 +63,7 @@ from coilbot import _checks
 from coilbot.deep.replay import HindsightEpisodes, NStep, ReplayBuffer
 from coilbot.errors import BadInput
 from coilbot.files import atomic_path, write_json, write_text
+from coilbot.progress import Task
 
 #: Named hyper-parameter sets layered over :class:`DQNConfig`'s defaults.
 VARIANTS: dict[str, dict] = {
@@ -200,10 +201,10 @@ def make_env(cfg: DQNConfig):
     """The (unwrapped) env of a config."""
     import gymnasium as gym
 
-    import coilbot.envs  # noqa: F401  (registers the ids)
+    from coilbot.envs import make_unwrapped
 
     try:
-        return gym.make(cfg.env_id, **cfg.env_kwargs).unwrapped
+        return make_unwrapped(cfg.env_id, **cfg.env_kwargs)
     except gym.error.Error as exc:
         raise BadInput(f"cannot make env {cfg.env_id!r} with {cfg.env_kwargs}: {exc}") from None
 
@@ -264,7 +265,8 @@ def evaluate_policy(act, env, episodes: int, seed: int, batch: int = 50) -> dict
 
     Episode ``i`` is reset with seed ``seed + i``, so results do not depend
     on the batching.  Copies of ``env`` are stepped in lockstep and their
-    observations stacked for one network call per step.
+    observations stacked for one network call per step.  Progress (episodes
+    finished) is reported through :mod:`coilbot.progress`.
 
     Returns
     -------
@@ -282,6 +284,7 @@ def evaluate_policy(act, env, episodes: int, seed: int, batch: int = 50) -> dict
         obs[k], _ = e.reset(seed=seed + next_ep)
         live[k] = (next_ep, 0.0, 0)
         next_ep += 1
+    task = Task("evaluation episodes", episodes)
     while live:
         slots = sorted(live)
         actions = act(np.stack([obs[k] for k in slots]))
@@ -292,6 +295,7 @@ def evaluate_policy(act, env, episodes: int, seed: int, batch: int = 50) -> dict
             obs[k] = o
             if term or trunc:
                 results.append((ep, bool(info.get("is_success", False)), n, ret))
+                task.advance()
                 if next_ep < episodes:
                     obs[k], _ = envs[k].reset(seed=seed + next_ep)
                     live[k] = (next_ep, 0.0, 0)
@@ -300,6 +304,7 @@ def evaluate_policy(act, env, episodes: int, seed: int, batch: int = 50) -> dict
                     del live[k]
             else:
                 live[k] = (ep, ret, n)
+    task.close()
     results.sort()
     succ = np.array([r[1] for r in results])
     return {
@@ -537,10 +542,15 @@ class _Episode:
     actions: list = field(default_factory=list)
     ret: float = 0.0
 
-    def add(self, info: dict, action: int, reward: float) -> None:
-        self.states.append(info.get("state", 0))
+    def add(self, state: int, action: int, reward: float) -> None:
+        self.states.append(state)
         self.actions.append(action)
         self.ret += reward
+
+
+def _hidden_state(env) -> int:
+    """The env's discrete hidden state (Pixels-v0's lattice index ``env.s``), for hindsight relabelling."""
+    return int(getattr(env, "s", 0))
 
 
 def evaluate_greedy(q, env, episodes: int, seed: int) -> dict:
@@ -570,17 +580,30 @@ EVAL_HEADER = ["step", "episodes", "success_rate", "mean_steps", "mean_return", 
 
 
 def _tensorboard(out: Path):
-    """A TensorBoard ``SummaryWriter`` on ``out/tb``, or None when TensorBoard is not installed."""
+    """A TensorBoard ``SummaryWriter`` on ``out/tb``; BadInput naming the package when it is not installed."""
     try:
         from torch.utils.tensorboard import SummaryWriter
+    except ImportError:  # TensorBoard is optional: CSV logs are always written
+        raise BadInput("TensorBoard logging needs the tensorboard package: pip install tensorboard") from None
+    return SummaryWriter(str(out / "tb"))
 
-        return SummaryWriter(str(out / "tb"))
-    except Exception:  # TensorBoard is optional: CSV logs are always written
-        return None
+
+def _record_session(out: Path, record: dict | None, resume: bool) -> None:
+    """Append this session's run record (:func:`coilbot.runinfo.run_record`) to ``run.json``."""
+    if record is None:
+        return
+    path = out / "run.json"
+    sessions = []
+    if resume and path.is_file():
+        try:
+            sessions = list(json.loads(path.read_text(encoding="utf-8")).get("sessions", []))
+        except (ValueError, AttributeError):
+            sessions = []  # an unreadable record is replaced, not fatal
+    write_json(path, {"sessions": sessions + [record]})
 
 
 class RunLog:
-    """The record of one training run: every file it writes under ``out``, and its progress bar.
+    """The record of one training run: every file it writes under ``out``, and its progress.
 
     ``train`` writes nothing itself; each file goes through
     :mod:`coilbot.files` (temporary name, then rename):
@@ -593,22 +616,26 @@ class RunLog:
       rewritten after each :meth:`evaluation`;
     * ``best/``: ``model.safetensors`` + ``config.json`` of the best greedy
       evaluation of this session (ties: the later one);
-    * ``tb/``: TensorBoard scalars when TensorBoard is installed
-      (train/return, train/success, train/loss every 1000 steps,
-      eval/success_rate).
+    * ``tb/``: TensorBoard scalars with ``tensorboard=True`` (train/return,
+      train/success, train/loss every 1000 steps, eval/success_rate);
+    * ``run.json``: one record per session (``record``: version, git
+      commit, command line, seeds, mode), a resumed run appending its own.
 
     A resumed run reads its ``train.csv`` and ``eval.csv`` back and extends
     them.  Use as a context manager: leaving it closes TensorBoard and the bar.
     """
 
-    def __init__(self, out, cfg: DQNConfig, *, resume: bool, step: int, wall_s: float, progress: bool):
+    def __init__(self, out, cfg: DQNConfig, *, resume: bool, step: int, wall_s: float, progress: bool,
+                 record: dict | None = None, tensorboard: bool = False):
         self.out, self.cfg = Path(out), cfg
+        self.out.mkdir(parents=True, exist_ok=True)
+        _record_session(self.out, record, resume)
         self.train_rows = _read_csv(self.out / "train.csv") if resume else []
         self.eval_rows = _read_csv(self.out / "eval.csv") if resume else []
         self.recent: list[int] = []  # success of the last 100 episodes, for the bar
         self.best_success = -1.0
         self.wall0 = wall_s
-        self.writer = _tensorboard(self.out)
+        self.writer = _tensorboard(self.out) if tensorboard else None
         self.bar = _Progress(cfg.total_steps, step, enabled=progress)
         self.t0 = time.perf_counter()
 
@@ -669,11 +696,14 @@ class RunLog:
         self.bar.update(step, np.mean(self.recent) if self.recent else 0.0)
 
 
-def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -> dict:
+def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True, record: dict | None = None,
+          tensorboard: bool = False) -> dict:
     """Train a DQN; write checkpoints and logs under ``out`` (see :class:`RunLog`).
 
     ``resume`` continues from ``out/train_state.pt`` (:func:`resume_training`);
-    ``progress`` shows a rich progress bar with the rolling success rate.
+    ``progress`` reports the steps and the rolling success rate through
+    :mod:`coilbot.progress` (shown by the CLI; nothing is printed here);
+    ``record`` goes to ``run.json`` and ``tensorboard`` adds ``tb/`` (see :class:`RunLog`).
 
     Returns
     -------
@@ -698,8 +728,9 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
     n_actions = int(env.action_space.n)
     start_step, last_eval, first_at_target, eval_s = step, None, None, 0.0
     obs, info = env.reset(seed=cfg.seed + episode)
-    ep = _Episode([info.get("state", 0)])
-    with RunLog(out, cfg, resume=resume, step=step, wall_s=wall0, progress=progress) as log:
+    ep = _Episode([_hidden_state(env)])
+    with RunLog(out, cfg, resume=resume, step=step, wall_s=wall0, progress=progress, record=record,
+                tensorboard=tensorboard) as log:
         while step < cfg.total_steps:
             # -- act ----------------------------------------------------------
             if rng.random() < epsilon(step, cfg):
@@ -708,7 +739,7 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
                 action = learner.act(obs)
             next_obs, reward, terminated, truncated, info = env.step(action)
             step += 1
-            ep.add(info, action, float(reward))
+            ep.add(_hidden_state(env), action, float(reward))
             # -- store --------------------------------------------------------
             replay.store(obs, action, float(reward), next_obs, terminated, truncated)
             obs = next_obs
@@ -717,7 +748,7 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
                 log.episode(step, episode, ep, success=int(bool(info.get("is_success", False))))
                 replay.end_episode(ep.states, ep.actions)
                 obs, info = env.reset(seed=cfg.seed + episode)
-                ep = _Episode([info.get("state", 0)])
+                ep = _Episode([_hidden_state(env)])
             # -- learn --------------------------------------------------------
             if step >= start_step + cfg.learning_starts and step % cfg.train_freq == 0:
                 for _ in range(cfg.gradient_steps):
@@ -746,32 +777,23 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
 
 
 class _Progress:
-    """A rich progress bar showing the rolling training success rate (or nothing)."""
+    """Training progress (steps, rolling success) as a :class:`coilbot.progress.Task`, or nothing."""
 
     def __init__(self, total: int, done: int, *, enabled: bool):
-        self.p = None
-        if not enabled:
-            return
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-        self.p = Progress(
-            TextColumn("DQN"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-            TextColumn("success {task.fields[success]:.0%} {task.fields[note]}"),
-        )
-        self.p.start()
-        self.task = self.p.add_task("train", total=total, completed=done, success=0.0, note="")
+        self.task = Task("DQN training steps", total) if enabled else None
         self._last = done
+        self._note = ""
+        if self.task is not None:
+            self.task.update(done)
 
     def update(self, step: int, success: float) -> None:
-        if self.p is not None and step - self._last >= 500:
-            self.p.update(self.task, completed=step, success=success)
+        if self.task is not None and step - self._last >= 500:
+            self.task.update(step, note=f"success {success:.0%} {self._note}".strip())
             self._last = step
 
     def note(self, text: str) -> None:
-        if self.p is not None:
-            self.p.update(self.task, note=text)
+        self._note = text
 
     def close(self) -> None:
-        if self.p is not None:
-            self.p.stop()
-
+        if self.task is not None:
+            self.task.close()
