@@ -86,15 +86,7 @@ def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal:
                                   max_steps=max_steps, on_frame=rec, clock=time.monotonic)
         finally:
             cam.close()
-    paths = []
-    if log_dir:
-        from coilbot.files import write_text
-
-        paths.append(write_text(log_dir / "run.csv", log_csv(result.log)))
-        video = rec.write_video(log_dir / "run.avi")
-        if video is not None:
-            paths.append(video)
-    return result, paths
+    return result, (_write_log(log_dir, log_csv(result.log), rec) if log_dir else [])
 
 
 def joint_closed_loop(robots: list[str], *, port: str, camera: str, size: int, board_map: str | None,
@@ -120,15 +112,16 @@ def joint_closed_loop(robots: list[str], *, port: str, camera: str, size: int, b
     rec = joint_recorder() if log_dir else None
     with VirtualRig(size, starts, seed=seed, board_map=bm) as rig:
         result = rig.run_joint(goals, joint_planner(size, goals, rule=rule), max_steps=max_steps, on_frame=rec)
-    paths = []
-    if log_dir:
-        from coilbot.files import write_text
+    return result, (_write_log(log_dir, joint_log_csv(result.log), rec) if log_dir else [])
 
-        paths.append(write_text(log_dir / "run.csv", joint_log_csv(result.log)))
-        video = rec.write_video(log_dir / "run.avi")
-        if video is not None:
-            paths.append(video)
-    return result, paths
+
+def _write_log(log_dir: Path, csv_text: str, recorder) -> list[Path]:
+    """``run.csv`` and, when frames were recorded, ``run.avi`` in ``log_dir``; the written paths."""
+    from coilbot.files import write_text
+
+    paths = [write_text(log_dir / "run.csv", csv_text)]
+    video = recorder.write_video(log_dir / "run.avi")
+    return paths + ([video] if video is not None else [])
 
 
 def _connection(ctx: typer.Context, port: str, board: str, size: int | None) -> tuple[str, int]:
