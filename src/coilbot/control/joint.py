@@ -9,9 +9,7 @@ Every loop step is one lock-step phase (DESIGN.md, "Stage 2"):
 3. *joint plan*: while every robot is where the plan says, the plan stands;
    when one ended off its planned waypoint, the robots are re-planned from
    where they are (``plan_from``, by default the planners of
-   :mod:`coilbot.planning.mapf` under the physics-derived rule; a robot
-   pushed onto a board-edge corner, where none can be held, is first stepped
-   back to a free centre, :func:`leave_edge_corners`);
+   :mod:`coilbot.planning.mapf` under the physics-derived rule);
 4. *phase*: each robot's move of this phase, robots without one (waiting or
    arrived) held by their waypoint's hold pattern;
 5. *board*: the robots' patterns composed into one board schedule
