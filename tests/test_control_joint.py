@@ -139,22 +139,3 @@ def test_cli_runs_several_robots_and_prints_the_json(capsys, tmp_path):
     # an edge-corner goal is refused with the reason, one line, exit 2
     assert main(["run", "--robot", f"{_state(11, 11)}:1", "--robot", f"{_state(3, 3)}:{_state(3, 7)}"]) == 2
     assert "board-edge corner" in capsys.readouterr().err
-
-
-def test_a_robot_pushed_onto_an_edge_corner_is_first_stepped_back_to_a_holdable_centre():
-    from coilbot.control.joint import leave_edge_corners
-    from coilbot.planning.mapf import PhysicsRule
-    from coilbot.planning.mapf.validate import validate_plan
-
-    rule = PhysicsRule.for_board(11, unholdable=False)
-    stray, other = _state(22, 16), _state(11, 11)  # (22, 16): a corner on the bottom edge
-    goals = [_state(21, 9), _state(3, 3)]
-    # its way back is (21, 15) or (21, 17); (21, 15) is nearer its goal; the other robot holds
-    assert leave_edge_corners(rule, [stray, other], goals) == [_state(21, 15), other]
-    assert leave_edge_corners(rule, [stray], goals[:1]) == [stray]  # one robot alone may stay there
-    assert leave_edge_corners(rule, [other, _state(3, 3)], goals) == [other, _state(3, 3)]
-    plan = joint_planner(11, goals, rule=rule)([stray, other])
-    assert plan[:, 0].tolist() == [stray, other] and plan[:, 1].tolist() == [_state(21, 15), other]
-    assert plan[:, -1].tolist() == goals
-    nodes = [[rule.graph.node(int(s)) for s in row[1:]] for row in plan]
-    assert validate_plan(rule, [p[0] for p in nodes], [p[-1] for p in nodes], nodes).ok

@@ -112,58 +112,12 @@ def joint_planner(n: int, goals: Sequence[int], *, rule=None, objective: str = "
     rule = mapf.PhysicsRule.for_board(n) if rule is None else rule
 
     def plan_from(states) -> np.ndarray:
-        states = [int(s) for s in states]
         if isinstance(rule, mapf.PhysicsRule):
-            off = leave_edge_corners(rule, states, goals)
-            if off != states:  # one recovery phase, then the plan from where it leads
-                return np.concatenate([np.array(states)[:, None], plan_from(off)], axis=1)
             rule.check_robots(states, goals)
-        problem = mapf.Problem.from_labels(rule, states, [int(g) for g in goals])
+        problem = mapf.Problem.from_labels(rule, [int(s) for s in states], [int(g) for g in goals])
         return np.asarray(mapf.plan(problem, objective=objective, planner=planner, time_limit=time_limit).labels)
 
     return plan_from
-
-
-def leave_edge_corners(rule, states: Sequence[int], goals: Sequence[int]) -> list[int]:
-    """Where a recovery phase takes robots that slipped onto board-edge corners, the others held.
-
-    The physics rule keeps several robots off the edge corners (a robot
-    cannot be held there), yet a robot held at an edge centre can be pushed
-    onto one.  Its way back is the diagonal step to a free holdable centre
-    (the one nearest its goal), a move that succeeds alone in every rollout
-    of the separation table; no table row starts at an edge corner, so this
-    phase is outside the derived rule's guarantees, and a coil it shares with
-    a neighbour's hold is still refused when the phase is composed.
-
-    Parameters
-    ----------
-    rule : PhysicsRule
-    states, goals : sequence of int
-        Paper state numbers of each robot.
-
-    Returns
-    -------
-    list of int
-        The states after the recovery phase: ``states`` itself when no robot
-        is on an edge corner, when there is one robot, or when a stray robot
-        has no free way back (:meth:`PhysicsRule.check_robots` then refuses).
-    """
-    states = [int(s) for s in states]
-    hold, lat = rule.separation.holdable, Lattice(rule.n)
-    if len(states) < 2:
-        return states
-    out = list(states)
-    for i, s in enumerate(states):
-        if hold[s - 1]:
-            continue
-        (r, c), (gr, gc) = lat.waypoint_point(s), lat.waypoint_point(int(goals[i]))
-        free = [(max(abs(r + dr - gr), abs(c + dc - gc)), w) for dr in (-1, 1) for dc in (-1, 1)
-                if 0 <= r + dr < lat.size and 0 <= c + dc < lat.size
-                and (w := lat.waypoint_number(r + dr, c + dc)) not in out and hold[w - 1]
-                and w not in rule.graph.obstacles]
-        if free:
-            out[i] = min(free)[1]
-    return out
 
 
 def phase_frames(board: CoilArray, points, actions, *, params: PatternParams = DEFAULT_PARAMS) -> list:
