@@ -23,6 +23,7 @@ REPRODUCE_STEPS: tuple[str, ...] = (
     "paper_figures",
     "dqn",
     "closed_loop",
+    "multi_robot",
     "fidelity",
     "bench",
 )

@@ -20,7 +20,7 @@ claim: ours is a verdict sentence, a match when it starts with ``prefix``),
 Slots other steps fill (file, key): the paper's DQN run
 ``dqn/dqn_paper.json`` (``episodes``, ``max_steps``,
 ``success_rate_last_100``, ``figure``), the robot separation
-``physics_separation.json`` (``separation_mm``), the physics-estimated
+``multi_robot.json`` (``separation_mm.rest``), the physics-estimated
 stochasticity ``physics_mdp.json`` (``moves.0.p_target``).
 
 Writes ``paper_fidelity.md`` / ``.json``; it reads the other steps' files
@@ -277,8 +277,9 @@ ROWS: tuple[Row, ...] = (
     Row("II.B", "host computer", "3.50", "i7-4771 (3.50 GHz) processor and 16 GB RAM", const(lambda: "this machine"),
         rule="n/a", why="another computer; our timings are our own"),
     Row("II.B", "robot separation for independent motion (mm)", "15", "approximately 15 mm apart",
-        lookup("physics_separation.json", "separation_mm"), rule=("range", 10, 20),
-        reading="pair physics: distance beyond which two robots move independently", why="see the physics step"),
+        lookup("multi_robot.json", "separation_mm.rest"), rule=("range", 10, 20),
+        reading="derived from two-robot rollouts: two robots at rest along a row (14.3 diagonally); a moving "
+        "robot needs 10.7 behind it to 20.2 ahead (multi_robot.md)", why="see the multi_robot step"),
     Row("II.B", "camera rate (Hz)", "1", "at 1Hz", const(lambda: 1.0 / _hardware_period()),
         reading="coilbot run on a board: one loop step per control.loop.HARDWARE_PERIOD (simulation runs unpaced)"),
     # -- III. dynamic programming ---------------------------------------------------------------------

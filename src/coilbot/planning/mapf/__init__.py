@@ -3,7 +3,8 @@
 Robots move in lock-step phases on a :class:`~coilbot.planning.mapf.graph.Graph`
 (the waypoint graph of a coil board, or a plain grid); whether two robots'
 moves may share a phase is decided by one rule object's ``compatible``
-(:mod:`coilbot.planning.mapf.rules`).  Planners:
+(:mod:`coilbot.planning.mapf.rules`; the default on a coil board is
+:class:`~coilbot.planning.mapf.physics.PhysicsRule`, derived from the physics).  Planners:
 
 * :func:`~coilbot.planning.mapf.joint.exact_plan` — exhaustive search of the
   joint state graph, the reference (2–3 robots, small boards);
@@ -22,6 +23,7 @@ from coilbot.errors import BadInput
 from coilbot.planning.mapf.cbs import cbs_plan
 from coilbot.planning.mapf.graph import Graph, board_graph, grid_graph
 from coilbot.planning.mapf.joint import exact_plan
+from coilbot.planning.mapf.physics import PhysicsRule
 from coilbot.planning.mapf.prioritized import prioritized_plan
 from coilbot.planning.mapf.problem import InfeasiblePlan, JointPlan, Problem, check_objective, random_problem
 from coilbot.planning.mapf.rules import (
@@ -104,6 +106,7 @@ __all__ = [
     "InfeasiblePlan",
     "JointPlan",
     "MoveRule",
+    "PhysicsRule",
     "Problem",
     "SeparationRule",
     "board_graph",
