@@ -35,7 +35,7 @@ def test_points_are_stored_as_lattice_points_whatever_the_spec():
 
 
 @pytest.mark.parametrize("kwargs, message", [
-    (dict(n=True), r"board size \(coils per side\) must be a positive integer, got True"),
+    (dict(board=True), r"board size \(coils per side\) must be a positive integer, got True"),
     (dict(case="slippery"), "case must be one of 'deterministic', 'stochastic', got 'slippery'"),
     (dict(states="pixels"), "states must be one of 'waypoint', 'lattice'"),
     (dict(step_reward=float("nan")), "step_reward must be a finite number, got nan"),

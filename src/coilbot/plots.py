@@ -87,18 +87,19 @@ def board_axes(ax, lattice: Lattice, *, window=None, waypoints: bool = True, obs
         Line style of the coil cell outlines (default light grey, 0.6 pt, behind everything).
     """
     half = lattice.pitch / 2 * MM
-    edge = lattice.n * half  # the board spans [-edge, edge] in x and y
+    ex, ey = lattice.cols * half, lattice.rows * half  # the board spans [-ex, ex] x [-ey, ey]
     style = {"color": "0.85", "lw": 0.6, "zorder": 0, **(grid or {})}
-    for v in np.linspace(-edge, edge, lattice.n + 1):
-        ax.plot([-edge, edge], [v, v], **style)
-        ax.plot([v, v], [-edge, edge], **style)
+    for v in np.linspace(-ey, ey, lattice.rows + 1):
+        ax.plot([-ex, ex], [v, v], **style)
+    for v in np.linspace(-ex, ex, lattice.cols + 1):
+        ax.plot([v, v], [-ey, ey], **style)
     if waypoints:
         xy = board_xy(lattice, lattice.waypoints)
         ax.scatter(xy[:, 0], xy[:, 1], s=3, color="0.6", zorder=1)
     if len(obstacles):
         oxy = board_xy(lattice, [lattice.waypoint_point(o) for o in obstacles])
         ax.scatter(oxy[:, 0], oxy[:, 1], marker="s", s=40, color="k", zorder=3, label="obstacle")
-    x0, x1, y0, y1 = window if window is not None else (-edge - half, edge + half, -edge - half, edge + half)
+    x0, x1, y0, y1 = window if window is not None else (-ex - half, ex + half, -ey - half, ey + half)
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal")

@@ -23,7 +23,9 @@ from coilbot.actuation.patterns import (
     ActuationPattern,
     PatternParams,
     batch_patterns,
+    check_physics,
     coil_array,
+    params_for,
     pattern_for_move,
 )
 from coilbot.actuation.verify import MoveReport, report_from_rollout, representative_moves, verify_move
@@ -39,9 +41,11 @@ __all__ = [
     "PathRun",
     "PatternParams",
     "batch_patterns",
+    "check_physics",
     "coil_array",
     "estimate_outcomes",
     "move_outcome_counts",
+    "params_for",
     "path_actions",
     "pattern_for_move",
     "report_from_rollout",

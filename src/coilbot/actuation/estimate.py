@@ -39,6 +39,7 @@ from coilbot.actuation.patterns import (
     ActuationPattern,
     PatternParams,
     batch_patterns,
+    check_physics,
     coil_array,
     pattern_for_move,
 )
@@ -153,7 +154,7 @@ def _neighbourhood(lat: Lattice, r: int, c: int, action: str) -> tuple:
         for dc in range(-WINDOW, WINDOW + 1):
             rr, cc = r + dr, c + dc
             if rr % 2 == 1 and cc % 2 == 1:
-                mask.append(0 < rr < 2 * lat.n and 0 < cc < 2 * lat.n)
+                mask.append(0 < rr < 2 * lat.rows and 0 < cc < 2 * lat.cols)
     return (action, r % 2, tuple(mask))
 
 
@@ -216,6 +217,7 @@ def move_outcome_counts(
     lat = arr.lattice
     sim = sim if sim is not None else Simulator(arr)
     _checks.positive_int(rollouts, "rollouts")
+    check_physics(sim, params, arr)
     members: dict[tuple, list] = {}
     for r, c in lat.waypoints:
         r, c = int(r), int(c)

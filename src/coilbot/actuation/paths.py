@@ -19,6 +19,7 @@ from coilbot.actuation.patterns import (
     ActuationPattern,
     PatternParams,
     batch_patterns,
+    check_physics,
     pattern_for_move,
 )
 from coilbot.errors import BadInput
@@ -47,7 +48,8 @@ def path_actions(lattice: Lattice, points) -> list[str]:
     for (r, c), (r2, c2) in zip(pts, pts[1:]):
         for p in ((r, c), (r2, c2)):
             if not lattice.contains(*p) or not lattice.is_waypoint(*p):
-                raise BadInput(f"path point {p} is not a waypoint of the {lattice.size}x{lattice.size} lattice")
+                h, w = lattice.shape
+                raise BadInput(f"path point {p} is not a waypoint of the {h}x{w} lattice")
         step = (r2 - r, c2 - c)
         if step not in names:
             raise BadInput(f"path steps must be single diagonal moves, got {(r, c)} -> {(r2, c2)}")
@@ -141,6 +143,7 @@ def simulate_path(
     -------
     PathRun
     """
+    check_physics(sim, params)
     lat = sim.coils.lattice
     pts = np.array([(int(r), int(c)) for r, c in points], dtype=np.int64).reshape(-1, 2)
     if len(pts) < 1:
@@ -211,6 +214,7 @@ def rest_positions(sim: Simulator, starts, *, params: PatternParams = DEFAULT_PA
     ndarray, shape (N, 2)
         Rest positions, m.
     """
+    check_physics(sim, params)
     arr = sim.coils
     pts = [(int(r), int(c)) for r, c in starts]
     if not pts:

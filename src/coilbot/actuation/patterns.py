@@ -1,7 +1,11 @@
 """Coil patterns for waypoint moves, found with the simulator and verified under noise.
 
 Sign convention: positive current attracts the north-up magnet (counter-
-clockwise seen from above), negative current repels it.
+clockwise seen from above), negative current repels it.  A south-up robot
+(:attr:`coilbot.physics.robot.Robot.polarity` = -1) is driven by the same
+patterns with every current negated (:attr:`PatternParams.polarity`): the
+force on it is the same, since it is linear in both the moment and the
+currents.
 
 The patterns rest on two facts of the coil field (see
 ``coilbot.physics`` and the potential-landscape figure):
@@ -66,6 +70,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, Lattice
 
@@ -138,15 +143,25 @@ class PatternParams:
     edge_enter: tuple[float, ...] = (0.15,)
     edge_enter_time: tuple[float, ...] = (4.5,)
     edge_settle_time: float = 0.4
+    polarity: int = 1
+
+    def __post_init__(self) -> None:
+        _checks.choice(self.polarity, "pattern polarity", (1, -1), fix="+1 for a north-up robot, -1 for south-up")
 
     def scaled(self, current: float) -> "PatternParams":
         """The same pattern at another full current: durations (the ``*_time`` fields) scale as ``1 / current``."""
-        k = self.current / current
+        return replace(self.stretched(self.current / current), current=current)
+
+    def stretched(self, factor: float) -> "PatternParams":
+        """The same pattern with every duration times ``factor`` (the ``*_time`` fields), currents kept.
+
+        Overdamped motion at ``factor`` times the drag follows the same path
+        in ``factor`` times the time.
+        """
+        factor = _checks.positive_float(factor, "duration factor")
         times = {f.name: getattr(self, f.name) for f in fields(self) if f.name.endswith("_time")}
-        return replace(
-            self, current=current,
-            **{name: tuple(t * k for t in v) if isinstance(v, tuple) else v * k for name, v in times.items()},
-        )
+        return replace(self, **{name: tuple(t * factor for t in v) if isinstance(v, tuple) else v * factor
+                                for name, v in times.items()})
 
 
 DEFAULT_PARAMS = PatternParams()
@@ -221,16 +236,18 @@ class ActuationPattern:
         ij = np.array(self.coils, dtype=np.int64).reshape(-1, 2)
         return board.coil_xy(ij[:, 0], ij[:, 1])
 
-    def as_grid(self, n: int) -> np.ndarray:
-        """Currents of every phase on the ``n``×``n`` board, shape (P, n, n), A.
+    def as_grid(self, rows: int, cols: int | None = None) -> np.ndarray:
+        """Currents of every phase on a ``rows``×``cols`` board (``cols`` default ``rows``), shape (P, rows, cols), A.
 
         Entry ``[p, i - 1, j - 1]`` is coil ``(i, j)``'s current in phase ``p``;
         undriven coils are 0.
         """
+        cols = rows if cols is None else cols
         ij = np.array(self.coils, dtype=np.int64).reshape(-1, 2)
-        if ij.size and ij.max() > n:
-            raise BadInput(f"the pattern drives coil {tuple(ij[ij.max(axis=1).argmax()])}, outside a {n}x{n} board")
-        grid = np.zeros((len(self.durations), n, n))
+        outside = (ij[:, 0] > rows) | (ij[:, 1] > cols)
+        if outside.any():
+            raise BadInput(f"the pattern drives coil {tuple(ij[outside][0])}, outside a {rows}x{cols} board")
+        grid = np.zeros((len(self.durations), rows, cols))
         grid[:, ij[:, 0] - 1, ij[:, 1] - 1] = self.currents
         return grid
 
@@ -254,8 +271,43 @@ def coil_array(board) -> CoilArray:
     if isinstance(board, CoilArray):
         return board
     if isinstance(board, Lattice):
-        return CoilArray(board.n, board.pitch)
+        return CoilArray(board.rows, board.cols, pitch=board.pitch)
     raise BadInput(f"expected a CoilArray or Lattice, got {type(board).__name__}")
+
+
+def params_for(sim, base: PatternParams = DEFAULT_PARAMS) -> PatternParams:
+    """``base`` for a simulator's board, magnet and oil: the patterns that follow from a board file.
+
+    At the board's full coil current (:meth:`PatternParams.scaled` to
+    ``sim.coils.max_current``), every duration stretched by
+    ``sim.drag / DEFAULT_DRAG`` (the tuned durations are for the default
+    drag), and signed for the robot's orientation.  The default board gives
+    ``base`` back, number for number.
+
+    Parameters
+    ----------
+    sim : coilbot.physics.simulator.Simulator
+        Board (``coils``), magnet (``robot``) and drag.
+    base : PatternParams
+        Tuned numbers at ``base.current`` and the default drag.
+    """
+    from coilbot.physics.simulator import DEFAULT_DRAG
+
+    out = base.scaled(sim.coils.max_current) if sim.coils.max_current != base.current else base
+    if sim.drag != DEFAULT_DRAG:
+        out = out.stretched(sim.drag / DEFAULT_DRAG)
+    return replace(out, polarity=sim.robot.polarity)
+
+
+def check_physics(sim, params: PatternParams, board=None) -> None:
+    """BadInput unless ``sim`` simulates ``board`` (the same lattice) and ``params`` are signed for its robot."""
+    if board is not None and coil_array(board).lattice != sim.coils.lattice:
+        raise BadInput(f"the simulator's board ({sim.coils.lattice}) is not the board given "
+                       f"({coil_array(board).lattice}); build the simulator for that board")
+    if params.polarity != sim.robot.polarity:
+        word = {1: "north-up", -1: "south-up"}
+        raise BadInput(f"the pattern currents are signed for a {word[params.polarity]} robot but the simulator's "
+                       f"robot is {word[sim.robot.polarity]}; pass params=params_for(sim)")
 
 
 # -- one function per kind of move ------------------------------------------------
@@ -314,12 +366,11 @@ def _with_mirror_pushers(move: _Phases, arr: CoilArray, params: PatternParams) -
     full = params.current
     pivot = move.coils[0]
     support = []
-    n = arr.n
     for i, j in move.coils[1:]:
         if arr.has_coil(i, j):
             continue
-        mi = 2 * pivot[0] - i if not 1 <= i <= n else i
-        mj = 2 * pivot[1] - j if not 1 <= j <= n else j
+        mi = 2 * pivot[0] - i if not 1 <= i <= arr.rows else i
+        mj = 2 * pivot[1] - j if not 1 <= j <= arr.cols else j
         if arr.has_coil(mi, mj) and (mi, mj) not in move.coils and (mi, mj) not in support:
             support.append((mi, mj))
     if not support:
@@ -387,7 +438,8 @@ def pattern_for_move(board, start, action: str, *, params: PatternParams = DEFAU
     action : str
         One of ``NE, SE, SW, NW, STAY``.
     params : PatternParams
-        Tuned currents and durations.
+        Tuned currents and durations, and the robot's orientation
+        (:func:`params_for` a simulator's board, magnet and oil).
 
     Returns
     -------
@@ -403,9 +455,8 @@ def pattern_for_move(board, start, action: str, *, params: PatternParams = DEFAU
     lat = arr.lattice
     r, c = (int(v) for v in start)
     if not lat.contains(r, c) or not lat.is_waypoint(r, c):
-        raise BadInput(
-            f"start must be a waypoint (centre or corner) of the {lat.size}x{lat.size} lattice, got {start!r}"
-        )
+        h, w = lat.shape
+        raise BadInput(f"start must be a waypoint (centre or corner) of the {h}x{w} lattice, got {start!r}")
     if action not in WAYPOINT_ACTIONS:
         raise BadInput(f"unknown waypoint move {action!r}; expected one of {', '.join(WAYPOINT_ACTIONS)}")
     target = lat.step(r, c, action)
@@ -419,7 +470,7 @@ def pattern_for_move(board, start, action: str, *, params: PatternParams = DEFAU
         action=action,
         target=(int(target[0]), int(target[1])),
         slots=tuple(move.coils),
-        slot_currents=move.currents,
+        slot_currents=-move.currents if params.polarity < 0 else move.currents,
         durations=np.array(move.durations, dtype=float),
         phase_names=tuple(move.names),
         present=present,

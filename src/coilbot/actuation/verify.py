@@ -19,10 +19,11 @@ from coilbot.actuation.patterns import (
     SUCCESS_RADIUS,
     ActuationPattern,
     PatternParams,
+    check_physics,
     coil_array,
     pattern_for_move,
 )
-from coilbot.layout import STEPS, Lattice
+from coilbot.layout import STEPS, as_lattice
 from coilbot.physics.simulator import NOMINAL_NOISE, Noise, Rollout, Simulator
 
 
@@ -161,37 +162,44 @@ def verify_move(
     """
     arr = coil_array(board)
     sim = sim if sim is not None else Simulator(arr)
+    check_physics(sim, params, arr)
     pat = pattern_for_move(arr, start, action, params=params)
     xy = rest_positions(sim, [pat.start], params=params)[0] if from_rest else None
     roll = simulate_pattern(sim, pat, xy, rollouts=rollouts, noise=noise, seed=seed)
     return report_from_rollout(sim, pat, roll)
 
 
-def representative_moves(n: int) -> list[tuple[str, tuple[int, int], str]]:
-    """One move of every kind on an ``n``×``n`` board: interior, edge and corner cases.
+def representative_moves(board) -> list[tuple[str, tuple[int, int], str]]:
+    """One move of every kind on a board: interior, edge and corner cases.
+
+    Parameters
+    ----------
+    board : int, Lattice or CoilArray
+        Coils per side of a square board, or any board.
 
     Returns
     -------
     list of (kind, start, action)
         ``kind`` names the neighbourhood, e.g. ``"interior"``, ``"to top edge"``.
     """
-    lat = Lattice(n)
-    mid = 2 * ((n + 1) // 2) - 1  # a centre row/column near the middle
+    lat = as_lattice(board)
+    mr = 2 * ((lat.rows + 1) // 2) - 1  # a centre row and column near the middle
+    mc = 2 * ((lat.cols + 1) // 2) - 1
     out = []
     for a in ("NE", "SE", "SW", "NW"):
-        out.append(("interior centre->corner", (mid, mid), a))
+        out.append(("interior centre->corner", (mr, mc), a))
     for a in ("NE", "SE", "SW", "NW"):
         dr, dc = STEPS[a]
-        out.append(("interior corner->centre", (mid - dr, mid - dc), a))
-    out.append(("interior stay at centre", (mid, mid), "STAY"))
-    out.append(("interior stay at corner", (mid + 1, mid + 1), "STAY"))
+        out.append(("interior corner->centre", (mr - dr, mc - dc), a))
+    out.append(("interior stay at centre", (mr, mc), "STAY"))
+    out.append(("interior stay at corner", (mr + 1, mc + 1), "STAY"))
     # edges: centre next to the top edge moving onto it; corner on the top edge moving in
-    out.append(("centre->corner on top edge", (1, mid), "NE"))
-    out.append(("corner on top edge->centre", (0, mid + 1), "SW"))
-    out.append(("stay at top-edge corner", (0, mid + 1), "STAY"))
+    out.append(("centre->corner on top edge", (1, mc), "NE"))
+    out.append(("corner on top edge->centre", (0, mc + 1), "SW"))
+    out.append(("stay at top-edge corner", (0, mc + 1), "STAY"))
     out.append(("centre->board corner", (1, 1), "NW"))
     out.append(("board corner->centre", (0, 0), "SE"))
     out.append(("stay at board corner", (0, 0), "STAY"))
-    out.append(("centre->corner on left edge", (mid, 1), "SW"))
-    out.append(("corner on left edge->centre", (mid + 1, 0), "NE"))
+    out.append(("centre->corner on left edge", (mr, 1), "SW"))
+    out.append(("corner on left edge->centre", (mr + 1, 0), "NE"))
     return [(k, s, a) for k, s, a in out if lat.contains(*lat.step(*s, a))]

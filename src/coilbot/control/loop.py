@@ -24,7 +24,7 @@ import numpy as np
 
 from coilbot import _checks
 from coilbot.errors import BadInput
-from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, Lattice
+from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, Lattice, as_lattice
 
 
 @dataclass
@@ -54,12 +54,12 @@ class PhysicsPlant:
 
     def __post_init__(self) -> None:
         self.xy = np.asarray(self.xy, dtype=float).copy()
-        n = self.sim.coils.n
-        self.currents = np.zeros((n, n)) if self.currents is None else np.asarray(self.currents, float)
+        shape = (self.sim.coils.rows, self.sim.coils.cols)
+        self.currents = np.zeros(shape) if self.currents is None else np.asarray(self.currents, float)
         self.rng = np.random.default_rng(self.seed)
 
     def set_currents(self, currents: np.ndarray) -> None:
-        """New coil currents, shape (n, n), A (row i-1, column j-1 for coil (i, j))."""
+        """New coil currents, shape (rows, cols), A (row i-1, column j-1 for coil (i, j))."""
         self.currents = np.asarray(currents, dtype=float).copy()
 
     def advance(self, duration: float) -> None:
@@ -84,9 +84,14 @@ class PhysicsPlant:
         return None if self.lost else self.xy.copy()
 
 
-def pattern_currents(pattern, n: int) -> list[tuple[np.ndarray, float]]:
-    """The phases of an ActuationPattern as ``(currents (n, n) A, duration s)``."""
-    return [(grid, float(dur)) for grid, dur in zip(pattern.as_grid(n), pattern.durations)]
+def pattern_currents(pattern, board) -> list[tuple[np.ndarray, float]]:
+    """The phases of an ActuationPattern as ``(currents (rows, cols) A, duration s)``.
+
+    ``board``: coils per side of a square board, a Lattice or a CoilArray.
+    """
+    lat = as_lattice(board)
+    grids = pattern.as_grid(lat.rows, lat.cols)
+    return [(grid, float(dur)) for grid, dur in zip(grids, pattern.durations)]
 
 
 @dataclass(frozen=True)
@@ -138,20 +143,24 @@ def policy_from_mapping(mapping: Mapping, lattice: Lattice) -> Callable[[int], s
     return policy
 
 
-def dp_policy(n: int, goal: int, *, case: str = "deterministic") -> Callable[[int], str]:
-    """Value-iteration policy of the paper's waypoint MDP with ``goal`` (paper state number)."""
+def dp_policy(board, goal: int, *, case: str = "deterministic") -> Callable[[int], str]:
+    """Value-iteration policy of the paper's waypoint MDP with ``goal`` (paper state number).
+
+    ``board``: coils per side of a square board, a Lattice or a CoilArray.
+    """
     from coilbot.mdp.builders import waypoint_mdp
     from coilbot.planning import value_iteration
 
-    mdp = waypoint_mdp(n, case, goal=goal)
+    lat = as_lattice(board)
+    mdp = waypoint_mdp(lat, case, goal=goal)
     res = value_iteration(mdp)
-    return policy_from_mapping({mdp.states[s]: mdp.actions[int(a)] for s, a in enumerate(res.policy)}, Lattice(n))
+    return policy_from_mapping({mdp.states[s]: mdp.actions[int(a)] for s, a in enumerate(res.policy)}, lat)
 
 
 def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], str], goal: int, *,
              wait: Callable[[float], None] = time.sleep, max_steps: int = 60, period: float = 0.0,
              truth: Callable[[], object] | None = None, on_frame: Callable[[np.ndarray, StepLog], None] | None = None,
-             clock: Callable[[], float] | None = None) -> LoopResult:
+             clock: Callable[[], float] | None = None, params=None) -> LoopResult:
     """Drive the robot to waypoint ``goal`` under ``policy``; see the module docstring.
 
     Parameters
@@ -177,9 +186,13 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
         ``on_frame(frame, step_log)`` for every observed frame (video).
     clock : callable, optional
         Time for the log, s (default: the sum of waited durations).
+    params : PatternParams, optional
+        Pattern numbers (default :data:`~coilbot.actuation.DEFAULT_PARAMS`);
+        for a board file's board, :func:`~coilbot.actuation.params_for` its simulator.
     """
-    from coilbot.actuation import pattern_for_move
+    from coilbot.actuation import DEFAULT_PARAMS, pattern_for_move
 
+    params = DEFAULT_PARAMS if params is None else params
     goal_rc = lattice.waypoint_point(goal)
     elapsed = [0.0]
 
@@ -217,12 +230,12 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
             if step == max_steps:
                 break
             try:
-                pattern = pattern_for_move(lattice, ob.point, action)
+                pattern = pattern_for_move(lattice, ob.point, action, params=params)
             except BadInput:
                 reason = f"no coil pattern for {action} from state {ob.state}"
                 break
             spent = 0.0
-            for currents, duration in pattern_currents(pattern, lattice.n):
+            for currents, duration in pattern_currents(pattern, lattice):
                 board.set_currents(currents)
                 waited(duration)
                 spent += duration
@@ -243,25 +256,43 @@ class VirtualRig:
 
     Parameters
     ----------
-    n : int
-        Board size (8 or 11: a shipped board map).
+    board : int, Lattice or CoilArray
+        Coils per side of a square board, or any board (its coils are
+        ``sim``'s when a simulator is given).
     start : int
         Paper state number where the robot is put.
     seed : int
         Seeds the physics noise and the camera noise.
     noise : coilbot.physics.simulator.Noise, optional
         Default: 3 % per-coil current spread, redrawn every phase.
+    board_map : BoardMap, optional
+        The electronics; default the shipped map of an 8x8 or 11x11 board,
+        else :func:`~coilbot.hardware.board_map.generated_board_map` (at the
+        coils' current limit).
+    sim : Simulator, optional
+        The physics (a board file's); default the default simulator of ``board``.
+    params : PatternParams, optional
+        Pattern numbers for :func:`run_loop` (default: ``params_for(sim)``).
     """
 
-    def __init__(self, n: int, start: int, *, seed: int = 0, noise=None, camera=None, board_map=None):
-        from coilbot.hardware.board_map import default_board_map
+    def __init__(self, board, start: int, *, seed: int = 0, noise=None, camera=None, board_map=None, sim=None,
+                 params=None):
+        from coilbot.actuation import params_for
         from coilbot.hardware.camera import SimulatedCamera
         from coilbot.hardware.tracker import Tracker
         from coilbot.physics.simulator import Noise, Simulator
 
-        self.lattice = Lattice(n)
-        self.board_map = board_map or default_board_map(n)
-        sim = Simulator(CoilArray(n))
+        lat = as_lattice(board)
+        coils = board if isinstance(board, CoilArray) else CoilArray(lat.rows, lat.cols, pitch=lat.pitch)
+        sim = Simulator(coils) if sim is None else sim
+        if sim.coils.lattice != lat:
+            raise BadInput(f"the simulator's board {sim.coils.lattice.dims} is not the rig's {lat.dims}")
+        self.lattice = lat
+        self.board_map = board_map or _virtual_map(sim.coils)
+        if (self.board_map.rows, self.board_map.cols) != (lat.rows, lat.cols):
+            raise BadInput(f"the board map {self.board_map.name!r} is {self.board_map.rows}x{self.board_map.cols}, "
+                           f"the board {lat.dims}")
+        self.params = params_for(sim) if params is None else params
         noise = Noise(current_sigma=0.03) if noise is None else noise
         self.plant = PhysicsPlant(sim, self.lattice.position(*self.lattice.waypoint_point(start)), noise=noise, seed=seed)
         self.camera = camera or SimulatedCamera(self.lattice, seed=seed)
@@ -292,4 +323,13 @@ class VirtualRig:
 
     def run(self, policy: Callable[[int], str], goal: int, **kwargs) -> LoopResult:
         return run_loop(self.board, self.camera, self.tracker, self.lattice, policy, goal,
-                        wait=self.plant.advance, truth=self.plant.position, **kwargs)
+                        wait=self.plant.advance, truth=self.plant.position, params=self.params, **kwargs)
+
+
+def _virtual_map(coils: CoilArray):
+    # the shipped map of an 8x8 or 11x11 board, else a generated one at the coils' current limit
+    from coilbot.hardware.board_map import default_board_map, generated_board_map
+
+    if coils.rows == coils.cols and coils.rows in (8, 11):
+        return default_board_map(coils.rows)
+    return generated_board_map(coils.rows, coils.cols, max_coil_current=coils.max_current)

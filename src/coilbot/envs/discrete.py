@@ -14,6 +14,7 @@ from gymnasium import spaces
 from coilbot import _checks
 from coilbot.envs.rendering import COLOURS
 from coilbot.errors import BadInput
+from coilbot.layout import as_lattice
 from coilbot.mdp.builders import board_mdp
 from coilbot.mdp.model import TabularMDP
 from coilbot.mdp.task import RANDOM, BoardTask
@@ -27,6 +28,12 @@ def sample_move(env: gym.Env, mdp: TabularMDP, action) -> tuple[int, float]:
     if not env.action_space.contains(action):
         raise BadInput(f"action must be an integer in 0..{env.action_space.n - 1}, got {action!r}")
     return mdp.sample(env.s, int(action), float(env.np_random.random()))
+
+
+def square_render(lattice) -> None:
+    """BadInput unless ``lattice`` is square: the board renderer draws square boards (a square image)."""
+    if lattice.rows != lattice.cols:
+        raise BadInput(f"rendering draws square boards only, this one is {lattice.dims}; use render_mode=None")
 
 
 class TabularEnv(gym.Env):
@@ -44,8 +51,9 @@ class TabularEnv(gym.Env):
     points : ndarray of int, shape (K, 2)
         Lattice point ``(r, c)`` of the first ``K`` states (for rendering);
         states beyond ``K`` (such as ``"off"``) are drawn without the robot.
-    n : int
-        Coils per side (for rendering).
+    board : int, Lattice or CoilArray
+        The board (coils per side of a square one), for rendering; only
+        square boards are drawn.
     start : int, "random"
         Start state index, or a uniform draw over non-terminal states.
     success : sequence of int
@@ -57,12 +65,14 @@ class TabularEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
-    def __init__(self, mdp: TabularMDP, points, n: int, *, start, success, max_steps: int, render_mode=None):
+    def __init__(self, mdp: TabularMDP, points, board, *, start, success, max_steps: int, render_mode=None):
         self.render_mode = _checks.choice(render_mode, "render_mode", self.metadata["render_modes"] + [None])
         self.max_steps = _checks.positive_int(max_steps, "max_steps")
         self.mdp = mdp
         self.points = np.asarray(points, dtype=np.int64)
-        self.n = int(n)
+        self.lattice = as_lattice(board)
+        if render_mode is not None:
+            square_render(self.lattice)
         self.success = frozenset(int(s) for s in success)
         self.observation_space = spaces.Discrete(mdp.n_states)
         self.action_space = spaces.Discrete(mdp.n_actions)
@@ -82,7 +92,7 @@ class TabularEnv(gym.Env):
         """Initialise on the MDP of a board task (Waypoint-v0, Lattice-v0): start and success from the task."""
         self.task = task
         start = RANDOM if task.start == RANDOM else task.start_index
-        TabularEnv.__init__(self, board_mdp(task), task.points, task.n, start=start, success=[task.goal_index],
+        TabularEnv.__init__(self, board_mdp(task), task.points, task.lattice, start=start, success=[task.goal_index],
                             max_steps=max_steps, render_mode=render_mode)
 
     def _obs(self):
@@ -109,7 +119,7 @@ class TabularEnv(gym.Env):
         from coilbot.envs.rendering import BoardRenderer
 
         if self._renderer is None:
-            self._renderer = BoardRenderer(self.n)
+            self._renderer = BoardRenderer(self.lattice.n)
         goal = None
         if self.success:
             g = min(self.success)

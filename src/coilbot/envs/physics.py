@@ -7,9 +7,10 @@ import numpy as np
 from gymnasium import spaces
 
 from coilbot import _checks
+from coilbot.envs.discrete import square_render
 from coilbot.envs.rendering import BoardRenderer
 from coilbot.errors import BadInput
-from coilbot.layout import WAYPOINT_ACTIONS, CoilArray
+from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, as_lattice
 from coilbot.mdp.task import RANDOM, BoardTask
 
 
@@ -17,7 +18,8 @@ class PhysicsEnv(gym.Env):
     """Drive the disc magnet to the goal with coil currents, in the overdamped physics model.
 
     Description
-        The robot is a disc magnet in oil over an ``n``×``n`` coil board,
+        The robot is a disc magnet in oil over a coil board (``n``×``n``, or
+        a board file's ``sim``),
         simulated by :class:`coilbot.physics.simulator.Simulator` (field
         tables, overdamped motion, lift and tipping checks).  The state is
         its continuous position.  Two action modes:
@@ -35,7 +37,7 @@ class PhysicsEnv(gym.Env):
 
     Action Space
         ``"patterns"``: ``Discrete(5)``, ``WAYPOINT_ACTIONS`` = NE, SE, SW, NW, STAY.
-        ``"currents"``: ``Box(-1, 1, (n * n,), float32)``, coils row-major
+        ``"currents"``: ``Box(-1, 1, (rows * cols,), float32)``, coils row-major
         from coil (1, 1).
 
     Observation Space
@@ -55,8 +57,8 @@ class PhysicsEnv(gym.Env):
 
     Parameters
     ----------
-    n : int
-        Coils per side.
+    n : int, Lattice or CoilArray
+        The board: coils per side of a square one, or any board.
     actions : {"patterns", "currents"}
     goal : (int, int) or "r,c"
         Goal lattice point (default the centre of coil (1, 1)).
@@ -71,6 +73,11 @@ class PhysicsEnv(gym.Env):
     noise : bool
     max_steps : int
     render_mode : {"rgb_array", None}
+        Square boards only.
+    sim : Simulator, optional
+        The physics (a board file's: coils, magnet, drag); its board must be
+        ``n``'s.  Default: the default simulator of ``n``.  The patterns
+        follow it (:func:`coilbot.actuation.params_for`).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -90,7 +97,9 @@ class PhysicsEnv(gym.Env):
         noise: bool = True,
         max_steps: int = 50,
         render_mode=None,
+        sim=None,
     ):
+        from coilbot.actuation import coil_array, params_for
         from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE, Simulator
 
         self.mode = _checks.choice(actions, "actions", ("patterns", "currents"))
@@ -102,10 +111,15 @@ class PhysicsEnv(gym.Env):
                               edge_reward=edge_reward, goal=goal, start=start)
         if self.task.goal == RANDOM:
             raise BadInput("Physics-v0 needs a fixed goal lattice point, got 'random'")
-        self.board = CoilArray(n)
-        self.lattice = self.board.lattice
-        self.n = int(n)
-        self.sim = Simulator(self.board)
+        self.lattice = as_lattice(n)
+        if render_mode is not None:
+            square_render(self.lattice)
+        self.sim = Simulator(coil_array(n if isinstance(n, CoilArray) else self.lattice)) if sim is None else sim
+        if self.sim.coils.lattice != self.lattice:
+            raise BadInput(f"the simulator's board {self.sim.coils.lattice.dims} is not the env's {self.lattice.dims}")
+        self.board = self.sim.coils
+        self.params = params_for(self.sim)
+        self.shape = (self.lattice.rows, self.lattice.cols)
         self.noise = NOMINAL_NOISE if noise else NO_NOISE
         self.goal_rc = self.task.goal
         self.goal_xy = self.lattice.position(*self.goal_rc)
@@ -114,16 +128,16 @@ class PhysicsEnv(gym.Env):
         if self._start_rc is not None and not self.lattice.is_waypoint(*self._start_rc):
             raise BadInput(f"start must be a waypoint (coil centre or corner), got {self._start_rc}")
         self.rewards = (self.task.step_reward, self.task.goal_reward, self.task.edge_reward)
-        h = 1e3 * (self.n * self.board.pitch / 2 + self.board.pitch)
+        h = 1e3 * (float(np.max(self.board.half_extent)) + self.board.pitch)
         self.observation_space = spaces.Box(-h, h, (4,), dtype=np.float32)
         if actions == "patterns":
             self.action_space = spaces.Discrete(len(WAYPOINT_ACTIONS))
         else:
-            self.action_space = spaces.Box(-1.0, 1.0, (self.n * self.n,), dtype=np.float32)
+            self.action_space = spaces.Box(-1.0, 1.0, (self.board.n_coils,), dtype=np.float32)
         self._renderer = None
-        self.xy = self.lattice.position(*self.lattice.coil_centre(n, n))
+        self.xy = self.lattice.position(*self.lattice.coil_centre(*self.shape))
         self.t = 0
-        self.last_levels = np.zeros((self.n, self.n))
+        self.last_levels = np.zeros(self.shape)
 
     def _obs(self) -> np.ndarray:
         h = self.observation_space.high[0]
@@ -138,7 +152,7 @@ class PhysicsEnv(gym.Env):
             rc = self._start_rc
         self.xy = self.lattice.position(*rc)
         self.t = 0
-        self.last_levels = np.zeros((self.n, self.n))
+        self.last_levels = np.zeros(self.shape)
         return self._obs(), {"lattice": rc}
 
     def _run(self, coil_xy, currents, durations):
@@ -159,12 +173,12 @@ class PhysicsEnv(gym.Env):
             if not self.lattice.contains(*target):
                 lost = True  # no coil can make that move: the robot is driven off the edge
             else:
-                pat = pattern_for_move(self.board, here, name)
+                pat = pattern_for_move(self.board, here, name, params=self.params)
                 self.xy, lost = self._run(pat.coil_xy(self.board), pat.currents, pat.durations)
-                self.last_levels = pat.as_grid(self.n)[-1] / self.board.max_current
+                self.last_levels = pat.as_grid(*self.shape)[-1] / self.board.max_current
         else:
             levels = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
-            self.last_levels = levels.reshape(self.n, self.n)
+            self.last_levels = levels.reshape(self.shape)
             self.xy, lost = self._run(self.board.coil_centres, levels[None, :] * self.board.max_current, [self.dt_action])
         self.t += 1
         success = not lost and float(np.linalg.norm(self.xy - self.goal_xy)) <= self.goal_radius
@@ -177,7 +191,7 @@ class PhysicsEnv(gym.Env):
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
-            self._renderer = BoardRenderer(self.n)
+            self._renderer = BoardRenderer(self.lattice.n)
         rc = self.lattice.lattice_coords(self.xy)
         rc = np.clip(rc, 0, self.lattice.size - 1)
         return self._renderer.frame((float(rc[0]), float(rc[1])), self.goal_rc, coils=self.last_levels)

@@ -92,7 +92,7 @@ def actuation_rows(sim: Simulator, *, rollouts: int, seed: int = 0) -> list[dict
     """Verify one move of every kind; one row per move."""
     lat = sim.coils.lattice
     rows = []
-    for k, (kind, start, action) in enumerate(representative_moves(sim.coils.n)):
+    for k, (kind, start, action) in enumerate(representative_moves(sim.coils)):
         rep = verify_move(sim.coils, start, action, rollouts=rollouts, seed=seed + k, sim=sim)
         d = rep.as_dict()
         d["kind"] = kind
@@ -130,7 +130,7 @@ def _pressed_scale(sim: Simulator, start, action) -> float:
 def gravity_safe_rows(sim: Simulator, *, rollouts: int, seed: int = 0) -> list[dict]:
     """Interior moves with :data:`~coilbot.actuation.GRAVITY_SAFE_PARAMS` (0.28 A)."""
     rows = []
-    for k, (kind, start, action) in enumerate(representative_moves(sim.coils.n)):
+    for k, (kind, start, action) in enumerate(representative_moves(sim.coils)):
         if not kind.startswith("interior"):
             continue
         rep = verify_move(sim.coils, start, action, rollouts=rollouts, seed=seed + k, sim=sim, params=GRAVITY_SAFE_PARAMS)

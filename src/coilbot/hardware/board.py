@@ -283,20 +283,20 @@ class CoilBoard:
 
         Parameters
         ----------
-        currents : array_like (n, n) or mapping {(row, col): amperes}
+        currents : array_like (rows, cols) or mapping {(row, col): amperes}
             Coil currents in amperes; rows/cols 1-based in the mapping form.
             Coils not in a mapping are switched off.
         """
         b = self.board
         if isinstance(currents, Mapping):
-            table = np.zeros((b.n, b.n))
+            table = np.zeros((b.rows, b.cols))
             for (row, col), amps in currents.items():
                 b.coil(row, col)
                 table[row - 1, col - 1] = amps
         else:
             table = np.asarray(currents, dtype=float)
-            if table.shape != (b.n, b.n):
-                raise BadInput(f"currents must have shape ({b.n}, {b.n}) for board {b.name!r}, got {table.shape}")
+            if table.shape != (b.rows, b.cols):
+                raise BadInput(f"currents must have shape ({b.rows}, {b.cols}) for board {b.name!r}, got {table.shape}")
         if not np.all(np.isfinite(table)):
             raise BadInput("currents must be finite numbers of amperes")
         over = np.argwhere(np.abs(table) > b.max_coil_current + 1e-12)

@@ -20,7 +20,7 @@ Two address facts constrain a map and are checked here:
 Maps are TOML (read with the standard library's ``tomllib``)::
 
     name = "coilbot 8x8"
-    n = 8                       # coils per side
+    n = 8                       # coils per side; or rows = 8 and cols = 12
     full_scale_current = 1.0    # A through a coil at duty 4095
     max_coil_current = 1.0      # A, at most DRIVER_RATED_CURRENT
     max_total_current = 60.0    # A, at most SUPPLY_RATED_CURRENT
@@ -33,6 +33,12 @@ Maps are TOML (read with the standard library's ``tomllib``)::
     sx1509 = 0x3E
     coils = [[1, 1], [1, 2]]    # (row, col), 1-based; entry k on PCA channel k
     sx_pins = [0, 1, ...]       # optional, default identity: PHASE of channel k
+
+A board file (:mod:`coilbot.boardfile`) embeds the same format as its
+``[map]`` table.  :func:`generated_board_map` lays out a map for any
+``rows`` × ``cols`` board the way the shipped 11x11 map is laid out (coils
+row by row, 16 a unit, four units a mux channel); it is what a virtual rig
+uses when no map is given, never a real board's wiring.
 """
 
 from __future__ import annotations
@@ -91,10 +97,15 @@ class Coil:
 
 @dataclass(frozen=True)
 class BoardMap:
-    """A validated board map; see the module docstring for the TOML format."""
+    """A validated board map; see the module docstring for the TOML format.
+
+    ``rows`` × ``cols`` coils (TOML ``n`` for a square board); :attr:`n`
+    is the square board's coils per side.
+    """
 
     name: str
-    n: int
+    rows: int
+    cols: int
     units: tuple[Unit, ...]
     mux_address: int | None = None
     full_scale_current: float = 1.0
@@ -103,6 +114,14 @@ class BoardMap:
 
     def __post_init__(self) -> None:
         _validate(self)
+
+    @property
+    def n(self) -> int:
+        """Coils per side of a square board (BadInput on a rectangular one: use :attr:`rows`, :attr:`cols`)."""
+        if self.rows != self.cols:
+            raise BadInput(f"board map {self.name!r} is {self.rows}x{self.cols} (rows x cols), not square; "
+                           "use .rows and .cols")
+        return self.rows
 
     @cached_property
     def coils(self) -> dict[tuple[int, int], Coil]:
@@ -118,7 +137,7 @@ class BoardMap:
         try:
             return self.coils[(row, col)]
         except KeyError:
-            raise BadInput(f"coil ({row}, {col}) is not on the {self.n}x{self.n} board {self.name!r}") from None
+            raise BadInput(f"coil ({row}, {col}) is not on the {self.rows}x{self.cols} board {self.name!r}") from None
 
     def unit(self, uid: int) -> Unit:
         for u in self.units:
@@ -151,7 +170,8 @@ def _hex(a: int) -> str:
 
 def _validate(m: BoardMap) -> None:
     where = f"board map {m.name!r}"
-    _checks.positive_int(m.n, f"{where}: n")
+    _checks.positive_int(m.rows, f"{where}: rows")
+    _checks.positive_int(m.cols, f"{where}: cols")
     for key in ("full_scale_current", "max_coil_current", "max_total_current"):
         value = getattr(m, key)
         _checks.positive_float(value, f"{where}: {key}", unit="A")
@@ -185,13 +205,16 @@ def _validate(m: BoardMap) -> None:
         if not 1 <= len(u.coils) <= CHANNELS_PER_UNIT:
             raise BadInput(f"{uw}: a unit drives 1..16 coils, got {len(u.coils)}")
         for ch, rc in enumerate(u.coils):
-            if len(rc) != 2 or not all(isinstance(v, int) and 1 <= v <= m.n for v in rc):
-                raise BadInput(f"{uw}, channel {ch}: coil must be [row, col] with 1 <= row, col <= {m.n}, got {list(rc)}")
+            if len(rc) != 2 or not (_checks.is_integer(rc[0]) and 1 <= rc[0] <= m.rows
+                                    and _checks.is_integer(rc[1]) and 1 <= rc[1] <= m.cols):
+                span = (f"1 <= row, col <= {m.rows}" if m.rows == m.cols
+                        else f"1 <= row <= {m.rows} and 1 <= col <= {m.cols}")
+                raise BadInput(f"{uw}, channel {ch}: coil must be [row, col] with {span}, got {list(rc)}")
             if rc in seen:
                 raise BadInput(f"{uw}, channel {ch}: coil {tuple(rc)} is already wired to unit {seen[rc]}")
             seen[rc] = u.id
         segments.setdefault(u.mux_channel, []).extend([(u.pca9685, f"unit {u.id} PCA9685"), (u.sx1509, f"unit {u.id} SX1509")])
-    missing = [(r, c) for r in range(1, m.n + 1) for c in range(1, m.n + 1) if (r, c) not in seen]
+    missing = [(r, c) for r in range(1, m.rows + 1) for c in range(1, m.cols + 1) if (r, c) not in seen]
     if missing:
         raise BadInput(f"{where}: {len(missing)} coils are not wired, first {missing[0]}; every coil needs a unit channel")
     root = segments.get(None, []) + ([(m.mux_address, "TCA9548A mux")] if m.mux_address is not None else [])
@@ -221,14 +244,30 @@ def _unit_from_toml(d: dict, where: str) -> Unit:
         raise BadInput(f"{where}: malformed [[units]] entry ({exc})") from None
 
 
+#: Keys of a board map's TOML.
+MAP_KEYS = ("name", "n", "rows", "cols", "full_scale_current", "max_coil_current", "max_total_current", "mux", "units")
+
+
+def _map_dims(d: dict, where: str) -> tuple[int, int]:
+    # n = N (square), or rows = R and cols = C
+    if "n" in d:
+        if "rows" in d or "cols" in d:
+            raise BadInput(f"{where}: give 'n' (a square board) or 'rows' and 'cols', not both")
+        return d["n"], d["n"]
+    if "rows" not in d or "cols" not in d:
+        raise BadInput(f"{where}: needs 'n' (coils per side) or 'rows' and 'cols', and [[units]]")
+    return d["rows"], d["cols"]
+
+
 def board_map_from_dict(d: dict, *, source: str = "<dict>") -> BoardMap:
     """Build a validated :class:`BoardMap` from parsed TOML."""
     where = f"board map {source}"
-    unknown = set(d) - {"name", "n", "full_scale_current", "max_coil_current", "max_total_current", "mux", "units"}
+    unknown = set(d) - set(MAP_KEYS)
     if unknown:
         raise BadInput(f"{where}: unknown keys {sorted(unknown)}")
-    if "n" not in d or "units" not in d:
-        raise BadInput(f"{where}: needs 'n' (coils per side) and [[units]]")
+    rows, cols = _map_dims(d, where)
+    if "units" not in d:
+        raise BadInput(f"{where}: needs 'n' (coils per side) or 'rows' and 'cols', and [[units]]")
     mux = d.get("mux")
     if mux is not None and (not isinstance(mux, dict) or "address" not in mux):
         raise BadInput(f"{where}: [mux] needs an 'address' (TCA9548A, 0x71..0x77)")
@@ -237,7 +276,8 @@ def board_map_from_dict(d: dict, *, source: str = "<dict>") -> BoardMap:
         raise BadInput(f"{where}: 'units' must be an array of tables [[units]]")
     return BoardMap(
         name=str(d.get("name", source)),
-        n=d["n"],
+        rows=rows,
+        cols=cols,
         units=tuple(_unit_from_toml(u, where) for u in units),
         mux_address=None if mux is None else mux["address"],
         full_scale_current=d.get("full_scale_current", 1.0),
@@ -270,3 +310,45 @@ def default_board_map(n: int) -> BoardMap:
     if n not in (8, 11):
         raise BadInput(f"shipped board maps exist for 8x8 and 11x11 boards, got n={n}; write a TOML map")
     return load_board_map(f"{n}x{n}")
+
+
+def generated_board_map(rows: int, cols: int, *, max_coil_current: float = DRIVER_RATED_CURRENT,
+                        max_total_current: float = SUPPLY_RATED_CURRENT, name: str | None = None) -> BoardMap:
+    """A map for any board laid out as the shipped 11x11 one: for a virtual rig, not a real board's wiring.
+
+    Coils row by row, 16 to a unit (PCA9685 0x40.., SX1509 0x3E, 0x3F, 0x70,
+    0x71 in turn); more than four units sit behind a TCA9548A at 0x74, four
+    units to a channel.  ``generated_board_map(11, 11)`` has the shipped
+    11x11 map's units.
+
+    Parameters
+    ----------
+    rows, cols : int
+        Coils per column and per row.
+    max_coil_current, max_total_current : float
+        The map's current limits, A (at most the ratings).
+    name : str, optional
+        Default ``"generated RxC (U units)"``.
+    """
+    _checks.positive_int(rows, "board rows")
+    _checks.positive_int(cols, "board columns")
+    most = MAX_UNITS * CHANNELS_PER_UNIT
+    if rows * cols > most:
+        raise BadInput(f"a {rows}x{cols} board has {rows * cols} coils; the firmware drives at most {most} "
+                       f"({MAX_UNITS} units of {CHANNELS_PER_UNIT})")
+    coils = [(r, c) for r in range(1, rows + 1) for c in range(1, cols + 1)]
+    chunks = [coils[k:k + CHANNELS_PER_UNIT] for k in range(0, len(coils), CHANNELS_PER_UNIT)]
+    per_segment = len(SX1509_ADDRESSES)
+    mux = len(chunks) > per_segment
+    units = tuple(
+        Unit(id=k, pca9685=0x40 + k % per_segment, sx1509=SX1509_ADDRESSES[k % per_segment], coils=tuple(chunk),
+             mux_channel=k // per_segment if mux else None)
+        for k, chunk in enumerate(chunks)
+    )
+    return BoardMap(name=name or f"generated {rows}x{cols} ({len(units)} units)", rows=rows, cols=cols, units=units,
+                    mux_address=GENERATED_MUX_ADDRESS if mux else None, max_coil_current=max_coil_current,
+                    max_total_current=max_total_current)
+
+
+#: TCA9548A address of generated maps (A2 high), as the shipped 11x11 map: clear of the SX1509's 0x70/0x71.
+GENERATED_MUX_ADDRESS = 0x74

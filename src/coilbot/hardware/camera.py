@@ -150,8 +150,8 @@ def undistort_normalised(uv, K, dist, iterations: int = 12) -> np.ndarray:
 
 def fiducial_points(lattice: Lattice, margin: float = 2.6e-3) -> np.ndarray:
     """Board positions (metres) of the four fiducials: NW, NE, SE, SW of the coil array, shape (4, 2)."""
-    h = lattice.n * lattice.pitch / 2 + margin
-    return np.array([[-h, h], [h, h], [h, -h], [-h, -h]])
+    hx, hy = lattice.half_extent + margin
+    return np.array([[-hx, hy], [hx, hy], [hx, -hy], [-hx, -hy]])
 
 
 class SimulatedCamera:
@@ -206,10 +206,10 @@ class SimulatedCamera:
 
     def _render_board(self, xy: np.ndarray) -> np.ndarray:
         """The static scene: PCB, copper spirals, fiducial dots (edge coverage antialiased)."""
-        p, n = self.lattice.pitch, self.lattice.n
+        p, rows, cols = self.lattice.pitch, self.lattice.rows, self.lattice.cols
         # Square spiral approximated by 5 concentric square rings: 0.36 mm trace, 0.46 mm pitch.
-        gx, gy = xy[..., 0] / p + n / 2, xy[..., 1] / p + n / 2
-        inside = (gx >= 0) & (gx < n) & (gy >= 0) & (gy < n)
+        gx, gy = xy[..., 0] / p + cols / 2, xy[..., 1] / p + rows / 2
+        inside = (gx >= 0) & (gx < cols) & (gy >= 0) & (gy < rows)
         cheb = np.maximum(np.abs(np.mod(gx, 1.0) - 0.5), np.abs(np.mod(gy, 1.0) - 0.5)) * p
         ring = (p / 2 - 0.05e-3 - cheb) / 0.46e-3
         copper = inside & (ring >= 0) & (ring < 5) & (np.mod(ring, 1.0) < 0.36 / 0.46)

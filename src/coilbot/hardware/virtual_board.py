@@ -49,7 +49,7 @@ class VirtualBoard:
     ----------
     board : BoardMap
     on_change : callable, optional
-        ``on_change(currents)`` with currents shape (n, n), amperes, row
+        ``on_change(currents)`` with currents shape (rows, cols), amperes, row
         ``i-1`` and column ``j-1`` for coil ``(i, j)``; called after any
         change of the driven currents.
     """
@@ -60,23 +60,23 @@ class VirtualBoard:
         self.core = FirmwareCore(self.bus)
         self.on_change = on_change
         self._lock = threading.RLock()
-        # Per unit: PCA channels, SX pins and flat (n*n) indices of its coils.
+        # Per unit: PCA channels, SX pins and flat (rows*cols, row-major) indices of its coils.
         self._wiring = []
         for u in board.units:
             ch = np.arange(len(u.coils))
-            flat = np.array([(r - 1) * board.n + (c - 1) for r, c in u.coils])
+            flat = np.array([(r - 1) * board.cols + (c - 1) for r, c in u.coils])
             self._wiring.append((u.id, ch, np.asarray(u.sx_pins)[ch], flat))
         self._last = self.currents()
 
     def currents(self) -> np.ndarray:
-        """Coil currents read from the chip registers, shape (n, n), amperes."""
+        """Coil currents read from the chip registers, shape (rows, cols), amperes."""
         with self._lock:
-            out = np.zeros(self.board.n * self.board.n)
+            out = np.zeros(self.board.rows * self.board.cols)
             for uid, ch, pins, flat in self._wiring:
                 pca, sx = self.chips[uid]
                 sign = np.where(sx.levels()[pins], 1.0, -1.0)
                 out[flat] = sign * pca.duties()[ch] * self.board.full_scale_current
-            return out.reshape(self.board.n, self.board.n)
+            return out.reshape(self.board.rows, self.board.cols)
 
     def _changed(self) -> None:
         now = self.currents()

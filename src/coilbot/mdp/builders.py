@@ -40,7 +40,7 @@ import numpy as np
 
 from coilbot import _checks
 from coilbot.errors import BadInput
-from coilbot.layout import Lattice
+from coilbot.layout import as_lattice
 from coilbot.mdp.model import TabularMDP
 from coilbot.mdp.task import (
     CASES,
@@ -70,9 +70,9 @@ _RING = ("N", "NE", "E", "SE", "S", "SW", "W", "NW")
 _WAYPOINT_RING = ("NE", "SE", "SW", "NW")
 
 
-def waypoint_label(n: int, r: int, c: int) -> int:
-    """Paper state number (the waypoint MDP's state label) of lattice point ``(r, c)``."""
-    return Lattice(n).waypoint_number(r, c)
+def waypoint_label(board, r: int, c: int) -> int:
+    """Paper state number (the waypoint MDP's state label) of lattice point ``(r, c)`` (``board``: coils per side or a Lattice)."""
+    return as_lattice(board).waypoint_number(r, c)
 
 
 def slip_outcomes(lattice: Lattice, ring: Sequence[str], case: str, slip=PAPER_SLIP) -> Outcomes:
@@ -189,7 +189,7 @@ def _assemble(task: BoardTask, outcomes: Outcomes | None, goal: int | None) -> T
     return TabularMDP.from_transitions(
         K + 1, len(actions), s_l, a_l, n_l, p_l, r_l,
         gamma=task.gamma, terminal=terminal, states=[*(task.label(pt) for pt in points), OFF], actions=actions,
-        name=f"{task.states}-{task.n}x{task.n}-{label}",
+        name=f"{task.states}-{task.board.dims}-{label}",
     )
 
 
@@ -228,7 +228,7 @@ def _self_loops(s: int, A: int, *lists) -> None:
 
 
 def waypoint_mdp(
-    n: int,
+    board,
     case: str = "deterministic",
     *,
     step_reward: float = -5.0,
@@ -240,12 +240,13 @@ def waypoint_mdp(
     outcomes: Outcomes | None = None,
     slip=PAPER_SLIP,
 ) -> TabularMDP:
-    """The paper's waypoint MDP on an ``n``×``n`` board.
+    """The paper's waypoint MDP on a coil board.
 
     Parameters
     ----------
-    n : int
-        Coils per side (11 for the paper: 265 waypoints; 4: 41).
+    board : int, Lattice or CoilArray
+        Coils per side of a square board (11 for the paper: 265 waypoints;
+        4: 41), or any ``rows`` × ``cols`` board.
     case : {"deterministic", "stochastic"}
         Deterministic moves, or the slip model (ignored when ``outcomes`` is given).
     step_reward, goal_reward, edge_reward : float
@@ -255,7 +256,7 @@ def waypoint_mdp(
         Discount factor.
     goal : int or (int, int), optional
         Goal as a paper state number or a lattice point; default the centre
-        of coil (1, 1), lattice (1, 1), state ``n + 2``.
+        of coil (1, 1), lattice (1, 1), state ``cols + 2``.
     obstacles : iterable of int or (int, int)
         Blocked waypoints (paper numbers or lattice points).
     outcomes : callable, optional
@@ -272,13 +273,13 @@ def waypoint_mdp(
         goal, ``"off"`` and the obstacles.
     """
     # An MDP has no start of its own: the learner or the env picks it.
-    task = BoardTask(n, case, "waypoint", step_reward=step_reward, goal_reward=goal_reward, edge_reward=edge_reward,
+    task = BoardTask(board, case, "waypoint", step_reward=step_reward, goal_reward=goal_reward, edge_reward=edge_reward,
                      slip=slip, gamma=gamma, goal=goal, start=RANDOM, obstacles=tuple(obstacles))
     return board_mdp(task, outcomes)
 
 
 def lattice_mdp(
-    n: int,
+    board,
     case: str = "deterministic",
     *,
     step_reward: float = -0.01,
@@ -290,7 +291,7 @@ def lattice_mdp(
     outcomes: Outcomes | None = None,
     slip=PAPER_SLIP,
 ) -> TabularMDP:
-    """The whole-lattice MDP (pixel simulator, DQN): ``(2n+1)**2`` points, 9 actions.
+    """The whole-lattice MDP (pixel simulator, DQN): ``(2 rows + 1)(2 cols + 1)`` points, 9 actions.
 
     The default rewards are the paper's 5 : 500 : 500 ratio scaled to a unit
     goal reward (−0.01 per step, +1 goal, −1 off the board), a scale DQN
@@ -300,8 +301,8 @@ def lattice_mdp(
 
     Parameters
     ----------
-    n : int
-        Coils per side (11: 23×23 = 529 points).
+    board : int, Lattice or CoilArray
+        Coils per side of a square board (11: 23×23 = 529 points), or any board.
     case : {"deterministic", "stochastic"}
         Deterministic moves, or the slip model: intended move, no motion, and
         each compass direction 45° either side of the intended one.
@@ -319,9 +320,9 @@ def lattice_mdp(
     Returns
     -------
     TabularMDP
-        ``size**2 + 1`` states: ``"r,c"`` at index ``r * size + c``, then
+        ``H * W + 1`` states (``(H, W)`` the lattice's shape): ``"r,c"`` at index ``r * W + c``, then
         ``"off"``; actions ``LATTICE_ACTIONS`` by name.
     """
-    task = BoardTask(n, case, "lattice", step_reward=step_reward, goal_reward=goal_reward, edge_reward=edge_reward,
+    task = BoardTask(board, case, "lattice", step_reward=step_reward, goal_reward=goal_reward, edge_reward=edge_reward,
                      slip=slip, gamma=gamma, goal=goal, start=RANDOM, obstacles=tuple(obstacles))
     return board_mdp(task, outcomes)

@@ -12,9 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from coilbot.actuation.estimate import MoveOutcomes, estimate_outcomes
-from coilbot.actuation.patterns import DEFAULT_PARAMS, PatternParams
+from coilbot.actuation.patterns import DEFAULT_PARAMS, PatternParams, coil_array
 from coilbot.errors import BadInput
-from coilbot.layout import CoilArray
+from coilbot.layout import CoilArray, as_lattice
 from coilbot.mdp.builders import OFF, waypoint_mdp
 from coilbot.mdp.model import TabularMDP
 from coilbot.physics.simulator import NOMINAL_NOISE, Noise, Simulator
@@ -41,7 +41,7 @@ class EstimatedMDP:
 
 
 def physics_mdp(
-    n: int, *, rollouts: int = 200, seed=0, step_reward: float = -5.0, gamma: float = 0.9, goal=None,
+    board, *, rollouts: int = 200, seed=0, step_reward: float = -5.0, gamma: float = 0.9, goal=None,
     obstacles=(), goal_reward: float = 500.0, edge_reward: float = -500.0, noise: Noise = NOMINAL_NOISE,
     sim: Simulator | None = None, params: PatternParams = DEFAULT_PARAMS, from_rest: bool = True,
 ) -> EstimatedMDP:
@@ -49,24 +49,28 @@ def physics_mdp(
 
     Parameters
     ----------
-    n : int
-        Coils per side.
+    board : int, Lattice or CoilArray
+        Coils per side of a square board, or any board (a board file's
+        ``coils``); it must be the simulator's board when ``sim`` is given.
     step_reward, gamma, goal, obstacles, goal_reward, edge_reward
         Task, as in :func:`coilbot.mdp.builders.waypoint_mdp`.
     rollouts, seed, noise, sim, params, from_rest
         Rollouts, as in :func:`coilbot.actuation.estimate.estimate_outcomes`
-        (``sim`` defaults to the default simulator for an ``n``×``n`` board).
+        (``sim`` defaults to the default simulator for ``board``; pass a board
+        file's simulator and :func:`~coilbot.actuation.patterns.params_for` it
+        for that board's coils, magnet and oil).
 
     Returns
     -------
     EstimatedMDP
     """
+    arr = coil_array(board if isinstance(board, CoilArray) else as_lattice(board))
     stats = estimate_outcomes(
-        CoilArray(n), rollouts=rollouts, seed=seed, noise=noise, sim=sim, params=params, from_rest=from_rest
+        arr, rollouts=rollouts, seed=seed, noise=noise, sim=sim, params=params, from_rest=from_rest
     )
     mdp = waypoint_mdp(
-        n, "deterministic", step_reward=step_reward, goal_reward=goal_reward, edge_reward=edge_reward, gamma=gamma,
-        goal=goal, obstacles=obstacles, outcomes=stats.distribution,
+        arr.lattice, "deterministic", step_reward=step_reward, goal_reward=goal_reward, edge_reward=edge_reward,
+        gamma=gamma, goal=goal, obstacles=obstacles, outcomes=stats.distribution,
     )
     S = stats.counts.shape[0]
     if mdp.states[-1] != OFF or mdp.n_states != S:

@@ -20,7 +20,7 @@ import numpy as np
 
 from coilbot import _checks
 from coilbot.errors import BadInput
-from coilbot.layout import LATTICE_ACTIONS, WAYPOINT_ACTIONS, Lattice
+from coilbot.layout import LATTICE_ACTIONS, WAYPOINT_ACTIONS, Lattice, as_lattice
 
 #: Default slip model: (intended move, no motion, each neighbouring direction).
 PAPER_SLIP: tuple[float, float, float] = (0.8, 0.1, 0.05)
@@ -35,14 +35,18 @@ STATE_SPACES: tuple[str, ...] = ("waypoint", "lattice")
 RANDOM = "random"
 
 
-def paper_start(n: int) -> tuple[int, int]:
-    """Lattice point of the paper's default start, the centre of coil ``(n, n)``."""
-    return Lattice(n).coil_centre(n, n)
+def paper_start(board) -> tuple[int, int]:
+    """Lattice point of the paper's default start, the centre of the bottom-right coil ``(rows, cols)``.
+
+    ``board`` is coils per side (a square board: coil ``(n, n)``), a Lattice or a CoilArray.
+    """
+    lat = as_lattice(board)
+    return lat.coil_centre(lat.rows, lat.cols)
 
 
-def paper_goal(n: int) -> tuple[int, int]:
-    """Lattice point of the paper's default goal, the centre of coil ``(1, 1)``."""
-    return Lattice(n).coil_centre(1, 1)
+def paper_goal(board) -> tuple[int, int]:
+    """Lattice point of the paper's default goal, the centre of coil ``(1, 1)`` (``board`` as in :func:`paper_start`)."""
+    return as_lattice(board).coil_centre(1, 1)
 
 
 def lattice_label(r: int, c: int) -> str:
@@ -66,12 +70,13 @@ def check_slip(slip) -> tuple[float, float, float]:
 
 @dataclass(frozen=True)
 class BoardTask:
-    """Reach a goal on an ``n``×``n`` coil board (the defaults are the paper's task, DESIGN.md).
+    """Reach a goal on a coil board (the defaults are the paper's task, DESIGN.md).
 
     Parameters
     ----------
-    n : int
-        Coils per side.
+    board : int, Lattice or CoilArray
+        Coils per side of a square board, or any board (its lattice is kept;
+        the coil geometry does not enter the task).
     case : {"deterministic", "stochastic"}
         Deterministic moves, or the slip model ``slip``.
     states : {"waypoint", "lattice"}
@@ -87,12 +92,12 @@ class BoardTask:
         Stored as a lattice point ``(r, c)`` (or ``"random"``); default the
         centre of coil (1, 1).
     start : point, paper number, "random" or None
-        Stored likewise; default the centre of coil (n, n).
+        Stored likewise; default the centre of the bottom-right coil (rows, cols).
     obstacles : iterable of points or paper numbers
         Stored as a tuple of lattice points.
     """
 
-    n: int = 11
+    board: Lattice | int = 11
     case: str = "deterministic"
     states: str = "waypoint"
     step_reward: float = -5.0
@@ -108,16 +113,15 @@ class BoardTask:
         def put(name, value):
             object.__setattr__(self, name, value)
 
-        Lattice(self.n)  # checks the board size
-        put("n", int(self.n))
+        put("board", as_lattice(self.board))
         put("case", _checks.choice(self.case, "case", CASES))
         put("states", _checks.choice(self.states, "states", STATE_SPACES))
         for name in ("step_reward", "goal_reward", "edge_reward"):
             put(name, _checks.finite_float(getattr(self, name), name))
         put("slip", check_slip(self.slip))
         put("gamma", _checks.in_range(self.gamma, "discount gamma", 0.0, 1.0))
-        put("goal", self._point(paper_goal(self.n) if self.goal is None else self.goal, "goal", RANDOM))
-        put("start", self._point(paper_start(self.n) if self.start is None else self.start, "start", RANDOM))
+        put("goal", self._point(paper_goal(self.board) if self.goal is None else self.goal, "goal", RANDOM))
+        put("start", self._point(paper_start(self.board) if self.start is None else self.start, "start", RANDOM))
         put("obstacles", tuple(self._point(o, "obstacle") for o in self.obstacles))
         for what in ("goal", "start"):
             if getattr(self, what) in self.obstacles:
@@ -132,7 +136,7 @@ class BoardTask:
         lat = self.lattice
         if self.states == "waypoint" and _checks.is_integer(spec):
             number = _checks.integer(spec, what, minimum=1, maximum=lat.n_waypoints,
-                                     fix=f"paper state numbers of a {self.n}x{self.n} board")
+                                     fix=f"paper state numbers of a {self.board.dims} board")
             return lat.waypoint_point(number)
         if not isinstance(spec, (str, tuple, list, np.ndarray)):
             form = ("a paper state number, " if self.states == "waypoint" else "") + "a lattice point 'r,c' or (r, c)"
@@ -144,10 +148,15 @@ class BoardTask:
 
     # -- the state space -----------------------------------------------------------
 
-    @cached_property
+    @property
     def lattice(self) -> Lattice:
         """The board's lattice."""
-        return Lattice(self.n)
+        return self.board
+
+    @property
+    def n(self) -> int:
+        """Coils per side of a square board (BadInput on a rectangular one)."""
+        return self.board.n
 
     @property
     def actions(self) -> tuple[str, ...]:
@@ -159,8 +168,8 @@ class BoardTask:
         """Lattice point of every board state in state order, shape (K, 2) int (``"off"`` is state K)."""
         if self.states == "waypoint":
             return self.lattice.waypoints
-        size = self.lattice.size
-        out = np.stack(np.divmod(np.arange(size * size), size), axis=1).astype(np.int64)
+        h, w = self.lattice.shape
+        out = np.stack(np.divmod(np.arange(h * w), w), axis=1).astype(np.int64)
         out.setflags(write=False)
         return out
 

@@ -1,9 +1,10 @@
 """Pure field and force kernels for one square planar coil and a disc magnet.
 
 SI units throughout (m, A, T, N).  A coil lies in the plane ``z = 0``
-centred on the origin; positive current circulates counter-clockwise seen
-from above, so its field at the centre points up (+z) and it attracts a
-north-up magnet.
+centred on the origin (a two-layer coil has its second layer at
+``z = -layer_spacing``, see :class:`~coilbot.layout.CoilArray`); positive
+current circulates counter-clockwise seen from above, so its field at the
+centre points up (+z) and it attracts a north-up magnet.
 
 Force and torque on the magnet come from its equivalent surface current: a
 cylinder uniformly magnetised along z with magnetisation ``M`` carries a
@@ -33,6 +34,8 @@ def coil_loops(coil: CoilArray, filaments: int = 3) -> tuple[np.ndarray, np.ndar
 
     Each turn's trace is split across its width into ``filaments`` parallel
     filaments (midpoint rule), each carrying ``1 / filaments`` of the current.
+    A two-layer coil repeats the loops ``layer_spacing`` below, with weights
+    times its ``layer_sense`` (loops of the top layer first).
 
     Parameters
     ----------
@@ -46,7 +49,7 @@ def coil_loops(coil: CoilArray, filaments: int = 3) -> tuple[np.ndarray, np.ndar
     vertices : ndarray, shape (L, 5, 3)
         Counter-clockwise closed loops (first vertex repeated), m.
     weights : ndarray, shape (L,)
-        Fraction of the coil current each loop carries.
+        Fraction of the coil current each loop carries, signed by its layer's sense.
     """
     filaments = _checks.positive_int(filaments, "filaments per turn")
     offsets = ((np.arange(filaments) + 0.5) / filaments - 0.5) * coil.trace_width
@@ -54,11 +57,16 @@ def coil_loops(coil: CoilArray, filaments: int = 3) -> tuple[np.ndarray, np.ndar
     unit = np.array([[1, -1], [1, 1], [-1, 1], [-1, -1], [1, -1]], dtype=float)
     verts = np.zeros((halves.size, 5, 3))
     verts[:, :, :2] = halves[:, None, None] * unit[None]
-    return verts, np.full(halves.size, 1.0 / filaments)
+    weights = np.full(halves.size, 1.0 / filaments)
+    if coil.layers == 1:
+        return verts, weights
+    layered = np.concatenate([verts] * coil.layers)
+    layered[:, :, 2] = -np.repeat(coil.layer_depths, halves.size)[:, None]
+    return layered, np.concatenate([weights * s for s in coil.layer_weights])
 
 
 def coil_dipole_moment(coil: CoilArray, filaments: int = 3) -> float:
-    """Magnetic moment of one coil per ampere, A m^2/A (sum of its loop areas)."""
+    """Magnetic moment of one coil per ampere, A m^2/A (sum of its loop areas, signed by layer sense)."""
     verts, w = coil_loops(coil, filaments)
     side = 2 * verts[:, 0, 0]
     return float(np.sum(w * side**2))

@@ -276,7 +276,7 @@ def _advance(pos, F, steps, t0, motion, tab, coil_xy, cur, smom, pair, consts, k
     # Where some robot would move more than SUBSTEP_REACH diameters in one step (two robots
     # snapping together), the step is taken in adaptive sub-steps that move no robot farther, so
     # no pair can pass through each other unseen; the random walk is added once per step.
-    dt, drag, friction, stray, use_kick = motion
+    dt, drag, friction, stray_x, stray_y, use_kick = motion
     weight, D = consts[0], pair[1]
     N, K = pos.shape[0], pos.shape[1]
     cap = SUBSTEP_REACH * D
@@ -315,7 +315,7 @@ def _advance(pos, F, steps, t0, motion, tab, coil_xy, cur, smom, pair, consts, k
                     _forces(p, n, tab, coil_xy, cur, smom, pair, consts, Fn, ch, maxima)
             _record_contacts(p, n, t0 + (s + 1) * dt, dt, D, touched, contact)
             for k in range(K):
-                if max(abs(p[k, 0]), abs(p[k, 1])) > stray:
+                if abs(p[k, 0]) > stray_x or abs(p[k, 1]) > stray_y:
                     lost[n, k] = True
             _forces(p, n, tab, coil_xy, cur, smom, pair, consts, Fn, ch, maxima)
 
@@ -355,7 +355,7 @@ def _check_inputs(sim: Simulator, start, currents, durations, polarity, rollouts
         raise BadInput(
             f"coil currents must be within +-{sim.coils.max_current} A, got up to {np.abs(currents).max():.3g} A"
         )
-    pol = _polarity(polarity, K)
+    pol = _polarity([sim.robot.polarity] * K if polarity is None else polarity, K)
     D = sim.robot.magnet.diameter
     gap = np.linalg.norm(start[:, :, None] - start[:, None], axis=-1) + np.eye(K) * D
     if np.any(gap < D * (1 - OVERLAP_TOL)):
@@ -419,7 +419,8 @@ def run_robots(
     durations : array_like, shape (P,)
         Length of each phase, s (rounded to whole steps, as the single-robot simulator).
     polarity : array_like, shape (K,), optional
-        +1 (north up, default) or -1 (flipped) per robot.
+        +1 (north up) or -1 (flipped) per robot; default the simulator
+        robot's polarity (north up unless its board file says otherwise).
     pair_force : bool or PairTable
         Magnet-magnet forces: ``True`` uses the magnet's shipped table,
         ``False`` turns them off (contacts are still hard).
@@ -456,7 +457,7 @@ def run_robots(
             f"the hard-disc rule could not separate the robots of {int(np.count_nonzero(records[3]))} rollouts "
             f"in {MAX_SWEEPS} sweeps, or a step needed more than {MAX_SUBSTEPS} sub-steps; use a smaller time step"
         )
-    lost = records[1] | (np.max(np.abs(pos), axis=2) > sim.coils.n * sim.coils.pitch / 2 + sim.coils.pitch / 4)
+    lost = records[1] | np.any(np.abs(pos) > sim.coils.half_extent + sim.coils.pitch / 4, axis=2)
     _, count, first, ctime, min_sep = records[2]
     return MultiRollout(
         final=pos, start=start_pos, max_lift=maxima[0], max_torque_ratio=maxima[1],
@@ -482,8 +483,8 @@ def _step_phases(sim, pos, currents, durations, cur_factor, smom, kernel, record
     maxima, lost, contact, unresolved = records
     N, K, C = pos.shape[0], pos.shape[1], sim.coils.n_coils
     F = np.zeros((N, K, 3))
-    stray = sim.coils.n * sim.coils.pitch / 2 + sim.coils.pitch / 2
-    motion = (sim.dt, sim.drag, sim.friction, stray, noise.diffusion > 0)
+    stray_x, stray_y = sim.coils.half_extent + sim.coils.pitch / 2
+    motion = (sim.dt, sim.drag, sim.friction, stray_x, stray_y, noise.diffusion > 0)
     path, times, t, step_no = [], [], 0.0, 0
     for k in range(durations.size):
         act = np.flatnonzero(np.any(currents[k].reshape(-1, C) != 0, axis=0))  # driven coils only

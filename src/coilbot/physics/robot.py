@@ -1,9 +1,11 @@
 """The robot: a disc magnet resting on glass in silicone oil.
 
-The magnet is magnetised through its thickness with north up (moment along
-+z), so a coil whose current circulates counter-clockwise seen from above
-(positive current in coilbot's convention) attracts it toward its centre.
-Its centre sits ``gap + thickness / 2`` above the copper plane ``z = 0``.
+The magnet is magnetised through its thickness, by default with north up
+(moment along +z, :attr:`Robot.polarity` = +1, as in the paper), so a coil
+whose current circulates counter-clockwise seen from above (positive current
+in coilbot's convention) attracts it toward its centre; a south-up robot
+(polarity -1) is repelled by the same current.  Its centre sits
+``gap + thickness / 2`` above the copper plane ``z = 0``.
 """
 
 from __future__ import annotations
@@ -87,6 +89,26 @@ N50_THIN_DISC = DiscMagnet(diameter=3.125e-3, thickness=0.5e-3, remanence=1.42, 
 
 MAGNET_PRESETS: dict[str, DiscMagnet] = {"n52": N52_DISC, "n50-thin": N50_THIN_DISC}
 
+#: Remanence ``Br`` (T) of each grade of sintered NdFeB: the middle of the range that
+#: manufacturers' datasheets give (e.g. N35 1.17-1.21 T, N52 1.43-1.48 T; the presets above
+#: use the N50 and N52 entries).  The grade number is the maximum energy product in MGOe.
+GRADE_REMANENCE: dict[str, float] = {
+    "N35": 1.19, "N38": 1.23, "N40": 1.27, "N42": 1.30, "N45": 1.35, "N48": 1.39, "N50": 1.42, "N52": 1.45,
+}
+
+
+def grade_remanence(grade: str) -> float:
+    """Remanence (T) of an NdFeB grade (``"N52"``, case and spaces ignored) from :data:`GRADE_REMANENCE`."""
+    key = str(grade).strip().upper().replace(" ", "")
+    if key not in GRADE_REMANENCE:
+        raise BadInput(f"magnet grade must be one of {', '.join(GRADE_REMANENCE)}, got {grade!r}; "
+                       "or give the remanence in tesla")
+    return GRADE_REMANENCE[key]
+
+
+#: Orientations of the magnet on the glass and their polarity (sign of the moment along +z).
+ORIENTATIONS: dict[str, int] = {"north-up": 1, "south-up": -1}
+
 
 @dataclass(frozen=True)
 class Robot:
@@ -100,16 +122,22 @@ class Robot:
         Copper plane to the magnet's bottom face, m (see :data:`DEFAULT_GAP`).
     fluid_density : float
         Density of the surrounding oil, kg/m^3 (buoyancy).
+    polarity : int
+        +1: north pole up (the paper's robots); -1: south pole up, every
+        coil force and torque on it reversed.
     """
 
     magnet: DiscMagnet = N52_DISC
     gap: float = DEFAULT_GAP
     fluid_density: float = SILICONE_OIL_DENSITY
+    polarity: int = 1
 
     def __post_init__(self) -> None:
         _checks.positive_float(self.gap, "magnet gap above the copper", unit="m")
         _checks.in_range(self.fluid_density, "fluid density", 0.0, self.magnet.density, hi_open=True,
                          unit="kg/m^3, below the magnet's")
+        _checks.choice(self.polarity, "robot polarity", tuple(ORIENTATIONS.values()),
+                       fix="+1 north up, -1 south up")
 
     @property
     def height(self) -> float:
@@ -118,8 +146,13 @@ class Robot:
 
     @property
     def moment(self) -> float:
-        """Nominal dipole moment, A m^2."""
+        """Nominal dipole moment, A m^2 (its magnitude: the sign is :attr:`polarity`)."""
         return self.magnet.moment
+
+    @property
+    def orientation(self) -> str:
+        """``"north-up"`` or ``"south-up"``."""
+        return {v: k for k, v in ORIENTATIONS.items()}[self.polarity]
 
     @property
     def weight(self) -> float:

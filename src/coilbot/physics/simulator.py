@@ -162,7 +162,8 @@ class Simulator:
         currents : array_like, shape (R, J) or (J,)
             Coil currents, A (positive attracts).
         moment : array_like, shape (R,) or None
-            Magnet moments, A m^2 (default: nominal).
+            Magnet moments, A m^2 (default: nominal); magnitudes, the sign
+            is the robot's polarity.
 
         Returns
         -------
@@ -174,6 +175,8 @@ class Simulator:
         ch = superpose(self.table, pos, coil_xy, currents)
         m = self.robot.moment if moment is None else np.asarray(moment, dtype=float)[:, None]
         ch = ch * m
+        if self.robot.polarity < 0:  # a south-up moment: every force and torque reversed (exactly)
+            ch = -ch
         return ch[:, :3], ch[:, 3:]
 
     def _velocity(self, F: np.ndarray) -> np.ndarray:
@@ -269,7 +272,7 @@ class Simulator:
         max_lift = np.full(R, -np.inf)
         max_ratio = np.zeros(R)
         max_gratio = np.zeros(R)
-        edge = self.coils.n * self.coils.pitch / 2
+        edge = self.coils.half_extent  # (x, y)
         stray, beyond = edge + self.coils.pitch / 2, edge + self.coils.pitch / 4
         lost = np.zeros(R, dtype=bool)
         path, times, t = [], [], 0.0
@@ -300,11 +303,11 @@ class Simulator:
                 pos = pos + 0.5 * self.dt * (v1 + self._velocity(F2))
                 if noise.diffusion > 0:
                     pos = pos + noise.diffusion * np.sqrt(self.dt) * rng.standard_normal((R, 2))
-                lost |= np.max(np.abs(pos), axis=1) > stray
+                lost |= np.any(np.abs(pos) > stray, axis=1)
                 F = observe(pos, cur)
                 t += self.dt
                 step_no += 1
-        lost |= np.max(np.abs(pos), axis=1) > beyond
+        lost |= np.any(np.abs(pos) > beyond, axis=1)
         if record_every:
             path.append(pos.copy())
             times.append(t)

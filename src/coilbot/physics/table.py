@@ -11,7 +11,12 @@ The table is computed with magpylib (:func:`coilbot.physics.fields.direct_force_
 on one quadrant of a square ``[-extent, extent]^2`` grid and mirrored (the
 concentric square turns have the square's symmetry), interpolated with
 cubic B-splines, and replaced by the far-field dipole formula outside the
-grid where the force is below 1e-4 of its peak.  Tables are cached as
+grid where the force is below 1e-4 of its peak.  A two-layer coil's table
+holds both layers (the kernels see every loop); its far field is one dipole
+of the summed moment at the mid-plane between the layers (exact to
+quadrupole order for two equal layers; zero for layers of opposite sense,
+whose quadrupole tail at the table's edge is ~1e-5 of the peak force and
+neglected).  Tables are cached as
 ``.npz`` files keyed by a hash of the geometry: first the package's shipped
 ``coilbot/data`` tables, then ``$COILBOT_CACHE`` (default
 ``~/.cache/coilbot``), else built and written there atomically.
@@ -82,7 +87,16 @@ def table_key(coil: CoilArray, robot: Robot, spec: TableSpec) -> str:
         "magnet": [robot.magnet.diameter, robot.magnet.thickness, robot.gap],
         "spec": [spec.step, spec.extent, spec.filaments, spec.n_phi, spec.n_z],
     }
+    if coil.layers > 1:  # one-layer keys stay those of the shipped tables
+        geom["layers"] = [coil.layers, coil.layer_spacing, coil.layer_sense]
     return geometry_hash(geom)
+
+
+def dipole_height(coil: CoilArray, robot: Robot) -> float:
+    """Height of the magnet's centre above the coil's far-field dipole, m: above the mid-plane of its layers."""
+    if coil.layers == 1:
+        return robot.height
+    return robot.height + float(np.mean(coil.layer_depths))
 
 
 def geometry_hash(geom: dict) -> str:
@@ -150,7 +164,8 @@ class CoilTable:
     values : ndarray, shape (G, G, 5)
         Channel values ``[iy, ix, c]`` (see :data:`CHANNELS`).
     height : float
-        Magnet centre above the copper, m.
+        Magnet centre above the coil's far-field dipole, m: above the copper
+        for one layer, above the mid-plane of two (:func:`dipole_height`).
     moment_c : float
         Coil dipole moment per ampere, A m^2/A (far field).
     key : str
@@ -419,7 +434,7 @@ def build_table(coil: CoilArray, robot: Robot, spec: TableSpec = TableSpec()) ->
     return CoilTable(
         axis=axis,
         values=mirror_quadrant(quad),
-        height=robot.height,
+        height=dipole_height(coil, robot),
         moment_c=fields.coil_dipole_moment(coil, spec.filaments),
         key=table_key(coil, robot, spec),
     )
@@ -456,7 +471,8 @@ def coil_table(coil: CoilArray, robot: Robot = Robot(), spec: TableSpec = TableS
     Parameters
     ----------
     coil, robot : CoilArray, Robot
-        Geometry (the board size and pitch do not enter: one coil's table).
+        Geometry (the board size and pitch do not enter: one coil's table;
+        its layers do).
     spec : TableSpec
         Resolution.
     cache : bool

@@ -38,7 +38,7 @@ import numpy as np
 
 from coilbot import _checks
 from coilbot.errors import BadInput
-from coilbot.layout import STEPS, WAYPOINT_ACTIONS, Lattice
+from coilbot.layout import STEPS, WAYPOINT_ACTIONS, Lattice, as_lattice
 
 #: Running costs understood by :func:`shortest_path`.
 COSTS: tuple[str, ...] = ("steps", "distance")
@@ -50,8 +50,8 @@ class WaypointGraph:
 
     Attributes
     ----------
-    n : int
-        Coils per side.
+    lattice : Lattice
+        The board.
     goal : int
         Goal state (paper number).
     obstacles : tuple of int
@@ -65,7 +65,7 @@ class WaypointGraph:
         ``l(x, u)``; ``inf`` where the move is not allowed.
     """
 
-    n: int
+    lattice: Lattice
     goal: int
     obstacles: tuple[int, ...]
     cost: str
@@ -73,22 +73,23 @@ class WaypointGraph:
     running_cost: np.ndarray
 
     @property
-    def lattice(self) -> Lattice:
-        return Lattice(self.n)
+    def n(self) -> int:
+        """Coils per side of a square board (BadInput on a rectangular one)."""
+        return self.lattice.n
 
 
 def _state_number(lattice: Lattice, value, what: str) -> int:
     return _checks.integer(value, what, minimum=1, maximum=lattice.n_waypoints,
-                           fix=f"paper state numbers of a {lattice.n}x{lattice.n} board (centres and corners)")
+                           fix=f"paper state numbers of a {lattice.dims} board (centres and corners)")
 
 
-def waypoint_graph(n: int, goal: int, *, cost: str = "distance", obstacles: Iterable[int] = ()) -> WaypointGraph:
+def waypoint_graph(board, goal: int, *, cost: str = "distance", obstacles: Iterable[int] = ()) -> WaypointGraph:
     """Successor and running-cost tables of the waypoint graph.
 
     Parameters
     ----------
-    n : int
-        Coils per side.
+    board : int, Lattice or CoilArray
+        Coils per side of a square board, or any board.
     goal : int
         Goal state, paper numbering.
     cost : {"steps", "distance"}
@@ -97,7 +98,7 @@ def waypoint_graph(n: int, goal: int, *, cost: str = "distance", obstacles: Iter
     obstacles : iterable of int
         Blocked states, paper numbering.
     """
-    lat = Lattice(n)
+    lat = as_lattice(board)
     _checks.choice(cost, "cost", COSTS)
     goal = _state_number(lat, goal, "goal")
     blocked = sorted({_state_number(lat, o, "obstacle") for o in obstacles})
@@ -107,10 +108,11 @@ def waypoint_graph(n: int, goal: int, *, cost: str = "distance", obstacles: Iter
     W = len(pts)
     steps = np.array([STEPS[a] for a in WAYPOINT_ACTIONS])  # (5, 2)
     dest = pts[:, None, :] + steps[None, :, :]  # (W, 5, 2)
-    inside = np.all((dest >= 0) & (dest < lat.size), axis=2)
-    table = np.full((lat.size, lat.size), -1, dtype=np.int64)
+    shape = np.array(lat.shape)
+    inside = np.all((dest >= 0) & (dest < shape), axis=2)
+    table = np.full(lat.shape, -1, dtype=np.int64)
     table[pts[:, 0], pts[:, 1]] = np.arange(W)
-    succ = np.where(inside, table[np.clip(dest[..., 0], 0, lat.size - 1), np.clip(dest[..., 1], 0, lat.size - 1)], -1)
+    succ = np.where(inside, table[np.clip(dest[..., 0], 0, shape[0] - 1), np.clip(dest[..., 1], 0, shape[1] - 1)], -1)
     is_blocked = np.zeros(W, dtype=bool)
     is_blocked[np.array(blocked, dtype=np.int64) - 1] = True
     succ[(succ >= 0) & is_blocked[np.maximum(succ, 0)]] = -1
@@ -122,7 +124,7 @@ def waypoint_graph(n: int, goal: int, *, cost: str = "distance", obstacles: Iter
     l = np.where(succ >= 0, l, np.inf)
     succ.setflags(write=False)
     l.setflags(write=False)
-    return WaypointGraph(n, goal, tuple(blocked), cost, succ, l)
+    return WaypointGraph(lat, goal, tuple(blocked), cost, succ, l)
 
 
 def backward_recursion(graph: WaypointGraph, *, max_stages: int | None = None) -> tuple[np.ndarray, np.ndarray, int]:
@@ -226,7 +228,7 @@ def _no_path_reason(graph: WaypointGraph, start: int) -> str:
 
 
 def shortest_path(
-    n: int,
+    board,
     start: int,
     goal: int,
     *,
@@ -237,8 +239,8 @@ def shortest_path(
 
     Parameters
     ----------
-    n : int
-        Coils per side.
+    board : int, Lattice or CoilArray
+        Coils per side of a square board, or any board.
     start, goal : int
         States in the paper numbering (1..W).
     cost : {"steps", "distance"}
@@ -256,10 +258,10 @@ def shortest_path(
         When a state is not a waypoint, the start or goal is an obstacle, or
         no path exists (the message says why).
     """
-    lat = Lattice(n)
+    lat = as_lattice(board)
     start = _state_number(lat, start, "start")
     obstacles = tuple(obstacles)
-    graph = waypoint_graph(n, goal, cost=cost, obstacles=obstacles)
+    graph = waypoint_graph(lat, goal, cost=cost, obstacles=obstacles)
     if start in graph.obstacles:
         raise BadInput(f"start {start} is an obstacle; remove it from the obstacles or start elsewhere")
     V, Q, stages = backward_recursion(graph)

@@ -230,7 +230,7 @@ def board_graph(n: int, obstacles: Iterable[int] = (), *, pitch: float = PITCH) 
     pitch : float
         Coil pitch, m (one lattice unit is half of it).
     """
-    lat = Lattice(n, pitch)
+    lat = Lattice(n, pitch=pitch)
     numbers = np.arange(1, lat.n_waypoints + 1, dtype=np.int64)
     blocked = set()
     for o in obstacles:
