@@ -4,6 +4,9 @@ Bottom to top: leaf utilities (errors, files, _checks, the package root) →
 layout → physics → actuation → mdp → planning / tabular / envs → deep →
 control → experiments (and plots, sweep) → cli.  hardware sits beside control: it
 may import layout, physics and the leaf utilities, and control may import it.
+The board-file loader (boardfile) sits above hardware and actuation, whose
+objects it builds; control, experiments and the CLI may import it, and
+nothing below them takes the file, only the objects.
 
 Imports are read with ``ast`` from the source files, including imports inside
 functions and under ``TYPE_CHECKING``, so a lazy import cannot hide an
@@ -34,6 +37,7 @@ LAYER_OF = {
     "envs": "solvers",
     "deep": "deep",
     "hardware": "hardware",
+    "boardfile": "board",
     "control": "control",
     "experiments": "experiments",
     "plots": "experiments",
@@ -51,20 +55,23 @@ MAY_IMPORT = {
     "solvers": {"leaf", "layout", "physics", "actuation", "mdp", "solvers"},
     "deep": {"leaf", "layout", "physics", "actuation", "mdp", "solvers", "deep"},
     "hardware": {"leaf", "layout", "physics", "hardware"},
-    "control": {"leaf", "layout", "physics", "actuation", "mdp", "solvers", "deep", "hardware", "control"},
+    "board": {"leaf", "layout", "physics", "actuation", "hardware", "board"},
+    "control": {"leaf", "layout", "physics", "actuation", "mdp", "solvers", "deep", "hardware", "board", "control"},
     "experiments": {
-        "leaf", "layout", "physics", "actuation", "mdp", "solvers", "deep", "hardware", "control", "experiments",
+        "leaf", "layout", "physics", "actuation", "mdp", "solvers", "deep", "hardware", "board", "control",
+        "experiments",
     },
     "cli": {
-        "leaf", "layout", "physics", "actuation", "mdp", "solvers", "deep", "hardware", "control", "experiments",
-        "cli",
+        "leaf", "layout", "physics", "actuation", "mdp", "solvers", "deep", "hardware", "board", "control",
+        "experiments", "cli",
     },
 }
 
 
 #: Layers bottom to top, for messages.
 ORDER = [
-    "leaf", "layout", "physics", "actuation", "mdp", "solvers", "deep", "hardware", "control", "experiments", "cli",
+    "leaf", "layout", "physics", "actuation", "mdp", "solvers", "deep", "hardware", "board", "control", "experiments",
+    "cli",
 ]
 
 

@@ -275,11 +275,11 @@ def coil_array(board) -> CoilArray:
     raise BadInput(f"expected a CoilArray or Lattice, got {type(board).__name__}")
 
 
-def params_for(sim, base: PatternParams = DEFAULT_PARAMS) -> PatternParams:
+def params_for(sim, base: PatternParams = DEFAULT_PARAMS, *, current: float | None = None) -> PatternParams:
     """``base`` for a simulator's board, magnet and oil: the patterns that follow from a board file.
 
-    At the board's full coil current (:meth:`PatternParams.scaled` to
-    ``sim.coils.max_current``), every duration stretched by
+    At ``current`` (default the board's coil limit ``sim.coils.max_current``;
+    :meth:`PatternParams.scaled`), every duration stretched by
     ``sim.drag / DEFAULT_DRAG`` (the tuned durations are for the default
     drag), and signed for the robot's orientation.  The default board gives
     ``base`` back, number for number.
@@ -290,10 +290,17 @@ def params_for(sim, base: PatternParams = DEFAULT_PARAMS) -> PatternParams:
         Board (``coils``), magnet (``robot``) and drag.
     base : PatternParams
         Tuned numbers at ``base.current`` and the default drag.
+    current : float, optional
+        Full current of the patterns, A, at most the coil limit (a board
+        file's ``pattern_current_A``: stronger coils or magnets tip the
+        magnet at full current).
     """
     from coilbot.physics.simulator import DEFAULT_DRAG
 
-    out = base.scaled(sim.coils.max_current) if sim.coils.max_current != base.current else base
+    limit = sim.coils.max_current
+    current = limit if current is None else _checks.in_range(
+        current, "pattern current", 0.0, limit, lo_open=True, unit="A, at most the coil limit")
+    out = base.scaled(current) if current != base.current else base
     if sim.drag != DEFAULT_DRAG:
         out = out.stretched(sim.drag / DEFAULT_DRAG)
     return replace(out, polarity=sim.robot.polarity)

@@ -43,6 +43,36 @@ from coilbot.physics.table import CoilTable, TableSpec, coil_table, superpose
 DEFAULT_DRAG = 0.1
 
 
+def oil_drag(viscosity: float, radius: float, film: float) -> float:
+    """Translational drag of a disc magnet gliding on an oil film over the glass, N s/m.
+
+    ``drag = mu * (pi a^2 / h + 32 a / 3)``: the first term is plane Couette
+    shear of a film of thickness ``h`` under the magnet's face (area
+    ``pi a^2``; the lubrication limit ``h << a``, the velocity linear across
+    the film), the second the edgewise Stokes drag of a thin disc of radius
+    ``a`` in unbounded fluid (Happel & Brenner, *Low Reynolds number
+    hydrodynamics*: ``F = 32 mu a U / 3``), standing in for the drag on the
+    rim and the upper face.  The film term dominates (50x at the defaults)
+    and ``h`` is not measured: it is the number to calibrate against the
+    rig's move times (which scale linearly with the drag).  100 cSt oil
+    (0.097 Pa s) under the N52 disc with ``h = 8 um`` gives 0.095 N s/m,
+    close to :data:`DEFAULT_DRAG`.
+
+    Parameters
+    ----------
+    viscosity : float
+        Dynamic viscosity of the oil, Pa s.
+    radius : float
+        Magnet radius, m.
+    film : float
+        Oil film thickness under the magnet, m.
+    """
+    mu = _checks.positive_float(viscosity, "oil viscosity", unit="Pa s")
+    a = _checks.positive_float(radius, "magnet radius", unit="m")
+    h = _checks.positive_float(film, "oil film thickness", unit="m")
+    return mu * (np.pi * a**2 / h + 32.0 * a / 3.0)
+
+
 @dataclass(frozen=True)
 class Noise:
     """Independent per-rollout disturbances.
