@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from coilbot.actuation.paths import rest_positions, simulate_pattern
-from coilbot.actuation.patterns import DEFAULT_PARAMS, batch_patterns, pattern_for_move
+from coilbot.actuation.patterns import DEFAULT_PARAMS, batch_patterns, params_for, pattern_for_move
 from coilbot.actuation.verify import representative_moves, verify_move
 from coilbot.errors import BadInput
 from coilbot.layout import CoilArray, Lattice
@@ -13,6 +13,24 @@ from coilbot.physics.simulator import NO_NOISE, Simulator
 BOARD = CoilArray(5)
 SIM = Simulator(BOARD)
 INTERIOR = [(s, a) for kind, s, a in representative_moves(5) if kind.startswith("interior")]
+
+#: Boards beyond the paper's coils, with the pattern current each runs at: an 8x12 board of the
+#: paper's coils at full current, and two-layer coils (1.6 mm apart, in series), whose stronger
+#: field tips the magnet at 1 A and runs at 0.5 A (durations doubled).
+OTHER_BOARDS = {"8x12": (CoilArray(8, 12), 1.0), "5x5 two-layer": (CoilArray(5, layers=2), 0.5)}
+_OTHER_SIMS: dict = {}
+
+
+def _other(name):
+    arr, current = OTHER_BOARDS[name]
+    if name not in _OTHER_SIMS:
+        _OTHER_SIMS[name] = Simulator(arr)
+    sim = _OTHER_SIMS[name]
+    return arr, sim, params_for(sim, current=current)
+
+
+OTHER_INTERIOR = [(name, s, a) for name, (arr, _) in OTHER_BOARDS.items()
+                  for kind, s, a in representative_moves(arr) if kind.startswith("interior")]
 
 
 def test_centre_to_corner_pattern_structure():
@@ -101,6 +119,47 @@ def test_every_interior_move_meets_the_bar_over_1000_rollouts(start, action):
     assert rep.worst_lift < 0  # pressed to the glass throughout
     assert rep.worst_torque_ratio < 1  # never tips
     assert rep.meets_bar
+
+
+@pytest.mark.parametrize("name", list(OTHER_BOARDS))
+def test_interior_moves_quick_check_on_other_boards(name):
+    arr, sim, params = _other(name)
+    for _, s, a in [m for m in OTHER_INTERIOR if m[0] == name][::3]:
+        rep = verify_move(arr, s, a, rollouts=100, sim=sim, seed=1, params=params)
+        assert rep.success_rate == 1.0 and rep.worst_lift < 0 and rep.worst_torque_ratio < 1, (s, a)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name,start,action", OTHER_INTERIOR)
+def test_every_interior_move_meets_the_bar_on_other_boards(name, start, action):
+    arr, sim, params = _other(name)
+    rep = verify_move(arr, start, action, rollouts=1000, sim=sim, seed=0, params=params)
+    assert rep.meets_bar, rep.as_dict()
+
+
+def test_two_layer_coils_tip_the_magnet_at_full_current():
+    # Why the two-layer board runs at 0.5 A: at 1 A the field's torque on the magnet in the
+    # centre -> corner pull exceeds what the normal force can hold about the rim.
+    arr, sim, _ = _other("5x5 two-layer")
+    rep = verify_move(arr, (5, 5), "NW", rollouts=100, sim=sim, seed=1)
+    assert rep.success_rate == 1.0 and rep.worst_torque_ratio > 1 and not rep.meets_bar
+
+
+def test_rectangular_edge_patterns_mirror_within_their_own_rows_and_columns():
+    arr = CoilArray(8, 12)
+    right = pattern_for_move(arr, (7, 23), "NE")  # centre of coil (4, 12) onto the right edge
+    assert set(right.missing) == {(3, 13), (4, 13)}
+    assert right.coils == ((4, 12), (3, 12), (3, 11), (4, 11))  # mirrors of column 13 through column 12
+    bottom = pattern_for_move(arr, (15, 11), "SE")  # centre of coil (8, 6) onto the bottom edge
+    assert set(bottom.missing) == {(9, 6), (9, 7)}
+    assert bottom.coils == ((8, 6), (8, 7), (7, 6), (7, 7))
+    grid = right.as_grid(8, 12)
+    assert grid.shape == (len(right.durations), 8, 12)
+    np.testing.assert_array_equal(grid[:, 3, 11], right.currents[:, 0])
+    with pytest.raises(BadInput, match="outside a 12x8 board"):
+        right.as_grid(12, 8)
+    with pytest.raises(BadInput, match="leaves the board"):
+        pattern_for_move(arr, (16, 24), "SE")
 
 
 def test_lower_current_keeps_the_path_and_meets_the_gravity_only_torque_bar():

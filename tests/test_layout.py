@@ -96,3 +96,81 @@ def test_coil_geometry_has_coil_and_coil_xy():
     np.testing.assert_array_equal(arr.coil_centres[arr.coil_index(3, 2)], xy[1])
     with pytest.raises(BadInput, match="1 <= i, j <= 3"):
         arr.coil_xy([1, 4], [1, 1])
+
+
+# -- rectangular boards: rows x cols ------------------------------------------------
+
+
+def test_rectangular_board_numbering_by_hand():
+    # 8 rows x 12 columns: a 17 x 25 lattice; corner rows hold 13 waypoints, centre rows 12,
+    # so (8 + 1) * 13 + 8 * 12 = 213 waypoints, row 0 states 1..13, row 1 states 14..25.
+    lat = Lattice(8, 12)
+    assert (lat.rows, lat.cols, lat.shape, lat.dims) == (8, 12, (17, 25), "8x12")
+    assert lat.n_waypoints == 213 == len(lat.waypoints) and lat.n_points == 17 * 25
+    assert [lat.waypoint_number(0, c) for c in (0, 2, 24)] == [1, 2, 13]
+    assert lat.waypoint_number(1, 1) == 14 and lat.waypoint_number(1, 23) == 25
+    assert lat.waypoint_point(213) == (16, 24)
+    assert lat.coil_centre(8, 12) == (15, 23)
+    for k in range(1, lat.n_waypoints + 1):
+        assert lat.waypoint_number(*lat.waypoint_point(k)) == k
+    for k in range(lat.n_points):
+        assert lat.point_index(*lat.index_point(k)) == k
+    assert lat.point_index(1, 0) == 25  # row-major over 25 columns
+    with pytest.raises(BadInput, match=r"1 <= i <= 8 and 1 <= j <= 12"):
+        lat.coil_centre(9, 1)
+    with pytest.raises(BadInput, match=r"off the 17x25 lattice"):
+        lat.waypoint_number(17, 0)
+
+
+def test_rectangular_coordinates_keep_the_origin_at_the_board_centre():
+    lat, p = Lattice(8, 12), 5.04e-3
+    np.testing.assert_allclose(lat.position(8, 12), [0.0, 0.0])
+    np.testing.assert_allclose(lat.position(0, 0), [-6 * p, 4 * p])  # top-left corner: 12 / 2 pitches left, 4 up
+    np.testing.assert_allclose(lat.position(16, 24), [6 * p, -4 * p])
+    np.testing.assert_allclose(lat.half_extent, [6 * p, 4 * p])
+    np.testing.assert_allclose(lat.lattice_coords(lat.position(3.25, 20.5)), [3.25, 20.5])
+    assert lat.nearest_waypoint(lat.position(16.4, 24.3)) == (16, 24)  # clipped to the last row and column
+    assert lat.nearest_waypoint(lat.position(-3.0, 30.0)) == (0, 24)
+
+
+def test_n_and_size_are_square_only_and_say_so():
+    lat = Lattice(8, 12)
+    for attr in ("n", "size"):
+        with pytest.raises(BadInput, match=r"square boards only, this board is 8x12 \(rows x cols\); use .rows"):
+            getattr(lat, attr)
+    with pytest.raises(BadInput, match="square boards only"):
+        CoilArray(8, 12).n
+    # a square board keeps n and size, and Lattice(n) == Lattice(n, n)
+    assert Lattice(11) == Lattice(11, 11) and Lattice(11).n == 11 and Lattice(11).size == 23
+    assert CoilArray(5) == CoilArray(5, 5) and CoilArray(5).n == 5
+
+
+def test_the_pitch_is_keyword_only_and_the_old_positional_call_is_refused_with_the_fix():
+    with pytest.raises(BadInput, match=r"the pitch is a keyword argument: write Lattice\(n, pitch=p\)"):
+        Lattice(11, 5.04e-3)
+    assert Lattice(3, pitch=4e-3).pitch == 4e-3
+    with pytest.raises(TypeError):
+        CoilArray(3, 3, 5.04e-3)  # every geometry parameter is keyword only
+
+
+def test_rectangular_coil_array_indexing():
+    arr = CoilArray(2, 3)
+    assert arr.n_coils == 6 and arr.has_coil(2, 3) and not arr.has_coil(3, 2)
+    assert [arr.coil_index(i, j) for i, j in ((1, 1), (1, 3), (2, 1), (2, 3))] == [0, 2, 3, 5]
+    p = 5.04e-3
+    # coil (1, 1) of a 2 x 3 board: one pitch left of the centre and half a pitch up
+    np.testing.assert_allclose(arr.coil_centres[0], [-p, p / 2])
+    np.testing.assert_allclose(arr.coil_centres[5], [p, -p / 2])
+    with pytest.raises(BadInput, match=r"1 <= i <= 2 and 1 <= j <= 3"):
+        arr.coil_xy([1, 3], [1, 1])
+
+
+def test_two_layer_coils_are_checked():
+    arr = CoilArray(3, layers=2, layer_spacing=1.6e-3, layer_sense=-1)
+    np.testing.assert_array_equal(arr.layer_depths, [0.0, 1.6e-3])
+    np.testing.assert_array_equal(arr.layer_weights, [1.0, -1.0])
+    np.testing.assert_array_equal(CoilArray(3).layer_depths, [0.0])
+    with pytest.raises(BadInput, match=r"coil layers must be an integer in 1..2"):
+        CoilArray(3, layers=4)
+    with pytest.raises(BadInput, match="layer_sense must be one of 1, -1"):
+        CoilArray(3, layers=2, layer_sense=0)

@@ -1,4 +1,8 @@
-"""Equilibria: an attracting coil holds its centre, four repelling coils hold their corner."""
+"""Equilibria: an attracting coil holds its centre, four repelling coils hold their corner.
+
+Every test runs on the paper's coils (a 4x4 board), on an 8x12 rectangular
+board and on two-layer coils (the spiral continued 1.6 mm below).
+"""
 
 import numpy as np
 import pytest
@@ -6,12 +10,21 @@ import pytest
 from coilbot.layout import CoilArray
 from coilbot.physics.simulator import Simulator, potential_map
 
-BOARD = CoilArray(4)
-SIM = Simulator(BOARD)
-P = BOARD.pitch
+BOARDS = {"4x4": CoilArray(4), "8x12": CoilArray(8, 12), "4x4 two-layer": CoilArray(4, layers=2)}
+_SIMS: dict = {}
 
 
-def test_attracting_coil_holds_the_robot_from_anywhere_inside_it():
+@pytest.fixture(params=list(BOARDS))
+def board(request):
+    """(BOARD, SIM) of each board."""
+    arr = BOARDS[request.param]
+    if request.param not in _SIMS:
+        _SIMS[request.param] = Simulator(arr)
+    return arr, _SIMS[request.param]
+
+
+def test_attracting_coil_holds_the_robot_from_anywhere_inside_it(board):
+    BOARD, SIM = board
     centre = BOARD.coil_centres[BOARD.coil_index(2, 2)]
     u = np.linspace(-2.3e-3, 2.3e-3, 7)  # up to the outermost trace (2.34 mm)
     starts = centre + np.stack(np.meshgrid(u, u), -1).reshape(-1, 2)
@@ -28,7 +41,8 @@ def test_attracting_coil_holds_the_robot_from_anywhere_inside_it():
     assert np.linalg.norm(r2.final[0] - centre) > np.linalg.norm(nb - centre) + 0.5e-3
 
 
-def test_repelling_coils_around_a_corner_hold_it():
+def test_repelling_coils_around_a_corner_hold_it(board):
+    BOARD, SIM = board
     corner = BOARD.lattice.position(4, 4)
     coils = [BOARD.coil_centres[BOARD.coil_index(i, j)] for i in (2, 3) for j in (2, 3)]
     ang = np.linspace(0, 2 * np.pi, 12, endpoint=False)
@@ -44,7 +58,8 @@ def test_repelling_coils_around_a_corner_hold_it():
     assert (iy, ix) == (20, 20)
 
 
-def test_three_repelling_coils_push_the_robot_into_the_fourth():
+def test_three_repelling_coils_push_the_robot_into_the_fourth(board):
+    BOARD, SIM = board
     # With the corner's own coil C off, the other three push a robot at the corner into C
     # (the first phase of both the centre->corner and corner->centre patterns).
     corner = BOARD.lattice.position(4, 4)
@@ -56,7 +71,8 @@ def test_three_repelling_coils_push_the_robot_into_the_fourth():
     np.testing.assert_allclose(r.final[0, 0] - own[0], r.final[0, 1] - own[1], atol=1e-6)
 
 
-def test_potential_map_equals_minus_m_dot_volume_averaged_field():
+def test_potential_map_equals_minus_m_dot_volume_averaged_field(board):
+    BOARD, SIM = board
     # U = -m <B_z>_V for the north-up magnet: check the integrated table force against a direct
     # magpylib volume average (Gauss-Legendre in r and z, uniform in angle) of the coil's B_z.
     from coilbot.physics import fields

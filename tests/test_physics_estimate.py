@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from coilbot.actuation.estimate import wilson_interval
+from coilbot.errors import BadInput
 from coilbot.layout import WAYPOINT_ACTIONS, Lattice
 from coilbot.mdp.physics import physics_mdp
 
@@ -107,3 +108,24 @@ def test_distribution_is_the_counts_in_paper_order_with_off_last(est):
                 cols = [41 if pt is None else lat.waypoint_number(*pt) - 1 for pt, _ in dist]
                 assert cols == sorted(cols) and cols == list(np.flatnonzero(stats.counts[s, a]))
                 np.testing.assert_allclose([p for _, p in dist], stats.probabilities[s, a, cols], rtol=0, atol=0)
+
+
+def test_a_rectangular_two_layer_board_from_its_simulator():
+    # 3 x 5 coils of the two-layer kind at the board file's pattern current: 4 * 6 + 15 = 39 waypoints.
+    from coilbot.actuation import params_for
+    from coilbot.layout import CoilArray
+    from coilbot.physics.simulator import Simulator
+
+    arr = CoilArray(3, 5, layers=2)
+    sim = Simulator(arr)
+    est = physics_mdp(arr, rollouts=5, seed=1, sim=sim, params=params_for(sim, current=0.5))
+    lat = arr.lattice
+    assert est.mdp.n_states == 40 and est.mdp.name == "waypoint-3x5-custom" and lat.n_waypoints == 39
+    s = lat.waypoint_number(3, 5) - 1  # centre of coil (2, 3), the middle one
+    for a, target in (("NE", (2, 6)), ("SW", (4, 4)), ("STAY", (3, 5))):
+        assert est.outcomes.counts[s, WAYPOINT_ACTIONS.index(a), lat.waypoint_number(*target) - 1] == 5
+    # the simulator must be of the board given
+    with pytest.raises(BadInput, match="is not the board given"):
+        physics_mdp(CoilArray(5, 3), rollouts=5, sim=sim)
+    with pytest.raises(BadInput, match="is not the board given"):
+        physics_mdp(4, rollouts=5, sim=sim)

@@ -151,3 +151,75 @@ def test_table_force_within_one_percent_of_getft():
     err_t = np.linalg.norm(got[:, 3:] - T[:, :2], axis=1) / np.linalg.norm(T[:, :2], axis=1)
     assert err_f.max() < 0.01
     assert err_t.max() < 0.01
+
+
+# -- two-layer coils ----------------------------------------------------------------
+
+TWO = CoilArray(3, layers=2, layer_spacing=1.6e-3)
+
+
+def _square_loop_bz(a, z):
+    # on the axis of a square loop of half side a, height z above it, per ampere
+    return 2 * mu_0 * a**2 / (np.pi * (a**2 + z**2) * np.sqrt(2 * a**2 + z**2))
+
+
+@pytest.mark.parametrize("sense", [1, -1])
+def test_two_layer_field_on_axis_is_the_closed_form_of_both_layers(sense):
+    # The bottom layer sits 1.6 mm below the top: on the axis each of its loops adds the square-loop
+    # closed form at z + 1.6 mm, times the layer's sense.
+    coil = CoilArray(3, layers=2, layer_spacing=1.6e-3, layer_sense=sense)
+    z = np.array([0.3e-3, 0.8e-3, 2e-3, 7e-3])
+    verts, w = fields.coil_loops(CoilArray(3), filaments=3)
+    a = verts[:, 0, 0]
+    one = sum(wi * _square_loop_bz(ai, z) for ai, wi in zip(a, w))
+    below = sum(wi * _square_loop_bz(ai, z + 1.6e-3) for ai, wi in zip(a, w))
+    B = fields.coil_field(coil, np.column_stack([0 * z, 0 * z, z]))
+    np.testing.assert_allclose(B[:, 2], one + sense * below, rtol=1e-10)
+    assert fields.coil_dipole_moment(coil) == pytest.approx((1 + sense) * fields.coil_dipole_moment(CoilArray(3)),
+                                                            abs=1e-15)
+
+
+def test_two_layer_field_is_two_one_layer_coils_at_the_two_depths():
+    rng = np.random.default_rng(5)
+    obs = np.column_stack([rng.uniform(-4e-3, 4e-3, (20, 2)), rng.uniform(0.3e-3, 2e-3, 20)])
+    one = fields.coil_field(COIL, obs)
+    below = fields.coil_field(COIL, obs + [0.0, 0.0, 1.6e-3])  # the same coil seen from 1.6 mm higher
+    np.testing.assert_allclose(fields.coil_field(TWO, obs), one + below, rtol=1e-9, atol=1e-12 * np.abs(one).max())
+
+
+def test_two_layer_table_equals_direct_magpylib_and_has_the_mid_plane_dipole():
+    # The shipped two-layer table (default spec) against the kernel it tabulates, off the grid nodes.
+    from coilbot.physics.table import TableSpec, dipole_height
+
+    table = coil_table(TWO)
+    spec = TableSpec()
+    xy = np.array([[0.13e-3, 0.07e-3], [1.31e-3, 0.57e-3], [-2.47e-3, 1.93e-3], [3.71e-3, -3.33e-3]])
+    F, T = fields.direct_force_torque(TWO, ROBOT, xy, filaments=spec.filaments, n_phi=spec.n_phi, n_z=spec.n_z)
+    got = table.lookup(xy)
+    np.testing.assert_allclose(got[:, :3], F, atol=2e-3 * np.abs(F).max())
+    np.testing.assert_allclose(got[:, 3:], T[:, :2], atol=2e-3 * np.abs(T).max())
+    one = coil_table(COIL)
+    assert table.key != one.key
+    # two layers in series pull harder than one: 1.23x on the axis at the default gap
+    assert table.lookup([[0.0, 0.0]])[0, 2] / one.lookup([[0.0, 0.0]])[0, 2] == pytest.approx(1.226, abs=0.002)
+    # far field: twice the moment, at the mid-plane 0.8 mm below the top copper
+    assert table.moment_c == pytest.approx(2 * one.moment_c, rel=1e-12)
+    assert table.height == dipole_height(TWO, ROBOT) == pytest.approx(ROBOT.height + 0.8e-3)
+    assert dipole_height(COIL, ROBOT) == ROBOT.height
+
+
+def test_two_layer_far_field_approaches_the_mid_plane_dipole():
+    # Two equal layers 1.6 mm apart look like one dipole of twice the moment at their mid-plane:
+    # the quadrupole cancels, so the error falls like (size / distance)^2, as a one-layer coil's;
+    # the same dipole placed at the top copper is off at first order (error halving per doubling).
+    m_c = fields.coil_dipole_moment(TWO)
+    mid, top = [], []
+    for d in (20e-3, 40e-3, 80e-3):
+        xy = np.array([[d, 0.3 * d]])
+        F, _ = fields.direct_force_torque(TWO, ROBOT, xy, n_phi=24, n_z=3)
+        for h, errs in ((ROBOT.height + 0.8e-3, mid), (ROBOT.height, top)):
+            Fd, _ = fields.dipole_force_torque(m_c, np.column_stack([xy, [h]]))
+            errs.append(np.linalg.norm(F - Fd) / np.linalg.norm(Fd))
+    assert mid[0] < 0.025 and mid[2] < 0.0015
+    assert mid[0] / mid[1] == pytest.approx(4, rel=0.15) and mid[1] / mid[2] == pytest.approx(4, rel=0.15)
+    assert top[0] / top[1] == pytest.approx(2, rel=0.15) and top[2] > 20 * mid[2]

@@ -83,3 +83,71 @@ def test_position_diffusion_spreads_like_a_random_walk():
     r = SIM.run([0.0, 0.0], [[0.0, 0.0]], [[0.0]], [0.5], rollouts=4000, noise=Noise(diffusion=0.1e-3), seed=5)
     assert r.final.std(axis=0) == pytest.approx([0.1e-3 * np.sqrt(0.5)] * 2, rel=0.05)
     assert np.abs(r.final.mean(axis=0)).max() < 5e-6
+
+
+def test_oil_drag_by_hand():
+    # mu (pi a^2 / h + 32 a / 3) for 100 cSt oil (0.097 Pa s) under the N52 disc (a = 1.5625 mm), h = 8 um:
+    # 0.097 * (0.95874 + 0.016667) = 0.094614 N s/m, close to the calibrated default of 0.1.
+    from coilbot.physics.simulator import oil_drag
+
+    assert oil_drag(0.097, 1.5625e-3, 8e-6) == pytest.approx(0.097 * (np.pi * 1.5625e-3**2 / 8e-6 + 0.016666667),
+                                                             rel=1e-7)
+    assert oil_drag(0.097, 1.5625e-3, 8e-6) == pytest.approx(0.09461, abs=1e-5)
+    assert oil_drag(0.194, 1.5625e-3, 8e-6) == pytest.approx(2 * oil_drag(0.097, 1.5625e-3, 8e-6))
+    with pytest.raises(BadInput, match="oil film thickness must be a positive finite number"):
+        oil_drag(0.097, 1.5625e-3, 0.0)
+
+
+def test_a_south_up_robot_feels_the_reversed_force_and_follows_reversed_patterns_exactly():
+    import dataclasses
+
+    from coilbot.actuation import params_for, simulate_path
+    from coilbot.physics.robot import Robot
+
+    south = Simulator(BOARD, robot=Robot(polarity=-1))
+    xy = BOARD.coil_centres[5][None] + [[0.7e-3, -0.4e-3]]
+    F, T = SIM.force_torque(xy, BOARD.coil_centres[5:7], [0.8, -0.3])
+    Fs, Ts = south.force_torque(xy, BOARD.coil_centres[5:7], [0.8, -0.3])
+    np.testing.assert_array_equal(Fs, -F)
+    np.testing.assert_array_equal(Ts, -T)
+    # the patterns signed for it (every current negated) move it exactly as the north-up robot
+    pts = [(3, 3), (2, 4), (3, 5)]
+    params = params_for(south)
+    assert params.polarity == -1 and dataclasses.replace(params, polarity=1) == params_for(SIM)
+    north = simulate_path(SIM, pts, rollouts=4, seed=2)
+    flipped = simulate_path(south, pts, rollouts=4, seed=2, params=params)
+    np.testing.assert_array_equal(flipped.path, north.path)
+    pat = pattern_for_move(BOARD, (3, 3), "NE", params=params)
+    np.testing.assert_array_equal(pat.currents, -pattern_for_move(BOARD, (3, 3), "NE").currents)
+    with pytest.raises(BadInput, match="signed for a north-up robot but the simulator's robot is south-up"):
+        simulate_path(south, pts)
+
+
+def test_params_follow_the_drag_and_the_current():
+    # twice the drag: every phase twice as long, the same path (as the drag scaling above)
+    from coilbot.actuation import DEFAULT_PARAMS, params_for
+
+    assert params_for(SIM) == DEFAULT_PARAMS
+    slow = Simulator(BOARD, drag=2 * DEFAULT_DRAG)
+    p2 = params_for(slow)
+    assert p2.pull_time == 2 * DEFAULT_PARAMS.pull_time and p2.ramp == DEFAULT_PARAMS.ramp
+    assert p2.edge_enter_time == tuple(2 * t for t in DEFAULT_PARAMS.edge_enter_time)
+    half = params_for(SIM, current=0.5)
+    assert half.current == 0.5 and half.pull_time == 2 * DEFAULT_PARAMS.pull_time
+    with pytest.raises(BadInput, match="pattern current must be a number in"):
+        params_for(SIM, current=1.5)
+    r1 = simulate_pattern(SIM, pattern_for_move(BOARD, (3, 3), "NE"), noise=NO_NOISE)
+    r2 = simulate_pattern(Simulator(BOARD, drag=2 * DEFAULT_DRAG, dt=2 * SIM.dt),
+                          pattern_for_move(BOARD, (3, 3), "NE", params=p2), noise=NO_NOISE)
+    np.testing.assert_allclose(r2.final, r1.final, atol=1e-12)
+
+
+def test_a_rectangular_board_loses_the_robot_past_each_edge_of_its_own():
+    # 2 x 4 coils: the edges lie 2 pitches out in x but 1 pitch in y; a robot ending more than a
+    # quarter pitch beyond either is lost (a square rule on the larger side would keep the first,
+    # one on the smaller side would lose the second).
+    p = 5.04e-3
+    sim = Simulator(CoilArray(2, 4))
+    ends = [[0.0, 1.3 * p], [2.2 * p, 0.0], [0.0, -1.2 * p], [-2.2 * p, 1.2 * p]]
+    r = sim.run(ends, [[0.0, 0.0]], [[0.0]], [0.01])
+    np.testing.assert_array_equal(r.lost, [True, False, False, False])

@@ -69,6 +69,7 @@ from decimal import Decimal
 from pathlib import Path
 
 from coilbot import _checks
+from coilbot.actuation import params_for
 from coilbot.errors import BadInput
 from coilbot.hardware.board_map import (
     DRIVER_RATED_CURRENT,
@@ -83,6 +84,7 @@ from coilbot.layout import CoilArray, Lattice
 from coilbot.hardware.protocol import CHANNELS_PER_UNIT
 from coilbot.physics.robot import (
     DEFAULT_GAP,
+    GRADE_REMANENCE,
     MAGNET_PRESETS,
     NDFEB_DENSITY,
     ORIENTATIONS,
@@ -183,11 +185,9 @@ class Board:
         """The physics of this board: :class:`Simulator` of its coils, robot and drag (``kwargs``: dt, friction, spec)."""
         return Simulator(self.coils, self.robot, self.drag, **kwargs)
 
-    def params(self, sim: Simulator | None = None):
-        """The actuation pattern numbers of this board (:func:`~coilbot.actuation.params_for` its simulator)."""
-        from coilbot.actuation import params_for
-
-        return params_for(self.simulator() if sim is None else sim, current=self.pattern_current)
+    def params(self):
+        """The actuation pattern numbers of this board: :func:`~coilbot.actuation.params_for` it at its pattern current."""
+        return params_for(self, current=self.pattern_current)
 
     def virtual_map(self) -> BoardMap:
         """The board map, or for a virtual rig a generated one (:func:`generated_board_map`) at the board's limits."""
@@ -264,7 +264,8 @@ class _Table:
     def integer(self, key: str, default: int, **bounds) -> int:
         if key not in self.data:
             return default
-        return _checks.integer(self.data[key], self.label(key), **bounds)
+        raw = self.data[key]
+        return _checks.integer(float(raw) if isinstance(raw, Decimal) else raw, self.label(key), **bounds)
 
     def word(self, key: str, default: str, options) -> str:
         if key not in self.data:
@@ -459,8 +460,10 @@ def _magnet_lines(robot: Robot) -> list[str]:
         lines += [f"preset = {_toml_str(preset)}  # {', '.join(MAGNET_PRESETS)}; or diameter_mm, thickness_mm "
                   "and grade (N35..N52) or remanence_T"]
     else:
+        strength = (f"grade = {_toml_str(mg.grade)}" if GRADE_REMANENCE.get(mg.grade) == mg.remanence
+                    else f"remanence_T = {_si(mg.remanence)}")
         lines += [f"diameter_mm = {_scaled(mg.diameter, 1000)}", f"thickness_mm = {_scaled(mg.thickness, 1000)}",
-                  f"remanence_T = {_si(mg.remanence)}", f"density_kg_m3 = {_si(mg.density)}"]
+                  strength, f"density_kg_m3 = {_si(mg.density)}"]
     return lines + [
         f"orientation = {_toml_str(robot.orientation)}  # or {'south-up' if robot.polarity > 0 else 'north-up'}",
         f"gap_mm = {_scaled(robot.gap, 1000)}  # copper to the magnet's bottom face: solder mask, coverslip, oil film",

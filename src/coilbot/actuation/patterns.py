@@ -286,8 +286,8 @@ def params_for(sim, base: PatternParams = DEFAULT_PARAMS, *, current: float | No
 
     Parameters
     ----------
-    sim : coilbot.physics.simulator.Simulator
-        Board (``coils``), magnet (``robot``) and drag.
+    sim : coilbot.physics.simulator.Simulator or coilbot.boardfile.Board
+        Anything with the board (``coils``), the magnet (``robot``) and the ``drag``.
     base : PatternParams
         Tuned numbers at ``base.current`` and the default drag.
     current : float, optional
