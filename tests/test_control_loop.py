@@ -25,8 +25,8 @@ def camera():
     return SimulatedCamera(LAT, seed=0)
 
 
-def _moves(a: int, b: int) -> int:
-    (r1, c1), (r2, c2) = LAT.waypoint_point(a), LAT.waypoint_point(b)
+def _moves(a: int, b: int, lat: Lattice = LAT) -> int:
+    (r1, c1), (r2, c2) = lat.waypoint_point(a), lat.waypoint_point(b)
     return max(abs(r1 - r2), abs(c1 - c2))  # diagonal moves: Chebyshev distance on the lattice
 
 
@@ -131,3 +131,24 @@ def test_reproduce_module_writes_the_run_and_its_video(tmp_path):
     while video.read()[0]:
         n += 1
     assert n == len(doc["path"])  # one frame per observation
+
+
+def test_a_rectangular_board_with_a_south_up_robot_runs_the_loop_on_a_generated_map():
+    # 8 x 12 coils (6 control units behind a mux, generated), the robot south pole up: the patterns'
+    # currents are reversed for it all the way through the firmware twin to the simulated magnet.
+    from coilbot.actuation import params_for
+    from coilbot.hardware.board_map import generated_board_map
+    from coilbot.physics.robot import Robot
+
+    arr = CoilArray(8, 12)
+    sim = Simulator(arr, robot=Robot(polarity=-1))
+    lat = arr.lattice
+    start, goal = lat.waypoint_number(*lat.coil_centre(4, 5)), lat.waypoint_number(*lat.coil_centre(2, 9))
+    with VirtualRig(arr, start, sim=sim, seed=3) as rig:
+        assert rig.board_map == generated_board_map(8, 12) and len(rig.board_map.units) == 6
+        assert rig.params == params_for(sim) and rig.params.polarity == -1
+        result = rig.run(dp_policy(lat, goal), goal, max_steps=12)
+    assert result.reached and result.steps == _moves(start, goal, lat)
+    assert result.final_error_mm < 0.5
+    with pytest.raises(Exception, match="is not the rig's 8x12"):
+        VirtualRig(arr, start, sim=Simulator(CoilArray(8)))

@@ -196,3 +196,22 @@ def test_symmetries_map_frames_and_dynamics_exactly():
     fixed = PixelsEnv(3).symmetries()
     assert [(k, f) for k, f, _ in fixed] == [(0, False), (1, True)]
     assert fixed[1][2][LATTICE_ACTIONS.index("N")] == LATTICE_ACTIONS.index("W")
+
+
+def test_rectangular_boards_in_the_discrete_envs():
+    # Waypoint-v0 and Lattice-v0 on 3 x 5 coils: 4 * 6 + 15 = 39 waypoints, a 7 x 11 lattice; the
+    # default start is the centre of the bottom-right coil (3, 5), lattice (5, 9).
+    lat = Lattice(3, 5)
+    env = gym.make("coilbot/Waypoint-v0", n=lat).unwrapped
+    check_env(env)
+    assert env.observation_space.n == 40 and env.mdp.name == "waypoint-3x5-deterministic"
+    s, _ = env.reset(seed=0)
+    assert env.mdp.states[s] == lat.waypoint_number(5, 9)
+    s, r, *_ = env.step(env.mdp.action_index("NW"))
+    assert env.mdp.states[s] == lat.waypoint_number(4, 8) and r == -5.0
+    grid = gym.make("coilbot/Lattice-v0", n=lat).unwrapped
+    assert grid.observation_space.n == 7 * 11 + 1 and grid.mdp.states[11] == "1,0"
+    with pytest.raises(BadInput, match="rendering draws square boards only, this one is 3x5"):
+        gym.make("coilbot/Waypoint-v0", n=lat, render_mode="rgb_array")
+    with pytest.raises(BadInput, match="square boards only, this one is 3x5"):
+        PixelsEnv(n=lat)

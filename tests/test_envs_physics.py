@@ -71,3 +71,33 @@ def test_bad_arguments():
         gym.make("coilbot/Physics-v0", n=3, actions="torques")
     with pytest.raises(BadInput):
         gym.make("coilbot/Physics-v0", n=3, start=(0, 1))
+
+
+def test_a_rectangular_south_up_board_from_its_simulator():
+    # 2 x 4 coils, the robot south pole up: the env's patterns follow its simulator (reversed currents)
+    # and the currents action covers every one of its 8 coils, row-major.
+    from coilbot.layout import CoilArray
+    from coilbot.physics.robot import Robot
+    from coilbot.physics.simulator import Simulator
+
+    arr = CoilArray(2, 4)
+    sim = Simulator(arr, robot=Robot(polarity=-1))
+    env = gym.make("coilbot/Physics-v0", n=arr, sim=sim, noise=False).unwrapped
+    assert env.params.polarity == -1
+    obs, _ = env.reset(seed=0)  # the centre of coil (2, 4), lattice (3, 7): x = 1.5 p, y = -p / 2
+    np.testing.assert_allclose(obs, 1e3 * np.r_[arr.lattice.position(3, 7), arr.lattice.position(1, 1)], atol=1e-4)
+    for k in range(2):
+        obs, r, term, _, info = env.step(WAYPOINT_ACTIONS.index("NW"))
+    assert np.linalg.norm(obs[:2] * 1e-3 - arr.lattice.position(1, 5)) < 0.5e-3 and not term
+    cur = gym.make("coilbot/Physics-v0", n=arr, sim=sim, actions="currents").unwrapped
+    assert cur.action_space.shape == (8,) and cur.last_levels.shape == (2, 4)
+    check_env(cur)  # a rectangular board declares no render modes
+    cur.reset(seed=1)
+    levels = np.zeros(8, np.float32)
+    levels[6] = 1.0  # coil (2, 3): repels the south-up robot
+    obs, *_ = cur.step(levels)
+    assert cur.observation_space.contains(obs) and cur.last_levels[1, 2] == 1.0
+    with pytest.raises(BadInput, match="rendering draws square boards only, this one is 2x4"):
+        gym.make("coilbot/Physics-v0", n=arr, render_mode="rgb_array")
+    with pytest.raises(BadInput, match="the simulator's board 2x4 is not the env's 4x4"):
+        gym.make("coilbot/Physics-v0", n=CoilArray(4), sim=sim)

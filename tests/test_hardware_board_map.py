@@ -9,6 +9,7 @@ from coilbot.hardware.board_map import (
     SUPPLY_RATED_CURRENT,
     board_map_from_dict,
     default_board_map,
+    generated_board_map,
     load_board_map,
 )
 
@@ -114,3 +115,32 @@ def test_load_errors(tmp_path):
         load_board_map(p)
     p.write_text('n = 1\n[[units]]\nid = 0\npca9685 = 0x40\nsx1509 = 0x3E\ncoils = [[1, 1]]\n')
     assert load_board_map(p).coil(1, 1).unit == 0
+
+
+def test_rectangular_maps_by_rows_and_cols():
+    m = board_map_from_dict({"name": "r", "rows": 1, "cols": 4, "units": [
+        {"id": 0, "pca9685": 0x40, "sx1509": 0x3E, "coils": [[1, 1], [1, 2], [1, 3], [1, 4]]}]})
+    assert (m.rows, m.cols) == (1, 4) and m.coil(1, 4).channel == 3
+    with pytest.raises(BadInput, match=r"'r' is 1x4 \(rows x cols\), not square"):
+        m.n
+    with pytest.raises(BadInput, match="coil must be \\[row, col\\] with 1 <= row <= 1 and 1 <= col <= 4, got \\[2, 1\\]"):
+        board_map_from_dict({"name": "r", "rows": 1, "cols": 4, "units": [
+            {"id": 0, "pca9685": 0x40, "sx1509": 0x3E, "coils": [[1, 1], [2, 1]]}]})
+    with pytest.raises(BadInput, match="give 'n' .* or 'rows' and 'cols', not both"):
+        board_map_from_dict(_base(rows=2, cols=2))
+    with pytest.raises(BadInput, match="needs 'n' .* or 'rows' and 'cols'"):
+        board_map_from_dict({"name": "r", "rows": 2, "units": []})
+
+
+def test_generated_maps_lay_coils_out_as_the_shipped_11x11():
+    assert generated_board_map(11, 11).units == default_board_map(11).units
+    assert generated_board_map(11, 11).mux_address == default_board_map(11).mux_address == 0x74
+    g = generated_board_map(8, 12, max_coil_current=0.8, max_total_current=40.0)
+    # 96 coils row by row: 6 units, four on mux channel 0 and two on channel 1
+    assert [len(u.coils) for u in g.units] == [16] * 6 and [u.mux_channel for u in g.units] == [0, 0, 0, 0, 1, 1]
+    assert g.coil(2, 5).unit == 1 and g.coil(2, 5).channel == 0  # the 17th coil
+    assert (g.max_coil_current, g.max_total_current) == (0.8, 40.0)
+    small = generated_board_map(2, 3)
+    assert small.mux_address is None and small.units[0].coils == ((1, 1), (1, 2), (1, 3), (2, 1), (2, 2), (2, 3))
+    with pytest.raises(BadInput, match="firmware drives at most"):
+        generated_board_map(12, 12)

@@ -30,10 +30,16 @@ def sample_move(env: gym.Env, mdp: TabularMDP, action) -> tuple[int, float]:
     return mdp.sample(env.s, int(action), float(env.np_random.random()))
 
 
-def square_render(lattice) -> None:
-    """BadInput unless ``lattice`` is square: the board renderer draws square boards (a square image)."""
-    if lattice.rows != lattice.cols:
+def square_render(env: gym.Env, lattice, render_mode) -> None:
+    """The board renderer draws square boards (a square image): a rectangular one declares no render modes.
+
+    BadInput when ``render_mode`` asks for one on a rectangular ``lattice``.
+    """
+    if lattice.rows == lattice.cols:
+        return
+    if render_mode is not None:
         raise BadInput(f"rendering draws square boards only, this one is {lattice.dims}; use render_mode=None")
+    env.metadata = {**type(env).metadata, "render_modes": []}
 
 
 class TabularEnv(gym.Env):
@@ -71,8 +77,7 @@ class TabularEnv(gym.Env):
         self.mdp = mdp
         self.points = np.asarray(points, dtype=np.int64)
         self.lattice = as_lattice(board)
-        if render_mode is not None:
-            square_render(self.lattice)
+        square_render(self, self.lattice, render_mode)
         self.success = frozenset(int(s) for s in success)
         self.observation_space = spaces.Discrete(mdp.n_states)
         self.action_space = spaces.Discrete(mdp.n_actions)

@@ -112,8 +112,7 @@ class PhysicsEnv(gym.Env):
         if self.task.goal == RANDOM:
             raise BadInput("Physics-v0 needs a fixed goal lattice point, got 'random'")
         self.lattice = as_lattice(n)
-        if render_mode is not None:
-            square_render(self.lattice)
+        square_render(self, self.lattice, render_mode)
         self.sim = Simulator(coil_array(n if isinstance(n, CoilArray) else self.lattice)) if sim is None else sim
         if self.sim.coils.lattice != self.lattice:
             raise BadInput(f"the simulator's board {self.sim.coils.lattice.dims} is not the env's {self.lattice.dims}")

@@ -7,8 +7,9 @@ import numpy as np
 from gymnasium import spaces
 
 from coilbot import _checks
-from coilbot.envs.discrete import sample_move, square_render
+from coilbot.envs.discrete import sample_move
 from coilbot.envs.rendering import BoardRenderer
+from coilbot.errors import BadInput
 from coilbot.layout import LATTICE_ACTIONS, STEPS
 from coilbot.mdp.builders import motion_mdp
 from coilbot.mdp.task import PAPER_SLIP, RANDOM, BoardTask
@@ -90,7 +91,9 @@ class PixelsEnv(gym.Env):
         self.task = BoardTask(n, case, "lattice", step_reward=step_reward, goal_reward=goal_reward,
                               edge_reward=edge_reward, slip=slip, goal=goal, start=start)
         self.lattice = self.task.lattice
-        square_render(self.lattice)  # the observation is an image of the board
+        if self.lattice.rows != self.lattice.cols:  # the observation is a square image of the board
+            raise BadInput(f"Pixels-v0 draws square boards only, this one is {self.lattice.dims}; "
+                           "use Lattice-v0 or Physics-v0")
         self.n = self.task.n
         self.motion = motion_mdp(self.task)
         self.rewards = (self.task.step_reward, self.task.goal_reward, self.task.edge_reward)
