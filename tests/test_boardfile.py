@@ -89,7 +89,7 @@ def test_a_rectangular_two_layer_board_from_dimensions_grade_and_oil(tmp_path):
     assert (b.viscosity, b.film) == (0.0485, 10e-6)
     assert (c.max_current, b.max_total_current, b.pattern_current) == (0.8, 40.0, 0.6)
     p = b.params()
-    assert p.current == 0.6 and p.polarity == -1
+    assert p.current == 0.6
     assert p.pull_time == pytest.approx(DEFAULT_PARAMS.pull_time / 0.6 * b.drag / DEFAULT_DRAG, rel=1e-12)
     # no wiring given: a virtual rig gets the generated map at the board's limits
     assert b.board_map is None

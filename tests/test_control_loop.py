@@ -146,7 +146,7 @@ def test_a_rectangular_board_with_a_south_up_robot_runs_the_loop_on_a_generated_
     start, goal = lat.waypoint_number(*lat.coil_centre(4, 5)), lat.waypoint_number(*lat.coil_centre(2, 9))
     with VirtualRig(arr, start, sim=sim, seed=3) as rig:
         assert rig.board_map == generated_board_map(8, 12) and len(rig.board_map.units) == 6
-        assert rig.params == params_for(sim) and rig.params.polarity == -1
+        assert rig.params == params_for(sim)
         result = rig.run(dp_policy(lat, goal), goal, max_steps=12)
     assert result.reached and result.steps == _moves(start, goal, lat)
     assert result.final_error_mm < 0.5

@@ -83,7 +83,6 @@ def test_a_rectangular_south_up_board_from_its_simulator():
     arr = CoilArray(2, 4)
     sim = Simulator(arr, robot=Robot(polarity=-1))
     env = gym.make("coilbot/Physics-v0", n=arr, sim=sim, noise=False).unwrapped
-    assert env.params.polarity == -1
     obs, _ = env.reset(seed=0)  # the centre of coil (2, 4), lattice (3, 7): x = 1.5 p, y = -p / 2
     np.testing.assert_allclose(obs, 1e3 * np.r_[arr.lattice.position(3, 7), arr.lattice.position(1, 1)], atol=1e-4)
     for k in range(2):

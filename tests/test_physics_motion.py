@@ -99,28 +99,28 @@ def test_oil_drag_by_hand():
 
 
 def test_a_south_up_robot_feels_the_reversed_force_and_follows_reversed_patterns_exactly():
-    import dataclasses
-
-    from coilbot.actuation import params_for, simulate_path
+    from coilbot.actuation import simulate_path
     from coilbot.physics.robot import Robot
 
     south = Simulator(BOARD, robot=Robot(polarity=-1))
+    assert south.robot.orientation == "south-up" and SIM.robot.orientation == "north-up"
     xy = BOARD.coil_centres[5][None] + [[0.7e-3, -0.4e-3]]
     F, T = SIM.force_torque(xy, BOARD.coil_centres[5:7], [0.8, -0.3])
     Fs, Ts = south.force_torque(xy, BOARD.coil_centres[5:7], [0.8, -0.3])
     np.testing.assert_array_equal(Fs, -F)
     np.testing.assert_array_equal(Ts, -T)
-    # the patterns signed for it (every current negated) move it exactly as the north-up robot
-    pts = [(3, 3), (2, 4), (3, 5)]
-    params = params_for(south)
-    assert params.polarity == -1 and dataclasses.replace(params, polarity=1) == params_for(SIM)
-    north = simulate_path(SIM, pts, rollouts=4, seed=2)
-    flipped = simulate_path(south, pts, rollouts=4, seed=2, params=params)
-    np.testing.assert_array_equal(flipped.path, north.path)
-    pat = pattern_for_move(BOARD, (3, 3), "NE", params=params)
+    # the patterns are signed for the simulator's robot (every current negated): the same path exactly
+    pat = pattern_for_move(BOARD, (3, 3), "NE", polarity=-1)
     np.testing.assert_array_equal(pat.currents, -pattern_for_move(BOARD, (3, 3), "NE").currents)
-    with pytest.raises(BadInput, match="signed for a north-up robot but the simulator's robot is south-up"):
-        simulate_path(south, pts)
+    pts = [(3, 3), (2, 4), (3, 5)]
+    np.testing.assert_array_equal(simulate_path(south, pts, rollouts=4, seed=2).path,
+                                  simulate_path(SIM, pts, rollouts=4, seed=2).path)
+    # driven with the north-up currents, it is pushed off the coil instead of onto the corner
+    wrong = south.run(BOARD.lattice.position(3, 3), pattern_for_move(BOARD, (3, 3), "NE").coil_xy(BOARD),
+                      pattern_for_move(BOARD, (3, 3), "NE").currents, pat.durations)
+    assert np.linalg.norm(wrong.final[0] - BOARD.lattice.position(2, 4)) > 1e-3
+    with pytest.raises(BadInput, match="robot polarity must be one of 1, -1"):
+        pattern_for_move(BOARD, (3, 3), "NE", polarity=0)
 
 
 def test_params_follow_the_drag_and_the_current():

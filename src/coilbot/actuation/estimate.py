@@ -39,7 +39,7 @@ from coilbot.actuation.patterns import (
     ActuationPattern,
     PatternParams,
     batch_patterns,
-    check_physics,
+    check_board,
     coil_array,
     pattern_for_move,
 )
@@ -217,7 +217,7 @@ def move_outcome_counts(
     lat = arr.lattice
     sim = sim if sim is not None else Simulator(arr)
     _checks.positive_int(rollouts, "rollouts")
-    check_physics(sim, params, arr)
+    check_board(sim, arr)
     members: dict[tuple, list] = {}
     for r, c in lat.waypoints:
         r, c = int(r), int(c)
@@ -226,7 +226,8 @@ def move_outcome_counts(
                 members.setdefault(_neighbourhood(lat, r, c, a), []).append((r, c, a))
     # Batch the neighbourhoods whose patterns share a phase schedule (one simulator run each), in a
     # fixed order, each batch with its own child seed.
-    patterns = {key: pattern_for_move(arr, mem[0][:2], mem[0][2], params=params) for key, mem in members.items()}
+    patterns = {key: pattern_for_move(arr, mem[0][:2], mem[0][2], params=params, polarity=sim.robot.polarity)
+                for key, mem in members.items()}
     batches: dict[tuple, list] = {}
     for key in members:
         sched = (_group_of(lat, *members[key][0]), tuple(np.round(patterns[key].durations, 12)))

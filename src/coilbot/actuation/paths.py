@@ -19,7 +19,6 @@ from coilbot.actuation.patterns import (
     ActuationPattern,
     PatternParams,
     batch_patterns,
-    check_physics,
     pattern_for_move,
 )
 from coilbot.errors import BadInput
@@ -143,7 +142,6 @@ def simulate_path(
     -------
     PathRun
     """
-    check_physics(sim, params)
     lat = sim.coils.lattice
     pts = np.array([(int(r), int(c)) for r, c in points], dtype=np.int64).reshape(-1, 2)
     if len(pts) < 1:
@@ -159,7 +157,7 @@ def simulate_path(
     lift = np.full(rollouts, -np.inf)
     ratio = np.zeros(rollouts)
     for (r, c), a in zip(pts[:-1], actions):
-        pat = pattern_for_move(sim.coils, (r, c), a, params=params)
+        pat = pattern_for_move(sim.coils, (r, c), a, params=params, polarity=sim.robot.polarity)
         roll = simulate_pattern(sim, pat, pos, noise=later, seed=rng, record_every=record_every, moment=moment)
         paths.append(roll.path[:-1])
         times.append(roll.times[:-1] + t0)
@@ -214,12 +212,12 @@ def rest_positions(sim: Simulator, starts, *, params: PatternParams = DEFAULT_PA
     ndarray, shape (N, 2)
         Rest positions, m.
     """
-    check_physics(sim, params)
     arr = sim.coils
     pts = [(int(r), int(c)) for r, c in starts]
     if not pts:
         return np.zeros((0, 2))
-    xy, amps = batch_patterns(arr, [pattern_for_move(arr, p, "STAY", params=params) for p in pts])
+    pats = [pattern_for_move(arr, p, "STAY", params=params, polarity=sim.robot.polarity) for p in pts]
+    xy, amps = batch_patterns(arr, pats)
     start = arr.lattice.position(np.array([p[0] for p in pts]), np.array([p[1] for p in pts]))
     roll = sim.run(start, xy, amps, [REST_TIME * sim.drag / DEFAULT_DRAG])
     return roll.final

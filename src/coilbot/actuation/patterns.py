@@ -3,7 +3,8 @@
 Sign convention: positive current attracts the north-up magnet (counter-
 clockwise seen from above), negative current repels it.  A south-up robot
 (:attr:`coilbot.physics.robot.Robot.polarity` = -1) is driven by the same
-patterns with every current negated (:attr:`PatternParams.polarity`): the
+patterns with every current negated (``pattern_for_move(..., polarity=-1)``;
+every function here that takes a simulator signs them for its robot): the
 force on it is the same, since it is linear in both the moment and the
 currents.
 
@@ -143,10 +144,6 @@ class PatternParams:
     edge_enter: tuple[float, ...] = (0.15,)
     edge_enter_time: tuple[float, ...] = (4.5,)
     edge_settle_time: float = 0.4
-    polarity: int = 1
-
-    def __post_init__(self) -> None:
-        _checks.choice(self.polarity, "pattern polarity", (1, -1), fix="+1 for a north-up robot, -1 for south-up")
 
     def scaled(self, current: float) -> "PatternParams":
         """The same pattern at another full current: durations (the ``*_time`` fields) scale as ``1 / current``."""
@@ -281,8 +278,8 @@ def params_for(sim, base: PatternParams = DEFAULT_PARAMS, *, current: float | No
     At ``current`` (default the board's coil limit ``sim.coils.max_current``;
     :meth:`PatternParams.scaled`), every duration stretched by
     ``sim.drag / DEFAULT_DRAG`` (the tuned durations are for the default
-    drag), and signed for the robot's orientation.  The default board gives
-    ``base`` back, number for number.
+    drag).  The default board gives ``base`` back, number for number.  (The
+    robot's orientation signs the currents in :func:`pattern_for_move`.)
 
     Parameters
     ----------
@@ -303,18 +300,14 @@ def params_for(sim, base: PatternParams = DEFAULT_PARAMS, *, current: float | No
     out = base.scaled(current) if current != base.current else base
     if sim.drag != DEFAULT_DRAG:
         out = out.stretched(sim.drag / DEFAULT_DRAG)
-    return replace(out, polarity=sim.robot.polarity)
+    return out
 
 
-def check_physics(sim, params: PatternParams, board=None) -> None:
-    """BadInput unless ``sim`` simulates ``board`` (the same lattice) and ``params`` are signed for its robot."""
-    if board is not None and coil_array(board).lattice != sim.coils.lattice:
+def check_board(sim, board) -> None:
+    """BadInput unless ``sim`` simulates ``board`` (the same lattice)."""
+    if coil_array(board).lattice != sim.coils.lattice:
         raise BadInput(f"the simulator's board ({sim.coils.lattice}) is not the board given "
                        f"({coil_array(board).lattice}); build the simulator for that board")
-    if params.polarity != sim.robot.polarity:
-        word = {1: "north-up", -1: "south-up"}
-        raise BadInput(f"the pattern currents are signed for a {word[params.polarity]} robot but the simulator's "
-                       f"robot is {word[sim.robot.polarity]}; pass params=params_for(sim)")
 
 
 # -- one function per kind of move ------------------------------------------------
@@ -433,7 +426,8 @@ def _move_phases(arr: CoilArray, start: tuple[int, int], action: str, target, pa
     return _edge_corner_to_centre(own, others, params)
 
 
-def pattern_for_move(board, start, action: str, *, params: PatternParams = DEFAULT_PARAMS) -> ActuationPattern:
+def pattern_for_move(board, start, action: str, *, params: PatternParams = DEFAULT_PARAMS,
+                     polarity: int = 1) -> ActuationPattern:
     """Coil pattern for one waypoint move.
 
     Parameters
@@ -445,8 +439,10 @@ def pattern_for_move(board, start, action: str, *, params: PatternParams = DEFAU
     action : str
         One of ``NE, SE, SW, NW, STAY``.
     params : PatternParams
-        Tuned currents and durations, and the robot's orientation
-        (:func:`params_for` a simulator's board, magnet and oil).
+        Tuned currents and durations (:func:`params_for` a simulator's board,
+        magnet and oil).
+    polarity : int
+        The robot's: +1 north up, -1 south up (every current negated).
 
     Returns
     -------
@@ -460,6 +456,7 @@ def pattern_for_move(board, start, action: str, *, params: PatternParams = DEFAU
     """
     arr = coil_array(board)
     lat = arr.lattice
+    _checks.choice(polarity, "robot polarity", (1, -1), fix="+1 north up, -1 south up")
     r, c = (int(v) for v in start)
     if not lat.contains(r, c) or not lat.is_waypoint(r, c):
         h, w = lat.shape
@@ -477,7 +474,7 @@ def pattern_for_move(board, start, action: str, *, params: PatternParams = DEFAU
         action=action,
         target=(int(target[0]), int(target[1])),
         slots=tuple(move.coils),
-        slot_currents=-move.currents if params.polarity < 0 else move.currents,
+        slot_currents=-move.currents if polarity < 0 else move.currents,
         durations=np.array(move.durations, dtype=float),
         phase_names=tuple(move.names),
         present=present,

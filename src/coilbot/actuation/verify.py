@@ -19,7 +19,7 @@ from coilbot.actuation.patterns import (
     SUCCESS_RADIUS,
     ActuationPattern,
     PatternParams,
-    check_physics,
+    check_board,
     coil_array,
     pattern_for_move,
 )
@@ -162,8 +162,8 @@ def verify_move(
     """
     arr = coil_array(board)
     sim = sim if sim is not None else Simulator(arr)
-    check_physics(sim, params, arr)
-    pat = pattern_for_move(arr, start, action, params=params)
+    check_board(sim, arr)
+    pat = pattern_for_move(arr, start, action, params=params, polarity=sim.robot.polarity)
     xy = rest_positions(sim, [pat.start], params=params)[0] if from_rest else None
     roll = simulate_pattern(sim, pat, xy, rollouts=rollouts, noise=noise, seed=seed)
     return report_from_rollout(sim, pat, roll)

@@ -160,7 +160,7 @@ def dp_policy(board, goal: int, *, case: str = "deterministic") -> Callable[[int
 def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], str], goal: int, *,
              wait: Callable[[float], None] = time.sleep, max_steps: int = 60, period: float = 0.0,
              truth: Callable[[], object] | None = None, on_frame: Callable[[np.ndarray, StepLog], None] | None = None,
-             clock: Callable[[], float] | None = None, params=None) -> LoopResult:
+             clock: Callable[[], float] | None = None, params=None, polarity: int = 1) -> LoopResult:
     """Drive the robot to waypoint ``goal`` under ``policy``; see the module docstring.
 
     Parameters
@@ -188,7 +188,9 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
         Time for the log, s (default: the sum of waited durations).
     params : PatternParams, optional
         Pattern numbers (default :data:`~coilbot.actuation.DEFAULT_PARAMS`);
-        for a board file's board, :func:`~coilbot.actuation.params_for` its simulator.
+        for a board file's board, its :meth:`~coilbot.boardfile.Board.params`.
+    polarity : int
+        The robot's, +1 north up or -1 south up (the patterns' currents reversed).
     """
     from coilbot.actuation import DEFAULT_PARAMS, pattern_for_move
 
@@ -230,7 +232,7 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
             if step == max_steps:
                 break
             try:
-                pattern = pattern_for_move(lattice, ob.point, action, params=params)
+                pattern = pattern_for_move(lattice, ob.point, action, params=params, polarity=polarity)
             except BadInput:
                 reason = f"no coil pattern for {action} from state {ob.state}"
                 break
@@ -323,7 +325,8 @@ class VirtualRig:
 
     def run(self, policy: Callable[[int], str], goal: int, **kwargs) -> LoopResult:
         return run_loop(self.board, self.camera, self.tracker, self.lattice, policy, goal,
-                        wait=self.plant.advance, truth=self.plant.position, params=self.params, **kwargs)
+                        wait=self.plant.advance, truth=self.plant.position, params=self.params,
+                        polarity=self.plant.sim.robot.polarity, **kwargs)
 
 
 def _virtual_map(coils: CoilArray):

@@ -172,7 +172,8 @@ class PhysicsEnv(gym.Env):
             if not self.lattice.contains(*target):
                 lost = True  # no coil can make that move: the robot is driven off the edge
             else:
-                pat = pattern_for_move(self.board, here, name, params=self.params)
+                pat = pattern_for_move(self.board, here, name, params=self.params,
+                                       polarity=self.sim.robot.polarity)
                 self.xy, lost = self._run(pat.coil_xy(self.board), pat.currents, pat.durations)
                 self.last_levels = pat.as_grid(*self.shape)[-1] / self.board.max_current
         else:
