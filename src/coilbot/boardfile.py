@@ -70,6 +70,7 @@ from pathlib import Path
 
 from coilbot import _checks
 from coilbot.actuation import params_for
+from coilbot.config import check_keys
 from coilbot.errors import BadInput
 from coilbot.hardware.board_map import (
     DRIVER_RATED_CURRENT,
@@ -237,11 +238,7 @@ class _Table:
     """One table of a board file: typed reads with the shared checks, unknown keys refused by name."""
 
     def __init__(self, data, name: str, where: str):
-        if not isinstance(data, dict):
-            raise BadInput(f"{where}: [{name}] must be a table, got {data!r}")
-        unknown = sorted(set(data) - set(KEYS[name]))
-        if unknown:
-            raise BadInput(f"{where}: unknown key {unknown[0]!r} in [{name}]; expected one of {', '.join(KEYS[name])}")
+        check_keys(data, KEYS[name], where=f"{where}: [{name}]" if name else where)
         self.data, self.name, self.where = data, name, where
 
     def label(self, key: str) -> str:

@@ -52,6 +52,7 @@ from pathlib import Path
 
 from coilbot import _checks
 from coilbot.errors import BadInput
+from coilbot.config import check_keys
 from coilbot.hardware.protocol import CHANNELS_PER_UNIT, MAX_DUTY, MAX_UNITS, NO_MUX
 
 #: Per-coil current rating, A: "The motor driver [DRV8838] provides currents up to 1 A to
@@ -262,12 +263,8 @@ def _map_dims(d: dict, where: str) -> tuple[int, int]:
 def board_map_from_dict(d: dict, *, source: str = "<dict>") -> BoardMap:
     """Build a validated :class:`BoardMap` from parsed TOML."""
     where = f"board map {source}"
-    unknown = set(d) - set(MAP_KEYS)
-    if unknown:
-        raise BadInput(f"{where}: unknown keys {sorted(unknown)}")
+    check_keys(d, MAP_KEYS, where=where, required=("units",))
     rows, cols = _map_dims(d, where)
-    if "units" not in d:
-        raise BadInput(f"{where}: needs 'n' (coils per side) or 'rows' and 'cols', and [[units]]")
     mux = d.get("mux")
     if mux is not None and (not isinstance(mux, dict) or "address" not in mux):
         raise BadInput(f"{where}: [mux] needs an 'address' (TCA9548A, 0x71..0x77)")
