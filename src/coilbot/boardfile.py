@@ -224,11 +224,18 @@ def _word(words: dict, value) -> str:
     return {v: k for k, v in words.items()}[value]
 
 
-def paper_board() -> Board:
-    """The paper's board as coilbot's defaults have it: 11x11 coils, N52 discs in oil, the shipped 11x11 map."""
-    return Board(name="paper 11x11 PCB (Osh Park), N52 disc robots in silicone oil", coils=CoilArray(11),
-                 robot=Robot(), drag=DEFAULT_DRAG, max_total_current=SUPPLY_RATED_CURRENT,
-                 board_map=default_board_map(11))
+def paper_board(n: int = 11) -> Board:
+    """The paper's board as coilbot's defaults have it, at ``n`` × ``n`` coils (11: the PCB itself).
+
+    The paper's coils, N52 discs in silicone oil at the default gap and drag, the
+    drivers' and supply's limits, and the shipped map of an 8x8 or 11x11 board
+    (none for other sizes).  ``coilbot ... --board N`` runs on this board.
+    """
+    n = _checks.positive_int(n, "board size (coils per side)")
+    name = ("paper 11x11 PCB (Osh Park), N52 disc robots in silicone oil" if n == 11
+            else f"the paper's coils, {n}x{n}, N52 disc robots in silicone oil")
+    return Board(name=name, coils=CoilArray(n), robot=Robot(), drag=DEFAULT_DRAG,
+                 max_total_current=SUPPLY_RATED_CURRENT, board_map=default_board_map(n) if n in (8, 11) else None)
 
 
 # -- reading ------------------------------------------------------------------------

@@ -10,7 +10,30 @@ import typer
 
 from coilbot import _checks
 from coilbot.cli import app
+from coilbot.cli._boardfile import board_file_option, resolve_board
 from coilbot.errors import BadInput
+
+
+def _board_size(env: str, board: Optional[int], board_file: Optional[Path]) -> Optional[int]:
+    """``--board N``, or the coils per side of ``--board-file``: a run's config records its board as N.
+
+    So the file must be square, and for Physics-v0 have the paper's coils, magnet and oil.
+    """
+    if board_file is None:
+        return board
+    from coilbot.boardfile import paper_board
+
+    spec = resolve_board(board, board_file)
+    lat = spec.lattice
+    if lat.rows != lat.cols:
+        raise BadInput(f"train-dqn records its board as coils per side; the board file's {lat.dims} board is not "
+                       "square (train on it from Python with the env's n=Lattice(rows, cols))")
+    paper = paper_board(lat.n)
+    physics = (spec.coils, spec.robot, spec.drag, spec.pattern_current)
+    if env == "coilbot/Physics-v0" and physics != (paper.coils, paper.robot, paper.drag, paper.pattern_current):
+        raise BadInput("train-dqn records Physics-v0 by coils per side, not a board file's coils, magnet and oil; "
+                       "train on them from Python with the env's sim=board.simulator()")
+    return lat.n
 
 
 def _env_kwargs(env: str, board: Optional[int], goal: Optional[str], start: Optional[str], case: Optional[str]) -> dict:
@@ -41,6 +64,7 @@ def train_dqn(
     out: Path = typer.Option(..., "--out", help="Run directory (checkpoint, config.json, train.csv, eval.csv)."),
     env: str = typer.Option("coilbot/Pixels-v0", "--env", help="Gymnasium id: coilbot/Pixels-v0, coilbot/Lattice-v0, coilbot/Waypoint-v0, ..."),
     board: Optional[int] = typer.Option(None, "--board", help="Coils per side (default 11)."),
+    board_file: Optional[Path] = board_file_option(),
     steps: int = typer.Option(300_000, "--steps", help="Environment steps of training (lecture: episodes = steps / 20)."),
     variant: str = typer.Option("coilbot", "--variant", help="lecture, paper, double, dueling, nstep or coilbot."),
     seed: int = typer.Option(0, "--seed"),
@@ -73,12 +97,12 @@ def train_dqn(
         cfg = DQNConfig.from_json(doc.get("config", doc), source=f"--config {config}")
         summary = train(cfg, out, resume=resume, progress=progress and not as_json)
     elif variant == "lecture":
-        kw = _env_kwargs(env, board, goal, start, case)
+        kw = _env_kwargs(env, _board_size(env, board, board_file), goal, start, case)
         summary = _train_lecture(out, env, kw, steps, seed)
     else:
         from coilbot.deep.dqn import DQNConfig, train
 
-        kw = _env_kwargs(env, board, goal, start, case)
+        kw = _env_kwargs(env, _board_size(env, board, board_file), goal, start, case)
         cfg = DQNConfig.from_variant(
             variant, env_id=env, env_kwargs=kw, total_steps=steps, seed=seed, stop_success=stop_success,
             eval_every=eval_every, target_update=target_update, augment=augment, her=her,

@@ -11,26 +11,47 @@ from pathlib import Path
 import typer
 
 from coilbot.cli import app
+from coilbot.cli._boardfile import board_file_option
 from coilbot.errors import BadInput, CoilbotError, HardwareError
 
 hw = typer.Typer(help="Coil controller: virtual board and self-test.", no_args_is_help=True)
 app.add_typer(hw, name="hw")
 
 
+def _board_map(board: str | None, board_file: Path | None, *, virtual: bool):
+    """The map of ``--board MAP`` (default the shipped 11x11) or of ``--board-file FILE``, not both.
+
+    A virtual board may run a board file without wiring on its generated map; a real one needs the file's [map].
+    """
+    from coilbot.boardfile import load_board
+    from coilbot.hardware.board_map import load_board_map
+
+    if board_file is None:
+        return load_board_map("11x11" if board is None else board)
+    if board is not None:
+        raise BadInput("give the board map with --board MAP or --board-file FILE, not both")
+    spec = load_board(board_file)
+    if virtual:
+        return spec.virtual_map()
+    if spec.board_map is None:
+        raise BadInput(f"the board file {board_file} has no [map]: a real board needs its wiring")
+    return spec.board_map
+
+
 @hw.command("virtual")
 def virtual(
-    board: str = typer.Option("11x11", help="Board map: '8x8', '11x11' or a .toml file."),
+    board: str = typer.Option(None, help="Board map: '8x8', '11x11' (default) or a .toml file."),
+    board_file: Path = board_file_option(),
     link: Path = typer.Option(None, help="Symlink this path to the pseudo-terminal (e.g. /tmp/coilbot-tty)."),
     port: int = typer.Option(None, help="Also listen on TCP 127.0.0.1:PORT (0: any free port) for socket:// URLs."),
     duration: float = typer.Option(None, help="Stop after this many seconds (default: until Ctrl-C)."),
 ):
     """Serve a virtual controller (firmware + PCA9685/SX1509 models) on a pty and optionally TCP."""
-    from coilbot.hardware.board_map import load_board_map
     from coilbot.hardware.virtual_board import VirtualBoard, VirtualBoardServer
 
     import signal
 
-    board_map = load_board_map(board)
+    board_map = _board_map(board, board_file, virtual=True)
     server = VirtualBoardServer(VirtualBoard(board_map))
 
     def _stop(signum, frame):
@@ -67,17 +88,18 @@ def _test_duty(board_map, test_current: float) -> int:
     return duty
 
 
-def self_test(port: str, board: str, *, test_current: float = 0.2) -> list[dict]:
+def self_test(port: str, board, *, test_current: float = 0.2) -> list[dict]:
     """Run the self-test; return one row per step ``{"step", "ok", "detail"}``.
 
-    Bad input (the map, ``test_current``) and a port that cannot be opened raise
+    ``board`` is a BoardMap or a map name / file.  Bad input (the map, ``test_current``) and a port that cannot be
+    opened raise
     :class:`~coilbot.errors.CoilbotError`; a board that fails a step gives a row with ``ok`` false.
     """
     from coilbot.hardware import protocol as P
     from coilbot.hardware.board import CoilBoard, SerialTransport
-    from coilbot.hardware.board_map import load_board_map
+    from coilbot.hardware.board_map import BoardMap, load_board_map
 
-    board_map = load_board_map(board)
+    board_map = board if isinstance(board, BoardMap) else load_board_map(board)
     duty = _test_duty(board_map, test_current)
     rows: list[dict] = []
 
@@ -141,7 +163,8 @@ def self_test(port: str, board: str, *, test_current: float = 0.2) -> list[dict]
 @hw.command("check")
 def check(
     port: str = typer.Option(..., help="Serial port, pty path or socket://127.0.0.1:PORT."),
-    board: str = typer.Option("11x11", help="Board map: '8x8', '11x11' or a .toml file."),
+    board: str = typer.Option(None, help="Board map: '8x8', '11x11' (default) or a .toml file."),
+    board_file: Path = board_file_option(),
     current: float = typer.Option(0.2, help="Test current per coil, A."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
 ):
@@ -149,11 +172,13 @@ def check(
 
     Exit 0 if every step passed, 1 if the board failed one (summary on stderr), 2 on bad input.
     """
-    rows = self_test(port, board, test_current=current)
+    board_map = _board_map(board, board_file, virtual=False)
+    rows = self_test(port, board_map, test_current=current)
     failed = [r for r in rows if not r["ok"]]
     ok = not failed and any(r["step"] == "watchdog" for r in rows)
     if as_json:
-        typer.echo(json.dumps({"port": port, "board": board, "passed": ok, "steps": rows}))
+        shown = str(board_file) if board_file is not None else board or "11x11"
+        typer.echo(json.dumps({"port": port, "board": shown, "passed": ok, "steps": rows}))
     else:
         width = max(len(r["step"]) for r in rows)
         typer.echo(f"{'step':<{width}}  result  detail")

@@ -5,11 +5,13 @@ from __future__ import annotations
 import json
 import sys
 from enum import Enum
+from pathlib import Path
 
 import typer
 
 from coilbot import _checks
 from coilbot.cli import app
+from coilbot.cli._boardfile import board_file_option, resolve_board
 from coilbot.errors import BadInput
 
 
@@ -32,18 +34,18 @@ class Case(str, Enum):
 PROGRESS_EPISODES = 2000
 
 
-def build_problem(board, case, step_reward, env, mdp_file):
+def build_problem(board, case, step_reward, env, mdp_file, board_file=None):
     """The TabularMDP or env id to learn on, and its start state (or None)."""
-    given = [x is not None for x in (board, env, mdp_file)]
+    given = [x is not None for x in (board if board_file is None else board_file, env, mdp_file)]
     if sum(given) != 1:
-        raise BadInput("give exactly one of --board N, --env GYMNASIUM_ID or --mdp FILE")
-    if board is not None:
-        from coilbot.layout import Lattice
+        raise BadInput("give exactly one of --board N (or --board-file FILE), --env GYMNASIUM_ID or --mdp FILE")
+    if given[0]:
         from coilbot.mdp.builders import paper_start, waypoint_mdp
 
+        lat = resolve_board(board, board_file).lattice
         kw = {} if step_reward is None else {"step_reward": float(step_reward)}
-        mdp = waypoint_mdp(board, case, **kw)
-        return mdp, Lattice(board).waypoint_number(*paper_start(board))
+        mdp = waypoint_mdp(lat, case, **kw)
+        return mdp, lat.waypoint_number(*paper_start(lat))
     if step_reward is not None:
         raise BadInput("--step-reward applies to --board only")
     if env is not None:
@@ -118,6 +120,7 @@ def to_json(algo: str, episodes: int, results) -> dict:
 def learn(
     algo: Algo = typer.Option(..., "--algo", help="Learner."),
     board: int = typer.Option(None, "--board", help="Learn on the paper's waypoint MDP of an N x N board."),
+    board_file: Path = board_file_option(),
     case: Case = typer.Option(Case.deterministic, "--case", help="Board transitions (with --board)."),
     step_reward: float = typer.Option(None, "--step-reward", help="Reward per ordinary transition (with --board; default -5)."),
     env: str = typer.Option(None, "--env", help="Gymnasium environment id with discrete spaces (e.g. CliffWalking-v1)."),
@@ -133,7 +136,7 @@ def learn(
     """Learn a policy with a tabular model-free method; board runs start at the centre of coil (N, N)."""
     _checks.positive_int(seeds, "--seeds")
     _checks.non_negative_int(seed, "--seed")
-    problem, start = build_problem(board, case.value, step_reward, env, mdp)
+    problem, start = build_problem(board, case.value, step_reward, env, mdp, board_file)
     kwargs = learner_kwargs(algo.value, alpha, epsilon, max_steps)
     seed_list = list(range(seed, seed + seeds))
     progress = not as_json and episodes * seeds > PROGRESS_EPISODES

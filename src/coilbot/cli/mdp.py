@@ -8,6 +8,7 @@ from pathlib import Path
 import typer
 
 from coilbot.cli import app
+from coilbot.cli._boardfile import board_file_option, resolve_board
 from coilbot.errors import BadInput
 
 
@@ -24,7 +25,7 @@ class Case(str, Enum):
 
 def build_mdp(
     kind: str,
-    board: int,
+    board,
     *,
     case: str | None = None,
     step_reward: float | None = None,
@@ -35,6 +36,9 @@ def build_mdp(
 ):
     """Build the MDP that ``coilbot mdp`` writes; a TabularMDP.
 
+    ``board`` is a :class:`~coilbot.boardfile.Board` (:func:`resolve_board`):
+    the waypoint and lattice MDPs take its lattice, the physics MDP its coils,
+    simulator and pattern numbers.
     ``None`` means "the builder's default" for ``case`` and ``step_reward``;
     ``rollouts`` and ``seed`` apply to the physics MDP only.
     """
@@ -45,7 +49,8 @@ def build_mdp(
     kw = {} if step_reward is None else {"step_reward": step_reward}
     if kind == "lattice":
         _refuse_rollouts(kind, rollouts, seed)
-        return builders.lattice_mdp(board, case or "deterministic", gamma=gamma, obstacles=list(obstacles), **kw)
+        return builders.lattice_mdp(board.lattice, case or "deterministic", gamma=gamma, obstacles=list(obstacles),
+                                    **kw)
     obs = []
     for o in obstacles:
         try:
@@ -54,14 +59,14 @@ def build_mdp(
             raise BadInput(f"waypoint obstacles are paper state numbers, got {o!r}") from None
     if kind == "waypoint":
         _refuse_rollouts(kind, rollouts, seed)
-        return builders.waypoint_mdp(board, case or "deterministic", gamma=gamma, obstacles=obs, **kw)
+        return builders.waypoint_mdp(board.lattice, case or "deterministic", gamma=gamma, obstacles=obs, **kw)
     if case is not None:
         raise BadInput("--case does not apply to the physics MDP: its transitions are estimated from simulated rollouts")
     from coilbot.mdp.physics import physics_mdp
 
     return physics_mdp(
-        board, rollouts=200 if rollouts is None else rollouts, seed=0 if seed is None else seed, gamma=gamma,
-        obstacles=obs, **kw,
+        board.coils, rollouts=200 if rollouts is None else rollouts, seed=0 if seed is None else seed, gamma=gamma,
+        obstacles=obs, sim=board.simulator(), params=board.params(), **kw,
     ).mdp
 
 
@@ -73,7 +78,8 @@ def _refuse_rollouts(kind: str, rollouts, seed) -> None:
 @app.command("mdp")
 def mdp_command(
     kind: Kind = typer.Argument(..., help="waypoint (paper states 1..W + 'off'), lattice ('r,c' + 'off'), or physics."),
-    board: int = typer.Option(11, "--board", help="Coils per side."),
+    board: int = typer.Option(None, "--board", help="Coils per side (default 11)."),
+    board_file: Path = board_file_option(),
     case: Case = typer.Option(None, "--case", help="deterministic (default) or stochastic (slip 0.8/0.1/0.05/0.05)."),
     step_reward: float = typer.Option(
         None, "--step-reward", help="Reward per ordinary move (default -5 waypoint, -0.01 lattice; paper case 2: -15)."
@@ -90,7 +96,8 @@ def mdp_command(
     from coilbot.mdp.io import write_mdp
 
     mdp = build_mdp(
-        kind.value, board, case=None if case is None else case.value, step_reward=step_reward, gamma=gamma,
+        kind.value, resolve_board(board, board_file), case=None if case is None else case.value,
+        step_reward=step_reward, gamma=gamma,
         rollouts=rollouts, seed=seed, obstacles=list(obstacle or []),
     )
     write_mdp(mdp, out)

@@ -11,10 +11,12 @@ from __future__ import annotations
 
 import json
 from enum import Enum
+from pathlib import Path
 
 import typer
 
 from coilbot.cli import app
+from coilbot.cli._boardfile import board_file_option, resolve_board
 from coilbot.errors import BadInput
 
 
@@ -44,12 +46,14 @@ def parse_robot(spec: str) -> tuple[int, int]:
         raise BadInput(f"--robot takes START:GOAL in paper state numbers, e.g. 138:85; got {spec!r}") from None
 
 
-def joint_plan(board: int, robots: list[tuple[int, int]], objective: str, planner: str, separation: float,
+def joint_plan(board, robots: list[tuple[int, int]], objective: str, planner: str, separation: float,
                obstacles: list[int], time_limit: float):
-    """Joint plan of several robots on the board's waypoint graph; returns (JointPlan, Graph)."""
+    """Joint plan of several robots on the board's waypoint graph (a square board's Lattice); returns (JointPlan, Graph)."""
     from coilbot.planning.mapf import Problem, SeparationRule, board_graph, plan
 
-    graph = board_graph(board, obstacles)
+    if board.rows != board.cols:
+        raise BadInput(f"joint plans of several robots need a square board for now, this one is {board.dims}")
+    graph = board_graph(board.n, obstacles, pitch=board.pitch)
     problem = Problem.from_labels(SeparationRule(graph, separation), [s for s, _ in robots], [g for _, g in robots])
     return plan(problem, objective=objective, planner=planner, time_limit=time_limit), graph
 
@@ -69,22 +73,21 @@ def joint_json(result, graph) -> dict:
     }
 
 
-def plan_path(board: int, start: int | None, goal: int | None, cost: str, obstacles: list[int]):
-    """Run the planner with the paper's default start/goal filled in; return a PathResult."""
-    from coilbot.layout import Lattice
+def plan_path(lat, start: int | None, goal: int | None, cost: str, obstacles: list[int]):
+    """Run the planner on the board of Lattice ``lat`` with the paper's default start/goal filled in; a PathResult."""
     from coilbot.mdp.builders import paper_goal, paper_start
     from coilbot.planning.shortest_path import shortest_path
 
-    lat = Lattice(board)
-    start = lat.waypoint_number(*paper_start(board)) if start is None else start
-    goal = lat.waypoint_number(*paper_goal(board)) if goal is None else goal
-    return shortest_path(board, start, goal, cost=cost, obstacles=obstacles)
+    start = lat.waypoint_number(*paper_start(lat)) if start is None else start
+    goal = lat.waypoint_number(*paper_goal(lat)) if goal is None else goal
+    return shortest_path(lat, start, goal, cost=cost, obstacles=obstacles)
 
 
 @app.command()
 def plan(
-    board: int = typer.Option(11, "--board", help="Coils per side (11 for the paper's PCB)."),
-    start: int = typer.Option(None, "--start", help="Start state, paper numbering (default: centre of coil (n, n))."),
+    board: int = typer.Option(None, "--board", help="Coils per side (default 11, the paper's PCB)."),
+    board_file: Path = board_file_option(),
+    start: int = typer.Option(None, "--start", help="Start state, paper numbering (default: centre of the last coil)."),
     goal: int = typer.Option(None, "--goal", help="Goal state, paper numbering (default: centre of coil (1, 1))."),
     cost: Cost = typer.Option(
         Cost.distance, "--cost",
@@ -112,16 +115,17 @@ def plan(
     ),
 ) -> None:
     """Optimal waypoint path by backward recursion, or a joint plan for several robots (--robot S:G repeated)."""
+    lat = resolve_board(board, board_file).lattice
     robots = [parse_robot(r) for r in robot or []]
     if robots and (start is not None or goal is not None):
         raise BadInput("give robots either with --start/--goal (one robot) or with --robot START:GOAL, not both")
     if len(robots) > 1:
-        _plan_joint(board, robots, objective.value, planner.value, separation, list(obstacle or []), time_limit,
+        _plan_joint(lat, robots, objective.value, planner.value, separation, list(obstacle or []), time_limit,
                     as_json)
         return
     if robots:
         start, goal = robots[0]
-    res = plan_path(board, start, goal, cost.value, list(obstacle or []))
+    res = plan_path(lat, start, goal, cost.value, list(obstacle or []))
     if as_json:
         typer.echo(json.dumps(res.to_json(), allow_nan=False))
         return
@@ -129,7 +133,7 @@ def plan(
     from rich.table import Table
 
     typer.echo(
-        f"{res.path[0]} -> {res.path[-1]} on the {board}x{board} board: {res.moves} move(s), "
+        f"{res.path[0]} -> {res.path[-1]} on the {lat.dims} board: {res.moves} move(s), "
         f"{cost.value} cost {res.cost:.6g}" + (f", obstacles {', '.join(map(str, obstacle))}" if obstacle else "")
     )
     table = Table()
@@ -151,7 +155,7 @@ def _plan_joint(board, robots, objective, planner, separation, obstacles, time_l
     from rich.table import Table
 
     typer.echo(
-        f"{len(robots)} robots on the {board}x{board} board ({out['planner']}, "
+        f"{len(robots)} robots on the {board.dims} board ({out['planner']}, "
         f"{'optimal' if out['optimal'] else 'not proved optimal'} for the {objective}): makespan {out['makespan']}, "
         f"sum of costs {out['sum_of_costs']}, closest approach {out['min_separation_mm']:.2f} mm"
     )

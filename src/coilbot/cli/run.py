@@ -9,16 +9,16 @@ import typer
 
 from coilbot import _checks
 from coilbot.cli import app
+from coilbot.cli._boardfile import board_file_option, resolve_board
 from coilbot.errors import BadInput
 
 
-def load_policy(spec: str, n: int, goal: int):
-    """``"dp"`` (value iteration for ``goal``) or a JSON file with a ``policy`` object ``{state: action}``."""
+def load_policy(spec: str, lattice, goal: int):
+    """``"dp"`` (value iteration for ``goal`` on the board of ``lattice``) or a JSON file ``{state: action}``."""
     from coilbot.control.loop import dp_policy, policy_from_mapping
-    from coilbot.layout import Lattice
 
     if spec == "dp":
-        return dp_policy(n, goal)
+        return dp_policy(lattice, goal)
     path = Path(spec)
     if not path.is_file():
         raise BadInput(f"--policy must be 'dp' or a JSON policy file, got {spec!r} (no such file)")
@@ -30,22 +30,24 @@ def load_policy(spec: str, n: int, goal: int):
     if not isinstance(mapping, dict):
         raise BadInput(f"policy file {spec} must hold {{state: action}} or {{'policy': {{state: action}}}} "
                        "(e.g. `coilbot learn --json` output)")
-    return policy_from_mapping(mapping, Lattice(n))
+    return policy_from_mapping(mapping, lattice)
 
 
-def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal: int | None, size: int,
+def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal: int | None, spec,
                 board_map: str | None, max_steps: int, seed: int, intrinsics: str | None, log_dir: Path | None):
-    """Run the loop from the CLI arguments; return ``(LoopResult, written paths)``."""
+    """Run the loop from the CLI arguments; return ``(LoopResult, written paths)``.
+
+    ``spec`` is the :class:`~coilbot.boardfile.Board` (:func:`resolve_board` of ``--size``/``--board-file``).
+    """
     from coilbot.experiments.closed_loop import Recorder, log_csv
-    from coilbot.layout import Lattice
     from coilbot.mdp.builders import paper_goal, paper_start
 
-    lat = Lattice(size)
-    start = lat.waypoint_number(*paper_start(size)) if start is None else start
-    goal = lat.waypoint_number(*paper_goal(size)) if goal is None else goal
+    lat = spec.lattice
+    start = lat.waypoint_number(*paper_start(lat)) if start is None else start
+    goal = lat.waypoint_number(*paper_goal(lat)) if goal is None else goal
     for name, s in (("--start", start), ("--goal", goal)):
         lat.waypoint_point(s)  # BadInput when out of range
-    pol = load_policy(policy, size, goal)
+    pol = load_policy(policy, lat, goal)
     simulated = camera == "sim"
     if simulated != (board == "virtual"):
         raise BadInput("--camera sim shows the simulated robot, which only --board virtual moves: use both or neither")
@@ -53,8 +55,9 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
         from coilbot.control.loop import VirtualRig
         from coilbot.hardware.board_map import load_board_map
 
-        bm = load_board_map(board_map) if board_map else None
-        with VirtualRig(size, start, seed=seed, board_map=bm) as rig:
+        bm = load_board_map(board_map) if board_map else spec.virtual_map()
+        with VirtualRig(spec.coils, start, seed=seed, board_map=bm, sim=spec.simulator(),
+                        params=spec.params()) as rig:
             rec = Recorder() if log_dir else None
             result = rig.run(pol, goal, max_steps=max_steps, on_frame=rec)
     else:
@@ -64,7 +67,7 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
 
         from coilbot.control.loop import run_loop
         from coilbot.hardware.board import CoilBoard
-        from coilbot.hardware.board_map import default_board_map, load_board_map
+        from coilbot.hardware.board_map import load_board_map
         from coilbot.hardware.camera import OpenCVCamera
         from coilbot.hardware.tracker import Tracker
 
@@ -75,7 +78,9 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
             K, dist = np.asarray(cal["K"], float).reshape(3, 3), np.asarray(cal["dist"], float).ravel()
         except (OSError, KeyError, ValueError) as exc:
             raise BadInput(f"--intrinsics {intrinsics}: need a JSON file with 'K' and 'dist' ({exc})") from None
-        bm = load_board_map(board_map) if board_map else default_board_map(size)
+        bm = load_board_map(board_map) if board_map else spec.board_map
+        if bm is None:
+            raise BadInput(f"a real {lat.dims} board needs its wiring: give --map FILE.toml or a board file with [map]")
         cam = OpenCVCamera(camera)
         try:
             tracker = Tracker(lat, K, dist)
@@ -84,7 +89,8 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
             with CoilBoard.open(board, bm) as dev:
                 # The paper's camera runs at 1 Hz: one observation per second at most.
                 result = run_loop(dev, cam, tracker, lat, pol, goal, wait=time.sleep, period=1.0,
-                                  max_steps=max_steps, on_frame=rec, clock=time.monotonic)
+                                  max_steps=max_steps, on_frame=rec, clock=time.monotonic, params=spec.params(),
+                                  polarity=spec.robot.polarity)
         finally:
             cam.close()
     paths = []
@@ -105,7 +111,8 @@ def run(
     camera: str = typer.Option("sim", "--camera", help="'sim', a camera index, or a video file / URL."),
     start: int = typer.Option(None, "--start", help="Start state (paper number; default the centre of coil (N, N))."),
     goal: int = typer.Option(None, "--goal", help="Goal state (paper number; default the centre of coil (1, 1))."),
-    size: int = typer.Option(11, "--size", help="Coils per side."),
+    size: int = typer.Option(None, "--size", help="Coils per side (default 11)."),
+    board_file: Path = board_file_option(),
     board_map: str = typer.Option(None, "--map", help="Board map TOML (default: the shipped map for --size)."),
     max_steps: int = typer.Option(60, "--max-steps", help="Moves before giving up."),
     seed: int = typer.Option(0, "--seed", help="Seed of the simulated noise."),
@@ -115,7 +122,8 @@ def run(
 ) -> None:
     """Closed loop: camera -> waypoint state -> policy -> coil pattern -> board, until the goal or a stop."""
     _checks.positive_int(max_steps, "--max-steps")
-    result, paths = closed_loop(policy=policy, board=board, camera=camera, start=start, goal=goal, size=size,
+    spec = resolve_board(size, board_file, option="--size")
+    result, paths = closed_loop(policy=policy, board=board, camera=camera, start=start, goal=goal, spec=spec,
                                 board_map=board_map, max_steps=max_steps, seed=seed, intrinsics=intrinsics,
                                 log_dir=log_dir)
     if as_json:

@@ -9,6 +9,7 @@ import typer
 
 from coilbot import _checks
 from coilbot.cli import app
+from coilbot.cli._boardfile import board_file_option, resolve_board
 from coilbot.errors import BadInput
 
 
@@ -31,23 +32,26 @@ def _parse_path(first: list[str] | None, extra: list[str]) -> list[int]:
     return out
 
 
-def render_gif(board: int, run, out: Path, *, fps: int = 10, speed: float = 2.0) -> Path:
-    """Write an animated GIF of a :class:`~coilbot.actuation.PathRun` (robot 0) atomically."""
+def render_gif(board, run, out: Path, *, fps: int = 10, speed: float = 2.0, radius: float = 3.125e-3 / 2) -> Path:
+    """Write an animated GIF of a :class:`~coilbot.actuation.PathRun` (robot 0) atomically.
+
+    ``board``: coils per side of a square board, a Lattice or a CoilArray; ``radius``: the magnet's, m.
+    """
     import numpy as np
     from matplotlib.animation import FuncAnimation
     from matplotlib.patches import Circle
 
     from coilbot import plots
-    from coilbot.layout import Lattice
+    from coilbot.layout import as_lattice
 
-    lat = Lattice(board)
+    lat = as_lattice(board)
     fig, ax = plots.plt.subplots(figsize=(5, 5), dpi=80)
     plots.board_axes(ax, lat)
     ideal = run.ideal * plots.MM
     ax.plot(ideal[:, 0], ideal[:, 1], "r--", lw=1, label="planned")
     plots.mark_start_goal(ax, lat, lat.waypoint_number(*run.points[0]), lat.waypoint_number(*run.points[-1]))
     (trail,) = ax.plot([], [], "b-", lw=1.2, label="simulated")
-    robot = Circle((ideal[0, 0], ideal[0, 1]), 3.125 / 2, color="tab:blue", alpha=0.7, zorder=5)
+    robot = Circle((ideal[0, 0], ideal[0, 1]), radius * plots.MM, color="tab:blue", alpha=0.7, zorder=5)
     ax.add_patch(robot)
     title = ax.set_title("")
     ax.legend(loc="upper right", fontsize=7)
@@ -70,7 +74,8 @@ def render_gif(board: int, run, out: Path, *, fps: int = 10, speed: float = 2.0)
 @app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
 def simulate(
     ctx: typer.Context,
-    board: int = typer.Option(11, "--board", help="Coils per side."),
+    board: int = typer.Option(None, "--board", help="Coils per side (default 11)."),
+    board_file: Path = board_file_option(),
     path: list[str] = typer.Option(None, "--path", help="States along the path, paper numbering: --path 138 149 160 ..."),
     out: Path = typer.Option(..., "--out", help="Animated GIF to write."),
     noise: str = typer.Option("nominal", "--noise", help="'nominal' (0.2 mm start, 5 % currents, 5 % moment) or 'none'."),
@@ -81,8 +86,7 @@ def simulate(
 ) -> None:
     """Animate the robot following a waypoint path through the coil actuation patterns."""
     from coilbot.actuation import simulate_path
-    from coilbot.layout import CoilArray, Lattice
-    from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE, Simulator
+    from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE
 
     states = _parse_path(path, ctx.args)
     _checks.choice(noise, "--noise", ("nominal", "none"))
@@ -90,11 +94,13 @@ def simulate(
     _checks.positive_float(speed, "--speed")
     if out.suffix.lower() != ".gif":
         raise BadInput(f"--out must name a .gif file, got {str(out)!r}")
-    lat = Lattice(board)
+    spec = resolve_board(board, board_file)
+    lat = spec.lattice
     points = [lat.waypoint_point(s) for s in states]
-    sim = Simulator(CoilArray(board))
-    run = simulate_path(sim, points, rollouts=1, noise=NOMINAL_NOISE if noise == "nominal" else NO_NOISE, seed=seed)
-    render_gif(board, run, out, fps=fps, speed=speed)
+    sim = spec.simulator()
+    run = simulate_path(sim, points, rollouts=1, noise=NOMINAL_NOISE if noise == "nominal" else NO_NOISE, seed=seed,
+                        params=spec.params())
+    render_gif(lat, run, out, fps=fps, speed=speed, radius=sim.robot.magnet.radius)
     summary = {
         "path": states,
         "actions": list(run.actions),

@@ -76,8 +76,10 @@ class PhysicsEnv(gym.Env):
         Square boards only.
     sim : Simulator, optional
         The physics (a board file's: coils, magnet, drag); its board must be
-        ``n``'s.  Default: the default simulator of ``n``.  The patterns
-        follow it (:func:`coilbot.actuation.params_for`).
+        ``n``'s.  Default: the default simulator of ``n``.
+    params : PatternParams, optional
+        The patterns' numbers (a board file's ``board.params()``); default
+        :func:`coilbot.actuation.params_for` the simulator.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -98,6 +100,7 @@ class PhysicsEnv(gym.Env):
         max_steps: int = 50,
         render_mode=None,
         sim=None,
+        params=None,
     ):
         from coilbot.actuation import coil_array, params_for
         from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE, Simulator
@@ -117,7 +120,7 @@ class PhysicsEnv(gym.Env):
         if self.sim.coils.lattice != self.lattice:
             raise BadInput(f"the simulator's board {self.sim.coils.lattice.dims} is not the env's {self.lattice.dims}")
         self.board = self.sim.coils
-        self.params = params_for(self.sim)
+        self.params = params_for(self.sim) if params is None else params
         self.shape = (self.lattice.rows, self.lattice.cols)
         self.noise = NOMINAL_NOISE if noise else NO_NOISE
         self.goal_rc = self.task.goal
