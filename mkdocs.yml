@@ -61,6 +61,7 @@ nav:
       - coilbot.envs: api/envs.md
       - coilbot.deep: api/deep.md
       - coilbot.hardware: api/hardware.md
+      - coilbot.boardfile: api/boardfile.md
       - coilbot.control: api/control.md
       - coilbot.experiments: api/experiments.md
       - coilbot.sweep: api/sweep.md
