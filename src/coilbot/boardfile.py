@@ -183,11 +183,11 @@ class Board:
         return self.coils.lattice
 
     def simulator(self, **kwargs) -> Simulator:
-        """The physics of this board: :class:`Simulator` of its coils, robot and drag (``kwargs``: dt, friction, spec)."""
+        """The physics of this board: its coils, robot and drag (``kwargs``: the Simulator's dt, friction, spec)."""
         return Simulator(self.coils, self.robot, self.drag, **kwargs)
 
     def params(self):
-        """The actuation pattern numbers of this board: :func:`~coilbot.actuation.params_for` it at its pattern current."""
+        """The actuation pattern numbers of this board (:func:`~coilbot.actuation.params_for`, its pattern current)."""
         return params_for(self, current=self.pattern_current)
 
     def virtual_map(self) -> BoardMap:
@@ -495,7 +495,8 @@ def _coil_lines(c: CoilArray) -> list[str]:
 def _map_lines(m: BoardMap) -> list[str]:
     lines = ["# The electronics (coilbot.hardware.board_map's format; size and current limits come from [coils]",
              "# and [limits]).  Remove the [map] tables for a board without its own wiring.",
-             "[map]", f"name = {_toml_str(m.name)}", f"full_scale_current = {_si(m.full_scale_current)}  # A at duty 4095"]
+             "[map]", f"name = {_toml_str(m.name)}",
+             f"full_scale_current = {_si(m.full_scale_current)}  # A at duty 4095"]
     if m.mux_address is not None:
         lines += ["", "[map.mux]", f"address = {m.mux_address:#04x}  # TCA9548A"]
     for u in m.units:
@@ -526,8 +527,8 @@ def board_toml(board: Board) -> str:
         "", *_magnet_lines(r),
         "", "[fluid]", *fluid, f"density_kg_m3 = {_si(r.fluid_density)}  # buoyancy",
         "", "[limits]",
-        f"max_coil_current_A = {_si(c.max_current)}  # at most the DRV8838 drivers' {DRIVER_RATED_CURRENT} A",
-        f"max_total_current_A = {_si(board.max_total_current)}  # at most the supply's {SUPPLY_RATED_CURRENT} A",
+        f"max_coil_current_A = {_si(c.max_current)}  # at most the DRV8838 drivers' {DRIVER_RATED_CURRENT:g} A",
+        f"max_total_current_A = {_si(board.max_total_current)}  # at most the supply's {SUPPLY_RATED_CURRENT:g} A",
         f"pattern_current_A = {_si(board.pattern_current)}  # full current of the actuation patterns",
     ]
     if board.board_map is not None:

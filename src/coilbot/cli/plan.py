@@ -48,7 +48,7 @@ def parse_robot(spec: str) -> tuple[int, int]:
 
 def joint_plan(board, robots: list[tuple[int, int]], objective: str, planner: str, separation: float,
                obstacles: list[int], time_limit: float):
-    """Joint plan of several robots on the board's waypoint graph (a square board's Lattice); returns (JointPlan, Graph)."""
+    """Joint plan of several robots on the waypoint graph of a square board's Lattice; (JointPlan, Graph)."""
     from coilbot.planning.mapf import Problem, SeparationRule, board_graph, plan
 
     if board.rows != board.cols:

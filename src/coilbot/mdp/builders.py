@@ -40,7 +40,7 @@ import numpy as np
 
 from coilbot import _checks
 from coilbot.errors import BadInput
-from coilbot.layout import as_lattice
+from coilbot.layout import Lattice, as_lattice
 from coilbot.mdp.model import TabularMDP
 from coilbot.mdp.task import (
     CASES,
@@ -71,7 +71,7 @@ _WAYPOINT_RING = ("NE", "SE", "SW", "NW")
 
 
 def waypoint_label(board, r: int, c: int) -> int:
-    """Paper state number (the waypoint MDP's state label) of lattice point ``(r, c)`` (``board``: coils per side or a Lattice)."""
+    """Paper state number (the waypoint MDP's label) of lattice point ``(r, c)`` of ``board`` (an int or a Lattice)."""
     return as_lattice(board).waypoint_number(r, c)
 
 

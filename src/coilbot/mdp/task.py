@@ -45,7 +45,7 @@ def paper_start(board) -> tuple[int, int]:
 
 
 def paper_goal(board) -> tuple[int, int]:
-    """Lattice point of the paper's default goal, the centre of coil ``(1, 1)`` (``board`` as in :func:`paper_start`)."""
+    """Lattice point of the paper's default goal, the centre of coil ``(1, 1)`` (``board``: as :func:`paper_start`)."""
     return as_lattice(board).coil_centre(1, 1)
 
 
