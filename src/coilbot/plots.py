@@ -164,7 +164,8 @@ def mark_start_goal(ax, lattice: Lattice, start: int | None, goal: int | None) -
 # -- grid worlds, in cell coordinates ------------------------------------------------------------
 
 
-def value_heatmap(ax, values: np.ndarray, *, title: str = "", fmt: str = "{:.2f}", mask=None, cmap="viridis"):
+def value_heatmap(ax, values: np.ndarray, *, title: str = "", fmt: str = "{:.2f}", mask=None, cmap="viridis",
+                  clim=None):
     """Draw a (rows, cols) grid of values as a heatmap with the numbers written in.
 
     Parameters
@@ -173,17 +174,21 @@ def value_heatmap(ax, values: np.ndarray, *, title: str = "", fmt: str = "{:.2f}
         NaN cells (walls, unused) are left blank.
     mask : ndarray of bool, shape (rows, cols), optional
         Cells to leave blank.
+    clim : (float, float), optional
+        Colour limits (default the values' range).  With limits given, each
+        number is written white on dark cells and black on light ones (what a
+        diverging map needs); without, white below the middle of the range.
     """
     grid = np.array(values, dtype=float)
     if mask is not None:
         grid[np.asarray(mask)] = np.nan
-    im = ax.imshow(grid, cmap=cmap)
+    im = ax.imshow(grid, cmap=cmap, **({} if clim is None else {"vmin": clim[0], "vmax": clim[1]}))
     finite = grid[np.isfinite(grid)]
     mid = (finite.min() + finite.max()) / 2 if finite.size else 0.0
     for (r, c), v in np.ndenumerate(grid):
         if np.isfinite(v):
-            ax.text(c, r, fmt.format(v), ha="center", va="center", fontsize=8,
-                    color="white" if v < mid else "black")
+            dark = v < mid if clim is None else float(np.dot(im.cmap(im.norm(v))[:3], [0.299, 0.587, 0.114])) < 0.5
+            ax.text(c, r, fmt.format(v), ha="center", va="center", fontsize=8, color="white" if dark else "black")
     ax.set_xticks(range(grid.shape[1]))
     ax.set_yticks(range(grid.shape[0]))
     ax.set_title(title, fontsize=10)
@@ -248,4 +253,39 @@ def save_animation(fig, anim, path: str | Path, *, fps: int) -> Path:
     with atomic_path(path) as tmp:
         anim.save(tmp, writer=PillowWriter(fps=fps))
     plt.close(fig)
+    return path
+
+
+#: Suffixes :func:`save_video` writes.
+VIDEO_SUFFIXES = (".gif", ".mp4")
+
+
+def save_video(frames, path: str | Path, *, fps: float = 4.0, scale: int = 1) -> Path:
+    """Write RGB frames (each (H, W, 3) uint8) as an animated GIF (Pillow) or an MP4 (OpenCV), atomically.
+
+    ``scale`` enlarges every pixel to ``scale`` × ``scale`` (nearest), so a
+    112-pixel env frame stays sharp.
+    """
+    from coilbot.errors import BadInput
+
+    path = Path(path)
+    if path.suffix.lower() not in VIDEO_SUFFIXES:
+        raise BadInput(f"a video must be a .gif or .mp4 file, got {str(path)!r}")
+    frames = [np.repeat(np.repeat(np.asarray(f, dtype=np.uint8), scale, axis=0), scale, axis=1) for f in frames]
+    if not frames:
+        raise BadInput("no frames to write")
+    with atomic_path(path) as tmp:
+        if path.suffix.lower() == ".gif":
+            from PIL import Image
+
+            images = [Image.fromarray(f) for f in frames]
+            images[0].save(tmp, save_all=True, append_images=images[1:], duration=int(round(1000 / fps)), loop=0)
+        else:
+            import cv2
+
+            h, w = frames[0].shape[:2]
+            writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (w, h))
+            for f in frames:
+                writer.write(cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
+            writer.release()
     return path

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from coilbot.cli import app
+from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
 board = typer.Typer(help="Board files (TOML): the paper's PCB, or your own coils, magnet, oil, limits and wiring.",
@@ -34,8 +34,7 @@ def init(
     from coilbot.files import write_text
     from coilbot.layout import CoilArray
 
-    if out.suffix.lower() != ".toml":
-        raise BadInput(f"--out must name a .toml file, got {str(out)!r}")
+    _options.out_file(out, (".toml",))
     if out.exists() and not overwrite:
         raise BadInput(f"--out {str(out)!r} exists; pass --overwrite to replace it")
     spec = paper_board()

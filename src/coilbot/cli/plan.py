@@ -15,8 +15,7 @@ from pathlib import Path
 
 import typer
 
-from coilbot.cli import app
-from coilbot.cli._boardfile import board_file_option, resolve_board
+from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
 
@@ -85,15 +84,15 @@ def plan_path(lat, start: int | None, goal: int | None, cost: str, obstacles: li
 
 @app.command()
 def plan(
-    board: int = typer.Option(None, "--board", help="Coils per side (default 11, the paper's PCB)."),
-    board_file: Path = board_file_option(),
+    board: int = typer.Option(None, "--board", help=_options.BOARD_HELP),
+    board_file: Path = _options.board_file_option(),
     start: int = typer.Option(None, "--start", help="Start state, paper numbering (default: centre of the last coil)."),
     goal: int = typer.Option(None, "--goal", help="Goal state, paper numbering (default: centre of coil (1, 1))."),
     cost: Cost = typer.Option(
         Cost.distance, "--cost",
         help="Running cost: 'distance' from the predicted state to the goal (the paper's, lattice units) or 'steps'.",
     ),
-    obstacle: list[int] = typer.Option(None, "--obstacle", help="Blocked state, paper numbering; repeat for more."),
+    obstacle: list[int] = typer.Option(None, "--obstacle", help="Blocked states, paper numbering: --obstacle 100 101 ..."),
     robot: list[str] = typer.Option(
         None, "--robot", help="START:GOAL of one robot (paper numbering); repeat for a joint plan of several robots.",
     ),
@@ -115,7 +114,7 @@ def plan(
     ),
 ) -> None:
     """Optimal waypoint path by backward recursion, or a joint plan for several robots (--robot S:G repeated)."""
-    lat = resolve_board(board, board_file).lattice
+    lat = _options.resolve_board(board, board_file).lattice
     robots = [parse_robot(r) for r in robot or []]
     if robots and (start is not None or goal is not None):
         raise BadInput("give robots either with --start/--goal (one robot) or with --robot START:GOAL, not both")

@@ -8,8 +8,7 @@ from pathlib import Path
 import typer
 
 from coilbot import _checks
-from coilbot.cli import app
-from coilbot.cli._boardfile import board_file_option, resolve_board
+from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
 
@@ -33,11 +32,12 @@ def load_policy(spec: str, lattice, goal: int):
     return policy_from_mapping(mapping, lattice)
 
 
-def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal: int | None, spec,
+def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal: int | None, spec,
                 board_map: str | None, max_steps: int, seed: int, intrinsics: str | None, log_dir: Path | None):
     """Run the loop from the CLI arguments; return ``(LoopResult, written paths)``.
 
-    ``spec`` is the :class:`~coilbot.boardfile.Board` (:func:`resolve_board` of ``--size``/``--board-file``).
+    ``spec`` is the :class:`~coilbot.boardfile.Board` of ``--board``/``--board-file``
+    (:func:`~coilbot.cli._options.resolve_board`).
     """
     from coilbot.experiments.closed_loop import Recorder, log_csv
     from coilbot.mdp.builders import paper_goal, paper_start
@@ -49,8 +49,8 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
         lat.waypoint_point(s)  # BadInput when out of range
     pol = load_policy(policy, lat, goal)
     simulated = camera == "sim"
-    if simulated != (board == "virtual"):
-        raise BadInput("--camera sim shows the simulated robot, which only --board virtual moves: use both or neither")
+    if simulated != (port == "virtual"):
+        raise BadInput("--camera sim shows the simulated robot, which only --port virtual moves: use both or neither")
     if simulated:
         from coilbot.control.loop import VirtualRig
         from coilbot.hardware.board_map import load_board_map
@@ -65,7 +65,7 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
 
         import numpy as np
 
-        from coilbot.control.loop import run_loop
+        from coilbot.control.loop import HARDWARE_PERIOD, run_loop
         from coilbot.hardware.board import CoilBoard
         from coilbot.hardware.board_map import load_board_map
         from coilbot.hardware.camera import OpenCVCamera
@@ -86,9 +86,8 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
             tracker = Tracker(lat, K, dist)
             tracker.calibrate(cam.read())
             rec = Recorder() if log_dir else None
-            with CoilBoard.open(board, bm) as dev:
-                # The paper's camera runs at 1 Hz: one observation per second at most.
-                result = run_loop(dev, cam, tracker, lat, pol, goal, wait=time.sleep, period=1.0,
+            with CoilBoard.open(port, bm) as dev:
+                result = run_loop(dev, cam, tracker, lat, pol, goal, wait=time.sleep, period=HARDWARE_PERIOD,
                                   max_steps=max_steps, on_frame=rec, clock=time.monotonic, params=spec.params(),
                                   polarity=spec.robot.polarity)
         finally:
@@ -104,26 +103,47 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
     return result, paths
 
 
+def _connection(ctx: typer.Context, port: str, board: str | None, size: int | None) -> tuple[str, int | None]:
+    """``(port, board size or None)`` from the options, accepting 0.1's ``--board PORT`` and ``--size N``."""
+    n = None if board is None else _options.board_size(board, "run --board PORT", "--port PORT")
+    if board is not None and n is None:  # 0.1: --board named the connection
+        if ctx.get_parameter_source("port").name == "COMMANDLINE":
+            raise BadInput(f"--board is the board size (coils per side), got {board!r} beside --port {port}; "
+                           f"drop --board {board}")
+        port = board
+    if size is not None:
+        _options.deprecated("run --size N", "--board N")
+        if n is not None and n != size:
+            raise BadInput(f"--size {size} and --board {board} disagree; give only --board N")
+        n = size
+    return port, n
+
+
 @app.command()
 def run(
+    ctx: typer.Context,
     policy: str = typer.Option("dp", "--policy", help="'dp' (value iteration) or a JSON policy file ({state: action})."),
-    board: str = typer.Option("virtual", "--board", help="'virtual' or a serial port / socket:// URL."),
+    port: str = typer.Option("virtual", "--port", help=_options.PORT_HELP),
     camera: str = typer.Option("sim", "--camera", help="'sim', a camera index, or a video file / URL."),
     start: int = typer.Option(None, "--start", help="Start state (paper number; default the centre of coil (N, N))."),
     goal: int = typer.Option(None, "--goal", help="Goal state (paper number; default the centre of coil (1, 1))."),
-    size: int = typer.Option(None, "--size", help="Coils per side (default 11)."),
-    board_file: Path = board_file_option(),
-    board_map: str = typer.Option(None, "--map", help="Board map TOML (default: the shipped map for --size)."),
+    board: str = typer.Option(None, "--board", help=_options.BOARD_HELP),
+    board_file: Path = _options.board_file_option(),
+    size: int = typer.Option(None, "--size", hidden=True, help="Deprecated spelling of --board N."),
+    board_map: str = typer.Option(None, "--map", help=_options.MAP_HELP),
     max_steps: int = typer.Option(60, "--max-steps", help="Moves before giving up."),
     seed: int = typer.Option(0, "--seed", help="Seed of the simulated noise."),
     intrinsics: str = typer.Option(None, "--intrinsics", help="Camera intrinsics JSON (real camera only)."),
-    log_dir: Path = typer.Option(None, "--log", help="Write run.csv and run.avi here."),
+    log_dir: Path = typer.Option(None, "--log", help="Write run.csv and run.avi into this directory."),
     as_json: bool = typer.Option(False, "--json", help='Print {"reached", "steps", "path", "final_error_mm", ...}.'),
 ) -> None:
     """Closed loop: camera -> waypoint state -> policy -> coil pattern -> board, until the goal or a stop."""
+    port, n = _connection(ctx, port, board, size)
     _checks.positive_int(max_steps, "--max-steps")
-    spec = resolve_board(size, board_file, option="--size")
-    result, paths = closed_loop(policy=policy, board=board, camera=camera, start=start, goal=goal, spec=spec,
+    if log_dir is not None:
+        _options.out_dir(log_dir, "--log")
+    spec = _options.resolve_board(n, board_file)
+    result, paths = closed_loop(policy=policy, port=port, camera=camera, start=start, goal=goal, spec=spec,
                                 board_map=board_map, max_steps=max_steps, seed=seed, intrinsics=intrinsics,
                                 log_dir=log_dir)
     if as_json:
