@@ -59,8 +59,7 @@ def test_board_init_writes_the_papers_board_and_show_reads_it(tmp_path, capsys):
 def _solved_policy(tmp_path, capsys, mdp_file) -> str:
     assert main(["solve", str(mdp_file), "--json"]) == 0
     doc = _json(capsys)
-    # terminal states carry no action (null); `run --policy` of main before issue 13 item 1 refuses them
-    doc["policy"] = {s: a for s, a in doc["policy"].items() if a is not None}
+    assert None in doc["policy"].values()  # terminal states carry no action: `run --policy` takes them as printed
     path = tmp_path / "policy.json"
     path.write_text(json.dumps(doc))
     return str(path)
@@ -104,7 +103,7 @@ def test_board_and_board_file_must_agree(tmp_path, capsys):
     assert main(["board", "init", "--out", str(board), "--rows", "8", "--cols", "12"]) == 0
     capsys.readouterr()
     for argv in (["plan", "--board", "8"], ["mdp", "waypoint", "--board", "12", "--out", str(tmp_path / "m.json")],
-                 ["run", "--size", "11"], ["learn", "--algo", "sarsa", "--board", "11"]):
+                 ["run", "--board", "11"], ["learn", "--algo", "sarsa", "--board", "11"]):
         assert main([*argv, "--board-file", str(board)]) == 2
         err = capsys.readouterr().err
         assert f"disagrees with the board file {board}, a 8x12 board; leave" in err and err.count("\n") == 1
@@ -138,8 +137,10 @@ def test_plan_simulate_learn_and_hw_take_a_board_file(tmp_path, capsys):
     # hw: a board file without wiring has none for a real board
     assert main(["hw", "check", "--port", "/dev/null", "--board-file", str(board)]) == 2
     assert "has no [map]: a real board needs its wiring" in capsys.readouterr().err
-    assert main(["hw", "check", "--port", "/dev/null", "--board", "8x8", "--board-file", str(board)]) == 2
+    assert main(["hw", "check", "--port", "/dev/null", "--map", "8x8", "--board-file", str(board)]) == 2
     assert "not both" in capsys.readouterr().err
+    assert main(["hw", "check", "--port", "/dev/null", "--board", "3", "--board-file", str(board)]) == 2
+    assert "disagrees with the board file" in capsys.readouterr().err
 
 
 def test_train_dqn_takes_a_square_board_file_only(tmp_path, capsys):
