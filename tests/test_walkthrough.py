@@ -11,11 +11,17 @@ import pytest
 WALKTHROUGH = Path(__file__).resolve().parents[1] / "docs" / "walkthrough.py"
 
 
+def run_script(source: str | Path, *, timeout: float = 300) -> str:
+    """Run Python ``source`` (a file, or its text) as a script in a fresh interpreter; its stdout, exit 0 asserted."""
+    argv = [sys.executable, str(source)] if isinstance(source, Path) else [sys.executable, "-c", source]
+    proc = subprocess.run(argv, capture_output=True, text=True, timeout=timeout)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc.stdout
+
+
 def test_walkthrough_runs_end_to_end():
     pytest.importorskip("torch", reason="the walkthrough ends by evaluating the shipped DQN: the 'deep' extra")
-    proc = subprocess.run([sys.executable, str(WALKTHROUGH)], capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    out = proc.stdout
+    out = run_script(WALKTHROUGH)
     # 1. both simulated moves arrive for every robot
     assert "moves ('NW', 'NW'): 100% of robots arrive each time" in out
     # 2. the slip model's SE from state 16 = (3, 3): 0.8 to (4, 4) = 21, 0.1 stays, 0.05 to each

@@ -161,6 +161,118 @@ def mark_start_goal(ax, lattice: Lattice, start: int | None, goal: int | None) -
         ax.annotate(f"{word} {state}", (x, y), textcoords="offset points", xytext=(5, 5), fontsize=8)
 
 
+def coil_levels(ax, lattice: Lattice, *, max_current: float, label: str = "coil current (A)"):
+    """An image of every coil's current over its cell (red attracts, blue repels) and its colour bar.
+
+    Returns the ``AxesImage``; ``set_data`` it with a (rows, cols) array of
+    currents, A (coil (i, j) at ``[i - 1, j - 1]``).  One scale,
+    ``±max_current``, for every frame.
+    """
+    half = lattice.pitch / 2 * MM
+    ex, ey = lattice.cols * half, lattice.rows * half
+    im = ax.imshow(np.zeros((lattice.rows, lattice.cols)), cmap="RdBu_r", vmin=-max_current, vmax=max_current,
+                   extent=(-ex, ex, -ey, ey), origin="upper", zorder=0, interpolation="nearest")
+    ax.figure.colorbar(im, ax=ax, shrink=0.8, label=label)
+    return im
+
+
+def pattern_phases(lattice: Lattice, patterns) -> tuple[list, np.ndarray]:
+    """The coil currents of consecutive moves on one clock.
+
+    Parameters
+    ----------
+    patterns : sequence of ActuationPattern
+        One per move, run back to back from t = 0.
+
+    Returns
+    -------
+    phases : list of (float, float, ndarray)
+        ``(t_start, t_end, currents (rows, cols) A)`` of every phase.
+    move_edges : ndarray, shape (K + 1,)
+        Start of each move and the end of the last, s.
+    """
+    phases, edges, t = [], [0.0], 0.0
+    for pat in patterns:
+        for grid, d in zip(pat.as_grid(lattice.rows, lattice.cols), pat.durations):
+            phases.append((t, t + float(d), grid))
+            t += float(d)
+        edges.append(t)
+    return phases, np.asarray(edges)
+
+
+def path_frame_times(move_edges, *, fps: float, speed: float, min_per_move: int = 12) -> np.ndarray:
+    """Simulated times (s) of an animation's frames: ``speed / fps`` apart, and at least ``min_per_move`` a move.
+
+    ``move_edges`` (K + 1,): start of each move and the end of the last, s.
+    Returns the increasing frame times (F,), the end always last.
+    """
+    edges = np.asarray(move_edges, dtype=float)
+    out = [np.linspace(a, b, max(min_per_move, int(np.ceil((b - a) * fps / speed))), endpoint=False)
+           for a, b in zip(edges[:-1], edges[1:])]
+    return np.concatenate(out + [edges[-1:]])
+
+
+def path_animation(lattice: Lattice, run, patterns, *, max_current: float, fps: float = 10, speed: float = 2.0,
+                   radius: float = 3.125e-3 / 2, min_per_move: int = 12):
+    """The figure and frame function of a simulated path (robot 0 of a :class:`~coilbot.actuation.PathRun`).
+
+    Each frame shows every coil coloured by its current at that instant
+    (:func:`coil_levels`), the planned path, the trail so far, the magnet,
+    the start and the goal.
+
+    Parameters
+    ----------
+    run : PathRun
+    patterns : sequence of ActuationPattern
+        The pattern of each of ``run``'s moves.
+    max_current : float
+        Colour scale of the coils, A.
+    fps, speed : float
+        Frames per second, and simulated seconds per second of animation.
+    radius : float
+        The magnet's, m.
+    min_per_move : int
+        Frames at least per move (:func:`path_frame_times`).
+
+    Returns
+    -------
+    (Figure, callable, ndarray)
+        The figure, ``draw(k)`` that sets it to frame ``k``, and the frame times (F,), s.
+    """
+    from matplotlib.patches import Circle
+
+    phases, edges = pattern_phases(lattice, patterns)
+    edges[-1] = max(edges[-1], float(run.times[-1]))
+    fig, ax = plt.subplots(figsize=(6, 5), dpi=80)
+    board_axes(ax, lattice)
+    coils = coil_levels(ax, lattice, max_current=max_current)
+    ideal = run.ideal * MM
+    ax.plot(ideal[:, 0], ideal[:, 1], "k--", lw=1, label="planned")
+    mark_start_goal(ax, lattice, lattice.waypoint_number(*run.points[0]), lattice.waypoint_number(*run.points[-1]))
+    (trail,) = ax.plot([], [], "-", color="tab:purple", lw=1.4, label="simulated")
+    robot = Circle((ideal[0, 0], ideal[0, 1]), radius * MM, facecolor="tab:purple", edgecolor="k", zorder=5)
+    ax.add_patch(robot)
+    clock = ax.text(0.02, 0.98, "", transform=ax.transAxes, va="top", fontsize=9,
+                    bbox={"facecolor": "w", "alpha": 0.8, "lw": 0})
+    ax.legend(loc="upper right", fontsize=7)
+    times, path = run.times, run.path[:, 0] * MM
+    frame_t = path_frame_times(edges, fps=fps, speed=speed, min_per_move=min_per_move)
+    idx = np.minimum(np.searchsorted(times, frame_t), len(times) - 1)
+    off = np.zeros((lattice.rows, lattice.cols))
+
+    def draw(k):
+        i, t = idx[k], frame_t[k]
+        now = [g for t0, t1, g in phases if t0 <= t < t1]
+        coils.set_data(now[0] if now else off)
+        trail.set_data(path[: i + 1, 0], path[: i + 1, 1])
+        robot.center = (path[i, 0], path[i, 1])
+        clock.set_text(f"t = {t:.2f} s")
+        return coils, trail, robot, clock
+
+    fig.tight_layout()
+    return fig, draw, frame_t
+
+
 # -- grid worlds, in cell coordinates ------------------------------------------------------------
 
 

@@ -50,46 +50,30 @@ def check_moves(lat, states: list[int]) -> list[tuple[int, int]]:
     return points
 
 
-def render_gif(board, run, out: Path, *, fps: int = 10, speed: float = 2.0, radius: float = 3.125e-3 / 2) -> Path:
+def render_gif(sim, run, out: Path, *, params=None, fps: int = 10, speed: float = 2.0) -> Path:
     """Write an animated GIF of a :class:`~coilbot.actuation.PathRun` (robot 0) atomically.
 
-    ``board``: coils per side of a square board, a Lattice or a CoilArray; ``radius``: the magnet's, m.
+    ``sim`` is the simulator that ran it; each frame shows which coils its
+    patterns (``params``) energise at that instant (:func:`coilbot.plots.path_animation`).
     """
-    import numpy as np
     from matplotlib.animation import FuncAnimation
-    from matplotlib.patches import Circle
 
     from coilbot import plots
-    from coilbot.layout import as_lattice
+    from coilbot.actuation import DEFAULT_PARAMS, pattern_for_move
     from coilbot.progress import Task
 
-    lat = as_lattice(board)
-    fig, ax = plots.plt.subplots(figsize=(5, 5), dpi=80)
-    plots.board_axes(ax, lat)
-    ideal = run.ideal * plots.MM
-    ax.plot(ideal[:, 0], ideal[:, 1], "r--", lw=1, label="planned")
-    plots.mark_start_goal(ax, lat, lat.waypoint_number(*run.points[0]), lat.waypoint_number(*run.points[-1]))
-    (trail,) = ax.plot([], [], "b-", lw=1.2, label="simulated")
-    robot = Circle((ideal[0, 0], ideal[0, 1]), radius * plots.MM, color="tab:blue", alpha=0.7, zorder=5)
-    ax.add_patch(robot)
-    title = ax.set_title("")
-    ax.legend(loc="upper right", fontsize=7)
-    times = run.times
-    path = run.path[:, 0] * plots.MM
-    frame_t = np.append(np.arange(0.0, times[-1], speed / fps), times[-1])  # always show the end
-    idx = np.minimum(np.searchsorted(times, frame_t), len(times) - 1)
+    params = DEFAULT_PARAMS if params is None else params
+    patterns = [pattern_for_move(sim.coils, tuple(p), a, params=params, polarity=sim.robot.polarity)
+                for p, a in zip(run.points[:-1], run.actions)]
+    fig, draw, frames = plots.path_animation(sim.coils.lattice, run, patterns, max_current=sim.coils.max_current,
+                                             fps=fps, speed=speed, radius=sim.robot.magnet.radius)
+    task = Task("simulate: GIF frames", len(frames))
 
-    task = Task("simulate: GIF frames", len(idx))
-
-    def draw(k):
-        i = idx[k]
-        trail.set_data(path[: i + 1, 0], path[: i + 1, 1])
-        robot.center = (path[i, 0], path[i, 1])
-        title.set_text(f"t = {times[i]:.2f} s")
+    def frame(k):
         task.update(k + 1)
-        return trail, robot, title
+        return draw(k)
 
-    anim = FuncAnimation(fig, draw, frames=len(idx), blit=False)
+    anim = FuncAnimation(fig, frame, frames=len(frames), blit=False)
     with task:
         return plots.save_animation(fig, anim, out, fps=fps)
 
@@ -121,7 +105,7 @@ def simulate(
     sim = spec.simulator()
     run = simulate_path(sim, points, rollouts=1, noise=NOMINAL_NOISE if noise == "nominal" else NO_NOISE, seed=seed,
                         params=spec.params())
-    render_gif(lat, run, out, fps=fps, speed=speed, radius=sim.robot.magnet.radius)
+    render_gif(sim, run, out, params=spec.params(), fps=fps, speed=speed)
     summary = {
         "path": states,
         "actions": list(run.actions),
