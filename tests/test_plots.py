@@ -99,3 +99,98 @@ def test_path_animation_shows_the_energised_coils_and_enough_frames(tmp_path):
     gif = render_gif(sim, run, tmp_path / "move.gif")
     with Image.open(gif) as im:
         assert im.n_frames == len(times)
+
+
+def _capture_figures(monkeypatch) -> list:
+    """Keep the figures an experiment saves (open, for inspection) instead of writing them."""
+    figs = []
+    monkeypatch.setattr(plots, "save", lambda fig, path, **kw: figs.append(fig) or Path(path))
+    return figs
+
+
+def _title_tick_overlaps(fig) -> list:
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    titles = [ax.title for ax in fig.axes if ax.get_title()] + ([fig._suptitle] if fig._suptitle else [])
+    ticks = []
+    for ax in fig.axes:  # the labels drawn: those of ticks inside the view limits
+        (x0, x1), (y0, y1) = sorted(ax.get_xlim()), sorted(ax.get_ylim())
+        ticks += [t for t in ax.get_xticklabels() if t.get_text() and x0 <= t.get_position()[0] <= x1]
+        ticks += [t for t in ax.get_yticklabels() if t.get_text() and y0 <= t.get_position()[1] <= y1]
+    return [(a.get_text(), b.get_text()) for a in titles for b in ticks
+            if a.get_window_extent(r).overlaps(b.get_window_extent(r))]
+
+
+def test_lecture_figures_one_value_scale_ties_units_start_goal(monkeypatch, tmp_path):
+    from matplotlib.text import Annotation
+
+    from coilbot.experiments import lecture
+
+    figs = _capture_figures(monkeypatch)
+    g44, g43, cliff = lecture.grid_4x4_results(), lecture.grid_4x3_results(), lecture.cliff_results()
+    lecture._figures(tmp_path, g44, g43, cliff)
+    try:
+        grid, g43_fig, cliff_fig = figs
+        panels = [ax for ax in grid.axes if ax.images]
+        assert len(panels) == len(g44)
+        # every V_k panel on one colour scale, the range of all of them, with one labelled colour bar
+        lo = min(min(st["V"]) for st in g44.values())
+        hi = max(max(st["V"]) for st in g44.values())
+        assert {ax.images[0].get_clim() for ax in panels} == {(lo, hi)}
+        bars = [ax for ax in grid.axes if ax.get_ylabel() == "V (expected return)"]
+        assert len(bars) == 1
+        # k = 0: V = 0 everywhere, so all 4 actions tie in each of the 14 non-terminal cells: 56 arrows
+        policy0 = grid.axes[len(g44)]
+        arrows = [t for t in policy0.texts if isinstance(t, Annotation)]
+        assert sorted(g44[next(iter(g44))]["greedy"]) == [""] * 2 + ["urdl"] * 14
+        assert len(arrows) == 56
+        # V_inf's greedy policy: one arrow a cell, two where two moves tie (as in Sutton & Barto's figure)
+        last = np.array(g44["inf"]["greedy"])
+        n_inf = sum(isinstance(t, Annotation) for t in grid.axes[2 * len(g44) - 1].texts)
+        assert n_inf == sum(len(g) for g in last) and 14 < n_inf < 56
+        for fig in figs:
+            assert _title_tick_overlaps(fig) == []
+        # start and goal of the cliff, on the values and on the policy
+        for ax in cliff_fig.axes[:2]:  # (the third is the colour bar)
+            assert {"S", "G"} <= {t.get_text() for t in ax.texts}
+        assert any(ax.get_ylabel() == "V* (expected return)" for ax in cliff_fig.axes)
+        assert "S" in {t.get_text() for t in g43_fig.axes[1].texts}  # (axes[2] is the colour bar)
+    finally:
+        for fig in figs:
+            plots.plt.close(fig)
+
+
+def test_paper_learning_curves_are_a_grid_at_page_width_on_one_scale(monkeypatch, tmp_path):
+    from coilbot.experiments import paper
+
+    figs = _capture_figures(monkeypatch)
+    x = np.linspace(-1000, 0, paper.EPISODES)
+    curve = {"curve_median": x, "curve_p10": x - 50, "curve_p90": x + 50}
+    rows = {f"case{k}": {"title": f"case {k}: a long title of the kind the study prints, {k} x {k}",
+                         "learners": {name: curve for name in paper.LEARNERS}, "optimal_return_start": -40.0}
+            for k in range(6)}
+    paper.plot_curves(rows, tmp_path / "curves.png")
+    (fig,) = figs
+    try:
+        panels = fig.axes
+        assert len(panels) == 6
+        w, h = fig.get_size_inches()
+        assert w <= plots.PAGE_WIDTH and h < w  # fits a page's text width; 2 rows of 3
+        centres = sorted({round(ax.get_position().x0, 3) for ax in panels}), {round(ax.get_position().y0, 3)
+                                                                                 for ax in panels}
+        assert len(centres[0]) == 3 and len(centres[1]) == 2
+        assert {ax.get_ylim() for ax in panels} == {(-1200.0, 600.0)}
+        assert _title_tick_overlaps(fig) == []
+        assert min(t.get_fontsize() for ax in panels for t in ax.get_xticklabels()) >= 7
+    finally:
+        plots.plt.close(fig)
+
+
+def test_shared_clim_and_panel_grid():
+    assert plots.shared_clim([0, 1, np.nan], np.array([[-2.0, 3.0]])) == (-2.0, 3.0)
+    assert plots.shared_clim([5.0, 5.0]) == (4.5, 5.5)  # one value: still a scale around it
+    fig, axes = plots.panel_grid(5, ncols=3)
+    try:
+        assert len(axes) == 5 and len(fig.axes) == 5 and fig.get_size_inches()[0] == plots.PAGE_WIDTH
+    finally:
+        plots.plt.close(fig)

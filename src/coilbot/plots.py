@@ -275,6 +275,16 @@ def path_animation(lattice: Lattice, run, patterns, *, max_current: float, fps: 
 
 # -- grid worlds, in cell coordinates ------------------------------------------------------------
 
+#: Joins tied action names in :func:`policy_arrows` (``"up|left"``).
+TIE = "|"
+
+
+def mark_cells(ax, cells: dict) -> None:
+    """Letters on grid cells, e.g. ``{"S": (3, 0), "G": (3, 11)}`` for a start and a goal (bold, boxed)."""
+    for text, (r, c) in cells.items():
+        ax.text(c, r, text, ha="center", va="center", fontsize=9, fontweight="bold", zorder=5,
+                bbox={"boxstyle": "round,pad=0.15", "facecolor": "w", "edgecolor": "k", "lw": 0.6})
+
 
 def value_heatmap(ax, values: np.ndarray, *, title: str = "", fmt: str = "{:.2f}", mask=None, cmap="viridis",
                   clim=None):
@@ -314,7 +324,9 @@ def policy_arrows(ax, actions: np.ndarray, *, title: str = "", terminal=None, wa
     ----------
     actions : ndarray of str, shape (rows, cols)
         Action name per cell ("" for none); names in :data:`ARROWS` become
-        arrows, others ("STAY", "-1", ...) are written as text.
+        arrows, others ("STAY", "-1", ...) are written as text.  Tied actions
+        are joined by ``|`` (``"up|left"``, :data:`TIE`): one arrow from the
+        cell centre along each of them.
     terminal, walls : ndarray of bool, shape (rows, cols), optional
         Cells drawn as terminal (green) or walls (grey).
     """
@@ -329,7 +341,14 @@ def policy_arrows(ax, actions: np.ndarray, *, title: str = "", terminal=None, wa
         if terminal is not None and terminal[r, c]:
             ax.add_patch(plt.Rectangle((c - 0.5, r - 0.5), 1, 1, color="tab:green", alpha=0.4))
             continue
-        if name in ARROWS:
+        tied = str(name).split(TIE)
+        if len(tied) > 1 and all(t in ARROWS for t in tied):
+            for t in tied:  # a tie: every best action, each from the centre
+                dx, dy = ARROWS[t]
+                norm = 0.42 / np.hypot(dx, dy)
+                ax.annotate("", xy=(c + dx * norm, r - dy * norm), xytext=(c, r),
+                            arrowprops=dict(arrowstyle="->", color=color, lw=1.2))
+        elif name in ARROWS:
             dx, dy = ARROWS[name]
             norm = 0.35 / np.hypot(dx, dy)
             ax.annotate("", xy=(c + dx * norm, r - dy * norm), xytext=(c - dx * norm, r + dy * norm),
@@ -340,6 +359,40 @@ def policy_arrows(ax, actions: np.ndarray, *, title: str = "", terminal=None, wa
     ax.set_yticks(range(rows))
     ax.grid(False)
     ax.set_title(title, fontsize=10)
+
+
+# -- panels ------------------------------------------------------------------------------------------
+
+#: Width of a figure meant to fill a page's text width, inches (fonts stay >= 7 pt when printed).
+PAGE_WIDTH = 7.5
+
+
+def panel_grid(n: int, *, ncols: int = 3, width: float = PAGE_WIDTH, aspect: float = 0.75, **kw):
+    """``n`` panels in rows of ``ncols`` at page width, laid out without overlaps (constrained layout).
+
+    ``aspect`` is a panel's height over its width; ``kw`` go to
+    ``plt.subplots`` (``sharey=True`` for panels compared on one scale).
+    Unused cells of the last row are removed.  Returns ``(fig, axes)``,
+    ``axes`` a flat list of the ``n`` panels.
+    """
+    ncols = max(1, min(ncols, n))
+    nrows = -(-n // ncols)
+    fig, grid = plt.subplots(nrows, ncols, figsize=(width, width / ncols * aspect * nrows + 0.4), squeeze=False,
+                             layout="constrained", **kw)
+    flat = list(grid.ravel())
+    for ax in flat[n:]:
+        ax.remove()
+    return fig, flat[:n]
+
+
+def shared_clim(*arrays) -> tuple[float, float]:
+    """One colour scale for panels compared with each other: the finite range of all ``arrays`` together."""
+    finite = np.concatenate([np.asarray(a, dtype=float).ravel() for a in arrays])
+    finite = finite[np.isfinite(finite)]
+    if finite.size == 0:
+        return 0.0, 1.0
+    lo, hi = float(finite.min()), float(finite.max())
+    return (lo, hi) if hi > lo else (lo - 0.5, hi + 0.5)
 
 
 # -- saving -----------------------------------------------------------------------------------------

@@ -147,19 +147,31 @@ def _figures(out: Path, g44: dict, g43: dict, cliff: dict) -> list[Path]:
     from coilbot import plots
 
     names = {"u": "up", "r": "right", "d": "down", "l": "left"}
-    fig, axes = plots.plt.subplots(2, len(g44), figsize=(3 * len(g44), 6))
+    # V_k of the sweeps side by side on one colour scale, and each greedy policy with its ties
+    Vs = {k: np.array(stage["V"]).reshape(4, 4) for k, stage in g44.items()}
+    clim = plots.shared_clim(*Vs.values())
+    fig, axes = plots.plt.subplots(2, len(g44), figsize=(plots.PAGE_WIDTH, 3.4), layout="constrained",
+                                   squeeze=False)
+    term = np.zeros((4, 4), bool)
+    term[0, 0] = term[3, 3] = True
     for j, (k, stage) in enumerate(g44.items()):
         label = "∞" if k == "inf" else k
-        V = np.array(stage["V"]).reshape(4, 4)
-        plots.value_heatmap(axes[0, j], V, title=f"V_k, k = {label}", fmt="{:.1f}")
-        first = np.array([names[g[0]] if g else "" for g in stage["greedy"]]).reshape(4, 4)
-        term = np.zeros((4, 4), bool)
-        term[0, 0] = term[3, 3] = True
-        plots.policy_arrows(axes[1, j], first, title=f"greedy w.r.t. V_{label}", terminal=term)
-    fig.suptitle("4×4 grid world, equiprobable policy (Sutton & Barto Fig. 4.1)")
-    paths = [plots.save(fig, out / "lecture_grid_4x4.png")]
+        im = plots.value_heatmap(axes[0, j], Vs[k], title=f"k = {label}", fmt="{:.1f}", clim=clim)
+        tied = np.array([plots.TIE.join(names[a] for a in g) for g in stage["greedy"]]).reshape(4, 4)
+        plots.policy_arrows(axes[1, j], tied, terminal=term)
+        for ax in axes[:, j]:
+            ax.set_xticks([])
+            ax.set_yticks([])
+        for t in axes[0, j].texts:
+            t.set_fontsize(6)
+    axes[0, 0].set_ylabel("V_k")
+    axes[1, 0].set_ylabel("greedy (ties: all)")
+    fig.colorbar(im, ax=axes[0, :], shrink=0.9, label="V (expected return)")
+    fig.suptitle("4×4 grid world, equiprobable policy, after k sweeps (Sutton & Barto Fig. 4.1); "
+                 "green: terminal", fontsize=9)
+    paths = [plots.save(fig, out / "lecture_grid_4x4.png", tight=False)]
 
-    fig, (a1, a2) = plots.plt.subplots(1, 2, figsize=(9, 3.2))
+    fig, (a1, a2) = plots.plt.subplots(1, 2, figsize=(plots.PAGE_WIDTH, 2.8), layout="constrained")
     V = np.full((3, 4), np.nan)
     A = np.full((3, 4), "", dtype=object)
     walls = np.zeros((3, 4), bool)
@@ -167,21 +179,27 @@ def _figures(out: Path, g44: dict, g43: dict, cliff: dict) -> list[Path]:
         V[r, c] = max(g43["q_star"][str(lab)].values())
         A[r, c] = g43["policy"][str(lab)] if lab not in (8, 12) else ("+1" if lab == 12 else "-1")
     walls[1, 1] = True
-    plots.value_heatmap(a1, V, title="4×3 grid: V* = max_a q* (γ = 0.9, noise 0.2)", fmt="{:.2f}")
-    plots.policy_arrows(a2, A.astype(str), title="optimal policy", walls=walls)
-    paths.append(plots.save(fig, out / "lecture_grid_4x3.png"))
+    im = plots.value_heatmap(a1, V, title="V* = max_a q* (γ = 0.9, noise 0.2)", fmt="{:.2f}")
+    fig.colorbar(im, ax=a1, shrink=0.8, label="V* (expected return)")
+    plots.policy_arrows(a2, A.astype(str), title="optimal policy (+1 goal, -1 trap)", walls=walls)
+    plots.mark_cells(a2, {"S": examples._GRID43[1]})
+    paths.append(plots.save(fig, out / "lecture_grid_4x3.png", tight=False))
 
-    fig, (a1, a2) = plots.plt.subplots(2, 1, figsize=(9, 6))
+    fig, (a1, a2) = plots.plt.subplots(2, 1, figsize=(plots.PAGE_WIDTH, 4.6), layout="constrained")
     rows, cols = examples.CLIFF_SHAPE
     V = np.array(cliff["V"]).reshape(rows, cols)
     mask = np.zeros((rows, cols), bool)
     mask.flat[list(examples.CLIFF_CELLS)] = True
-    plots.value_heatmap(a1, V, title="cliff walking: V*", fmt="{:.0f}", mask=mask)
+    im = plots.value_heatmap(a1, V, title="cliff walking: V*", fmt="{:.0f}", mask=mask)
+    fig.colorbar(im, ax=a1, shrink=0.9, label="V* (expected return)")
     A = np.array(cliff["policy"], dtype=object).reshape(rows, cols)
     A.flat[list(examples.CLIFF_CELLS)] = ""
     term = np.zeros((rows, cols), bool)
     term.flat[examples.CLIFF_GOAL] = True
     plots.policy_arrows(a2, A.astype(str), title="optimal policy (the cliff is the blank bottom row)", terminal=term)
+    ends = {"S": divmod(examples.CLIFF_START, cols), "G": divmod(examples.CLIFF_GOAL, cols)}
+    for ax in (a1, a2):
+        plots.mark_cells(ax, ends)
     paths.append(plots.save(fig, out / "lecture_cliff.png"))
     return paths
 

@@ -446,24 +446,30 @@ def _markdown(rows: dict, seeds: list[int], notes: list[str], table: list[dict])
 
 
 def plot_curves(rows: dict, path: Path) -> Path:
+    """The learning curves of every case in a grid at page width, on one return scale."""
     from coilbot import plots
 
-    fig, axes = plots.plt.subplots(1, len(rows), figsize=(4.2 * len(rows), 3.6), squeeze=False)
+    fig, axes = plots.panel_grid(len(rows), ncols=3, sharey=True, sharex=True)
     x = np.arange(1, EPISODES + 1)
-    for ax, row in zip(axes[0], rows.values()):
+    for k, (ax, row) in enumerate(zip(axes, rows.values())):
         for name, color in zip(LEARNERS, ("tab:blue", "tab:orange", "tab:green")):
             st = row["learners"][name]
             ax.plot(x, _smooth(st["curve_median"]), color=color, lw=1, label=name)
             ax.fill_between(x, _smooth(st["curve_p10"]), _smooth(st["curve_p90"]), color=color, alpha=0.15, lw=0)
         if row["optimal_return_start"] is not None:
             ax.axhline(row["optimal_return_start"], color="k", ls="--", lw=0.8, label="optimal policy's return")
-        ax.set_title(row["title"], fontsize=8)
-        ax.set_xlabel("episode")
+        ax.set_title(row["title"], fontsize=7, wrap=True)
+        ax.tick_params(labelsize=7)
         ax.set_ylim(-1200, 600)
-    axes[0, 0].set_ylabel("return per episode (10-episode running mean)")
-    axes[0, 0].legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
-    return plots.save(fig, path, dpi=110, tight=False)
+        if k % 3 == 0:
+            ax.set_ylabel("return per episode", fontsize=7)
+        if k >= len(rows) - 3:
+            ax.set_xlabel("episode", fontsize=7)
+            ax.xaxis.set_tick_params(labelbottom=True)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=len(labels), fontsize=7, frameon=False)
+    fig.suptitle("median and 10-90 % band over seeds, 10-episode running mean", fontsize=8)
+    return plots.save(fig, path, dpi=150, tight=False)
 
 
 def _board(ax, mdp: TabularMDP, n: int, V: np.ndarray, policy: np.ndarray, path_idx, title: str):
