@@ -109,6 +109,7 @@ def _capture_figures(monkeypatch) -> list:
 
 
 def _title_tick_overlaps(fig) -> list:
+    """Titles drawn over tick labels or over each other: pairs of their texts."""
     fig.canvas.draw()
     r = fig.canvas.get_renderer()
     titles = [ax.title for ax in fig.axes if ax.get_title()] + ([fig._suptitle] if fig._suptitle else [])
@@ -117,8 +118,10 @@ def _title_tick_overlaps(fig) -> list:
         (x0, x1), (y0, y1) = sorted(ax.get_xlim()), sorted(ax.get_ylim())
         ticks += [t for t in ax.get_xticklabels() if t.get_text() and x0 <= t.get_position()[0] <= x1]
         ticks += [t for t in ax.get_yticklabels() if t.get_text() and y0 <= t.get_position()[1] <= y1]
-    return [(a.get_text(), b.get_text()) for a in titles for b in ticks
-            if a.get_window_extent(r).overlaps(b.get_window_extent(r))]
+    over_ticks = [(a.get_text(), b.get_text()) for a in titles for b in ticks
+                  if a.get_window_extent(r).overlaps(b.get_window_extent(r))]
+    return over_ticks + [(a.get_text(), b.get_text()) for i, a in enumerate(titles) for b in titles[i + 1:]
+                         if a.get_window_extent(r).overlaps(b.get_window_extent(r))]
 
 
 def test_lecture_figures_one_value_scale_ties_units_start_goal(monkeypatch, tmp_path):

@@ -171,7 +171,7 @@ def coil_levels(ax, lattice: Lattice, *, max_current: float, label: str = "coil 
     half = lattice.pitch / 2 * MM
     ex, ey = lattice.cols * half, lattice.rows * half
     im = ax.imshow(np.zeros((lattice.rows, lattice.cols)), cmap="RdBu_r", vmin=-max_current, vmax=max_current,
-                   extent=(-ex, ex, -ey, ey), origin="upper", zorder=0, interpolation="nearest")
+                   extent=(-ex, ex, -ey, ey), origin="upper", zorder=-1, interpolation="nearest")
     ax.figure.colorbar(im, ax=ax, shrink=0.8, label=label)
     return im
 

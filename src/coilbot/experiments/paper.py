@@ -447,6 +447,8 @@ def _markdown(rows: dict, seeds: list[int], notes: list[str], table: list[dict])
 
 def plot_curves(rows: dict, path: Path) -> Path:
     """The learning curves of every case in a grid at page width, on one return scale."""
+    import textwrap
+
     from coilbot import plots
 
     fig, axes = plots.panel_grid(len(rows), ncols=3, sharey=True, sharex=True)
@@ -458,7 +460,7 @@ def plot_curves(rows: dict, path: Path) -> Path:
             ax.fill_between(x, _smooth(st["curve_p10"]), _smooth(st["curve_p90"]), color=color, alpha=0.15, lw=0)
         if row["optimal_return_start"] is not None:
             ax.axhline(row["optimal_return_start"], color="k", ls="--", lw=0.8, label="optimal policy's return")
-        ax.set_title(row["title"], fontsize=7, wrap=True)
+        ax.set_title(textwrap.fill(row["title"], 40), fontsize=7)
         ax.tick_params(labelsize=7)
         ax.set_ylim(-1200, 600)
         if k % 3 == 0:
