@@ -57,6 +57,29 @@ def test_without_noise_each_robot_follows_its_single_env():
                 e.t = -1  # that robot restarted in the vector env; its single twin is done
 
 
+def test_vector_env_on_a_rectangular_south_up_board_follows_its_single_env():
+    """A board file's physics (here 2 x 4 coils, the robot south pole up) in the vector env as in one env."""
+    from coilbot.layout import CoilArray
+    from coilbot.physics.robot import Robot
+    from coilbot.physics.simulator import Simulator
+
+    arr = CoilArray(2, 4)
+    sim = Simulator(arr, robot=Robot(polarity=-1))
+    envs = gym.make_vec("coilbot/Physics-v0", num_envs=2, n=arr, sim=sim, noise=False)
+    single = gym.make("coilbot/Physics-v0", n=arr, sim=sim, noise=False).unwrapped
+    obs, _ = envs.reset(seed=0)
+    o1, _ = single.reset(seed=0)
+    np.testing.assert_allclose(obs[0], o1)
+    nw = WAYPOINT_ACTIONS.index("NW")
+    for _ in range(2):
+        obs, rewards, term, _, _ = envs.step([nw, nw])
+        o1, r1, t1, _, _ = single.step(nw)
+        np.testing.assert_allclose(obs, np.stack([o1, o1]), rtol=0, atol=1e-12)
+        assert rewards.tolist() == [r1, r1] and not term.any()
+    # two NW moves from the centre of coil (2, 4): the centre of coil (1, 3), lattice (1, 5)
+    assert np.linalg.norm(obs[0, :2] - arr.lattice.position(1, 5)) < 0.5e-3
+
+
 def test_same_step_autoreset_reports_the_final_observation():
     envs = gym.make_vec("coilbot/Physics-v0", num_envs=2, n=3, noise=False)
     envs.reset(seed=0)
