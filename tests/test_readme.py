@@ -48,7 +48,6 @@ SHORTER = {
         ("--episodes 20", "--episodes 1")],
     "coilbot mdp physics --board-file board.toml --rollouts 200 --out physics.json": [
         ("--rollouts 200", "--rollouts 1")],
-    "coilbot run --policy dp --port virtual --camera sim --board 11 --start 138 --goal 85 --json": [],
     # the optional flags in [brackets]: the ones a quick run takes
     "coilbot sweep paper_sarsa_seeds --out runs/paper [--max-parallel 2] [--resume] [--ray auto]": [
         ("[--max-parallel 2] [--resume] [--ray auto]", "--max-parallel 2")],
