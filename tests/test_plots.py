@@ -197,3 +197,27 @@ def test_shared_clim_and_panel_grid():
         assert len(axes) == 5 and len(fig.axes) == 5 and fig.get_size_inches()[0] == plots.PAGE_WIDTH
     finally:
         plots.plt.close(fig)
+
+
+def test_planning_policy_panels_share_one_value_scale(monkeypatch, tmp_path):
+    from coilbot.experiments import planning
+    from coilbot.mdp.builders import waypoint_mdp
+    from coilbot.planning import value_iteration
+
+    figs = _capture_figures(monkeypatch)
+    solved = {}
+    for name, goal, step in (("goal 7, step -5", 7, -5.0), ("goal 41, step -15", 41, -15.0)):
+        mdp = waypoint_mdp(4, "stochastic", goal=goal, step_reward=step)
+        solved[name] = (mdp, value_iteration(mdp), 21, goal, ())
+    planning.plot_policy(solved, tmp_path / "p.png", n=4)
+    (fig,) = figs
+    try:
+        W = 41
+        values = np.concatenate([res.V[:W][~mdp.terminal[:W]] for mdp, res, *_ in solved.values()])
+        clims = {c.get_clim() for ax in fig.axes[:2] for c in ax.collections if c.get_array() is not None}
+        assert clims == {(values.min(), values.max())}  # one scale: the range of both panels
+        bars = [ax for ax in fig.axes if ax.get_ylabel() == "V, value iteration (expected return)"]
+        assert len(fig.axes) == 3 and len(bars) == 1
+        assert _title_tick_overlaps(fig) == []
+    finally:
+        plots.plt.close(fig)

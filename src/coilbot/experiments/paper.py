@@ -488,6 +488,8 @@ def _board(ax, mdp: TabularMDP, n: int, V: np.ndarray, policy: np.ndarray, path_
     plots.board_policy(ax, lat, [mdp.actions[int(a)] for a in policy[:W]], live=live, length=0.6, color="w",
                        width=0.004)
     _draw_path(ax, lat, path_idx, color="tab:red", lw=1.5)
+    if len(path_idx):
+        plots.mark_start_goal(ax, lat, mdp.states[path_idx[0]], lat.waypoint_number(*paper_goal(n)))
     ax.set_title(title, fontsize=7)
     return sc
 

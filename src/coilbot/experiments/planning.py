@@ -168,21 +168,23 @@ def plot_policy(solved: dict, path: Path, n: int = BOARD) -> Path:
 
     lat = Lattice(n)
     W = lat.n_waypoints
-    fig, axes = plots.plt.subplots(1, len(solved), figsize=(6 * len(solved), 5.5))
+    fig, axes = plots.plt.subplots(1, len(solved), figsize=(6 * len(solved), 5.5), layout="constrained")
     axes = np.atleast_1d(axes)
+    # the tasks side by side on one value scale
+    vmin, vmax = plots.shared_clim(*(res.V[:W][~mdp.terminal[:W]] for mdp, res, *_ in solved.values()))
     for ax, (name, (mdp, res, s0, g, obs)) in zip(axes, solved.items()):
         plots.board_axes(ax, lat, obstacles=obs)
         xy = plots.board_xy(lat, lat.waypoints)
         live = ~mdp.terminal[:W]
-        sc = ax.scatter(xy[live, 0], xy[live, 1], c=res.V[:W][live], s=14, cmap="viridis", zorder=2)
+        sc = ax.scatter(xy[live, 0], xy[live, 1], c=res.V[:W][live], s=14, cmap="viridis", zorder=2, vmin=vmin,
+                        vmax=vmax)
         stay = plots.board_policy(ax, lat, [mdp.actions[int(a)] for a in res.policy[:W]], live=live,
                                   stay_label="STAY (forever)", stay_size=60)
         if stay.any():
             ax.legend(loc="lower left", fontsize=7)
         plots.mark_start_goal(ax, lat, s0, g)
-        fig.colorbar(sc, ax=ax, shrink=0.8, label="V (value iteration)")
         ax.set_title(f"stochastic waypoint MDP, {name}")
-    fig.tight_layout()
+    fig.colorbar(sc, ax=list(axes), shrink=0.8, label="V, value iteration (expected return)")
     return plots.save(fig, path, tight=False)
 
 
