@@ -221,3 +221,21 @@ def test_planning_policy_panels_share_one_value_scale(monkeypatch, tmp_path):
         assert _title_tick_overlaps(fig) == []
     finally:
         plots.plt.close(fig)
+
+
+def test_board_policy_draws_every_tied_action():
+    lat = Lattice(1)  # 5 waypoints: 4 corners and the centre (1, 1)
+    fig, ax = plots.plt.subplots()
+    try:
+        stay = plots.board_policy(ax, lat, ["SE", "SW", "NE|NW|SE|SW", "NE", "STAY|NW"], length=1.0)
+        q = ax.collections[0]
+        # the centre's four tied moves each get an arrow from the centre; the last corner's tie with STAY
+        # gets its arrow and the STAY cross
+        assert len(q.U) == 2 + 4 + 1 + 1
+        centre = plots.board_xy(lat, [(1, 1)])[0]
+        at_centre = np.all(np.isclose(np.column_stack([q.X, q.Y]), centre), axis=1)
+        assert sorted(zip(q.U[at_centre], q.V[at_centre])) == sorted(
+            (2.52 * u, 2.52 * v) for u, v in ((1, 1), (-1, 1), (1, -1), (-1, -1)))
+        assert stay.tolist() == [False, False, False, False, True]
+    finally:
+        plots.plt.close(fig)

@@ -118,7 +118,8 @@ def board_policy(ax, lattice: Lattice, actions, *, live=None, length: float = 0.
     Parameters
     ----------
     actions : sequence of str, length W
-        Action name (a key of :data:`coilbot.layout.STEPS`) of each waypoint, in paper order.
+        Action name (a key of :data:`coilbot.layout.STEPS`) of each waypoint, in paper order;
+        tied actions joined by ``|`` (:data:`TIE`), each drawn; ``""`` draws nothing.
     live : ndarray of bool, shape (W,), optional
         Waypoints to draw (default all; pass ``~terminal`` to leave terminal states blank).
     length : float
@@ -131,17 +132,21 @@ def board_policy(ax, lattice: Lattice, actions, *, live=None, length: float = 0.
     Returns
     -------
     ndarray of bool, shape (W,)
-        The live waypoints whose action is STAY.
+        The live waypoints whose action is (or ties with) STAY.
     """
     xy = board_xy(lattice, lattice.waypoints)
     live = np.ones(len(xy), bool) if live is None else np.asarray(live, bool)
-    d = np.array([STEPS[a] for a in actions], dtype=float)  # (dr, dc), r downwards
+    names = [[a for a in str(x).split(TIE) if a] for x in actions]  # "" (no action, e.g. terminal): no arrow
+    owner = np.array([k for k, tied in enumerate(names) for _ in tied], dtype=np.int64)
+    d = np.array([STEPS[a] for tied in names for a in tied], dtype=float).reshape(-1, 2)  # (dr, dc), r downwards
     step = length * lattice.pitch / 2 * MM
     u, v = d[:, 1] * step, -d[:, 0] * step
-    move = live & ((u != 0) | (v != 0))
-    ax.quiver(xy[move, 0], xy[move, 1], u[move], v[move], angles="xy", scale_units="xy", scale=1, width=width,
-              color=color, zorder=3)
-    stay = live & ~move
+    still = (u == 0) & (v == 0)
+    move = live[owner] & ~still
+    ax.quiver(xy[owner[move], 0], xy[owner[move], 1], u[move], v[move], angles="xy", scale_units="xy", scale=1,
+              width=width, color=color, zorder=3)
+    stay = np.zeros(len(xy), bool)
+    stay[owner[live[owner] & still]] = True
     if stay.any():
         ax.scatter(xy[stay, 0], xy[stay, 1], marker="x", color="tab:red", s=stay_size, linewidths=1.5, zorder=3,
                    label=stay_label)

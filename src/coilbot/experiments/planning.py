@@ -178,8 +178,8 @@ def plot_policy(solved: dict, path: Path, n: int = BOARD) -> Path:
         live = ~mdp.terminal[:W]
         sc = ax.scatter(xy[live, 0], xy[live, 1], c=res.V[:W][live], s=14, cmap="viridis", zorder=2, vmin=vmin,
                         vmax=vmax)
-        stay = plots.board_policy(ax, lat, [mdp.actions[int(a)] for a in res.policy[:W]], live=live,
-                                  stay_label="STAY (forever)", stay_size=60)
+        tied = [plots.TIE.join(mdp.actions[a] for a in res.tied_actions(s)) for s in range(W)]
+        stay = plots.board_policy(ax, lat, tied, live=live, stay_label="STAY (forever)", stay_size=60)
         if stay.any():
             ax.legend(loc="lower left", fontsize=7)
         plots.mark_start_goal(ax, lat, s0, g)
