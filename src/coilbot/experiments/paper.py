@@ -514,7 +514,7 @@ def plot_boards(solved: dict, path: Path) -> Path:
         op, _ = greedy_path(mdp, vi.policy, s0)
         sc = _board(axes[0, j], mdp, n, res.V, res.policy, lp, f"{title}: paper SARSA, seed 0")
         _board(axes[1, j], mdp, n, vi.V, vi.policy, op, f"{title}: value iteration")
-    fig.colorbar(sc, ax=axes, shrink=0.6, label="V (x: STAY; red: greedy path from the start)")
+    fig.colorbar(sc, ax=axes, shrink=0.6, label="V (expected return); x: STAY, red: greedy path from the start")
     return plots.save(fig, path, dpi=110, tight=False)
 
 
