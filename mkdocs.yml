@@ -64,5 +64,6 @@ nav:
       - coilbot.boardfile: api/boardfile.md
       - coilbot.control: api/control.md
       - coilbot.experiments: api/experiments.md
+      - coilbot.bench: api/bench.md
       - coilbot.sweep: api/sweep.md
       - Utilities: api/utilities.md

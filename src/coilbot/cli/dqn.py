@@ -93,8 +93,11 @@ def check_run_dir(out: Path, *, resume: bool, overwrite: bool) -> None:
 
 
 def build_config(ctx: typer.Context, values: dict, *, config: Optional[Path], resume: bool, out: Path):
-    """The DQNConfig of a train-dqn call: a base (``--config``, the run being resumed, or the options), then
-    every option given on the command line overriding its field."""
+    """The DQNConfig of a train-dqn call.
+
+    The base is ``--config``, the run being resumed, or the options; every option given on the command line
+    then overrides its field.
+    """
     from coilbot.deep.dqn import VARIANTS, DQNConfig
 
     base = None
@@ -198,13 +201,25 @@ def train_dqn(
         kw = _env_kwargs(env, values["board"], goal, start, case)
         summary = _train_lecture(out, env, kw, steps, seed)
     else:
-        from coilbot.deep.dqn import train
-
         cfg = build_config(ctx, values, config=config, resume=resume, out=out)
         mode = "resume" if resume else "overwrite" if overwrite else "new"
         record = _record(mode, [cfg.seed], total_steps=cfg.total_steps, variant=cfg.variant, env_id=cfg.env_id)
-        summary = train(cfg, out, resume=resume, progress=progress, record=record, tensorboard=tensorboard)
+        summary = _train_config(cfg, out, resume=resume, progress=progress, record=record, tensorboard=tensorboard)
     typer.echo(json.dumps(summary) if as_json else "\n".join(f"{k}: {v}" for k, v in summary.items()))
+
+
+def _train_config(cfg, out: Path, **kw) -> dict:
+    """Train a config: the single-robot DQN, or the shared DQN when ``env_id`` names a multi-robot env."""
+    from coilbot.deep.dqn import train
+    from coilbot.envs.multi import ENV_NAMES
+
+    if cfg.env_id not in ENV_NAMES:
+        return train(cfg, out, **kw)
+    from coilbot.deep.shared_dqn import train_shared
+
+    if kw.pop("resume"):
+        raise BadInput(f"--resume is not supported for the shared multi-robot DQN ({cfg.env_id!r}); train afresh")
+    return train_shared(cfg, out, **kw)
 
 
 def _train_lecture(out: Path, env_id: str, kw: dict, steps: int, seed: int) -> dict:
@@ -279,9 +294,10 @@ def evaluate(
     video_episodes: int = typer.Option(3, "--video-episodes", help="Episodes in the --video."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
-    """Greedy success rate, mean steps and mean return of a trained checkpoint on its env."""
-    from coilbot.deep.dqn import evaluate_policy
+    """Greedy success rate, mean steps and mean return of a trained checkpoint on its env.
 
+    A shared multi-robot DQN reports joint success (every robot on its goal).
+    """
     _checks.positive_int(episodes, "--episodes")
     _checks.positive_int(video_episodes, "--video-episodes")
     if video is not None:
@@ -291,6 +307,29 @@ def evaluate(
     if not cfg_file.is_file():
         raise BadInput(f"{checkpoint} is not a checkpoint: no config.json in {path}")
     doc = json.loads(cfg_file.read_text(encoding="utf-8"))
+    if doc.get("config", {}).get("env_id") in _multi_env_names():
+        if video is not None:
+            raise BadInput(f"--video records single-robot checkpoints; {checkpoint} is a shared multi-robot DQN "
+                           "(evaluate it without --video)")
+        from coilbot.deep.shared_dqn import evaluate_shared_checkpoint
+
+        result = evaluate_shared_checkpoint(path, episodes=episodes, seed=seed)
+    else:
+        result = _evaluate_single(path, doc, episodes, seed, video, video_episodes)
+    if as_json:
+        typer.echo(json.dumps(result))
+    else:
+        typer.echo(
+            f"episodes {result['episodes']}  success {result['success_rate']:.1%}  "
+            f"mean steps {result['mean_steps']:.2f}  mean return {result['mean_return']:.3f}"
+            + (f"  video {video} ({result['video_frames']} frames)" if video is not None else "")
+        )
+
+
+def _evaluate_single(path: Path, doc: dict, episodes: int, seed: int, video, video_episodes: int) -> dict:
+    """Greedy evaluation of a single-robot run directory, and its --video."""
+    from coilbot.deep.dqn import evaluate_policy
+
     act, env = load_actor(path, doc)
     result = evaluate_policy(act, env, episodes, seed)
     if video is not None:
@@ -300,11 +339,10 @@ def evaluate(
         frames = episode_frames(act, shown, min(video_episodes, episodes), seed)
         save_video(frames, video, fps=shown.metadata.get("render_fps", 4), scale=4)
         result = {**result, "video": str(video), "video_frames": len(frames)}
-    if as_json:
-        typer.echo(json.dumps(result))
-    else:
-        typer.echo(
-            f"episodes {result['episodes']}  success {result['success_rate']:.1%}  "
-            f"mean steps {result['mean_steps']:.2f}  mean return {result['mean_return']:.3f}"
-            + (f"  video {video} ({result['video_frames']} frames)" if video is not None else "")
-        )
+    return result
+
+
+def _multi_env_names() -> tuple[str, ...]:
+    from coilbot.envs.multi import ENV_NAMES
+
+    return ENV_NAMES

@@ -97,6 +97,8 @@ def pattern_currents(pattern, board) -> list[tuple[np.ndarray, float]]:
 
 @dataclass(frozen=True)
 class StepLog:
+    """One closed-loop step as logged: what was tracked, commanded and measured."""
+
     step: int
     time_s: float
     state: int | None
@@ -109,6 +111,8 @@ class StepLog:
 
 @dataclass(frozen=True)
 class LoopResult:
+    """The outcome of one closed-loop run."""
+
     reached: bool
     steps: int
     path: list[int]
@@ -117,6 +121,7 @@ class LoopResult:
     log: list[StepLog]
 
     def as_json(self) -> dict:
+        """The result as a JSON object (the fields of ``run --json``)."""
         return {"reached": self.reached, "steps": self.steps, "path": self.path,
                 "final_error_mm": self.final_error_mm, "stop_reason": self.stop_reason}
 
@@ -338,6 +343,7 @@ class VirtualRig:
                 self._server.stop()
 
     def run(self, policy: Callable[[int], str], goal: int, **kwargs) -> LoopResult:
+        """Run ``policy`` to ``goal`` on the simulated rig; keyword arguments go to :func:`run_loop`."""
         return run_loop(self.board, self.camera, self.tracker, self.lattice, policy, goal,
                         wait=self.plant.advance, truth=self.plant.position, params=self.params,
                         polarity=self.plant.sim.robot.polarity, **kwargs)

@@ -141,6 +141,7 @@ class BoardMap:
             raise BadInput(f"coil ({row}, {col}) is not on the {self.rows}x{self.cols} board {self.name!r}") from None
 
     def unit(self, uid: int) -> Unit:
+        """The control unit with id ``uid``."""
         for u in self.units:
             if u.id == uid:
                 return u
