@@ -20,9 +20,9 @@ import time
 from pathlib import Path
 
 import pytest
+from test_walkthrough import run_script
 
 from coilbot.cli import main
-from test_walkthrough import run_script
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 

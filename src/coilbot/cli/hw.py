@@ -19,8 +19,7 @@ app.add_typer(hw, name="hw")
 
 def board_map_of(command: str, board: str | None, board_map: str | None, board_file: Path | None = None, *,
                  virtual: bool = False):
-    """The :class:`BoardMap` of ``--map`` (or of 0.1's ``--board MAP``), of ``--board-file``, else the shipped
-    map of ``--board N``.
+    """The :class:`BoardMap` of ``--map`` (or 0.1's ``--board MAP``), ``--board-file``, or ``--board N``'s shipped one.
 
     A virtual board may run a board file without wiring on its generated map; a real one needs the file's [map].
     """
