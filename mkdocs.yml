@@ -62,6 +62,7 @@ nav:
       - coilbot.envs: api/envs.md
       - coilbot.deep: api/deep.md
       - coilbot.hardware: api/hardware.md
+      - coilbot.boardfile: api/boardfile.md
       - coilbot.control: api/control.md
       - coilbot.lab: api/lab.md
       - coilbot.experiments: api/experiments.md

@@ -28,8 +28,10 @@ from coilbot.actuation.patterns import (
     ActuationPattern,
     PatternParams,
     batch_patterns,
+    check_board,
     coil_array,
     neighbourhood_pattern,
+    params_for,
     pattern_for_move,
 )
 from coilbot.actuation.verify import MoveReport, report_from_rollout, representative_moves, verify_move, verify_pattern
@@ -45,10 +47,12 @@ __all__ = [
     "PathRun",
     "PatternParams",
     "batch_patterns",
+    "check_board",
     "coil_array",
     "estimate_outcomes",
     "move_outcome_counts",
     "neighbourhood_pattern",
+    "params_for",
     "path_actions",
     "pattern_for_move",
     "report_from_rollout",

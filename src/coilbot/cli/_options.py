@@ -4,6 +4,9 @@ Every command spells the same thing the same way:
 
 ==============  ================================================================
 ``--board N``   the board size, coils per side (11 for the paper's PCB)
+``--board-file F``  your own board (TOML, ``coilbot board init`` writes the
+                paper's): coils rows x cols, magnet, oil, limits, wiring;
+                with it ``--board`` may be left out, or must agree
 ``--port P``    the connection to a coil controller: ``virtual`` (the simulated
                 rig, where a command offers it), a serial device such as
                 ``/dev/ttyACM0``, a pty path, or ``socket://HOST:PORT``
@@ -33,12 +36,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import typer
+
 from coilbot.errors import BadInput
 
 BOARD_HELP = "Board size: coils per side (11 for the paper's PCB)."
 PORT_HELP = "Controller connection: 'virtual' (simulated rig), a serial port or pty path, or socket://HOST:PORT."
 MAP_HELP = "Board map: '8x8', '11x11' or a .toml file (default: the shipped map for --board)."
 JSON_HELP = "Print one JSON object on stdout instead of tables."
+BOARD_FILE_HELP = ("Board file (TOML; `coilbot board init` writes the paper's): coils rows x cols, magnet, oil, "
+                   "current limits, wiring. With it --board may be left out, or must agree.")
 
 #: Options that take every following value up to the next option.
 MULTI_VALUE = ("--path", "--obstacle")
@@ -112,3 +119,43 @@ def out_dir(path: Path, option: str = "--out") -> Path:
         raise BadInput(f"{option} {str(path)!r} names a {path.suffix} file, but the command writes a directory; "
                        "drop the suffix")
     return path
+
+
+def board_file_option():
+    """The ``--board-file`` option (default None: no file)."""
+    return typer.Option(None, "--board-file", help=BOARD_FILE_HELP, dir_okay=False)
+
+
+def resolve_board(size: int | None, board_file: Path | None, *, default: int = 11, option: str = "--board"):
+    """The board of a command: ``--board-file``'s, or the paper's at ``--board`` (default ``default``) coils per side.
+
+    A command resolves its board once here and hands the resulting
+    :class:`~coilbot.boardfile.Board`'s objects (coils, simulator, pattern
+    numbers, map) to the library; nothing below the CLI reads the file.
+    ``--board N`` alone is :func:`~coilbot.boardfile.paper_board` at N × N
+    coils, exactly as before board files.
+
+    Parameters
+    ----------
+    size : int or None
+        ``--board N`` as given (None when left out).
+    board_file : Path or None
+        ``--board-file FILE``.
+    default : int
+        Coils per side when neither is given.
+    option : str
+        How the command spells its size option, for the message.
+
+    Returns
+    -------
+    coilbot.boardfile.Board
+    """
+    from coilbot.boardfile import load_board, paper_board
+
+    if board_file is None:
+        return paper_board(default if size is None else size)
+    board = load_board(board_file)
+    if size is not None and (board.coils.rows, board.coils.cols) != (size, size):
+        raise BadInput(f"{option} {size} disagrees with the board file {board_file}, a {board.lattice.dims} board; "
+                       f"leave {option} out")
+    return board

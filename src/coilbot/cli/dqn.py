@@ -13,6 +13,28 @@ from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
 
+def _board_size(env: str, board: Optional[int], board_file: Optional[Path]) -> Optional[int]:
+    """``--board N``, or the coils per side of ``--board-file``: a run's config records its board as N.
+
+    So the file must be square, and for Physics-v0 have the paper's coils, magnet and oil.
+    """
+    if board_file is None:
+        return board
+    from coilbot.boardfile import paper_board
+
+    spec = _options.resolve_board(board, board_file)
+    lat = spec.lattice
+    if lat.rows != lat.cols:
+        raise BadInput(f"train-dqn records its board as coils per side; the board file's {lat.dims} board is not "
+                       "square (train on it from Python with the env's n=Lattice(rows, cols))")
+    paper = paper_board(lat.n)
+    physics = (spec.coils, spec.robot, spec.drag, spec.pattern_current)
+    if env == "coilbot/Physics-v0" and physics != (paper.coils, paper.robot, paper.drag, paper.pattern_current):
+        raise BadInput("train-dqn records Physics-v0 by coils per side, not a board file's coils, magnet and oil; "
+                       "train on them from Python with the env's sim=board.simulator()")
+    return lat.n
+
+
 def _env_kwargs(env: str, board: Optional[int], goal: Optional[str], start: Optional[str], case: Optional[str]) -> dict:
     kw: dict = {}
     if board is not None:
@@ -101,7 +123,7 @@ def build_config(ctx: typer.Context, values: dict, *, config: Optional[Path], re
             raise BadInput(f"unknown DQN variant {values['variant']!r}; expected one of {', '.join(VARIANTS)}")
         fields.update(VARIANTS[values["variant"]], variant=values["variant"])
     fields.update({field: values[opt] for opt, field in CONFIG_FIELDS.items() if _given(ctx, opt)})
-    given_env = [o for o in ENV_OPTIONS if _given(ctx, o)]
+    given_env = [o for o in ENV_OPTIONS if _given(ctx, o) or (o == "board" and _given(ctx, "board_file"))]
     if given_env:
         kw = _env_kwargs(fields["env_id"], *(values[o] if o in given_env else None for o in ENV_OPTIONS))
         fields["env_kwargs"] = {**fields["env_kwargs"], **kw}
@@ -135,6 +157,7 @@ def train_dqn(
     out: Path = typer.Option(..., "--out", help="Run directory (checkpoint, config.json, train.csv, eval.csv, run.json)."),
     env: str = typer.Option("coilbot/Pixels-v0", "--env", help="Gymnasium id: coilbot/Pixels-v0, coilbot/Lattice-v0, coilbot/Waypoint-v0, ..."),
     board: Optional[int] = typer.Option(None, "--board", help="Board size: coils per side (default 11)."),
+    board_file: Optional[Path] = _options.board_file_option(),
     steps: int = typer.Option(300_000, "--steps", help="Environment steps of training (lecture: episodes = steps / 20)."),
     variant: str = typer.Option("coilbot", "--variant", help="lecture, paper, double, dueling, nstep or coilbot."),
     seed: int = typer.Option(0, "--seed"),
@@ -170,12 +193,12 @@ def train_dqn(
 
     if tensorboard and importlib.util.find_spec("tensorboard") is None:
         raise BadInput("--tensorboard needs the tensorboard package, which is not installed: pip install tensorboard")
-    values = {k: v for k, v in ctx.params.items()}
+    values = {**ctx.params, "board": _board_size(env, board, board_file)}
     check_run_dir(out, resume=resume, overwrite=overwrite)
     if variant == "lecture" and config is None:
         if resume:
             raise BadInput("the lecture DQN cannot be resumed; train it again with --overwrite")
-        kw = _env_kwargs(env, board, goal, start, case)
+        kw = _env_kwargs(env, values["board"], goal, start, case)
         summary = _train_lecture(out, env, kw, steps, seed)
     else:
         cfg = build_config(ctx, values, config=config, resume=resume, out=out)

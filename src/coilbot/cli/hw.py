@@ -17,8 +17,12 @@ hw = typer.Typer(help="Coil controller: virtual board and self-test.", no_args_i
 app.add_typer(hw, name="hw")
 
 
-def board_map_of(command: str, board: str | None, board_map: str | None):
-    """The :class:`BoardMap` of ``--map`` (or of 0.1's ``--board MAP``), else the shipped map of ``--board N``."""
+def board_map_of(command: str, board: str | None, board_map: str | None, board_file: Path | None = None, *,
+                 virtual: bool = False):
+    """The :class:`BoardMap` of ``--map`` (or 0.1's ``--board MAP``), ``--board-file``, or ``--board N``'s shipped one.
+
+    A virtual board may run a board file without wiring on its generated map; a real one needs the file's [map].
+    """
     from coilbot.hardware.board_map import default_board_map, load_board_map
 
     n = None if board is None else _options.board_size(board, f"hw {command} --board MAP", "--map MAP")
@@ -27,10 +31,20 @@ def board_map_of(command: str, board: str | None, board_map: str | None):
             raise BadInput(f"--board is the board size (coils per side), got {board!r} beside --map {board_map}; "
                            f"drop --board {board}")
         board_map = board
+    if board_file is not None:
+        if board_map is not None:
+            raise BadInput(f"give the board map with --map MAP or --board-file FILE, not both (got --map {board_map})")
+        spec = _options.resolve_board(n, board_file)
+        if virtual:
+            return spec.virtual_map()
+        if spec.board_map is None:
+            raise BadInput(f"the board file {board_file} has no [map]: a real board needs its wiring; "
+                           "add a [map] section or give --map FILE.toml")
+        return spec.board_map
     if board_map is not None:
         bm = load_board_map(board_map)
-        if n is not None and bm.n != n:
-            raise BadInput(f"--map {board_map} is a {bm.n}x{bm.n} board, but --board says {n}; drop one")
+        if n is not None and (bm.rows, bm.cols) != (n, n):
+            raise BadInput(f"--map {board_map} is a {bm.rows}x{bm.cols} board, but --board says {n}; drop one")
         return bm
     return default_board_map(11 if n is None else n)
 
@@ -39,6 +53,7 @@ def board_map_of(command: str, board: str | None, board_map: str | None):
 def virtual(
     board: str = typer.Option(None, "--board", help=_options.BOARD_HELP + " Default 11."),
     board_map: str = typer.Option(None, "--map", help=_options.MAP_HELP),
+    board_file: Path = _options.board_file_option(),
     link: Path = typer.Option(None, "--link", help="Symlink this path to the pseudo-terminal (e.g. /tmp/coilbot-tty)."),
     listen: int = typer.Option(
         None, "--listen", help="Also serve on TCP 127.0.0.1:N (0: any free port); clients use --port socket://127.0.0.1:N."),
@@ -59,7 +74,7 @@ def virtual(
         listen = port
     if listen is not None and not 0 <= listen < 65536:
         raise BadInput(f"--listen must be a TCP port in 0..65535, got {listen}")
-    bm = board_map_of("virtual", board, board_map)
+    bm = board_map_of("virtual", board, board_map, board_file, virtual=True)
     server = VirtualBoardServer(VirtualBoard(bm))
 
     def _stop(signum, frame):
@@ -176,6 +191,7 @@ def check(
     port: str = typer.Option(..., "--port", help="The controller: a serial port, pty path or socket://HOST:PORT."),
     board: str = typer.Option(None, "--board", help=_options.BOARD_HELP + " Default 11."),
     board_map: str = typer.Option(None, "--map", help=_options.MAP_HELP),
+    board_file: Path = _options.board_file_option(),
     current: float = typer.Option(0.2, "--current", help="Test current per coil, A."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
 ):
@@ -183,12 +199,13 @@ def check(
 
     Exit 0 if every step passed, 1 if the board failed one (summary on stderr), 2 on bad input.
     """
-    bm = board_map_of("check", board, board_map)
+    bm = board_map_of("check", board, board_map, board_file)
     rows = self_test(port, bm, test_current=current)
     failed = [r for r in rows if not r["ok"]]
     ok = not failed and any(r["step"] == "watchdog" for r in rows)
     if as_json:
-        typer.echo(json.dumps({"port": port, "map": bm.name, "board": bm.n, "passed": ok, "steps": rows}))
+        size = bm.rows if bm.rows == bm.cols else f"{bm.rows}x{bm.cols}"
+        typer.echo(json.dumps({"port": port, "map": bm.name, "board": size, "passed": ok, "steps": rows}))
     else:
         width = max(len(r["step"]) for r in rows)
         typer.echo(f"{'step':<{width}}  result  detail")

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import json
 from enum import Enum
+from pathlib import Path
 
 import typer
 
 from coilbot import _checks
-from coilbot.cli import app
+from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
 
@@ -42,21 +43,21 @@ class WindowUnit(str, Enum):
 PROGRESS_EPISODES = 2000
 
 
-def build_problem(board, case, step_reward, env, mdp_file, actions=None):
+def build_problem(board, case, step_reward, env, mdp_file, actions=None, board_file=None):
     """The TabularMDP or env id to learn on, and its start state (or None)."""
-    given = [x is not None for x in (board, env, mdp_file)]
+    given = [x is not None for x in (board if board_file is None else board_file, env, mdp_file)]
     if sum(given) != 1:
-        raise BadInput("give exactly one of --board N, --env GYMNASIUM_ID or --mdp FILE")
-    if board is not None:
+        raise BadInput("give exactly one of --board N (or --board-file FILE), --env GYMNASIUM_ID or --mdp FILE")
+    if given[0]:
         from coilbot.experiments.paper import with_actions
-        from coilbot.layout import Lattice
         from coilbot.mdp.builders import paper_start, waypoint_mdp
 
+        lat = _options.resolve_board(board, board_file).lattice
         kw = {} if step_reward is None else {"step_reward": float(step_reward)}
         if actions not in (None, 4, 5):
             raise BadInput(f"--actions must be 4 (NE, SE, SW, NW, the paper's) or 5 (with STAY), got {actions}")
-        mdp = with_actions(waypoint_mdp(board, case, **kw), actions or 5)
-        return mdp, Lattice(board).waypoint_number(*paper_start(board))
+        mdp = with_actions(waypoint_mdp(lat, case, **kw), actions or 5)
+        return mdp, lat.waypoint_number(*paper_start(lat))
     for value, flag in ((step_reward, "--step-reward"), (actions, "--actions")):
         if value is not None:
             raise BadInput(f"{flag} applies to --board only")
@@ -135,6 +136,7 @@ def learn(
     algo: Algo = typer.Option(..., "--algo", help="Learner."),
     board: int = typer.Option(
         None, "--board", help="Board size, coils per side: learn on the paper's waypoint MDP of that board."),
+    board_file: Path = _options.board_file_option(),
     case: Case = typer.Option(Case.deterministic, "--case", help="Board transitions (with --board)."),
     step_reward: float = typer.Option(None, "--step-reward", help="Reward per ordinary transition (with --board; default -5)."),
     env: str = typer.Option(None, "--env", help="Gymnasium environment id with discrete spaces (e.g. CliffWalking-v1)."),
@@ -155,7 +157,7 @@ def learn(
     """Learn a policy with a tabular model-free method; board runs start at the centre of coil (N, N)."""
     _checks.positive_int(seeds, "--seeds")
     _checks.non_negative_int(seed, "--seed")
-    problem, start = build_problem(board, case.value, step_reward, env, mdp, actions)
+    problem, start = build_problem(board, case.value, step_reward, env, mdp, actions, board_file)
     kwargs = learner_kwargs(algo.value, alpha, epsilon, max_steps, window,
                             None if window_unit is None else window_unit.value)
     seed_list = list(range(seed, seed + seeds))

@@ -12,13 +12,12 @@ from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
 
-def load_policy(spec: str, n: int, goal: int):
-    """``"dp"`` (value iteration for ``goal``) or a JSON file with a ``policy`` object ``{state: action}``."""
+def load_policy(spec: str, lattice, goal: int):
+    """``"dp"`` (value iteration for ``goal`` on the board of ``lattice``) or a JSON file ``{state: action}``."""
     from coilbot.control.loop import dp_policy, policy_from_mapping
-    from coilbot.layout import Lattice
 
     if spec == "dp":
-        return dp_policy(n, goal)
+        return dp_policy(lattice, goal)
     path = Path(spec)
     if not path.is_file():
         raise BadInput(f"--policy must be 'dp' or a JSON policy file, got {spec!r} (no such file)")
@@ -30,7 +29,7 @@ def load_policy(spec: str, n: int, goal: int):
     if not isinstance(mapping, dict):
         raise BadInput(f"policy file {spec} must hold {{state: action}} or {{'policy': {{state: action}}}} "
                        "(e.g. `coilbot learn --json` output)")
-    return policy_from_mapping(mapping, Lattice(n))
+    return policy_from_mapping(mapping, lattice)
 
 
 def load_intrinsics(path: str | None):
@@ -46,19 +45,22 @@ def load_intrinsics(path: str | None):
         raise BadInput(f"--intrinsics {path}: need a JSON file with 'K' and 'dist' ({exc})") from None
 
 
-def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal: int | None, size: int,
+def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal: int | None, spec,
                 board_map: str | None, max_steps: int, seed: int, intrinsics: str | None, log_dir: Path | None):
-    """Run the loop from the CLI arguments; return ``(LoopResult, written paths)``."""
+    """Run the loop from the CLI arguments; return ``(LoopResult, written paths)``.
+
+    ``spec`` is the :class:`~coilbot.boardfile.Board` of ``--board``/``--board-file``
+    (:func:`~coilbot.cli._options.resolve_board`).
+    """
     from coilbot.experiments.closed_loop import Recorder, log_csv
-    from coilbot.layout import Lattice
     from coilbot.mdp.builders import paper_goal, paper_start
 
-    lat = Lattice(size)
-    start = lat.waypoint_number(*paper_start(size)) if start is None else start
-    goal = lat.waypoint_number(*paper_goal(size)) if goal is None else goal
+    lat = spec.lattice
+    start = lat.waypoint_number(*paper_start(lat)) if start is None else start
+    goal = lat.waypoint_number(*paper_goal(lat)) if goal is None else goal
     for name, s in (("--start", start), ("--goal", goal)):
         lat.waypoint_point(s)  # BadInput when out of range
-    pol = load_policy(policy, size, goal)
+    pol = load_policy(policy, lat, goal)
     simulated = camera == "sim"
     if simulated != (port == "virtual"):
         raise BadInput("--camera sim shows the simulated robot, which only --port virtual moves: use both or neither")
@@ -66,8 +68,9 @@ def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal:
         from coilbot.control.loop import VirtualRig
         from coilbot.hardware.board_map import load_board_map
 
-        bm = load_board_map(board_map) if board_map else None
-        with VirtualRig(size, start, seed=seed, board_map=bm) as rig:
+        bm = load_board_map(board_map) if board_map else spec.virtual_map()
+        with VirtualRig(spec.coils, start, seed=seed, board_map=bm, sim=spec.simulator(),
+                        params=spec.params()) as rig:
             rec = Recorder() if log_dir else None
             result = rig.run(pol, goal, max_steps=max_steps, on_frame=rec)
     else:
@@ -75,12 +78,14 @@ def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal:
 
         from coilbot.control.loop import HARDWARE_PERIOD, run_loop
         from coilbot.hardware.board import CoilBoard
-        from coilbot.hardware.board_map import default_board_map, load_board_map
+        from coilbot.hardware.board_map import load_board_map
         from coilbot.hardware.camera import OpenCVCamera
         from coilbot.hardware.tracker import Tracker
 
         K, dist = load_intrinsics(intrinsics)
-        bm = load_board_map(board_map) if board_map else default_board_map(size)
+        bm = load_board_map(board_map) if board_map else spec.board_map
+        if bm is None:
+            raise BadInput(f"a real {lat.dims} board needs its wiring: give --map FILE.toml or a board file with [map]")
         cam = OpenCVCamera(camera)
         try:
             tracker = Tracker(lat, K, dist)
@@ -88,7 +93,8 @@ def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal:
             rec = Recorder() if log_dir else None
             with CoilBoard.open(port, bm) as dev:
                 result = run_loop(dev, cam, tracker, lat, pol, goal, wait=time.sleep, period=HARDWARE_PERIOD,
-                                  max_steps=max_steps, on_frame=rec, clock=time.monotonic)
+                                  max_steps=max_steps, on_frame=rec, clock=time.monotonic, params=spec.params(),
+                                  polarity=spec.robot.polarity)
         finally:
             cam.close()
     return result, (_write_log(log_dir, log_csv(result.log), rec) if log_dir else [])
@@ -129,18 +135,17 @@ def _write_log(log_dir: Path, csv_text: str, recorder) -> list[Path]:
     return paths + ([video] if video is not None else [])
 
 
-def _connection(ctx: typer.Context, port: str, board: str, size: int | None) -> tuple[str, int]:
-    """``(port, board size)`` from the options, accepting 0.1's ``--board PORT`` and ``--size N``."""
-    n = _options.board_size(board, "run --board PORT", "--port PORT")
-    size_given = n is not None and ctx.get_parameter_source("board").name == "COMMANDLINE"
-    if n is None:  # 0.1: --board named the connection
+def _connection(ctx: typer.Context, port: str, board: str | None, size: int | None) -> tuple[str, int | None]:
+    """``(port, board size or None)`` from the options, accepting 0.1's ``--board PORT`` and ``--size N``."""
+    n = None if board is None else _options.board_size(board, "run --board PORT", "--port PORT")
+    if board is not None and n is None:  # 0.1: --board named the connection
         if ctx.get_parameter_source("port").name == "COMMANDLINE":
             raise BadInput(f"--board is the board size (coils per side), got {board!r} beside --port {port}; "
                            f"drop --board {board}")
-        port, n = board, 11
+        port = board
     if size is not None:
         _options.deprecated("run --size N", "--board N")
-        if size_given and n != size:
+        if n is not None and n != size:
             raise BadInput(f"--size {size} and --board {board} disagree; give only --board N")
         n = size
     return port, n
@@ -154,7 +159,8 @@ def run(
     camera: str = typer.Option("sim", "--camera", help="'sim', a camera index, or a video file / URL."),
     start: int = typer.Option(None, "--start", help="Start state (paper number; default the centre of coil (N, N))."),
     goal: int = typer.Option(None, "--goal", help="Goal state (paper number; default the centre of coil (1, 1))."),
-    board: str = typer.Option("11", "--board", help=_options.BOARD_HELP),
+    board: str = typer.Option(None, "--board", help=_options.BOARD_HELP),
+    board_file: Path = _options.board_file_option(),
     size: int = typer.Option(None, "--size", hidden=True, help="Deprecated spelling of --board N."),
     board_map: str = typer.Option(None, "--map", help=_options.MAP_HELP),
     max_steps: int = typer.Option(60, "--max-steps", help="Moves before giving up."),
@@ -170,8 +176,11 @@ def run(
     _checks.positive_int(max_steps, "--max-steps")
     if log_dir is not None:
         _options.out_dir(log_dir, "--log")
+    spec = _options.resolve_board(n, board_file)
     if robot and len(robot) > 1:
-        _run_joint(robot, port, camera, n, board_map, max_steps, seed, log_dir, as_json)
+        if board_file is not None:
+            raise BadInput("several robots run on the paper's board physics for now: drop --board-file, give --board N")
+        _run_joint(robot, port, camera, spec.lattice.n, board_map, max_steps, seed, log_dir, as_json)
         return
     if robot:
         from coilbot.cli.plan import parse_robot
@@ -179,7 +188,7 @@ def run(
         if start is not None or goal is not None:
             raise BadInput("give the robot either with --start/--goal or with --robot START:GOAL, not both")
         start, goal = parse_robot(robot[0])
-    result, paths = closed_loop(policy=policy, port=port, camera=camera, start=start, goal=goal, size=n,
+    result, paths = closed_loop(policy=policy, port=port, camera=camera, start=start, goal=goal, spec=spec,
                                 board_map=board_map, max_steps=max_steps, seed=seed, intrinsics=intrinsics,
                                 log_dir=log_dir)
     if as_json:

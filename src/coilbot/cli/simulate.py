@@ -36,6 +36,7 @@ def check_moves(lat, states: list[int]) -> list[tuple[int, int]]:
     from coilbot.layout import WAYPOINT_ACTIONS
 
     points = [lat.waypoint_point(s) for s in states]
+    board = f"--board {lat.rows}" if lat.rows == lat.cols else "--board-file FILE"
     for (a, p), (b, q) in zip(zip(states, points), zip(states[1:], points[1:])):
         reach = {}
         for name in WAYPOINT_ACTIONS:
@@ -45,54 +46,42 @@ def check_moves(lat, states: list[int]) -> list[tuple[int, int]]:
         if b not in reach:
             options = ", ".join(f"{s} ({name})" for s, name in sorted(reach.items()))
             raise BadInput(f"--path {a} -> {b} is not one diagonal move; from {a} one move reaches {options}. "
-                           f"`coilbot plan --board {lat.n} --start {a} --goal {b}` prints a legal path")
+                           f"`coilbot plan {board} --start {a} --goal {b}` prints a legal path")
     return points
 
 
-def render_gif(board: int, run, out: Path, *, fps: int = 10, speed: float = 2.0) -> Path:
-    """Write an animated GIF of a :class:`~coilbot.actuation.PathRun` (robot 0) atomically."""
-    import numpy as np
+def render_gif(sim, run, out: Path, *, params=None, fps: int = 10, speed: float = 2.0) -> Path:
+    """Write an animated GIF of a :class:`~coilbot.actuation.PathRun` (robot 0) atomically.
+
+    ``sim`` is the simulator that ran it; each frame shows which coils its
+    patterns (``params``) energise at that instant (:func:`coilbot.plots.path_animation`).
+    """
     from matplotlib.animation import FuncAnimation
-    from matplotlib.patches import Circle
 
     from coilbot import plots
-    from coilbot.layout import Lattice
+    from coilbot.actuation import DEFAULT_PARAMS, pattern_for_move
     from coilbot.progress import Task
 
-    lat = Lattice(board)
-    fig, ax = plots.plt.subplots(figsize=(5, 5), dpi=80)
-    plots.board_axes(ax, lat)
-    ideal = run.ideal * plots.MM
-    ax.plot(ideal[:, 0], ideal[:, 1], "r--", lw=1, label="planned")
-    plots.mark_start_goal(ax, lat, lat.waypoint_number(*run.points[0]), lat.waypoint_number(*run.points[-1]))
-    (trail,) = ax.plot([], [], "b-", lw=1.2, label="simulated")
-    robot = Circle((ideal[0, 0], ideal[0, 1]), 3.125 / 2, color="tab:blue", alpha=0.7, zorder=5)
-    ax.add_patch(robot)
-    title = ax.set_title("")
-    ax.legend(loc="upper right", fontsize=7)
-    times = run.times
-    path = run.path[:, 0] * plots.MM
-    frame_t = np.append(np.arange(0.0, times[-1], speed / fps), times[-1])  # always show the end
-    idx = np.minimum(np.searchsorted(times, frame_t), len(times) - 1)
+    params = DEFAULT_PARAMS if params is None else params
+    patterns = [pattern_for_move(sim.coils, tuple(p), a, params=params, polarity=sim.robot.polarity)
+                for p, a in zip(run.points[:-1], run.actions)]
+    fig, draw, frames = plots.path_animation(sim.coils.lattice, run, patterns, max_current=sim.coils.max_current,
+                                             fps=fps, speed=speed, radius=sim.robot.magnet.radius)
+    task = Task("simulate: GIF frames", len(frames))
 
-    task = Task("simulate: GIF frames", len(idx))
-
-    def draw(k):
-        i = idx[k]
-        trail.set_data(path[: i + 1, 0], path[: i + 1, 1])
-        robot.center = (path[i, 0], path[i, 1])
-        title.set_text(f"t = {times[i]:.2f} s")
+    def frame(k):
         task.update(k + 1)
-        return trail, robot, title
+        return draw(k)
 
-    anim = FuncAnimation(fig, draw, frames=len(idx), blit=False)
+    anim = FuncAnimation(fig, frame, frames=len(frames), blit=False)
     with task:
         return plots.save_animation(fig, anim, out, fps=fps)
 
 
 @app.command()
 def simulate(
-    board: int = typer.Option(11, "--board", help=_options.BOARD_HELP),
+    board: int = typer.Option(None, "--board", help=_options.BOARD_HELP),
+    board_file: Path = _options.board_file_option(),
     path: list[str] = typer.Option(None, "--path", help="States along the path, paper numbering: --path 138 149 160 ..."),
     out: Path = typer.Option(..., "--out", help="Animated GIF to write."),
     noise: str = typer.Option("nominal", "--noise", help="'nominal' (0.2 mm start, 5 % currents, 5 % moment) or 'none'."),
@@ -103,19 +92,20 @@ def simulate(
 ) -> None:
     """Animate the robot following a waypoint path through the coil actuation patterns."""
     from coilbot.actuation import simulate_path
-    from coilbot.layout import CoilArray, Lattice
-    from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE, Simulator
+    from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE
 
     states = _parse_path(path)
     _checks.choice(noise, "--noise", ("nominal", "none"))
     _checks.positive_int(fps, "--fps")
     _checks.positive_float(speed, "--speed")
     _options.out_file(out, (".gif",))
-    lat = Lattice(board)
+    spec = _options.resolve_board(board, board_file)
+    lat = spec.lattice
     points = check_moves(lat, states)
-    sim = Simulator(CoilArray(board))
-    run = simulate_path(sim, points, rollouts=1, noise=NOMINAL_NOISE if noise == "nominal" else NO_NOISE, seed=seed)
-    render_gif(board, run, out, fps=fps, speed=speed)
+    sim = spec.simulator()
+    run = simulate_path(sim, points, rollouts=1, noise=NOMINAL_NOISE if noise == "nominal" else NO_NOISE, seed=seed,
+                        params=spec.params())
+    render_gif(sim, run, out, params=spec.params(), fps=fps, speed=speed)
     summary = {
         "path": states,
         "actions": list(run.actions),

@@ -15,7 +15,7 @@ from coilbot import _checks
 from coilbot.envs import board_info
 from coilbot.envs.rendering import COLOURS, RENDER_MODES, HumanWindow, check_render_mode, render_or_show
 from coilbot.errors import BadInput
-from coilbot.layout import Lattice
+from coilbot.layout import as_lattice
 from coilbot.mdp.builders import board_mdp
 from coilbot.mdp.model import TabularMDP
 from coilbot.mdp.task import RANDOM, BoardTask
@@ -29,6 +29,18 @@ def sample_move(env: gym.Env, mdp: TabularMDP, action) -> tuple[int, float]:
     if not env.action_space.contains(action):
         raise BadInput(f"action must be an integer in 0..{env.action_space.n - 1}, got {action!r}")
     return mdp.sample(env.s, int(action), float(env.np_random.random()))
+
+
+def square_render(env: gym.Env, lattice, render_mode) -> None:
+    """The board renderer draws square boards (a square image): a rectangular one declares no render modes.
+
+    BadInput when ``render_mode`` asks for one on a rectangular ``lattice``.
+    """
+    if lattice.rows == lattice.cols:
+        return
+    if render_mode is not None:
+        raise BadInput(f"rendering draws square boards only, this one is {lattice.dims}; use render_mode=None")
+    env.metadata = {**type(env).metadata, "render_modes": []}
 
 
 class TabularEnv(gym.Env):
@@ -47,8 +59,9 @@ class TabularEnv(gym.Env):
     points : ndarray of int, shape (K, 2)
         Lattice point ``(r, c)`` of the first ``K`` states (for rendering);
         states beyond ``K`` (such as ``"off"``) are drawn without the robot.
-    n : int
-        Coils per side (for rendering).
+    board : int, Lattice or CoilArray
+        The board (coils per side of a square one), for rendering; only
+        square boards are drawn.
     start : int, "random"
         Start state index, or a uniform draw over non-terminal states.
     success : sequence of int
@@ -61,12 +74,13 @@ class TabularEnv(gym.Env):
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": 4}
 
-    def __init__(self, mdp: TabularMDP, points, n: int, *, start, success, max_steps: int | None, render_mode=None):
+    def __init__(self, mdp: TabularMDP, points, board, *, start, success, max_steps: int | None, render_mode=None):
         self.render_mode = check_render_mode(render_mode)
         self.max_steps = None if max_steps is None else _checks.positive_int(max_steps, "max_steps")
         self.mdp = mdp
         self.points = np.asarray(points, dtype=np.int64)
-        self.n = int(n)
+        self.lattice = as_lattice(board)
+        square_render(self, self.lattice, render_mode)
         self.success = frozenset(int(s) for s in success)
         self.observation_space = spaces.Discrete(mdp.n_states)
         self.action_space = spaces.Discrete(mdp.n_actions)
@@ -80,7 +94,6 @@ class TabularEnv(gym.Env):
             self._start = s0
         self._renderer = None
         self._window = HumanWindow(self.metadata["render_fps"]) if render_mode == "human" else None
-        self._lattice = Lattice(self.n)
         self.s = int(self._starts[0])
         self.t = 0
 
@@ -101,13 +114,13 @@ class TabularEnv(gym.Env):
 
     def _info(self, success: bool = False) -> dict:
         point = self.points[self.s] if self.s < len(self.points) else None
-        return board_info(self._lattice, point, self._goal_point(), success)
+        return board_info(self.lattice, point, self._goal_point(), success)
 
     def _init_task(self, task: BoardTask, max_steps, render_mode) -> None:
         """Initialise on the MDP of a board task (Waypoint-v0, Lattice-v0): start and success from the task."""
         self.task = task
         start = RANDOM if task.start == RANDOM else task.start_index
-        TabularEnv.__init__(self, board_mdp(task), task.points, task.n, start=start, success=[task.goal_index],
+        TabularEnv.__init__(self, board_mdp(task), task.points, task.lattice, start=start, success=[task.goal_index],
                             max_steps=max_steps, render_mode=render_mode)
 
     def _obs(self):
@@ -146,7 +159,7 @@ class TabularEnv(gym.Env):
         from coilbot.envs.rendering import BoardRenderer
 
         if self._renderer is None:
-            self._renderer = BoardRenderer(self.n)
+            self._renderer = BoardRenderer(self.lattice.n)
         goal = self._goal_point()
         if self.s < len(self.points):
             return self._renderer.frame(tuple(self.points[self.s]), goal)

@@ -10,9 +10,10 @@ from dataclasses import dataclass
 
 from coilbot import _checks
 from coilbot.envs import board_info
+from coilbot.envs.discrete import square_render
 from coilbot.envs.rendering import RENDER_MODES, BoardRenderer, HumanWindow, check_render_mode, render_or_show
 from coilbot.errors import BadInput
-from coilbot.layout import WAYPOINT_ACTIONS, CoilArray
+from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, as_lattice
 from coilbot.mdp.task import RANDOM, BoardTask
 
 
@@ -28,6 +29,7 @@ class PhysicsTask:
 
     board: CoilArray
     sim: object
+    params: object
     noise: object
     mode: str
     goal_rc: tuple
@@ -40,8 +42,13 @@ class PhysicsTask:
 
     @classmethod
     def build(cls, n, actions, *, goal, start, step_reward, goal_reward, edge_reward, goal_radius, dt_action,
-              noise) -> "PhysicsTask":
-        """The task of a Physics-v0 env from its constructor arguments, each one checked."""
+              noise, sim=None, params=None) -> "PhysicsTask":
+        """The task of a Physics-v0 env from its constructor arguments, each one checked.
+
+        ``sim`` (default: the default simulator of board ``n``) must be of board ``n``; ``params`` default
+        :func:`coilbot.actuation.params_for` it.
+        """
+        from coilbot.actuation import coil_array, params_for
         from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE, Simulator
 
         mode = _checks.choice(actions, "actions", ("patterns", "currents"))
@@ -51,14 +58,23 @@ class PhysicsTask:
                          edge_reward=edge_reward, goal=goal, start=start)
         if task.goal == RANDOM:
             raise BadInput("Physics-v0 needs a fixed goal lattice point, got 'random'")
-        board = CoilArray(n)
+        lattice = as_lattice(n)
+        sim = Simulator(coil_array(n if isinstance(n, CoilArray) else lattice)) if sim is None else sim
+        if sim.coils.lattice != lattice:
+            raise BadInput(f"the simulator's board {sim.coils.lattice.dims} is not the env's {lattice.dims}")
+        board = sim.coils
         start_rc = None if task.start == RANDOM else task.start
         if start_rc is not None and not board.lattice.is_waypoint(*start_rc):
             raise BadInput(f"start must be a waypoint (coil centre or corner), got {start_rc}")
-        return cls(board, Simulator(board), NOMINAL_NOISE if noise else NO_NOISE, mode, task.goal,
-                   board.lattice.position(*task.goal), start_rc,
+        return cls(board, sim, params_for(sim) if params is None else params, NOMINAL_NOISE if noise else NO_NOISE,
+                   mode, task.goal, board.lattice.position(*task.goal), start_rc,
                    (task.step_reward, task.goal_reward, task.edge_reward), goal_radius, dt_action,
-                   n * board.pitch / 2 + board.pitch)
+                   float(np.max(board.half_extent)) + board.pitch)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """Coil rows and columns of the board."""
+        return self.board.rows, self.board.cols
 
     @property
     def lattice(self):
@@ -69,7 +85,7 @@ class PhysicsTask:
         """Discrete move patterns, or one current level in [-1, 1] per coil."""
         if self.mode == "patterns":
             return spaces.Discrete(len(WAYPOINT_ACTIONS))
-        return spaces.Box(-1.0, 1.0, (self.board.n ** 2,), dtype=np.float32)
+        return spaces.Box(-1.0, 1.0, (self.board.n_coils,), dtype=np.float32)
 
     def observation_space(self):
         """Robot and goal positions ``(x, y, gx, gy)`` in metres from the board centre."""
@@ -89,19 +105,18 @@ class PhysicsTask:
         return [wps[int(i)] for i in rng.integers(len(wps), size=k)]
 
     def step(self, xy: np.ndarray, actions, rng: np.random.Generator):
-        """Move robots at ``xy`` (N, 2) by ``actions`` (N,) or (N, n*n).
+        """Move robots at ``xy`` (N, 2) by ``actions`` (N,) or (N, rows*cols).
 
         Returns ``(xy, reward, terminated, success, levels)``: new positions
         (N, 2), rewards (N,), terminated and success (N,) bool, and each
-        robot's last coil levels (N, n, n) in units of the driver's current.
+        robot's last coil levels (N, rows, cols) in units of the driver's current.
         """
-        n = self.board.n
         xy = np.array(xy, dtype=float)
         lost = np.zeros(len(xy), dtype=bool)
-        levels = np.zeros((len(xy), n, n))
+        levels = np.zeros((len(xy), *self.shape))
         if self.mode == "currents":
-            lv = np.clip(np.asarray(actions, dtype=float).reshape(len(xy), n * n), -1.0, 1.0)
-            levels[:] = lv.reshape(-1, n, n)
+            lv = np.clip(np.asarray(actions, dtype=float).reshape(len(xy), self.board.n_coils), -1.0, 1.0)
+            levels[:] = lv.reshape(-1, *self.shape)
             roll = self.sim.run(xy, self.board.coil_centres, lv[None] * self.board.max_current, [self.dt_action],
                                 noise=self.noise, seed=rng)
             xy, lost = roll.final, roll.lost.copy()
@@ -116,9 +131,8 @@ class PhysicsTask:
         """Each robot runs the pattern of its move from its nearest waypoint, all in one simulator call."""
         from coilbot.actuation import pattern_for_move
 
-        n = self.board.n
         lost = np.zeros(len(xy), dtype=bool)
-        levels = np.zeros((len(xy), n, n))
+        levels = np.zeros((len(xy), *self.shape))
         moving = []
         for k, a in enumerate(np.asarray(actions).reshape(-1)):
             name = WAYPOINT_ACTIONS[int(a)]
@@ -126,8 +140,8 @@ class PhysicsTask:
             if not self.lattice.contains(*self.lattice.step(*here, name)):
                 lost[k] = True  # no coil can make that move: the robot is driven off the edge
                 continue
-            pat = pattern_for_move(self.board, here, name)
-            levels[k] = pat.as_grid(n)[-1] / self.board.max_current
+            pat = pattern_for_move(self.board, here, name, params=self.params, polarity=self.sim.robot.polarity)
+            levels[k] = pat.as_grid(*self.shape)[-1] / self.board.max_current
             moving.append((k, pat))
         if moving:
             idx = [k for k, _ in moving]
@@ -162,7 +176,7 @@ class PhysicsTask:
         """The :data:`~coilbot.envs.INFO_KEYS` dict of one robot at ``xy`` (2,), m."""
         if lost:
             return board_info(self.lattice, None, self.goal_rc, False)
-        rc = np.clip(np.rint(self.lattice.lattice_coords(xy)), 0, self.lattice.size - 1).astype(int)
+        rc = np.clip(np.rint(self.lattice.lattice_coords(xy)), 0, np.array(self.lattice.shape) - 1).astype(int)
         out = board_info(self.lattice, rc, self.goal_rc, success)
         out["waypoint"] = self.lattice.waypoint_number(*self.lattice.nearest_waypoint(xy))
         out["position"] = np.array(xy, dtype=float)
@@ -175,7 +189,8 @@ class PhysicsEnv(gym.Env):
     """Drive the disc magnet to the goal with coil currents, in the overdamped physics model.
 
     Description
-        The robot is a disc magnet in oil over an ``n``×``n`` coil board,
+        The robot is a disc magnet in oil over a coil board (``n``×``n``, or
+        a board file's ``sim``),
         simulated by :class:`coilbot.physics.simulator.Simulator` (field
         tables, overdamped motion, lift and tipping checks).  The state is
         its continuous position.  Two action modes:
@@ -193,7 +208,7 @@ class PhysicsEnv(gym.Env):
 
     Action Space
         ``"patterns"``: ``Discrete(5)``, ``WAYPOINT_ACTIONS`` = NE, SE, SW, NW, STAY.
-        ``"currents"``: ``Box(-1, 1, (n * n,), float32)``, coils row-major
+        ``"currents"``: ``Box(-1, 1, (rows * cols,), float32)``, coils row-major
         from coil (1, 1).
 
     Observation Space
@@ -217,8 +232,8 @@ class PhysicsEnv(gym.Env):
 
     Parameters
     ----------
-    n : int
-        Coils per side.
+    n : int, Lattice or CoilArray
+        The board: coils per side of a square one, or any board.
     actions : {"patterns", "currents"}
     goal : (int, int) or "r,c"
         Goal lattice point (default the centre of coil (1, 1)).
@@ -234,6 +249,13 @@ class PhysicsEnv(gym.Env):
     max_steps : int or None
         Episode limit (None: none of its own, as ``gymnasium.make`` builds it).
     render_mode : {"rgb_array", "human", None}
+        Square boards only.
+    sim : Simulator, optional
+        The physics (a board file's: coils, magnet, drag); its board must be
+        ``n``'s.  Default: the default simulator of ``n``.
+    params : PatternParams, optional
+        The patterns' numbers (a board file's ``board.params()``); default
+        :func:`coilbot.actuation.params_for` the simulator.
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": 4}
@@ -253,22 +275,26 @@ class PhysicsEnv(gym.Env):
         noise: bool = True,
         max_steps: int | None = 50,
         render_mode=None,
+        sim=None,
+        params=None,
     ):
         self.render_mode = check_render_mode(render_mode)
         self.max_steps = None if max_steps is None else _checks.positive_int(max_steps, "max_steps")
         self.core = PhysicsTask.build(n, actions, goal=goal, start=start, step_reward=step_reward,
                                       goal_reward=goal_reward, edge_reward=edge_reward, goal_radius=goal_radius,
-                                      dt_action=dt_action, noise=noise)
+                                      dt_action=dt_action, noise=noise, sim=sim, params=params)
         self.mode = self.core.mode
-        self.board, self.lattice, self.n = self.core.board, self.core.lattice, int(n)
+        self.board, self.lattice, self.sim = self.core.board, self.core.lattice, self.core.sim
+        square_render(self, self.lattice, render_mode)
+        self.shape = self.core.shape
         self.goal_rc, self.goal_xy = self.core.goal_rc, self.core.goal_xy
         self.observation_space = self.core.observation_space()
         self.action_space = self.core.action_space()
         self._renderer = None
         self._window = HumanWindow(self.metadata["render_fps"]) if render_mode == "human" else None
-        self.xy = self.lattice.position(*self.lattice.coil_centre(n, n))
+        self.xy = self.lattice.position(*self.lattice.coil_centre(*self.shape))
         self.t = 0
-        self.last_levels = np.zeros((self.n, self.n))
+        self.last_levels = np.zeros(self.shape)
 
     def _obs(self) -> np.ndarray:
         return self.core.observe(self.xy[None])[0]
@@ -279,7 +305,7 @@ class PhysicsEnv(gym.Env):
         (rc,) = self.core.start_points(1, self.np_random)
         self.xy = self.lattice.position(*rc)
         self.t = 0
-        self.last_levels = np.zeros((self.n, self.n))
+        self.last_levels = np.zeros(self.shape)
         if self.render_mode == "human":
             self.render()
         return self._obs(), self.core.info(self.xy, False, False)
@@ -304,9 +330,9 @@ class PhysicsEnv(gym.Env):
 
     def _frame(self) -> np.ndarray:
         if self._renderer is None:
-            self._renderer = BoardRenderer(self.n)
+            self._renderer = BoardRenderer(self.lattice.n)
         rc = self.lattice.lattice_coords(self.xy)
-        rc = np.clip(rc, 0, self.lattice.size - 1)
+        rc = np.clip(rc, 0, np.array(self.lattice.shape) - 1)
         return self._renderer.frame((float(rc[0]), float(rc[1])), self.goal_rc, coils=self.last_levels)
 
     def close(self):

@@ -43,6 +43,36 @@ from coilbot.physics.table import CoilTable, TableSpec, coil_table, superpose
 DEFAULT_DRAG = 0.1
 
 
+def oil_drag(viscosity: float, radius: float, film: float) -> float:
+    """Translational drag of a disc magnet gliding on an oil film over the glass, N s/m.
+
+    ``drag = mu * (pi a^2 / h + 32 a / 3)``: the first term is plane Couette
+    shear of a film of thickness ``h`` under the magnet's face (area
+    ``pi a^2``; the lubrication limit ``h << a``, the velocity linear across
+    the film), the second the edgewise Stokes drag of a thin disc of radius
+    ``a`` in unbounded fluid (Happel & Brenner, *Low Reynolds number
+    hydrodynamics*: ``F = 32 mu a U / 3``), standing in for the drag on the
+    rim and the upper face.  The film term dominates (50x at the defaults)
+    and ``h`` is not measured: it is the number to calibrate against the
+    rig's move times (which scale linearly with the drag).  100 cSt oil
+    (0.097 Pa s) under the N52 disc with ``h = 8 um`` gives 0.095 N s/m,
+    close to :data:`DEFAULT_DRAG`.
+
+    Parameters
+    ----------
+    viscosity : float
+        Dynamic viscosity of the oil, Pa s.
+    radius : float
+        Magnet radius, m.
+    film : float
+        Oil film thickness under the magnet, m.
+    """
+    mu = _checks.positive_float(viscosity, "oil viscosity", unit="Pa s")
+    a = _checks.positive_float(radius, "magnet radius", unit="m")
+    h = _checks.positive_float(film, "oil film thickness", unit="m")
+    return mu * (np.pi * a**2 / h + 32.0 * a / 3.0)
+
+
 @dataclass(frozen=True)
 class Noise:
     """Independent per-rollout disturbances.
@@ -162,7 +192,8 @@ class Simulator:
         currents : array_like, shape (R, J) or (J,)
             Coil currents, A (positive attracts).
         moment : array_like, shape (R,) or None
-            Magnet moments, A m^2 (default: nominal).
+            Magnet moments, A m^2 (default: nominal); magnitudes, the sign
+            is the robot's polarity.
 
         Returns
         -------
@@ -174,6 +205,8 @@ class Simulator:
         ch = superpose(self.table, pos, coil_xy, currents)
         m = self.robot.moment if moment is None else np.asarray(moment, dtype=float)[:, None]
         ch = ch * m
+        if self.robot.polarity < 0:  # a south-up moment: every force and torque reversed (exactly)
+            ch = -ch
         return ch[:, :3], ch[:, 3:]
 
     def _velocity(self, F: np.ndarray) -> np.ndarray:
@@ -269,7 +302,7 @@ class Simulator:
         max_lift = np.full(R, -np.inf)
         max_ratio = np.zeros(R)
         max_gratio = np.zeros(R)
-        edge = self.coils.n * self.coils.pitch / 2
+        edge = self.coils.half_extent  # (x, y)
         stray, beyond = edge + self.coils.pitch / 2, edge + self.coils.pitch / 4
         lost = np.zeros(R, dtype=bool)
         path, times, t = [], [], 0.0
@@ -300,11 +333,11 @@ class Simulator:
                 pos = pos + 0.5 * self.dt * (v1 + self._velocity(F2))
                 if noise.diffusion > 0:
                     pos = pos + noise.diffusion * np.sqrt(self.dt) * rng.standard_normal((R, 2))
-                lost |= np.max(np.abs(pos), axis=1) > stray
+                lost |= np.any(np.abs(pos) > stray, axis=1)
                 F = observe(pos, cur)
                 t += self.dt
                 step_no += 1
-        lost |= np.max(np.abs(pos), axis=1) > beyond
+        lost |= np.any(np.abs(pos) > beyond, axis=1)
         if record_every:
             path.append(pos.copy())
             times.append(t)
