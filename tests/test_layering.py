@@ -25,6 +25,7 @@ LAYER_OF = {
     "errors": "leaf",
     "files": "leaf",
     "_checks": "leaf",
+    "limits": "leaf",
     "layout": "layout",
     "physics": "physics",
     "actuation": "actuation",

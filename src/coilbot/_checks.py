@@ -29,7 +29,22 @@ from coilbot.errors import BadInput
 
 def fail(name: str, expected: str, value, fix: str = "") -> NoReturn:
     """Raise the BadInput every check raises: ``<name> must be <expected>, got <value>[; <fix>]``."""
-    raise BadInput(f"{name} must be {expected}, got {value!r}" + (f"; {fix}" if fix else ""))
+    raise BadInput(f"{name} must be {expected}, got {_shown(value)}" + (f"; {fix}" if fix else ""))
+
+
+def _shown(value) -> str:
+    """``repr(value)``, cut to 60 characters (a 400-digit integer or a huge list stays one short line)."""
+    if isinstance(value, _Shown):
+        return value
+    try:
+        text = repr(value)
+    except ValueError:  # int too large for repr
+        text = f"an integer of more than {np.log10(2) * value.bit_length():.0f} digits"
+    return _Shown(text if len(text) <= 60 else text[:57] + "...")
+
+
+class _Shown(str):
+    """A value already shown by :func:`_shown`."""
 
 
 def is_integer(value) -> bool:
@@ -81,6 +96,17 @@ def is_number(value) -> bool:
     return isinstance(value, (numbers.Real, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
 
 
+def _finite_value(value) -> float | None:
+    """``float(value)`` when it is a finite number, else None (NaN, ±inf, and ints too large for a float)."""
+    if not is_number(value):
+        return None
+    try:
+        x = float(value)
+    except OverflowError:  # e.g. a 400-digit integer
+        return None
+    return x if np.isfinite(x) else None
+
+
 def finite_float(value, name: str, fix: str = "") -> float:
     """A finite real number, as a Python float."""
     return in_range(value, name, fix=fix)
@@ -92,9 +118,10 @@ def in_range(value, name: str, lo: float | None = None, hi: float | None = None,
 
     ``unit`` (e.g. ``"m"``, ``"A"``) is named in the message after the range.
     """
-    if not is_number(value) or not np.isfinite(float(value)) or _outside(float(value), lo, hi, lo_open, hi_open):
+    x = _finite_value(value)
+    if x is None or _outside(x, lo, hi, lo_open, hi_open):
         fail(name, _expected("number", lo, hi, lo_open, hi_open) + (f" ({unit})" if unit else ""), value, fix)
-    return float(value)
+    return x
 
 
 def positive_float(value, name: str, unit: str = "", fix: str = "") -> float:
@@ -124,3 +151,40 @@ def choice(value, name: str, options: Sequence, fix: str = ""):
         if same:
             return value
     fail(name, "one of " + ", ".join(repr(o) for o in options), value, fix)
+
+
+def seed(value, name: str = "seed") -> int:
+    """A seed for ``numpy.random.default_rng``: an integer >= 0 (NumPy refuses negative ones)."""
+    return non_negative_int(value, name)
+
+
+def rng(seed_or_generator, name: str = "seed") -> np.random.Generator:
+    """A ``numpy.random.Generator``: the one given, or a fresh one from a seed checked by :func:`seed`."""
+    if isinstance(seed_or_generator, np.random.Generator):
+        return seed_or_generator
+    return np.random.default_rng(seed(seed_or_generator, name))
+
+
+def int_list(text: str, name: str, *, count: int | None = None, example: str = "3,4") -> tuple[int, ...]:
+    """Integers from comma-separated text (``"3,4"``), exactly ``count`` of them when given."""
+    parts = [p.strip() for p in str(text).split(",")]
+    try:
+        values = tuple(int(p) for p in parts)
+    except ValueError:
+        values = None
+    if values is None or (count is not None and len(values) != count):
+        what = f"{count} comma-separated integers" if count else "comma-separated integers"
+        fail(name, f"{what} (e.g. {example!r})", text)
+    return values
+
+
+def array_scalar(value, name: str):
+    """The one element of a 0-d (or size-1) numeric array, as a Python number; for scalars read from files.
+
+    Refuses arrays of several elements, strings, bools and object arrays with the usual wording.
+    """
+    arr = np.asarray(value)
+    if arr.size != 1 or arr.ndim > 1 or arr.dtype.kind not in "iuf":
+        shown = f"an array of shape {arr.shape} and dtype {arr.dtype}"
+        fail(name, "a single number", _Shown(shown))
+    return arr.reshape(()).item()

@@ -5,7 +5,11 @@ imported here in order.  Heavy libraries (torch, magpylib, opencv) are
 imported inside the command functions so ``coilbot --help`` stays fast.
 
 Any :class:`~coilbot.errors.CoilbotError` becomes one line on stderr and
-exit status 2, never a traceback.
+exit status 2, never a traceback.  Commands check their inputs and output
+paths before they start (:mod:`coilbot._checks`, :mod:`coilbot.limits`,
+:func:`coilbot.files.check_writable`); as a last resort an ``OSError``
+(a file system that refuses a write mid-run) or a ``MemoryError`` also
+becomes one line and exit status 2.
 """
 
 from __future__ import annotations
@@ -70,6 +74,11 @@ def main(argv: list[str] | None = None) -> int:
         ctx = getattr(exc, "ctx", None)
         hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
         return _error_line(exc.format_message() + hint)
+    except OSError as exc:  # last resort: commands check their paths before they start
+        where = f"{exc.filename}: " if exc.filename else ""
+        return _error_line(f"{where}{exc.strerror or exc} ({type(exc).__name__})")
+    except MemoryError:  # last resort: sizes are checked against coilbot.limits before allocating
+        return _error_line("out of memory; use a smaller board, MDP or run (see coilbot.limits)")
     except (typer.Abort, KeyboardInterrupt):
         typer.echo("coilbot: interrupted", err=True)
         return 130
