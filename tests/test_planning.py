@@ -207,3 +207,67 @@ def test_policy_iteration_from_a_stochastic_policy():
     expected = [-min(r + c, 6 - r - c) for r in range(4) for c in range(4)]
     np.testing.assert_allclose(res.V, expected, atol=1e-9)
     assert res.converged and res.iterations == 2
+
+
+def positive_cycle():
+    """States 0 <-> 1 pay +1 per move ("loop"); "exit" ends in terminal 2 with reward 0.
+
+    γ = 1: a terminal is reachable from everywhere, but looping forever is worth +inf.
+    """
+    s, a, s2 = [0, 0, 1, 1], [0, 1, 0, 1], [1, 2, 0, 2]
+    return TabularMDP.from_transitions(3, 2, s, a, s2, [1] * 4, [1, 0, 1, 0], gamma=1.0, terminal=[2],
+                                       actions=["loop", "exit"])
+
+
+@pytest.mark.parametrize("solve", [
+    lambda m, **kw: value_iteration(m, **kw),
+    lambda m, **kw: value_iteration(m, sweep="in-place", **kw),
+    lambda m, **kw: q_value_iteration(m, **kw),
+    lambda m, **kw: q_value_iteration(m, sweep="in-place", **kw),
+    lambda m, **kw: modified_policy_iteration(m, **kw),
+])
+def test_unbounded_values_stop_with_bad_input(solve):
+    # V_k(0) = k: each sweep adds exactly 1, forever; the guard stops after S + 1 = 3 (at least 100) sweeps.
+    with pytest.raises(BadInput, match="values still grow by [12] per sweep after 101 sweeps"):
+        solve(positive_cycle())
+    res = solve(positive_cycle(), max_iter=50)  # an explicit bound is the caller's choice: no error
+    assert res.iterations == 50 and not res.converged
+
+
+def test_values_that_overflow_stop_with_bad_input():
+    # V_1 = 1e308 + 0.9 * 0 at state 0; sweep 2 gives 1e308 + 0.9e308 = inf, and inf - inf = NaN after.
+    big = TabularMDP.from_transitions(2, 2, [0, 0], [0, 1], [0, 1], [1, 1], [1e308, -1e308], gamma=0.9, terminal=[1])
+    for solve in (value_iteration, q_value_iteration):
+        with pytest.raises(BadInput, match="NaN or infinite at sweep 2"):
+            solve(big)
+    with pytest.raises(BadInput, match="NaN or infinite"):  # in its first evaluation round
+        modified_policy_iteration(big)
+    with pytest.raises(BadInput, match="NaN or infinite"):
+        policy_evaluation(big, [0, 0])
+    with pytest.raises(BadInput, match="NaN or infinite"):
+        policy_iteration(big)
+
+
+def test_long_undiscounted_chain_is_not_mistaken_for_divergence():
+    # A chain of 300 states, +1 per move to the terminal: V(s) = 300 - s.  For 300 sweeps the
+    # largest change is exactly +1 (the far end still learns its distance): a plateau as long
+    # as the longest path, which the guard's window (S + 1) must outlast.
+    S = 301
+    s = np.arange(S - 1)
+    m = TabularMDP.from_transitions(S, 1, s, np.zeros(S - 1), s + 1, np.ones(S - 1), np.ones(S - 1), gamma=1.0,
+                                    terminal=[S - 1])
+    res = value_iteration(m)
+    assert res.converged and res.iterations == 301
+    np.testing.assert_array_equal(res.V, np.arange(S)[::-1])
+
+
+def test_default_sweep_limit_is_bad_input(monkeypatch):
+    from coilbot import limits
+
+    monkeypatch.setattr(limits, "SWEEPS", limits.Limit("sweeps", 5, how="pass max_iter"))
+    m = random_mdp(0, gamma=0.99)  # needs ~2000 sweeps to reach θ = 1e-10
+    with pytest.raises(BadInput, match="did not converge within 5 sweeps .*; pass max_iter"):
+        value_iteration(m)
+    with pytest.raises(BadInput, match="within 5 sweeps"):
+        policy_evaluation(m, np.zeros(m.n_states, dtype=int))
+    assert value_iteration(m, max_iter=5).iterations == 5

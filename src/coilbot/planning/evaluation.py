@@ -8,6 +8,8 @@ below ``θ``.  ``max_iter`` bounds the number of sweeps (then
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -18,6 +20,7 @@ from coilbot.mdp.policy import as_policy_matrix, greedy_from_q
 from coilbot.planning import _kernels
 from coilbot.planning.result import (
     PlanningResult,
+    SweepGuard,
     check_max_iter,
     check_sweep,
     check_terminates,
@@ -78,8 +81,11 @@ def policy_evaluation(
         Synchronous (Jacobi) sweeps, or in-place (Gauss-Seidel) sweeps in
         state order that use each new value at once.
     max_iter : int, optional
-        Stop after this many sweeps at most.  Required with γ = 1 when the
-        policy may never terminate.
+        Stop after this many sweeps at most (``converged`` False if the rule
+        was not met).  Without it, a run that has not converged after
+        :data:`coilbot.limits.SWEEPS` sweeps raises BadInput, as do
+        non-finite values (:class:`~coilbot.planning.result.SweepGuard`).
+        Required with γ = 1 when the policy may never terminate.
     V0 : array_like, shape (S,), optional
         Initial values (default 0).
     trace : bool
@@ -92,7 +98,8 @@ def policy_evaluation(
     sweep_once = _sweeper(mdp, sweep, max_iter, lambda backup, V, out: backup.policy(pi, V, mdp.gamma, out),
                           lambda arrays, V: _kernels.bellman_policy_inplace(*arrays, pi, V, mdp.gamma))
     V, deltas, converged, history = iterate_sweeps(
-        initial_values(mdp, V0), sweep_once, stopping_rule(mdp, theta, None), max_iter, trace
+        initial_values(mdp, V0), sweep_once, stopping_rule(mdp, theta, None),
+        SweepGuard(mdp, max_iter, "policy evaluation"), trace,
     )
     Q = q_from_v(mdp, V)
     _, ties = greedy_from_q(Q, mdp.terminal)
@@ -122,9 +129,13 @@ def evaluate_exact(mdp: TabularMDP, policy) -> PlanningResult:
     M = sp.identity(len(live), format="csc") - mdp.gamma * P_pi[live][:, live].tocsc()
     V = np.zeros(S)
     if len(live):
-        V[live] = np.atleast_1d(spla.spsolve(M, R_pi[live]))
+        with warnings.catch_warnings(), np.errstate(all="ignore"):  # a singular system is reported below, in one line
+            warnings.simplefilter("ignore")
+            V[live] = np.atleast_1d(spla.spsolve(M, R_pi[live]))
     if not np.all(np.isfinite(V)):
-        raise BadInput("the policy's Bellman system is singular; use gamma < 1 or a policy that terminates")
+        raise BadInput("exact evaluation gave NaN or infinite values: the policy's Bellman system is singular, or "
+                       f"rewards up to {np.max(np.abs(mdp.rewards), initial=0.0):.3g} overflow float64; use "
+                       "gamma < 1, a policy that terminates, or smaller rewards")
     Q = q_from_v(mdp, V)
     _, ties = greedy_from_q(Q, mdp.terminal)
     evaluated = np.argmax(pi, axis=1)

@@ -13,7 +13,11 @@ Two rules are offered, chosen by the caller:
   ``theta`` is ignored.
 
 ``max_iter`` bounds the number of sweeps under either rule; ``converged``
-in the result says whether the rule was met.
+in the result says whether the rule was met.  Without ``max_iter`` every
+method stops after :data:`coilbot.limits.SWEEPS` sweeps (or rounds) with
+BadInput, and every method refuses values that become NaN or infinite, or
+that grow without bound with γ = 1
+(:class:`~coilbot.planning.result.SweepGuard`).
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from coilbot.planning import _kernels
 from coilbot.planning.evaluation import _arrays, _sweeper, evaluate_exact, policy_evaluation
 from coilbot.planning.result import (
     PlanningResult,
+    SweepGuard,
     check_max_iter,
     check_sweep,
     check_terminates,
@@ -82,7 +87,8 @@ def value_iteration(
     arg = np.empty(mdp.n_states, dtype=np.int64)
     sweep_once = _sweeper(mdp, sweep, max_iter, lambda backup, V, out: backup.max(V, mdp.gamma, out, arg),
                           lambda arrays, V: _kernels.bellman_max_inplace(*arrays, V, mdp.gamma))
-    V, deltas, converged, history = iterate_sweeps(initial_values(mdp, V0), sweep_once, done, max_iter, trace)
+    guard = SweepGuard(mdp, max_iter, "value iteration")
+    V, deltas, converged, history = iterate_sweeps(initial_values(mdp, V0), sweep_once, done, guard, trace)
     Q = q_from_v(mdp, V)
     policy, ties = greedy_from_q(Q, mdp.terminal)
     return PlanningResult(f"value-iteration ({sweep})", V, Q, policy, ties, len(deltas), deltas, converged, history)
@@ -129,7 +135,7 @@ def q_value_iteration(
             _kernels.q_backup_inplace(indptr, indices, data, R, terminal, Q, mdp.gamma)
         return Q, (Q - Q_old).reshape(-1)
 
-    Q, deltas, converged, history = iterate_sweeps(Q, sweep_once, done, max_iter, trace)
+    Q, deltas, converged, history = iterate_sweeps(Q, sweep_once, done, SweepGuard(mdp, max_iter, "Q iteration"), trace)
     V = Q.max(axis=1)
     V[mdp.terminal] = 0.0
     policy, ties = greedy_from_q(Q, mdp.terminal)
@@ -190,14 +196,14 @@ def policy_iteration(
             evaluated = np.argmax(evaluated, axis=1)
     policy = evaluated if evaluated.ndim == 1 else np.argmax(evaluated, axis=1)
     V_prev = np.zeros(mdp.n_states)
-    deltas: list[float] = []
+    guard = SweepGuard(mdp, max_iter, "policy iteration", sweeps=False)
     converged = False
     while True:
         if evaluation == "exact":
             V = evaluate_exact(mdp, evaluated).V
         else:
             V = policy_evaluation(mdp, evaluated, theta=theta, V0=V_prev).V
-        deltas.append(float(np.max(np.abs(V - V_prev))))
+        guard.after(V - V_prev)
         V_prev = V
         Q = q_from_v(mdp, V)
         new_policy, ties = _improve(Q, mdp.terminal, policy)
@@ -205,9 +211,10 @@ def policy_iteration(
             converged = True
             break
         policy = evaluated = new_policy
-        if max_iter is not None and len(deltas) >= max_iter:
+        if not guard.more():
             break
-    return PlanningResult("policy-iteration", V, Q, policy, ties, len(deltas), np.array(deltas), converged)
+    return PlanningResult("policy-iteration", V, Q, policy, ties, len(guard.deltas), np.array(guard.deltas),
+                          converged)
 
 
 def modified_policy_iteration(
@@ -234,18 +241,20 @@ def modified_policy_iteration(
     V = initial_values(mdp, V0)
     V_new = np.empty_like(V)
     arg = np.empty(mdp.n_states, dtype=np.int64)
-    deltas: list[float] = []
+    guard = SweepGuard(mdp, max_iter, "modified policy iteration")
     converged = False
-    while max_iter is None or len(deltas) < max_iter:
-        backup.max(V, mdp.gamma, V_new, arg)
-        change = V_new - V
-        V, V_new = V_new, V
-        deltas.append(float(np.max(np.abs(change))))
-        if done(change):
-            converged = True
-            break
-        if m:
-            V = policy_evaluation(mdp, arg, max_iter=int(m), V0=V, theta=np.finfo(float).tiny).V
+    with np.errstate(over="ignore", invalid="ignore"):  # the guard reports non-finite values in one line
+        while guard.more():
+            backup.max(V, mdp.gamma, V_new, arg)
+            change = V_new - V
+            V, V_new = V_new, V
+            guard.after(change)
+            if done(change):
+                converged = True
+                break
+            if m:
+                V = policy_evaluation(mdp, arg, max_iter=int(m), V0=V, theta=np.finfo(float).tiny).V
     Q = q_from_v(mdp, V)
     policy, ties = greedy_from_q(Q, mdp.terminal)
-    return PlanningResult("modified-policy-iteration", V, Q, policy, ties, len(deltas), np.array(deltas), converged)
+    return PlanningResult("modified-policy-iteration", V, Q, policy, ties, len(guard.deltas), np.array(guard.deltas),
+                          converged)

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from coilbot import _checks
+from coilbot import _checks, limits
 from coilbot.errors import BadInput
 from coilbot.mdp.model import TabularMDP
 
@@ -148,8 +148,68 @@ def stopping_rule(mdp: TabularMDP, theta: float, epsilon: float | None):
     return lambda change: float(np.max(change) - np.min(change)) < thresh
 
 
-def iterate_sweeps(x: np.ndarray, sweep_once, done, max_iter: int | None, trace: bool):
-    """Repeat ``x, change = sweep_once(x)`` until ``done(change)`` or ``max_iter`` sweeps.
+class SweepGuard:
+    """Stops an iterative planner that cannot finish: values that are not finite, or grow without bound.
+
+    Every iterative method (policy evaluation, value iteration in V and Q form, policy
+    iteration, modified policy iteration) calls :meth:`after` once per sweep (or round) with
+    the sweep's changes, which costs a max and a min over an array the method computes anyway;
+    the compiled kernels are untouched.  It raises :class:`~coilbot.errors.BadInput` when
+
+    * a value is NaN or ±inf (rewards near the float64 range: inf - inf = NaN, and NaN < θ is
+      never true, so the stopping rule alone would never end the loop);
+    * with γ = 1, the largest change has not shrunk at all over the last ``window`` sweeps
+      and is an increase: values grow by a fixed amount per sweep, the sign of a cycle with
+      positive reward from which a terminal state is still reachable (the optimal value is
+      unbounded).  Each sweep is a non-expansion in the max norm, so the largest change never
+      grows; a run that converges makes it shrink within ``window`` = S + 1 sweeps (more than
+      the longest path without a cycle).  Not for policy iteration (``sweeps=False``), whose
+      rounds are not sweeps: an unbounded policy is refused by its exact evaluation;
+    * no ``max_iter`` was given and :data:`coilbot.limits.SWEEPS` sweeps did not meet the
+      stopping rule (with ``max_iter`` the method stops there and reports ``converged`` False).
+    """
+
+    def __init__(self, mdp: TabularMDP, max_iter: int | None, method: str, *, sweeps: bool = True):
+        self.method = method
+        self.sweeps = sweeps
+        self.explicit = max_iter is not None
+        self.limit = max_iter if max_iter is not None else limits.SWEEPS.value()
+        self.undiscounted = mdp.gamma == 1.0
+        self.window = max(mdp.n_states + 1, 100)
+        self.max_reward = float(np.max(np.abs(mdp.rewards), initial=0.0))
+        self.deltas: list[float] = []
+
+    def more(self) -> bool:
+        """Whether another sweep may run; BadInput when the default limit is used up."""
+        if len(self.deltas) < self.limit:
+            return True
+        if not self.explicit:
+            raise BadInput(f"{self.method} did not converge within {self.limit:,} {'sweeps' if self.sweeps else 'rounds'} (the default limit; the last "
+                           f"sweep changed a value by {self.deltas[-1]:.3g}); {limits.SWEEPS.fix()}")
+        return False
+
+    def after(self, change: np.ndarray) -> float:
+        """Record one sweep's changes; return the largest absolute change, or raise when the run cannot finish."""
+        hi, lo = float(np.max(change)), float(np.min(change))
+        delta = max(abs(hi), abs(lo))
+        k = len(self.deltas)
+        self.deltas.append(delta)
+        if not np.isfinite(delta):
+            raise BadInput(f"{self.method}: values became NaN or infinite at sweep {k + 1} (rewards up to "
+                           f"{self.max_reward:.3g} overflow float64 here); scale the rewards down")
+        if (self.sweeps and self.undiscounted and k >= self.window and delta > 0 and hi == delta
+                and delta >= self.deltas[k - self.window]):
+            raise BadInput(f"{self.method}: gamma = 1 and values still grow by {delta:.3g} per sweep after {k + 1} "
+                           "sweeps: a cycle with positive reward makes the optimal value unbounded; use gamma < 1 "
+                           "or bound the sweeps with max_iter (--max-iter)")
+        return delta
+
+
+def iterate_sweeps(x: np.ndarray, sweep_once, done, guard: SweepGuard, trace: bool):
+    """Repeat ``x, change = sweep_once(x)`` until ``done(change)``, or the sweeps ``guard`` allows run out.
+
+    ``guard`` (a :class:`SweepGuard`) refuses non-finite or diverging values and bounds the
+    sweeps by ``max_iter`` or, without one, by :data:`coilbot.limits.SWEEPS`.
 
     Returns
     -------
@@ -163,17 +223,17 @@ def iterate_sweeps(x: np.ndarray, sweep_once, done, max_iter: int | None, trace:
         With ``trace``: ``x`` before the first and after every sweep, (K + 1, ...).
     """
     history = [x.copy()] if trace else None
-    deltas: list[float] = []
     converged = False
-    while max_iter is None or len(deltas) < max_iter:
-        x, change = sweep_once(x)
-        deltas.append(float(np.max(np.abs(change))))
-        if trace:
-            history.append(x.copy())
-        if done(change):
-            converged = True
-            break
-    return x, np.array(deltas), converged, (np.array(history) if trace else None)
+    with np.errstate(over="ignore", invalid="ignore"):  # the guard reports non-finite values in one line
+        while guard.more():
+            x, change = sweep_once(x)
+            guard.after(change)
+            if trace:
+                history.append(x.copy())
+            if done(change):
+                converged = True
+                break
+    return x, np.array(guard.deltas), converged, (np.array(history) if trace else None)
 
 
 def initial_values(mdp: TabularMDP, V0) -> np.ndarray:
