@@ -94,3 +94,15 @@ def test_gymnasium_round_trip_frozen_lake():
     np.testing.assert_allclose(back.R, m.R)
     # Reaching the goal (15) from 14 pays 1 with probability 1/3 under "right".
     assert m.R[14, 2] == pytest.approx(1 / 3)
+
+
+def test_labels_whose_text_collides_are_refused():
+    # 1 and "1" would both be the JSON key "1" of every result: one state's values would overwrite the other's.
+    from coilbot.mdp.model import label_table, label_text
+
+    with pytest.raises(BadInput, match=r"state labels 1 \(position 0\) and '1' \(position 2\) have the same text '1'"):
+        label_table([1, "a", "1"], "state")
+    with pytest.raises(BadInput, match="same text '7'"):
+        TabularMDP.from_transitions(2, 1, [0, 1], [0, 0], [1, 1], [1, 1], [0, 0], gamma=0.9, states=[np.int64(7), "7"])
+    assert label_table([1, "01", "a"], "state") == {1: 0, "01": 1, "a": 2}
+    assert [label_text(x) for x in (1, np.int64(-3), "x")] == ["1", "-3", "x"]

@@ -27,7 +27,7 @@ from functools import cached_property
 
 import numpy as np
 
-from coilbot import _checks
+from coilbot import _checks, limits
 from coilbot.errors import BadInput
 
 #: Default coil pitch of the paper's PCB, metres.
@@ -69,7 +69,7 @@ class Lattice:
     pitch: float = PITCH
 
     def __post_init__(self) -> None:
-        _checks.positive_int(self.n, "board size (coils per side)")
+        limits.BOARD.check(_checks.positive_int(self.n, "board size (coils per side)"), "board size")
         _checks.positive_float(self.pitch, "coil pitch", unit="m")
 
     @property

@@ -25,10 +25,6 @@ class Sweep(str, Enum):
     in_place = "in-place"
 
 
-def _key(label) -> str:
-    return label if isinstance(label, str) else json.dumps(label)
-
-
 def solve_file(
     path: Path,
     method: str,
@@ -41,6 +37,7 @@ def solve_file(
 ) -> dict:
     """Solve an MDP file; return the JSON-ready result object of ``coilbot solve --json``."""
     from coilbot.mdp.io import mdp_from_json, policy_from_json, read_json_file, read_mdp
+    from coilbot.mdp.model import label_text
     from coilbot import planning
 
     if path.suffix.lower() == ".npz":
@@ -71,10 +68,10 @@ def solve_file(
     states, actions = mdp.states, mdp.actions
     out = {
         "method": method,
-        "V": {_key(s): float(v) for s, v in zip(states, res.V)},
-        "Q": {_key(s): {_key(a): float(q) for a, q in zip(actions, row)} for s, row in zip(states, res.Q)},
+        "V": {label_text(s): float(v) for s, v in zip(states, res.V)},
+        "Q": {label_text(s): {label_text(a): float(q) for a, q in zip(actions, row)} for s, row in zip(states, res.Q)},
         "policy": {
-            _key(s): (None if mdp.terminal[k] else actions[int(res.policy[k])]) for k, s in enumerate(states)
+            label_text(s): (None if mdp.terminal[k] else actions[int(res.policy[k])]) for k, s in enumerate(states)
         },
         "iterations": int(res.iterations),
         "deltas": [float(d) for d in res.deltas],
@@ -83,7 +80,7 @@ def solve_file(
     if trace:
         # Q iteration traces Q tables; report V = max_a Q (0 at terminals).
         tr = res.trace if res.trace.ndim == 2 else res.trace.max(axis=2)
-        out["trace"] = [{_key(s): float(v) for s, v in zip(states, row)} for row in tr]
+        out["trace"] = [{label_text(s): float(v) for s, v in zip(states, row)} for row in tr]
     return out
 
 

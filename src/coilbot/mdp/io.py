@@ -19,24 +19,18 @@ int64 ``terminal`` (state indices).  Labels are the indices.
 
 from __future__ import annotations
 
-import json
 import os
-import zipfile
 from pathlib import Path
 
 import numpy as np
 
-from coilbot import _checks
+from coilbot import _checks, limits
 from coilbot.errors import BadInput
-from coilbot.files import write_json, write_npz
-from coilbot.mdp.model import TabularMDP, label_table
+from coilbot.files import read_json, read_npz, write_json, write_npz
+from coilbot.mdp.model import TabularMDP, label_table, label_text
 
 _REQUIRED_JSON = ("gamma", "states", "actions", "transitions")
 _REQUIRED_NPZ = ("s", "a", "s_next", "p", "r", "gamma", "n_states", "n_actions")
-
-
-def _label_text(lab) -> str:
-    return lab if isinstance(lab, str) else json.dumps(lab)
 
 
 def mdp_from_json(obj, *, source: str = "MDP JSON") -> TabularMDP:
@@ -51,6 +45,8 @@ def mdp_from_json(obj, *, source: str = "MDP JSON") -> TabularMDP:
         if not isinstance(obj[key], list) or not obj[key]:
             raise BadInput(f"{source}: '{key}' must be a non-empty list of labels")
     states, actions = obj["states"], obj["actions"]
+    limits.STATE_ACTIONS.check(len(states) * len(actions),
+                               f"{source}: states x actions ({len(states):,} x {len(actions):,})")
     s_idx = _index_table(states, "state", source)
     a_idx = _index_table(actions, "action", source)
     rows = obj["transitions"]
@@ -138,13 +134,13 @@ def mdp_to_json(mdp: TabularMDP, policy=None) -> dict:
         pol = np.asarray(policy)
         out = {}
         for k in range(mdp.n_states):
-            key = _label_text(mdp.states[k])
+            key = label_text(mdp.states[k])
             if mdp.terminal[k]:
                 out[key] = None
             elif pol.ndim == 1:
                 out[key] = mdp.actions[int(pol[k])]
             else:
-                out[key] = {_label_text(mdp.actions[j]): float(pol[k, j]) for j in np.flatnonzero(pol[k])}
+                out[key] = {label_text(mdp.actions[j]): float(pol[k, j]) for j in np.flatnonzero(pol[k])}
         obj["policy"] = out
     return obj
 
@@ -158,18 +154,8 @@ def read_mdp(path: str | os.PathLike) -> TabularMDP:
 
 
 def read_json_file(path: str | os.PathLike):
-    """Parse a JSON file, turning every failure into a one-line BadInput."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise BadInput(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise BadInput(f"{path}: cannot read it ({exc.__class__.__name__}: {exc})") from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise BadInput(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})") from None
+    """Parse a JSON file, turning every failure into a one-line BadInput (see :func:`coilbot.files.read_json`)."""
+    return read_json(path, "MDP file")
 
 
 def write_mdp(mdp: TabularMDP, path: str | os.PathLike, *, policy=None) -> Path:
@@ -194,23 +180,29 @@ def write_mdp(mdp: TabularMDP, path: str | os.PathLike, *, policy=None) -> Path:
 
 
 def _read_npz(path: Path) -> TabularMDP:
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except FileNotFoundError:
-        raise BadInput(f"{path}: no such file") from None
-    except (OSError, ValueError, zipfile.BadZipFile) as exc:
-        raise BadInput(f"{path}: not a readable NPZ file ({exc})") from None
+    data = read_npz(path, "MDP file")
     missing = [k for k in _REQUIRED_NPZ if k not in data]
     if missing:
         raise BadInput(f"{path}: missing array(s) {', '.join(missing)}; see the NPZ MDP format in the README")
-    for k in ("s", "a", "s_next", "terminal"):
-        if k in data and data[k].size and not np.issubdtype(data[k].dtype, np.integer):
-            raise BadInput(f"{path}: array '{k}' must hold integers, got dtype {data[k].dtype}")
+    where = f"{path}: array"
+    S = _checks.positive_int(_checks.array_scalar(data["n_states"], f"{where} 'n_states'"), f"{where} 'n_states'")
+    A = _checks.positive_int(_checks.array_scalar(data["n_actions"], f"{where} 'n_actions'"), f"{where} 'n_actions'")
+    limits.STATE_ACTIONS.check(S * A, f"{path}: states x actions ({S:,} x {A:,})")
+    gamma = _checks.in_range(_checks.array_scalar(data["gamma"], f"{where} 'gamma'"), f"{where} 'gamma'", 0.0, 1.0)
+    columns = {}
+    for k in ("s", "a", "s_next", "p", "r", "terminal"):
+        if k not in data:
+            continue
+        arr = data[k]
+        integral = k in ("s", "a", "s_next", "terminal")
+        if arr.ndim != 1:
+            raise BadInput(f"{where} '{k}' must be one-dimensional, got shape {arr.shape}")
+        if arr.size and arr.dtype.kind not in ("iu" if integral else "iuf"):
+            raise BadInput(f"{where} '{k}' must hold {'integers' if integral else 'numbers'}, got dtype {arr.dtype}")
+        columns[k] = arr
     return TabularMDP.from_transitions(
-        int(data["n_states"]), int(data["n_actions"]), data["s"], data["a"], data["s_next"], data["p"], data["r"],
-        gamma=float(data["gamma"]), terminal=data.get("terminal", np.zeros(0, np.int64)).astype(np.int64),
-        name=path.stem,
+        S, A, columns["s"], columns["a"], columns["s_next"], columns["p"], columns["r"], gamma=gamma,
+        terminal=columns.get("terminal", np.zeros(0, np.int64)).astype(np.int64), name=path.stem,
     )
 
 

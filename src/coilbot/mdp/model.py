@@ -22,22 +22,42 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from coilbot import _checks
+from coilbot import _checks, limits
 from coilbot.errors import BadInput
 
 #: Rows of P must sum to 1 within this tolerance.
 ROW_SUM_TOL = 1e-9
 
 
+def label_text(label) -> str:
+    """The text form of a label: a string as it is, an integer in decimal (its JSON form).
+
+    Results written as JSON key states and actions by this text, so two labels with the
+    same text (``1`` and ``"1"``) are refused by :func:`label_table`.
+    """
+    return label if isinstance(label, str) else str(int(label))
+
+
 def label_table(labels: Sequence[Hashable], what: str) -> dict:
-    """``{label: position}`` of state or action labels, each a string or an integer and none given twice."""
+    """``{label: position}`` of state or action labels, each a string or an integer, no two with the same text.
+
+    The text (:func:`label_text`) is what JSON output keys a label by, so ``1`` and ``"1"``
+    in one list would collapse into one key: they are refused like a label given twice.
+    """
     table: dict = {}
+    texts: dict[str, int] = {}
     for k, lab in enumerate(labels):
         if not (isinstance(lab, str) or _checks.is_integer(lab)):
             _checks.fail(f"{what} label at position {k}", "a string or an integer", lab)
-        if lab in table:
-            raise BadInput(f"duplicate {what} label {lab!r} at positions {table[lab]} and {k}")
+        text = label_text(lab)
+        if text in texts:
+            first = labels[texts[text]]
+            if lab in table:
+                raise BadInput(f"duplicate {what} label {lab!r} at positions {texts[text]} and {k}")
+            raise BadInput(f"{what} labels {first!r} (position {texts[text]}) and {lab!r} (position {k}) have the same "
+                           f"text {text!r}, so results keyed by label would merge them; rename one")
         table[lab] = k
+        texts[text] = k
     return table
 
 
@@ -290,9 +310,9 @@ class TabularMDP:
         terminal : array_like, optional
             Boolean mask (S,) or list of terminal state indices.
         """
-        S, A = int(n_states), int(n_actions)
-        if S < 1 or A < 1:
-            raise BadInput(f"an MDP needs at least one state and one action, got {S} states and {A} actions")
+        S = _checks.integer(n_states, "number of states", minimum=1, fix="an MDP needs at least one state")
+        A = _checks.integer(n_actions, "number of actions", minimum=1, fix="an MDP needs at least one action")
+        limits.STATE_ACTIONS.check(S * A, f"states x actions ({S:,} x {A:,})")
         s, a, s_next = (np.asarray(x, dtype=np.int64).reshape(-1) for x in (s, a, s_next))
         p = np.asarray(p, dtype=np.float64).reshape(-1)
         r = np.asarray(r, dtype=np.float64).reshape(-1)
@@ -493,6 +513,8 @@ def _lookup(labels: tuple) -> dict:
 def _index_of(table: dict, label, what: str) -> int:
     if isinstance(label, np.integer):
         label = int(label)
+    if not (isinstance(label, str) or _checks.is_integer(label)):
+        raise BadInput(f"a {what} label is a string or an integer, got {type(label).__name__} {label!r:.60}")
     k = table.get(label)
     if k is None and not isinstance(label, str):
         k = table.get(str(label))
