@@ -8,7 +8,7 @@ from enum import Enum
 
 import typer
 
-from coilbot import _checks
+from coilbot import _checks, limits
 from coilbot.cli import app
 from coilbot.errors import BadInput
 
@@ -39,6 +39,8 @@ def build_problem(board, case, step_reward, env, mdp_file):
         raise BadInput("give exactly one of --board N, --env GYMNASIUM_ID or --mdp FILE")
     if board is not None:
         from coilbot.layout import Lattice
+
+        limits.board_size(board)
         from coilbot.mdp.builders import paper_start, waypoint_mdp
 
         kw = {} if step_reward is None else {"step_reward": float(step_reward)}
@@ -131,8 +133,9 @@ def learn(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object: algo, episodes, total_steps, returns, policy, Q."),
 ) -> None:
     """Learn a policy with a tabular model-free method; board runs start at the centre of coil (N, N)."""
-    _checks.positive_int(seeds, "--seeds")
-    _checks.non_negative_int(seed, "--seed")
+    limits.SEEDS.check(_checks.positive_int(seeds, "--seeds"), "--seeds")
+    limits.EPISODES.check(_checks.positive_int(episodes, "--episodes"), "--episodes")
+    _checks.seed(seed, "--seed")
     problem, start = build_problem(board, case.value, step_reward, env, mdp)
     kwargs = learner_kwargs(algo.value, alpha, epsilon, max_steps)
     seed_list = list(range(seed, seed + seeds))

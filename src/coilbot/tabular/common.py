@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from coilbot import _checks
+from coilbot import _checks, limits
 from coilbot.errors import BadInput
 from coilbot.mdp.model import TabularMDP, sample_index
 from coilbot.mdp.policy import as_policy_matrix, greedy_from_q
@@ -76,8 +76,25 @@ class LearnResult:
         return {s: self.actions[int(a)] for s, a in zip(self.states, self.policy)}
 
 
+def check_run(episodes, max_steps) -> tuple[int, int]:
+    """``(episodes, max_steps)`` of a learner, each a positive integer, episodes within :data:`coilbot.limits.EPISODES`.
+
+    Every learner keeps a return and a length per episode, so the episode count sizes arrays.
+    """
+    E = limits.EPISODES.check(_checks.positive_int(episodes, "episodes"), "episodes")
+    return E, _checks.positive_int(max_steps, "max_steps")
+
+
 def make_result(algo, Q, V, returns, lengths, seed, problem, snapshots=None) -> LearnResult:
-    """Freeze the arrays of one run into a :class:`LearnResult`."""
+    """Freeze the arrays of one run into a :class:`LearnResult`; BadInput if the learned values are not finite.
+
+    Rewards near the float64 range make returns and values overflow to inf (and inf - inf to
+    NaN): refused here, once per run, rather than handed on as numbers.
+    """
+    for name, arr in (("Q", Q), ("V", V), ("returns", returns)):
+        if arr is not None and not np.all(np.isfinite(arr)):
+            raise BadInput(f"{algo}: learned {name} holds NaN or infinite values (the rewards overflow float64); "
+                           "scale the rewards down")
     terminal = problem.terminal
     if Q is not None:
         Q = np.array(Q, dtype=np.float64)
@@ -267,6 +284,7 @@ def seed_keys(seed, seeds) -> tuple[list, np.ndarray]:
     seeds = list(seeds)
     if not seeds:
         raise BadInput("seeds must name at least one seed")
+    limits.SEEDS.check(len(seeds), "number of seeds")
     keys = [stream_key(s) for s in seeds]
     plain = [int(s) if not isinstance(s, np.random.Generator) else None for s in seeds]
     return plain, np.array(keys, dtype=np.uint64)

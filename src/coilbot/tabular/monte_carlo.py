@@ -33,7 +33,7 @@ from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.mdp.model import sample_index
 from coilbot.tabular import _kernels as K
-from coilbot.tabular.common import DEFAULT_MAX_STEPS, check_engine, make_result, reference_world, resolve, seed_keys
+from coilbot.tabular.common import DEFAULT_MAX_STEPS, check_engine, check_run, make_result, reference_world, resolve, seed_keys
 from coilbot.tabular.rng import CounterStream
 from coilbot.tabular.schedules import argmax_random, as_schedule, epsilon_greedy, epsilon_greedy_probs
 
@@ -247,8 +247,7 @@ def mc_prediction(problem, policy, *, episodes: int, first_visit: bool = True, g
     -------
     LearnResult (``V`` holds the estimate, ``Q`` is None), or a tuple for ``seeds``.
     """
-    E = _checks.positive_int(episodes, "episodes")
-    max_steps = _checks.positive_int(max_steps, "max_steps")
+    E, max_steps = check_run(episodes, max_steps)
     prob = resolve(problem, gamma=gamma, start=start)
     engine = check_engine(engine, prob)
     pi = prob.policy_matrix(policy)
@@ -281,8 +280,7 @@ _MC_METHODS = {"mc-es": K.MC_ES, "mc-soft": K.MC_SOFT, "mc-off-policy": K.MC_OFF
 
 
 def _mc_control(algo, problem, *, episodes, epsilon, gamma, start, max_steps, seed, seeds, engine):
-    E = _checks.positive_int(episodes, "episodes")
-    max_steps = _checks.positive_int(max_steps, "max_steps")
+    E, max_steps = check_run(episodes, max_steps)
     prob = resolve(problem, gamma=gamma, start=start)
     engine = check_engine(engine, prob)
     eps_ep = as_schedule(epsilon, "epsilon", allow_step=False).per_episode(E)

@@ -25,7 +25,7 @@ from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.mdp.model import sample_index
 from coilbot.tabular import _kernels as K
-from coilbot.tabular.common import DEFAULT_MAX_STEPS, check_engine, make_result, reference_world, resolve, seed_keys
+from coilbot.tabular.common import DEFAULT_MAX_STEPS, check_engine, check_run, make_result, reference_world, resolve, seed_keys
 from coilbot.tabular.rng import CounterStream
 from coilbot.tabular.schedules import (
     MODE_EPISODE,
@@ -185,10 +185,6 @@ def td0_reference(model, pi: np.ndarray, V: np.ndarray, *, alpha: Schedule, n_ep
 # -- public learners -------------------------------------------------------------------
 
 
-def _check_common(episodes, max_steps):
-    return _checks.positive_int(episodes, "episodes"), _checks.positive_int(max_steps, "max_steps")
-
-
 def _q_init(q_init, S, A, terminal) -> np.ndarray:
     Q = np.array(np.broadcast_to(np.asarray(q_init, dtype=np.float64), (S, A)))
     if not np.all(np.isfinite(Q)):
@@ -199,7 +195,7 @@ def _q_init(q_init, S, A, terminal) -> np.ndarray:
 
 def _td_control(algo, problem, *, episodes, alpha, epsilon, gamma, start, max_steps, q_init, seed, seeds, snapshots,
                 engine, window=1):
-    E, max_steps = _check_common(episodes, max_steps)
+    E, max_steps = check_run(episodes, max_steps)
     prob = resolve(problem, gamma=gamma, start=start)
     engine = check_engine(engine, prob)
     alpha = as_schedule(alpha, "alpha")
@@ -324,7 +320,7 @@ def td0_prediction(problem, policy, *, episodes: int, alpha=0.1, gamma=None, sta
     ``V`` holds the estimate (``Q`` is None).  Other parameters as for
     :func:`sarsa`.
     """
-    E, max_steps = _check_common(episodes, max_steps)
+    E, max_steps = check_run(episodes, max_steps)
     prob = resolve(problem, gamma=gamma, start=start)
     engine = check_engine(engine, prob)
     alpha = as_schedule(alpha, "alpha")
