@@ -159,9 +159,15 @@ def seed(value, name: str = "seed") -> int:
 
 
 def rng(seed_or_generator, name: str = "seed") -> np.random.Generator:
-    """A ``numpy.random.Generator``: the one given, or a fresh one from a seed checked by :func:`seed`."""
+    """A ``numpy.random.Generator``: the one given, or a fresh one from a seed checked by :func:`seed`.
+
+    A ``SeedSequence`` or ``BitGenerator`` is passed to ``default_rng`` as it is, and so is None
+    (fresh entropy: for callers that document an unseeded default).
+    """
     if isinstance(seed_or_generator, np.random.Generator):
         return seed_or_generator
+    if seed_or_generator is None or isinstance(seed_or_generator, (np.random.SeedSequence, np.random.BitGenerator)):
+        return np.random.default_rng(seed_or_generator)
     return np.random.default_rng(seed(seed_or_generator, name))
 
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from coilbot import _checks
+from coilbot import _checks, limits
 from coilbot.actuation.paths import rest_positions
 from coilbot.actuation.patterns import (
     DEFAULT_PARAMS,
@@ -215,7 +215,9 @@ def move_outcome_counts(
     arr = coil_array(board)
     lat = arr.lattice
     sim = sim if sim is not None else Simulator(arr)
-    _checks.positive_int(rollouts, "rollouts")
+    limits.ROLLOUTS.check(_checks.positive_int(rollouts, "rollouts"), "rollouts")
+    if not isinstance(seed, (list, tuple, np.random.SeedSequence)):
+        _checks.seed(seed)
     members: dict[tuple, list] = {}
     for r, c in lat.waypoints:
         r, c = int(r), int(c)

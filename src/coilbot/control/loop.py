@@ -56,7 +56,7 @@ class PhysicsPlant:
         self.xy = np.asarray(self.xy, dtype=float).copy()
         n = self.sim.coils.n
         self.currents = np.zeros((n, n)) if self.currents is None else np.asarray(self.currents, float)
-        self.rng = np.random.default_rng(self.seed)
+        self.rng = _checks.rng(self.seed)
 
     def set_currents(self, currents: np.ndarray) -> None:
         """New coil currents, shape (n, n), A (row i-1, column j-1 for coil (i, j))."""
@@ -124,7 +124,10 @@ def policy_from_mapping(mapping: Mapping, lattice: Lattice) -> Callable[[int], s
         except (TypeError, ValueError):
             continue  # e.g. the MDP's "off" state
         if isinstance(a, Mapping):  # stochastic {action: p}: take the most likely
-            a = max(a.items(), key=lambda kv: kv[1])[0]
+            if not a:
+                raise BadInput(f"the policy gives no action probabilities for state {s}")
+            probs = {act: _checks.probability(p, f"policy probability of {act!r} in state {s}") for act, p in a.items()}
+            a = max(probs.items(), key=lambda kv: kv[1])[0]
         table[s] = _checks.choice(a, f"policy action for state {s}", WAYPOINT_ACTIONS)
     missing = [s for s in range(1, lattice.n_waypoints + 1) if s not in table]
     if len(missing) == lattice.n_waypoints:

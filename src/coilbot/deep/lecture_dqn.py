@@ -96,7 +96,7 @@ def train_lecture_dqn(
     if not isinstance(env.observation_space, spaces.Discrete) or not isinstance(env.action_space, spaces.Discrete):
         raise BadInput("the lecture DQN needs Discrete observation and action spaces (a tabular env)")
     _checks.positive_float(reward_scale, "reward_scale")
-    rng = np.random.default_rng(seed)
+    rng = _checks.rng(seed)
     S, A = int(env.observation_space.n), int(env.action_space.n)
     sizes = (S, *hidden, A)
     acts = [("sigmoid", 1.0)] * len(hidden) + [("linear", 1.0)]

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 
 ACTIVATIONS: tuple[str, ...] = ("linear", "hardlimiter", "sigmoid", "tanh", "relu")
@@ -172,7 +173,7 @@ class MLP:
     @classmethod
     def random(cls, sizes: Sequence[int], acts, *, seed=None, scale: float = 1.0) -> "MLP":
         """Random weights uniform in ``[-scale, scale] / sqrt(fan_in)``; ``sizes = (n_0, ..., n_L)``."""
-        rng = np.random.default_rng(seed)
+        rng = _checks.rng(seed)
         Ws = [rng.uniform(-scale, scale, size=(m, n + 1)) / np.sqrt(n + 1) for n, m in zip(sizes[:-1], sizes[1:])]
         if isinstance(acts, tuple) and len(acts) == 2 and isinstance(acts[0], str):
             acts = [acts] * len(Ws)
@@ -204,7 +205,7 @@ class MLP:
         """
         X = np.asarray(X, dtype=float)
         D = np.asarray(D, dtype=float).reshape(len(X), -1)
-        rng = np.random.default_rng(seed)
+        rng = _checks.rng(seed)
         hist = np.empty(epochs)
         order = np.arange(len(X))
         for e in range(epochs):

@@ -183,7 +183,7 @@ class SimulatedCamera:
         self.lattice = lattice
         self.position = position
         self.model = model or CameraModel()
-        self.rng = np.random.default_rng(seed)
+        self.rng = _checks.rng(seed)
         self.noise, self.blur, self.lighting, self.robot_top = noise, blur, lighting, robot_top
         self.fiducials = fiducial_points(lattice)
         h, w = self.model.height, self.model.width

@@ -230,7 +230,7 @@ class Simulator:
         -------
         Rollout
         """
-        rng = np.random.default_rng(seed)
+        rng = _checks.rng(seed)
         start = np.asarray(start, dtype=float)
         if start.ndim == 1:
             start = np.broadcast_to(start, (rollouts or 1, 2))
