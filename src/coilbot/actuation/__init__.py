@@ -15,7 +15,9 @@ The layer sits above :mod:`coilbot.physics` and below :mod:`coilbot.mdp`.
 """
 
 from coilbot.actuation.estimate import MoveOutcomes, estimate_outcomes, move_outcome_counts, wilson_interval
-from coilbot.actuation.paths import REST_TIME, PathRun, path_actions, rest_positions, simulate_path, simulate_pattern
+from coilbot.actuation.paths import (
+    REST_TIME, PathRun, path_actions, path_duration, rest_positions, simulate_path, simulate_pattern,
+)
 from coilbot.actuation.patterns import (
     DEFAULT_PARAMS,
     GRAVITY_SAFE_PARAMS,
@@ -43,6 +45,7 @@ __all__ = [
     "estimate_outcomes",
     "move_outcome_counts",
     "path_actions",
+    "path_duration",
     "pattern_for_move",
     "report_from_rollout",
     "representative_moves",

@@ -21,6 +21,7 @@ from coilbot.actuation.patterns import (
     batch_patterns,
     pattern_for_move,
 )
+from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.layout import STEPS, WAYPOINT_ACTIONS, Lattice
 from coilbot.physics.simulator import DEFAULT_DRAG, NOMINAL_NOISE, Noise, Rollout, Simulator
@@ -53,6 +54,16 @@ def path_actions(lattice: Lattice, points) -> list[str]:
             raise BadInput(f"path steps must be single diagonal moves, got {(r, c)} -> {(r2, c2)}")
         out.append(names[step])
     return out
+
+
+def path_duration(coils, points, *, params: PatternParams = DEFAULT_PARAMS) -> float:
+    """Simulated seconds of following ``points`` (lattice points): the summed phase durations of its moves.
+
+    Known before anything is simulated, so a caller can size what it will record or render.
+    """
+    pts = [(int(r), int(c)) for r, c in points]
+    actions = path_actions(coils.lattice, pts)
+    return float(sum(np.sum(pattern_for_move(coils, p, a, params=params).durations) for p, a in zip(pts, actions)))
 
 
 @dataclass(frozen=True)
@@ -146,7 +157,7 @@ def simulate_path(
     if len(pts) < 1:
         raise BadInput("a path needs at least one waypoint")
     actions = path_actions(lat, pts)
-    rng = np.random.default_rng(seed)
+    rng = _checks.rng(seed)
     ideal = lat.position(pts[:, 0], pts[:, 1])
     pos = np.broadcast_to(ideal[0], (rollouts, 2)) + noise.start_sigma * rng.standard_normal((rollouts, 2))
     moment = sim.robot.moment * (1 + noise.moment_sigma * rng.standard_normal(rollouts))

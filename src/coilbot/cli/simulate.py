@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from coilbot import _checks
+from coilbot import _checks, limits
 from coilbot.cli import app
 from coilbot.errors import BadInput
 
@@ -31,6 +31,16 @@ def _parse_path(first: list[str] | None, extra: list[str]) -> list[int]:
     return out
 
 
+def frame_count(duration: float, *, fps: int, speed: float) -> int:
+    """Frames of an animation of ``duration`` simulated seconds; BadInput over :data:`coilbot.limits.FRAMES`."""
+    frames = int(duration * fps / speed) + 2  # one every speed/fps seconds, and the end
+    limit = limits.FRAMES.value()
+    if frames > limit:
+        raise BadInput(f"--speed {speed:g} at --fps {fps} would render {frames:,} frames for {duration:.3g} s simulated, "
+                       f"over the limit of {limit:,}; raise --speed or lower --fps ({limits.FRAMES.fix()})")
+    return frames
+
+
 def render_gif(board: int, run, out: Path, *, fps: int = 10, speed: float = 2.0) -> Path:
     """Write an animated GIF of a :class:`~coilbot.actuation.PathRun` (robot 0) atomically."""
     import numpy as np
@@ -52,6 +62,7 @@ def render_gif(board: int, run, out: Path, *, fps: int = 10, speed: float = 2.0)
     title = ax.set_title("")
     ax.legend(loc="upper right", fontsize=7)
     times = run.times
+    frame_count(float(times[-1]), fps=fps, speed=speed)
     path = run.path[:, 0] * plots.MM
     frame_t = np.append(np.arange(0.0, times[-1], speed / fps), times[-1])  # always show the end
     idx = np.minimum(np.searchsorted(times, frame_t), len(times) - 1)
@@ -80,19 +91,25 @@ def simulate(
     as_json: bool = typer.Option(False, "--json", help="Print the deviation summary as one JSON object."),
 ) -> None:
     """Animate the robot following a waypoint path through the coil actuation patterns."""
-    from coilbot.actuation import simulate_path
+    from coilbot.actuation import path_duration, simulate_path
+    from coilbot.files import check_writable
     from coilbot.layout import CoilArray, Lattice
     from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE, Simulator
 
+    limits.board_size(board)
     states = _parse_path(path, ctx.args)
     _checks.choice(noise, "--noise", ("nominal", "none"))
     _checks.positive_int(fps, "--fps")
     _checks.positive_float(speed, "--speed")
+    _checks.seed(seed, "--seed")
     if out.suffix.lower() != ".gif":
         raise BadInput(f"--out must name a .gif file, got {str(out)!r}")
+    check_writable(out, "--out")
     lat = Lattice(board)
     points = [lat.waypoint_point(s) for s in states]
-    sim = Simulator(CoilArray(board))
+    coils = CoilArray(board)
+    frame_count(path_duration(coils, points), fps=fps, speed=speed)
+    sim = Simulator(coils)
     run = simulate_path(sim, points, rollouts=1, noise=NOMINAL_NOISE if noise == "nominal" else NO_NOISE, seed=seed)
     render_gif(board, run, out, fps=fps, speed=speed)
     summary = {
