@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 
+from coilbot import limits
 from coilbot.cli import app
 from coilbot.errors import BadInput
 
@@ -87,7 +88,13 @@ def mdp_command(
     out: Path = typer.Option(..., "--out", help="Output file: .json (labels kept) or .npz."),
 ) -> None:
     """Write a waypoint, lattice or physics-estimated MDP for ``coilbot solve``."""
+    from coilbot.files import check_writable
     from coilbot.mdp.io import write_mdp
+
+    if out.suffix.lower() not in (".json", ".npz"):
+        raise BadInput(f"--out must name a .json or .npz file, got {str(out)!r}")
+    limits.board_size(board)
+    check_writable(out, "--out")
 
     mdp = build_mdp(
         kind.value, board, case=None if case is None else case.value, step_reward=step_reward, gamma=gamma,

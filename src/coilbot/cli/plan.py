@@ -7,6 +7,7 @@ from enum import Enum
 
 import typer
 
+from coilbot import limits
 from coilbot.cli import app
 
 
@@ -40,6 +41,7 @@ def plan(
     as_json: bool = typer.Option(False, "--json", help='Print {"path", "actions", "moves", "cost"} as one JSON object.'),
 ) -> None:
     """Optimal waypoint path by backward recursion (free final time, obstacles blocked)."""
+    limits.board_size(board)
     res = plan_path(board, start, goal, cost.value, list(obstacle or []))
     if as_json:
         typer.echo(json.dumps(res.to_json(), allow_nan=False))

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from coilbot import _checks
+from coilbot import _checks, limits
 from coilbot.cli import app
 from coilbot.errors import BadInput
 
@@ -17,15 +17,13 @@ def load_policy(spec: str, n: int, goal: int):
     from coilbot.control.loop import dp_policy, policy_from_mapping
     from coilbot.layout import Lattice
 
+    from coilbot.files import read_json
+
     if spec == "dp":
         return dp_policy(n, goal)
-    path = Path(spec)
-    if not path.is_file():
+    if not Path(spec).exists():
         raise BadInput(f"--policy must be 'dp' or a JSON policy file, got {spec!r} (no such file)")
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise BadInput(f"policy file {spec} is not JSON: {exc}") from None
+    doc = read_json(spec, "--policy file")
     mapping = doc.get("policy", doc) if isinstance(doc, dict) else None
     if not isinstance(mapping, dict):
         raise BadInput(f"policy file {spec} must hold {{state: action}} or {{'policy': {{state: action}}}} "
@@ -40,6 +38,12 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
     from coilbot.layout import Lattice
     from coilbot.mdp.builders import paper_goal, paper_start
 
+    from coilbot.files import check_writable
+
+    limits.board_size(size, "--size")
+    _checks.seed(seed, "--seed")
+    if log_dir is not None:
+        check_writable(log_dir, "--log", directory=True, files=("run.csv", "run.avi"))
     lat = Lattice(size)
     start = lat.waypoint_number(*paper_start(size)) if start is None else start
     goal = lat.waypoint_number(*paper_goal(size)) if goal is None else goal
@@ -70,11 +74,16 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
 
         if intrinsics is None:
             raise BadInput("a real camera needs --intrinsics FILE.json with its 'K' (3x3) and 'dist' (OpenCV order)")
+        from coilbot.files import read_json
+
+        cal = read_json(intrinsics, "--intrinsics file")
         try:
-            cal = json.loads(Path(intrinsics).read_text(encoding="utf-8"))
             K, dist = np.asarray(cal["K"], float).reshape(3, 3), np.asarray(cal["dist"], float).ravel()
-        except (OSError, KeyError, ValueError) as exc:
-            raise BadInput(f"--intrinsics {intrinsics}: need a JSON file with 'K' and 'dist' ({exc})") from None
+        except (KeyError, TypeError, ValueError) as exc:
+            raise BadInput(f"--intrinsics {intrinsics}: need a JSON object with 'K' (3x3) and 'dist' "
+                           f"({type(exc).__name__}: {exc})") from None
+        if not (np.all(np.isfinite(K)) and np.all(np.isfinite(dist))):
+            raise BadInput(f"--intrinsics {intrinsics}: 'K' and 'dist' must be finite numbers")
         bm = load_board_map(board_map) if board_map else default_board_map(size)
         cam = OpenCVCamera(camera)
         try:
