@@ -10,6 +10,7 @@ from pathlib import Path
 
 import typer
 
+from coilbot import _checks
 from coilbot.cli import app
 from coilbot.errors import BadInput, CoilbotError, HardwareError
 
@@ -25,11 +26,18 @@ def virtual(
     duration: float = typer.Option(None, help="Stop after this many seconds (default: until Ctrl-C)."),
 ):
     """Serve a virtual controller (firmware + PCA9685/SX1509 models) on a pty and optionally TCP."""
-    from coilbot.hardware.board_map import load_board_map
-    from coilbot.hardware.virtual_board import VirtualBoard, VirtualBoardServer
-
     import signal
 
+    from coilbot.hardware.board_map import load_board_map
+    from coilbot.hardware.virtual_board import VirtualBoard, VirtualBoardServer, check_link, check_port
+
+    # Every argument is checked before the pty opens or the link is made.
+    if port is not None:
+        check_port(port)
+    if duration is not None:
+        _checks.positive_float(duration, "--duration", unit="s")
+    if link is not None:
+        check_link(link)
     board_map = load_board_map(board)
     server = VirtualBoardServer(VirtualBoard(board_map))
 

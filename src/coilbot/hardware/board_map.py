@@ -46,6 +46,7 @@ from pathlib import Path
 
 from coilbot import _checks
 from coilbot.errors import BadInput
+from coilbot.files import read_text
 from coilbot.hardware.protocol import CHANNELS_PER_UNIT, MAX_DUTY, MAX_UNITS, NO_MUX
 
 #: Per-coil current rating, A: "The motor driver [DRV8838] provides currents up to 1 A to
@@ -152,6 +153,11 @@ def _hex(a: int) -> str:
 def _validate(m: BoardMap) -> None:
     where = f"board map {m.name!r}"
     _checks.positive_int(m.n, f"{where}: n")
+    most = MAX_UNITS * CHANNELS_PER_UNIT
+    if m.n * m.n > most:  # before anything loops over the n x n coils
+        raise BadInput(f"{where}: n = {m.n} needs {m.n * m.n:,} coils, but the firmware drives at most {MAX_UNITS} "
+                       f"units of {CHANNELS_PER_UNIT} coils ({most}); the largest board is "
+                       f"{int(most ** 0.5)}x{int(most ** 0.5)}")
     for key in ("full_scale_current", "max_coil_current", "max_total_current"):
         value = getattr(m, key)
         _checks.positive_float(value, f"{where}: {key}", unit="A")
@@ -166,7 +172,7 @@ def _validate(m: BoardMap) -> None:
         # 0x70 is also the PCA9685 All-Call address the firmware writes to while initialising.
         raise BadInput(f"{where}: TCA9548A address must be 0x71..0x77 (0x70 is the PCA9685 All-Call), got {m.mux_address!r}")
     ids = [u.id for u in m.units]
-    if len(set(ids)) != len(ids) or not all(isinstance(i, int) and 0 <= i < MAX_UNITS for i in ids):
+    if not all(_checks.is_integer(i) and 0 <= i < MAX_UNITS for i in ids) or len(set(ids)) != len(ids):
         raise BadInput(f"{where}: unit ids must be distinct integers 0..{MAX_UNITS - 1}, got {ids}")
     seen: dict[tuple[int, int], int] = {}
     segments: dict[int | None, list[tuple[int, str]]] = {}
@@ -180,7 +186,7 @@ def _validate(m: BoardMap) -> None:
             raise BadInput(f"{uw}: PCA9685 address must be 0x40..0x7F except the All-Call address 0x70, got {u.pca9685!r}")
         if u.sx1509 not in SX1509_ADDRESSES:
             raise BadInput(f"{uw}: SX1509 address must be one of 0x3E, 0x3F, 0x70, 0x71, got {u.sx1509!r}")
-        if len(u.sx_pins) != CHANNELS_PER_UNIT or sorted(u.sx_pins) != list(range(CHANNELS_PER_UNIT)):
+        if not all(_checks.is_integer(p) for p in u.sx_pins) or sorted(u.sx_pins) != list(range(CHANNELS_PER_UNIT)):
             raise BadInput(f"{uw}: sx_pins must list each SX1509 pin 0..15 once, got {list(u.sx_pins)}")
         if not 1 <= len(u.coils) <= CHANNELS_PER_UNIT:
             raise BadInput(f"{uw}: a unit drives 1..16 coils, got {len(u.coils)}")
@@ -255,9 +261,7 @@ def load_board_map(path_or_name: str | Path) -> BoardMap:
             raise BadInput(f"no shipped board map {str(path_or_name)!r}; use '8x8', '11x11' or a .toml path")
         text, source = shipped.read_text(encoding="utf-8"), f"{p.name}.toml"
     else:
-        if not p.is_file():
-            raise BadInput(f"board map file {str(p)!r} does not exist")
-        text, source = p.read_text(encoding="utf-8"), str(p)
+        text, source = read_text(p, "board map file"), str(p)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

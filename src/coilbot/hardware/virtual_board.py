@@ -25,7 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.errors import BadInput, HardwareError
+from coilbot.files import check_writable
 from coilbot.hardware.board_map import BoardMap
 from coilbot.hardware.chips import PCA9685, SX1509, TCA9548A, I2CBus
 from coilbot.hardware.firmware_model import FirmwareCore
@@ -109,6 +111,20 @@ def _clock_ms() -> int:
     return int(time.monotonic() * 1000) & 0xFFFFFFFF
 
 
+def check_link(link: str | os.PathLike) -> Path:
+    """The path for the ``--link`` symlink: it must not exist, and its directory must accept new files."""
+    link = Path(link)
+    if link.exists() or link.is_symlink():
+        kind = "a symlink" if link.is_symlink() else "a directory" if link.is_dir() else "a file"
+        raise BadInput(f"--link {link} already exists ({kind}); remove it or choose another path")
+    return check_writable(link, "--link")
+
+
+def check_port(port) -> int:
+    """A TCP port for ``--port``: 0 (any free port) to 65535."""
+    return _checks.integer(port, "--port", minimum=0, maximum=65535, fix="0 picks any free port")
+
+
 class VirtualBoardServer:
     """Serve a :class:`VirtualBoard` on a pty or TCP in a background thread.
 
@@ -124,26 +140,30 @@ class VirtualBoardServer:
         self._threads: list[threading.Thread] = []
         self._fds: list[int] = []
         self._sockets: list[socket.socket] = []
-        self._link: Path | None = None
+        self._link: tuple[Path, str] | None = None  # (the --link symlink, the pty it points to)
         self.last_rx: float | None = None  # monotonic time of the last bytes received
 
     # -- pseudo-terminal ----------------------------------------------------------
 
     def serve_pty(self, link: str | os.PathLike | None = None) -> str:
-        """Open a pty; return the slave path (and symlink ``link`` to it)."""
+        """Open a pty; return the slave path (and symlink ``link`` to it).
+
+        ``link`` must not exist (a symlink there is refused like anything else: it may be
+        another server's); :meth:`stop` removes it only while it is still the symlink made here.
+        """
+        if link is not None:
+            link = check_link(link)
         master, slave = os.openpty()
         tty.setraw(slave)  # no echo, no line editing: bytes pass through untouched
         path = os.ttyname(slave)
         # Keep the slave open so the master never sees a hang-up between clients.
         self._fds += [master, slave]
         if link is not None:
-            link = Path(link)
-            if link.is_symlink() or link.exists():
-                if not link.is_symlink():
-                    raise BadInput(f"--link {link} exists and is not a symlink; choose another path")
-                link.unlink()
-            link.symlink_to(path)
-            self._link = link
+            try:
+                os.symlink(path, link)
+            except OSError as exc:
+                raise BadInput(f"--link {link}: cannot create the symlink ({exc.strerror}); choose another path") from None
+            self._link = (link, path)
         self._spawn(self._pty_loop, master)
         return path
 
@@ -166,6 +186,7 @@ class VirtualBoardServer:
 
     def serve_tcp(self, port: int = 0) -> int:
         """Listen on 127.0.0.1:``port`` (0: any free port); return the port."""
+        port = check_port(port)
         srv = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         srv.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
@@ -232,8 +253,15 @@ class VirtualBoardServer:
                 pass
         for s in self._sockets:
             s.close()
-        if self._link is not None and self._link.is_symlink():
-            self._link.unlink()
+        if self._link is not None:
+            link, path = self._link
+            self._link = None
+            try:
+                ours = os.readlink(link) == path
+            except OSError:  # removed or replaced by someone else meanwhile: leave it
+                ours = False
+            if ours:
+                link.unlink()
         self._threads, self._fds, self._sockets = [], [], []
 
     def __enter__(self) -> VirtualBoardServer:
