@@ -69,7 +69,7 @@ class Lattice:
     pitch: float = PITCH
 
     def __post_init__(self) -> None:
-        limits.BOARD.check(_checks.positive_int(self.n, "board size (coils per side)"), "board size")
+        limits.board_size(self.n, "board size (coils per side)")
         _checks.positive_float(self.pitch, "coil pitch", unit="m")
 
     @property

@@ -20,6 +20,7 @@ limit                   default                     raise it with            che
 :data:`SWEEPS`          100,000 sweeps              ``max_iter`` / ``--max-iter``  every iterative planner
 :data:`EPISODES`        10,000,000 per seed         ``COILBOT_MAX_EPISODES``  tabular learners
 :data:`SEEDS`           10,000 seeds side by side   ``COILBOT_MAX_SEEDS``    tabular learners
+:data:`ROLLOUTS`        100,000 per move            ``COILBOT_MAX_ROLLOUTS``  physics-estimated MDP
 :data:`THREADS`         64                          ``COILBOT_MAX_THREADS``  DQN ``threads``
 :data:`REPLAY_BYTES`    16 GiB                      ``COILBOT_MAX_REPLAY_BYTES``  DQN replay buffer
 :data:`NETWORK_WIDTH`   4,096 units per layer       (fixed)                  DQN ``hidden``
@@ -39,6 +40,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
+from coilbot import _checks
 from coilbot.errors import BadInput
 
 
@@ -114,9 +116,16 @@ SWEEPS = Limit("sweeps", 100_000, how="pass max_iter (--max-iter) to allow more 
 EPISODES = Limit("episodes", 10_000_000, "COILBOT_MAX_EPISODES")
 #: Seeds of a tabular learner run side by side.
 SEEDS = Limit("seeds", 10_000, "COILBOT_MAX_SEEDS")
+#: Simulated rollouts per move of a physics-estimated MDP.
+ROLLOUTS = Limit("rollouts", 100_000, "COILBOT_MAX_ROLLOUTS")
 #: Threads of torch (OpenMP aborts the process when it cannot start them).
 THREADS = Limit("threads", 64, "COILBOT_MAX_THREADS")
 #: Bytes of a DQN replay buffer (observations and next observations).
 REPLAY_BYTES = Limit("bytes", 16 << 30, "COILBOT_MAX_REPLAY_BYTES")
 #: Units in one hidden layer of a DQN network.
 NETWORK_WIDTH = Limit("units per layer", 4_096, how="use narrower hidden layers")
+
+
+def board_size(n, name: str = "--board") -> int:
+    """Coils per side: a positive integer within :data:`BOARD`, named ``name`` in messages."""
+    return BOARD.check(_checks.positive_int(n, name), name)
