@@ -41,8 +41,8 @@ from coilbot.errors import BadInput
 
 
 def _kind(mode: int) -> str:
-    """Words for a file type that is not a regular file."""
-    for test, name in ((stat.S_ISLNK, "a symlink"), (stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"),
+    """Words for a file type: "a FIFO", "a symlink", ... ("a regular file" too)."""
+    for test, name in ((stat.S_ISREG, "a regular file"), (stat.S_ISLNK, "a symlink"), (stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"),
                        (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
                        (stat.S_ISSOCK, "a socket")):
         if test(mode):
@@ -285,7 +285,7 @@ def _open_regular(path: Path, what: str, limit: limits.Limit) -> Iterator:
     try:
         st = os.stat(path)
     except FileNotFoundError:
-        raise BadInput(f"{what} {path}: no such file") from None
+        raise BadInput(f"{what} {path}: no such file (it does not exist)") from None
     except OSError as exc:
         raise BadInput(f"{what} {path}: cannot read it ({exc.strerror})") from None
     if not stat.S_ISREG(st.st_mode):

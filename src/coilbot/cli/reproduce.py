@@ -21,11 +21,13 @@ def reproduce(
     """Reproduce the lecture's examples and the paper's experiments on the built-in simulator."""
     from coilbot.errors import BadInput
     from coilbot.experiments import REPRODUCE_STEPS
+    from coilbot.files import check_writable
 
     steps = list(only) if only else list(REPRODUCE_STEPS)
     unknown = [s for s in steps if s not in REPRODUCE_STEPS]
     if unknown:
         raise BadInput(f"unknown reproduce step(s) {', '.join(unknown)}; choose from {', '.join(REPRODUCE_STEPS)}")
+    check_writable(out, "--out", directory=True)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     for name in steps:

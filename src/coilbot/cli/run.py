@@ -31,6 +31,18 @@ def load_policy(spec: str, n: int, goal: int):
     return policy_from_mapping(mapping, Lattice(n))
 
 
+def _board_map(spec: str | None, size: int):
+    """The board map of ``--map`` (None without one); BadInput unless it is for a ``size`` x ``size`` board."""
+    from coilbot.hardware.board_map import load_board_map
+
+    if not spec:
+        return None
+    bm = load_board_map(spec)
+    if bm.n != size:
+        raise BadInput(f"--map {spec} is for a {bm.n}x{bm.n} board, but --size is {size}; pass --size {bm.n}")
+    return bm
+
+
 def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal: int | None, size: int,
                 board_map: str | None, max_steps: int, seed: int, intrinsics: str | None, log_dir: Path | None):
     """Run the loop from the CLI arguments; return ``(LoopResult, written paths)``."""
@@ -55,9 +67,8 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
         raise BadInput("--camera sim shows the simulated robot, which only --board virtual moves: use both or neither")
     if simulated:
         from coilbot.control.loop import VirtualRig
-        from coilbot.hardware.board_map import load_board_map
 
-        bm = load_board_map(board_map) if board_map else None
+        bm = _board_map(board_map, size)
         with VirtualRig(size, start, seed=seed, board_map=bm) as rig:
             rec = Recorder() if log_dir else None
             result = rig.run(pol, goal, max_steps=max_steps, on_frame=rec)
@@ -68,7 +79,7 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
 
         from coilbot.control.loop import run_loop
         from coilbot.hardware.board import CoilBoard
-        from coilbot.hardware.board_map import default_board_map, load_board_map
+        from coilbot.hardware.board_map import default_board_map
         from coilbot.hardware.camera import OpenCVCamera
         from coilbot.hardware.tracker import Tracker
 
@@ -84,7 +95,7 @@ def closed_loop(*, policy: str, board: str, camera: str, start: int | None, goal
                            f"({type(exc).__name__}: {exc})") from None
         if not (np.all(np.isfinite(K)) and np.all(np.isfinite(dist))):
             raise BadInput(f"--intrinsics {intrinsics}: 'K' and 'dist' must be finite numbers")
-        bm = load_board_map(board_map) if board_map else default_board_map(size)
+        bm = _board_map(board_map, size) or default_board_map(size)
         cam = OpenCVCamera(camera)
         try:
             tracker = Tracker(lat, K, dist)
