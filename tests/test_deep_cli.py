@@ -3,6 +3,7 @@
 import json
 
 from coilbot.cli import main
+from coilbot.deep.checkpoint import resolve
 
 
 def test_train_dqn_then_evaluate_json(tmp_path, capsys):
@@ -52,15 +53,15 @@ def test_config_file_reruns_a_checkpoints_recipe(tmp_path, capsys):
                  "--out", str(first), "--no-progress", "--json"]) == 0
     capsys.readouterr()
     again = tmp_path / "b"
-    assert main(["train-dqn", "--config", str(first / "config.json"), "--out", str(again), "--no-progress", "--json"]) == 0
+    assert main(["train-dqn", "--config", str(first), "--out", str(again), "--no-progress", "--json"]) == 0
     capsys.readouterr()
-    cfg_a = json.loads((first / "config.json").read_text())["config"]
-    cfg_b = json.loads((again / "config.json").read_text())["config"]
+    cfg_a = json.loads((resolve(first) / "config.json").read_text())["config"]
+    cfg_b = json.loads((resolve(again) / "config.json").read_text())["config"]
     assert cfg_a == cfg_b
-    assert (first / "model.safetensors").read_bytes() == (again / "model.safetensors").read_bytes()
+    assert (resolve(first) / "model.safetensors").read_bytes() == (resolve(again) / "model.safetensors").read_bytes()
     (tmp_path / "bad.json").write_text('{"config": {"total_steps": 10, "learning_rate": 1}}')
     assert main(["train-dqn", "--config", str(tmp_path / "bad.json"), "--out", str(tmp_path / "c")]) == 2
     err = capsys.readouterr().err
     assert "unknown DQN config keys ['learning_rate']" in err and err.count("\n") == 1
     assert main(["train-dqn", "--config", str(tmp_path / "missing.json"), "--out", str(tmp_path / "d")]) == 2
-    assert "--config needs a readable JSON file" in capsys.readouterr().err
+    assert "missing.json: no such file" in capsys.readouterr().err

@@ -20,6 +20,7 @@ from coilbot.deep.dqn import (
     td_targets,
     train,
 )
+from coilbot.deep.checkpoint import resolve
 from coilbot.deep.networks import PaperCNN, QNetwork
 from coilbot.deep.replay import NStep, ReplayBuffer
 from coilbot.errors import BadInput
@@ -148,7 +149,8 @@ def test_training_is_deterministic_under_a_seed(tmp_path):
     train(cfg, tmp_path / "a", progress=False)
     train(cfg, tmp_path / "b", progress=False)
     assert (tmp_path / "a" / "train.csv").read_text() == (tmp_path / "b" / "train.csv").read_text()
-    assert (tmp_path / "a" / "model.safetensors").read_bytes() == (tmp_path / "b" / "model.safetensors").read_bytes()
+    assert (resolve(tmp_path / "a") / "model.safetensors").read_bytes() == \
+        (resolve(tmp_path / "b") / "model.safetensors").read_bytes()
 
 
 @pytest.mark.slow
@@ -289,16 +291,20 @@ def _train_state_equal(a, b) -> bool:
 def test_resume_restores_everything_the_checkpoint_saved(tmp_path):
     cfg = _small_cfg(total_steps=600, stop_success=None, eval_every=300, checkpoint_every=300, learning_starts=100)
     train(cfg, tmp_path, progress=False)
-    saved = {name: (tmp_path / name).read_bytes() for name in ("model.safetensors", "train.csv", "eval.csv")}
-    before = torch.load(tmp_path / "train_state.pt", weights_only=True)
+    ckpt = resolve(tmp_path)
+    saved = {name: (ckpt / name).read_bytes() for name in ("model.safetensors", "train.csv", "eval.csv")}
+    before = torch.load(ckpt / "train_state.pt", weights_only=True)
     # Nothing left to train: the resumed session only restores the state and writes it back.
     res = train(cfg, tmp_path, resume=True, progress=False)
     assert res["steps"] == 600 and res["final_eval"] is None
-    after = torch.load(tmp_path / "train_state.pt", weights_only=True)
+    assert resolve(tmp_path) == ckpt
+    after = torch.load(ckpt / "train_state.pt", weights_only=True)
     assert before.keys() == after.keys()
     assert _train_state_equal({k: v for k, v in before.items() if k != "wall_s"},
                               {k: v for k, v in after.items() if k != "wall_s"})
-    assert {name: (tmp_path / name).read_bytes() for name in saved} == saved
+    assert {name: (ckpt / name).read_bytes() for name in saved} == saved
+    assert {name: (tmp_path / name).read_bytes() for name in ("train.csv", "eval.csv")} == \
+        {name: saved[name] for name in ("train.csv", "eval.csv")}  # the live logs agree with the checkpoint
 
 
 def test_resumed_run_continues_a_fresh_run_step_for_step(tmp_path):
@@ -317,6 +323,6 @@ def test_resumed_run_continues_a_fresh_run_step_for_step(tmp_path):
     res = train(cfg, tmp_path / "split", resume=True, progress=False)
     assert res["steps"] == 900
     assert (tmp_path / "split" / "train.csv").read_text() == (tmp_path / "whole" / "train.csv").read_text()
-    st_whole = torch.load(tmp_path / "whole" / "train_state.pt", weights_only=True)
-    st_split = torch.load(tmp_path / "split" / "train_state.pt", weights_only=True)
+    st_whole = torch.load(resolve(tmp_path / "whole") / "train_state.pt", weights_only=True)
+    st_split = torch.load(resolve(tmp_path / "split") / "train_state.pt", weights_only=True)
     assert st_whole["rng"] == st_split["rng"] and st_whole["episode"] == st_split["episode"]

@@ -59,10 +59,11 @@ from pathlib import Path
 
 import numpy as np
 
-from coilbot import _checks
+from coilbot import _checks, limits
 from coilbot.deep.replay import HindsightEpisodes, NStep, ReplayBuffer
 from coilbot.errors import BadInput
-from coilbot.files import atomic_path, write_json, write_text
+from coilbot.deep import checkpoint
+from coilbot.files import atomic_path, read_json, read_text, write_text
 
 #: Named hyper-parameter sets layered over :class:`DQNConfig`'s defaults.
 VARIANTS: dict[str, dict] = {
@@ -72,6 +73,20 @@ VARIANTS: dict[str, dict] = {
     "nstep": {"double": True, "dueling": False, "n_step": 3},
     "coilbot": {"double": True, "dueling": True, "n_step": 3},
 }
+
+
+#: Counts of a DQN config and the most each may be (beyond these a run cannot do anything sensible).
+_BOUNDED_COUNTS = {
+    "total_steps": 10**12, "n_step": 1_000, "batch_size": 65_536, "buffer_size": 10**9, "train_freq": 10**9,
+    "gradient_steps": 10_000, "target_update": 10**12, "eps_steps": 10**12, "eval_every": 10**12,
+    "eval_episodes": 1_000_000, "checkpoint_every": 10**12,
+}
+_MAX_LAYERS = 16
+
+
+def _check_type(value, name: str, types, expected: str) -> None:
+    if not isinstance(value, types):
+        _checks.fail(name, expected, value)
 
 
 @dataclass
@@ -161,16 +176,42 @@ class DQNConfig:
     her: float = 0.0
 
     def __post_init__(self) -> None:
-        positive = ("total_steps", "n_step", "batch_size", "buffer_size", "train_freq", "gradient_steps",
-                    "target_update", "eval_every", "eval_episodes", "checkpoint_every", "threads")
-        for name in positive:
-            _checks.positive_int(getattr(self, name), f"DQN config {name}")
-        _checks.choice(self.optimizer, "optimizer", ("adam", "rmsprop"))
-        _checks.choice(self.loss, "loss", ("huber", "mse"))
-        _checks.in_range(self.gamma, "discount gamma", 0.0, 1.0)
-        _checks.in_range(self.her, "her (hindsight fraction)", 0.0, 1.0, hi_open=True)
-        if not (0.0 <= self.eps_end <= self.eps_start <= 1.0):
+        # Every field is checked here, so a config that could not be saved as JSON (a NaN, a string
+        # where a number belongs) or could not run (a million threads) never starts a run.
+        c = "DQN config"
+        _check_type(self.env_id, f"{c} env_id", str, "a Gymnasium id string")
+        _check_type(self.variant, f"{c} variant", str, "a string")
+        _check_type(self.env_kwargs, f"{c} env_kwargs", dict, "a JSON object of env arguments")
+        try:
+            json.dumps(self.env_kwargs, allow_nan=False)
+        except (TypeError, ValueError) as exc:
+            raise BadInput(f"{c} env_kwargs must hold JSON values with finite numbers ({exc})") from None
+        for name in ("double", "dueling", "augment"):
+            _check_type(getattr(self, name), f"{c} {name}", bool, "true or false")
+        for name, most in _BOUNDED_COUNTS.items():
+            value = _checks.positive_int(getattr(self, name), f"{c} {name}")
+            if value > most:
+                _checks.fail(f"{c} {name}", f"a positive integer <= {most:,}", value)
+        _checks.non_negative_int(self.learning_starts, f"{c} learning_starts")
+        _checks.seed(self.seed, f"{c} seed")
+        limits.THREADS.check(_checks.positive_int(self.threads, f"{c} threads"), f"{c} threads")
+        _checks.choice(self.optimizer, f"{c} optimizer", ("adam", "rmsprop"))
+        _checks.choice(self.loss, f"{c} loss", ("huber", "mse"))
+        _checks.in_range(self.gamma, f"{c} gamma (discount)", 0.0, 1.0)
+        _checks.in_range(self.lr, f"{c} lr (learning rate)", 0.0, 1.0, lo_open=True)
+        _checks.positive_float(self.max_grad_norm, f"{c} max_grad_norm")
+        _checks.in_range(self.her, f"{c} her (hindsight fraction)", 0.0, 1.0, hi_open=True)
+        _checks.probability(self.eps_start, f"{c} eps_start")
+        _checks.probability(self.eps_end, f"{c} eps_end")
+        if self.stop_success is not None:
+            _checks.probability(self.stop_success, f"{c} stop_success")
+        if not (self.eps_end <= self.eps_start):
             raise BadInput(f"need 0 <= eps_end <= eps_start <= 1, got {self.eps_end!r}, {self.eps_start!r}")
+        _check_type(self.hidden, f"{c} hidden", (list, tuple), "a list of layer widths")
+        if len(self.hidden) > _MAX_LAYERS:
+            _checks.fail(f"{c} hidden", f"at most {_MAX_LAYERS} layers", self.hidden)
+        for k, width in enumerate(self.hidden):
+            limits.NETWORK_WIDTH.check(_checks.positive_int(width, f"{c} hidden[{k}]"), f"{c} hidden[{k}]")
 
     @classmethod
     def from_variant(cls, variant: str, **overrides) -> "DQNConfig":
@@ -184,6 +225,8 @@ class DQNConfig:
 
     @classmethod
     def from_json(cls, d: dict) -> "DQNConfig":
+        if not isinstance(d, dict):
+            raise BadInput(f"a DQN config must be a JSON object, got {type(d).__name__}")
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = set(d) - names
         if unknown:
@@ -198,15 +241,27 @@ def epsilon(step: int, cfg: DQNConfig) -> float:
 
 
 def make_env(cfg: DQNConfig):
-    """The (unwrapped) env of a config."""
+    """The (unwrapped) env of a config; BadInput unless it exists, accepts ``env_kwargs`` and has discrete actions."""
     import gymnasium as gym
+    from gymnasium import spaces
 
     import coilbot.envs  # noqa: F401  (registers the ids)
 
+    from coilbot.deep.networks import observation_kind
+
     try:
-        return gym.make(cfg.env_id, **cfg.env_kwargs).unwrapped
-    except gym.error.Error as exc:
-        raise BadInput(f"cannot make env {cfg.env_id!r} with {cfg.env_kwargs}: {exc}") from None
+        env = gym.make(cfg.env_id, **cfg.env_kwargs).unwrapped
+    except BadInput as exc:
+        raise BadInput(f"env {cfg.env_id!r}: {exc}") from None
+    except (gym.error.Error, TypeError, ValueError, KeyError, ImportError, AttributeError) as exc:
+        # gymnasium's errors for unknown ids, and the constructor's own for arguments it does not take
+        raise BadInput(f"cannot make env {cfg.env_id!r} with {json.dumps(cfg.env_kwargs)[:200]}: "
+                       f"{type(exc).__name__}: {exc}") from None
+    if not isinstance(env.action_space, spaces.Discrete):
+        raise BadInput(f"DQN needs an env with discrete actions; {cfg.env_id} has {env.action_space} "
+                       "(try coilbot/Pixels-v0, coilbot/Lattice-v0 or coilbot/Waypoint-v0)")
+    observation_kind(env.observation_space)  # BadInput for spaces the network cannot read
+    return env
 
 
 def build_network(cfg: DQNConfig, env):
@@ -326,44 +381,82 @@ def greedy_actor(q):
 
 
 def save_checkpoint(out: Path, cfg: DQNConfig, q, *, meta: dict, train_state: dict | None = None) -> None:
-    """Write ``model.safetensors`` + ``config.json`` (+ ``train_state.pt``) atomically."""
+    """Write ``model.safetensors`` + ``config.json`` (+ ``train_state.pt``) into the directory ``out``.
+
+    Each file is atomic; a set that must agree is written into a staged directory by
+    :func:`coilbot.deep.checkpoint.save`, which :class:`RunLog` does for every checkpoint.
+    """
     import torch
     from safetensors.torch import save_file
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    doc = json.dumps({"config": cfg.to_json(), "meta": meta}, indent=2, allow_nan=False)  # fails before any write
     with atomic_path(out / "model.safetensors") as tmp:
         save_file({k: v.detach().contiguous() for k, v in q.state_dict().items()}, str(tmp))
     if train_state is not None:
         with atomic_path(out / "train_state.pt") as tmp:
             torch.save(train_state, tmp)
-    write_json(out / "config.json", {"config": cfg.to_json(), "meta": meta})
+    write_text(out / "config.json", doc + "\n")
+
+
+def read_config(path) -> tuple[DQNConfig, dict]:
+    """Config and metadata of a checkpoint's ``config.json`` (or of a plain config JSON file).
+
+    Accepts ``{"config": {...}, "meta": {...}}`` as checkpoints write it, or a bare config object.
+    """
+    doc = read_json(path, "DQN config")
+    if not isinstance(doc, dict):
+        raise BadInput(f"DQN config {path}: expected a JSON object (a DQN config, or a checkpoint's config.json), "
+                       f"got {type(doc).__name__}")
+    if "meta" in doc and "config" not in doc:
+        raise BadInput(f"DQN config {path}: has 'meta' but no 'config' object (a checkpoint's config.json holds both)")
+    body, meta = doc.get("config", doc), doc.get("meta", {}) if "config" in doc else {}
+    if not isinstance(body, dict) or not isinstance(meta, dict):
+        raise BadInput(f"DQN config {path}: 'config' and 'meta' must be JSON objects")
+    try:
+        return DQNConfig.from_json(body), meta
+    except BadInput as exc:
+        raise BadInput(f"{path}: {exc}") from None
+
+
+def load_weights(q, model_file: Path) -> None:
+    """Load ``model.safetensors`` into network ``q``; BadInput if the file is corrupt or does not fit ``q``."""
+    from safetensors.torch import load_file
+
+    try:
+        weights = load_file(str(model_file))
+    except Exception as exc:  # safetensors raises its own error type (and OSError, ValueError) on corrupt files
+        raise BadInput(f"{model_file} is not a readable safetensors file ({type(exc).__name__}: {exc})") from None
+    try:
+        q.load_state_dict(weights)
+    except (RuntimeError, KeyError, ValueError, TypeError) as exc:
+        first = str(exc).strip().splitlines()
+        detail = " ".join(line.strip() for line in first[:3])
+        raise BadInput(f"{model_file} does not match the network its config.json describes: {detail[:300]}") from None
 
 
 def load_checkpoint(path) -> tuple[DQNConfig, object, dict]:
-    """Config, online network (eval mode) and metadata of a checkpoint directory."""
-    from safetensors.torch import load_file
-
-    path = Path(path)
-    if path.is_file():
-        path = path.parent
+    """Config, online network (eval mode) and metadata of a checkpoint (see :mod:`coilbot.deep.checkpoint`)."""
+    path = checkpoint.resolve(path)
     cfg_file, model_file = path / "config.json", path / "model.safetensors"
     if not cfg_file.is_file() or not model_file.is_file():
         raise BadInput(f"{path} is not a DQN checkpoint (expected config.json and model.safetensors in it)")
-    doc = json.loads(cfg_file.read_text(encoding="utf-8"))
-    cfg = DQNConfig.from_json(doc["config"])
+    cfg, meta = read_config(cfg_file)
     env = make_env(cfg)
     q = build_network(cfg, env)
-    q.load_state_dict(load_file(str(model_file)))
+    load_weights(q, model_file)
     q.eval()
-    return cfg, q, doc.get("meta", {})
+    return cfg, q, meta
 
 
 def evaluate_checkpoint(path, *, episodes: int = 500, seed: int = 10_000, threads: int = 1) -> dict:
     """Greedy success rate, mean steps and return of a checkpoint on its own env."""
     import torch
 
-    torch.set_num_threads(threads)
+    _checks.positive_int(episodes, "episodes")
+    _checks.seed(seed, "seed")
+    torch.set_num_threads(limits.THREADS.check(_checks.positive_int(threads, "threads"), "threads"))
     cfg, q, _ = load_checkpoint(path)
     return evaluate_policy(greedy_actor(q), make_env(cfg), episodes, seed)
 
@@ -446,33 +539,50 @@ def update_step(learner: Learner, batch: dict) -> float:
     return loss.item()
 
 
-def training_state(learner: Learner, rng: np.random.Generator, *, step: int, episode: int, wall_s: float) -> dict:
-    """What ``train_state.pt`` holds: both networks, the optimizer, the counters and the RNG state."""
+def training_state(learner: Learner, rng: np.random.Generator, *, step: int, episode: int, wall_s: float,
+                   best_success: float) -> dict:
+    """What ``train_state.pt`` holds: both networks, the optimizer, the counters, the best score and the RNG state."""
     return {
         "q": learner.q.state_dict(), "target": learner.target.state_dict(),
         "optimizer": learner.optimizer.state_dict(),
-        "step": step, "episode": episode, "wall_s": wall_s,
+        "step": step, "episode": episode, "wall_s": wall_s, "best_success": best_success,
         "rng": json.dumps(rng.bit_generator.state),
     }
 
 
-def resume_training(out: Path, learner: Learner, rng: np.random.Generator) -> tuple[int, int, float]:
-    """Restore ``learner`` and ``rng`` from ``out/train_state.pt``; return (step, episode, wall_s) saved there.
+def resume_training(out: Path, learner: Learner, rng: np.random.Generator) -> dict:
+    """Restore ``learner`` and ``rng`` from the current checkpoint of ``out``; return its counters.
 
-    The inverse of :func:`training_state`.  The replay buffer is not saved:
-    it refills for ``learning_starts`` steps before updates resume.
+    The inverse of :func:`training_state`: returns ``{"step", "episode", "wall_s", "best_success"}``
+    (``best_success`` -1 for checkpoints of earlier versions, which did not keep it).  The replay
+    buffer is not saved: it refills for ``learning_starts`` steps before updates resume.  Every
+    way the state file can be wrong (missing, corrupt, for another network) is one BadInput.
     """
     import torch
 
-    state_file = Path(out) / "train_state.pt"
+    state_file = checkpoint.resolve(out) / "train_state.pt"
     if not state_file.is_file():
         raise BadInput(f"--resume needs {state_file}; train without --resume first")
-    st = torch.load(state_file, weights_only=True)
-    learner.q.load_state_dict(st["q"])
-    learner.target.load_state_dict(st["target"])
-    learner.optimizer.load_state_dict(st["optimizer"])
-    rng.bit_generator.state = json.loads(st["rng"])
-    return int(st["step"]), int(st["episode"]), float(st["wall_s"])
+    try:
+        st = torch.load(state_file, weights_only=True)
+    except Exception as exc:  # torch.load raises many types on a corrupt or foreign file
+        raise BadInput(f"{state_file} is not a readable train state ({type(exc).__name__}: {str(exc)[:200]})") from None
+    keys = ("q", "target", "optimizer", "step", "episode", "wall_s", "rng")
+    if not isinstance(st, dict) or any(k not in st for k in keys):
+        raise BadInput(f"{state_file} is not a train state: it needs the keys {', '.join(keys)}")
+    try:
+        learner.q.load_state_dict(st["q"])
+        learner.target.load_state_dict(st["target"])
+        learner.optimizer.load_state_dict(st["optimizer"])
+        rng.bit_generator.state = json.loads(st["rng"])
+        counters = {"step": _checks.non_negative_int(st["step"], "step"),
+                    "episode": _checks.non_negative_int(st["episode"], "episode"),
+                    "wall_s": _checks.non_negative_float(st["wall_s"], "wall_s"),
+                    "best_success": _checks.in_range(st.get("best_success", -1.0), "best_success", -1.0, 1.0)}
+    except (RuntimeError, KeyError, ValueError, TypeError, IndexError) as exc:
+        detail = " ".join(str(exc).split())[:300]
+        raise BadInput(f"{state_file} does not fit this run's networks and optimizer: {detail}") from None
+    return counters
 
 
 @dataclass(frozen=True)
@@ -557,17 +667,29 @@ def _write_csv(path: Path, header: list[str], rows: list[list]) -> None:
     write_text(path, "\n".join(lines) + "\n")
 
 
-def _read_csv(path: Path) -> list[list]:
+def _read_csv(path: Path, header: list[str]) -> list[list]:
+    """Rows of a log written by :func:`_write_csv`; BadInput if it is not one (wrong header, a bad number)."""
     if not path.is_file():
         return []
+    lines = read_text(path, "training log").splitlines()
+    if not lines or lines[0].split(",") != header:
+        raise BadInput(f"training log {path} must start with the header {','.join(header)}")
     out = []
-    for line in path.read_text(encoding="utf-8").splitlines()[1:]:
-        out.append([float(x) if ("." in x or "e" in x) else int(x) for x in line.split(",")])
+    for k, line in enumerate(lines[1:], start=2):
+        try:
+            row = [float(x) if ("." in x or "e" in x or "n" in x) else int(x) for x in line.split(",")]
+        except ValueError:
+            row = []
+        if len(row) != len(header):
+            raise BadInput(f"training log {path}, line {k}: expected {len(header)} numbers, got {line[:80]!r}")
+        out.append(row)
     return out
 
 
 TRAIN_HEADER = ["step", "episode", "return", "length", "success"]
 EVAL_HEADER = ["step", "episodes", "success_rate", "mean_steps", "mean_return", "wall_s"]
+#: The live logs in a run directory, also saved in every checkpoint.
+LOGS = ("train.csv", "eval.csv")
 
 
 def _tensorboard(out: Path):
@@ -580,34 +702,54 @@ def _tensorboard(out: Path):
         return None
 
 
+def _best_score(best_dir: Path) -> float:
+    """Greedy success of the network in ``best/`` (-1 when there is none or it cannot be read)."""
+    try:
+        cur = checkpoint.current(best_dir) if best_dir.is_dir() else None
+        if cur is None:
+            return -1.0
+        _, meta = read_config(cur / "config.json")
+        return _checks.probability(meta["final_eval"]["success_rate"], "success_rate")
+    except (BadInput, KeyError, TypeError):
+        return -1.0
+
+
 class RunLog:
     """The record of one training run: every file it writes under ``out``, and its progress bar.
 
-    ``train`` writes nothing itself; each file goes through
-    :mod:`coilbot.files` (temporary name, then rename):
+    ``train`` writes nothing itself; everything goes through :mod:`coilbot.files`:
 
-    * ``model.safetensors``, ``config.json``, ``train_state.pt``: the
-      checkpoint (:meth:`checkpoint`, every ``checkpoint_every`` steps and
-      at the end), with ``train.csv`` (one row per episode,
-      :data:`TRAIN_HEADER`) rewritten beside it;
-    * ``eval.csv`` (one row per greedy evaluation, :data:`EVAL_HEADER`),
-      rewritten after each :meth:`evaluation`;
-    * ``best/``: ``model.safetensors`` + ``config.json`` of the best greedy
-      evaluation of this session (ties: the later one);
+    * the checkpoint (:meth:`checkpoint`, every ``checkpoint_every`` steps and at the end): one
+      directory ``ckpt-<step>/`` holding ``model.safetensors``, ``config.json``, ``train_state.pt``,
+      ``train.csv`` and ``eval.csv``, all at the same step, switched in whole by the pointer file
+      ``checkpoint`` (:mod:`coilbot.deep.checkpoint`);
+    * the live logs ``train.csv`` (one row per episode, :data:`TRAIN_HEADER`) and ``eval.csv``
+      (one row per greedy evaluation, :data:`EVAL_HEADER`) in ``out``, rewritten after each
+      evaluation and checkpoint;
+    * ``best/``: the network of the best greedy evaluation so far (ties: the later one), a
+      checkpoint set of its own (``model.safetensors`` + ``config.json``).  The best score is
+      kept in the train state, so a resumed run never lets a worse network replace it;
     * ``tb/``: TensorBoard scalars when TensorBoard is installed
-      (train/return, train/success, train/loss every 1000 steps,
-      eval/success_rate).
+      (train/return, train/success, train/loss every 1000 steps, eval/success_rate).
 
-    A resumed run reads its ``train.csv`` and ``eval.csv`` back and extends
-    them.  Use as a context manager: leaving it closes TensorBoard and the bar.
+    A resumed run starts from the logs saved in its checkpoint, cut back to the resumed step
+    (rows a killed session wrote after its last checkpoint are dropped, so no step repeats),
+    and rewrites the live logs from them.  Use as a context manager: leaving it closes
+    TensorBoard and the bar.
     """
 
-    def __init__(self, out, cfg: DQNConfig, *, resume: bool, step: int, wall_s: float, progress: bool):
+    def __init__(self, out, cfg: DQNConfig, *, resume: bool, step: int, wall_s: float, progress: bool,
+                 best_success: float = -1.0):
         self.out, self.cfg = Path(out), cfg
-        self.train_rows = _read_csv(self.out / "train.csv") if resume else []
-        self.eval_rows = _read_csv(self.out / "eval.csv") if resume else []
+        self.train_rows: list[list] = []
+        self.eval_rows: list[list] = []
+        if resume:
+            saved = checkpoint.resolve(self.out)
+            self.train_rows = [r for r in _read_csv(saved / "train.csv", TRAIN_HEADER) if r[0] <= step]
+            self.eval_rows = [r for r in _read_csv(saved / "eval.csv", EVAL_HEADER) if r[0] <= step]
+            self._write_logs()
         self.recent: list[int] = []  # success of the last 100 episodes, for the bar
-        self.best_success = -1.0
+        self.best_success = max(best_success, _best_score(self.out / "best")) if resume else -1.0
         self.wall0 = wall_s
         self.writer = _tensorboard(self.out)
         self.bar = _Progress(cfg.total_steps, step, enabled=progress)
@@ -628,6 +770,11 @@ class RunLog:
     def wall_s(self) -> float:
         """Wall seconds of the whole run, earlier sessions included."""
         return self.wall0 + self.elapsed_s()
+
+    def _write_logs(self, directory: Path | None = None) -> None:
+        d = self.out if directory is None else directory
+        _write_csv(d / "train.csv", TRAIN_HEADER, self.train_rows)
+        _write_csv(d / "eval.csv", EVAL_HEADER, self.eval_rows)
 
     def episode(self, step: int, episode: int, ep: _Episode, success: int) -> None:
         """Record a finished episode (a ``train.csv`` row)."""
@@ -653,27 +800,55 @@ class RunLog:
         _write_csv(self.out / "eval.csv", EVAL_HEADER, self.eval_rows)
         if result["success_rate"] >= self.best_success:
             self.best_success = result["success_rate"]
-            save_checkpoint(self.out / "best", self.cfg, q,
-                            meta={"step": step, "episode": episode, "wall_s": wall, "final_eval": result})
+            meta = {"step": step, "episode": episode, "wall_s": wall, "final_eval": result}
+            checkpoint.save(self.out / "best", lambda d: save_checkpoint(d, self.cfg, q, meta=meta))
 
     def checkpoint(self, learner: Learner, rng: np.random.Generator, step: int, episode: int, final_eval) -> None:
-        """Write the checkpoint (with the train state for ``--resume``) and both CSV logs."""
+        """Write the checkpoint of ``step`` (weights, config, train state and both logs) as one set."""
         wall = self.wall_s()
         meta = {"step": step, "episode": episode, "wall_s": wall, "final_eval": final_eval}
-        state = training_state(learner, rng, step=step, episode=episode, wall_s=wall)
-        save_checkpoint(self.out, self.cfg, learner.q, meta=meta, train_state=state)
-        _write_csv(self.out / "train.csv", TRAIN_HEADER, self.train_rows)
-        _write_csv(self.out / "eval.csv", EVAL_HEADER, self.eval_rows)
+        state = training_state(learner, rng, step=step, episode=episode, wall_s=wall, best_success=self.best_success)
+
+        def write(d: Path) -> None:
+            save_checkpoint(d, self.cfg, learner.q, meta=meta, train_state=state)
+            self._write_logs(d)
+
+        checkpoint.save(self.out, write, step=step)
+        self._write_logs()
 
     def progress(self, step: int) -> None:
         """Advance the progress bar (rolling success of the last 100 episodes)."""
         self.bar.update(step, np.mean(self.recent) if self.recent else 0.0)
 
 
+def _start_run(out: Path, learner: Learner, rng: np.random.Generator, resume: bool) -> dict:
+    """Prepare ``out`` for a session; return the counters it starts from (:func:`resume_training`'s).
+
+    Removes what a killed session left (:func:`coilbot.deep.checkpoint.clean`); a fresh run also
+    removes an earlier run's checkpoints, a resumed one restores the current checkpoint and checks
+    that its config and train state are at the same step.
+    """
+    checkpoint.check_run_dir(out, resume=resume, logs=LOGS)
+    checkpoint.clean(out, LOGS)
+    checkpoint.clean(out / "best")
+    if not resume:
+        checkpoint.reset(out)
+        checkpoint.reset(out / "best")
+        return {"step": 0, "episode": 0, "wall_s": 0.0, "best_success": -1.0}
+    counters = resume_training(out, learner, rng)
+    saved = checkpoint.resolve(out)
+    if (saved / "config.json").is_file():
+        _, meta = read_config(saved / "config.json")
+        if meta.get("step") != counters["step"]:
+            raise BadInput(f"checkpoint {saved} is inconsistent: config.json is at step {meta.get('step')}, "
+                           f"train_state.pt at step {counters['step']}")
+    return counters
+
+
 def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -> dict:
     """Train a DQN; write checkpoints and logs under ``out`` (see :class:`RunLog`).
 
-    ``resume`` continues from ``out/train_state.pt`` (:func:`resume_training`);
+    ``resume`` continues from the current checkpoint in ``out`` (:func:`resume_training`);
     ``progress`` shows a rich progress bar with the rolling success rate.
 
     Returns
@@ -693,14 +868,17 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True) -
     env, eval_env = make_env(cfg), make_env(cfg)
     env.action_space.seed(cfg.seed)
 
+    out = Path(out)
     learner = Learner.build(cfg, env)
-    step, episode, wall0 = resume_training(out, learner, rng) if resume else (0, 0, 0.0)
     replay = Replay.build(cfg, env)
+    counters = _start_run(out, learner, rng, resume)
+    step, episode, wall0 = counters["step"], counters["episode"], counters["wall_s"]
     n_actions = int(env.action_space.n)
     start_step, last_eval, first_at_target, eval_s = step, None, None, 0.0
     obs, info = env.reset(seed=cfg.seed + episode)
     ep = _Episode([info.get("state", 0)])
-    with RunLog(out, cfg, resume=resume, step=step, wall_s=wall0, progress=progress) as log:
+    with RunLog(out, cfg, resume=resume, step=step, wall_s=wall0, progress=progress,
+                best_success=counters["best_success"]) as log:
         while step < cfg.total_steps:
             # -- act ----------------------------------------------------------
             if rng.random() < epsilon(step, cfg):
