@@ -57,7 +57,10 @@ def sweep(
                        "(`coilbot sweep report DIR` summarises a sweep)")
     if out is None:
         raise BadInput("coilbot sweep SPEC.toml needs --out DIR (the sweep folder)")
+    from coilbot.files import check_writable
     from coilbot.sweep import shipped_spec
+
+    check_writable(out, "--out", directory=True)
     from coilbot.sweep.runner import run_sweep
     from coilbot.sweep.spec import load_spec
 

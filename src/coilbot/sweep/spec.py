@@ -102,12 +102,10 @@ def trial_id(command: str, params: dict, seed: int | None) -> str:
 
 def load_spec(path: str | Path, *, cli) -> SweepSpec:
     """Read and check a spec file (see the module docstring); ``cli`` as for :func:`parse_spec`."""
+    from coilbot.files import read_text
+
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise BadInput(f"cannot read the sweep spec {path}: {exc}") from None
-    return parse_spec(text, str(path), cli=cli)
+    return parse_spec(read_text(path, "sweep spec"), str(path), cli=cli)
 
 
 def parse_spec(text: str, name: str = "spec", *, cli) -> SweepSpec:
