@@ -262,9 +262,7 @@ def test_long_undiscounted_chain_is_not_mistaken_for_divergence():
 
 
 def test_default_sweep_limit_is_bad_input(monkeypatch):
-    from coilbot import limits
-
-    monkeypatch.setattr(limits, "SWEEPS", limits.Limit("sweeps", 5, how="pass max_iter"))
+    monkeypatch.setenv("COILBOT_MAX_SWEEPS", "5")
     m = random_mdp(0, gamma=0.99)  # needs ~2000 sweeps to reach θ = 1e-10
     with pytest.raises(BadInput, match="did not converge within 5 sweeps .*; pass max_iter"):
         value_iteration(m)

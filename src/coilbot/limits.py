@@ -17,7 +17,8 @@ limit                   default                     raise it with            che
 :data:`TEXT_BYTES`      16 MiB (TOML, CSV)          ``COILBOT_MAX_TEXT_BYTES``  ``files.read_text``
 :data:`FRAMES`          5,000 frames                ``COILBOT_MAX_FRAMES``   ``coilbot simulate``, recordings
 :data:`IMAGE_SIDE`      2,048 pixels                ``COILBOT_MAX_IMAGE_SIDE``  ``BoardRenderer``
-:data:`SWEEPS`          100,000 sweeps              ``max_iter`` / ``--max-iter``  every iterative planner
+:data:`SWEEPS`          100,000 sweeps              ``COILBOT_MAX_SWEEPS``,  every iterative planner without
+                                                    or ``--max-iter N``      ``max_iter``
 :data:`EPISODES`        10,000,000 per seed         ``COILBOT_MAX_EPISODES``  tabular learners
 :data:`SEEDS`           10,000 seeds side by side   ``COILBOT_MAX_SEEDS``    tabular learners
 :data:`ROLLOUTS`        100,000 per move            ``COILBOT_MAX_ROLLOUTS``  physics-estimated MDP
@@ -111,7 +112,7 @@ FRAMES = Limit("frames", 5_000, "COILBOT_MAX_FRAMES")
 #: Side of a rendered image, pixels.
 IMAGE_SIDE = Limit("pixels", 2_048, "COILBOT_MAX_IMAGE_SIDE")
 #: Sweeps of an iterative planner when the caller gives no ``max_iter``.
-SWEEPS = Limit("sweeps", 100_000, how="pass max_iter (--max-iter) to allow more sweeps")
+SWEEPS = Limit("sweeps", 100_000, "COILBOT_MAX_SWEEPS")
 #: Episodes per seed of a tabular learner.
 EPISODES = Limit("episodes", 10_000_000, "COILBOT_MAX_EPISODES")
 #: Seeds of a tabular learner run side by side.

@@ -14,7 +14,7 @@ from collections import deque
 
 import numpy as np
 
-from coilbot import _checks
+from coilbot import _checks, limits
 from coilbot.errors import BadInput
 
 
@@ -30,6 +30,9 @@ class ReplayBuffer:
 
     def __init__(self, capacity: int, obs_shape: tuple[int, ...], obs_dtype):
         self.capacity = _checks.positive_int(capacity, "replay capacity")
+        frame = int(np.prod(obs_shape, dtype=np.int64)) * np.dtype(obs_dtype).itemsize
+        limits.REPLAY_BYTES.check(2 * self.capacity * frame,
+                                  f"a replay buffer of {self.capacity:,} observations of {frame:,} bytes (twice)")
         self.obs = np.zeros((self.capacity, *obs_shape), dtype=obs_dtype)
         self.next_obs = np.zeros((self.capacity, *obs_shape), dtype=obs_dtype)
         self.action = np.zeros(self.capacity, dtype=np.int64)

@@ -185,7 +185,8 @@ class SweepGuard:
             return True
         if not self.explicit:
             raise BadInput(f"{self.method} did not converge within {self.limit:,} {'sweeps' if self.sweeps else 'rounds'} (the default limit; the last "
-                           f"sweep changed a value by {self.deltas[-1]:.3g}); {limits.SWEEPS.fix()}")
+                           f"sweep changed a value by {self.deltas[-1]:.3g}); pass max_iter (--max-iter N) to allow more, or "
+                           f"{limits.SWEEPS.fix()}")
         return False
 
     def after(self, change: np.ndarray) -> float:
