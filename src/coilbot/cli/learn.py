@@ -58,6 +58,10 @@ def build_problem(board, case, step_reward, env, mdp_file):
 def learner_kwargs(algo: str, alpha, epsilon, max_steps) -> dict:
     """Keyword arguments of the learner for the CLI's options (None = the learner's default)."""
     kw = {}
+    if alpha is not None:
+        _checks.in_range(alpha, "--alpha", 0.0, 1.0, lo_open=True)
+    if epsilon is not None:
+        _checks.probability(epsilon, "--epsilon")
     if max_steps is not None:
         kw["max_steps"] = max_steps
     if algo.startswith("mc-"):

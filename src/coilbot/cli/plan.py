@@ -14,7 +14,7 @@ from enum import Enum
 
 import typer
 
-from coilbot import limits
+from coilbot import _checks, limits
 from coilbot.cli import app
 from coilbot.errors import BadInput
 
@@ -118,6 +118,7 @@ def plan(
     if robots and (start is not None or goal is not None):
         raise BadInput("give robots either with --start/--goal (one robot) or with --robot START:GOAL, not both")
     if len(robots) > 1:
+        _checks.positive_float(time_limit, "--time-limit", unit="s")
         _plan_joint(board, robots, objective.value, planner.value, separation, list(obstacle or []), time_limit,
                     as_json)
         return
