@@ -16,7 +16,6 @@ import multiprocessing
 import os
 import re
 import signal
-import time
 
 import numpy as np
 import pytest

@@ -15,7 +15,6 @@ import io
 import json
 import os
 import shutil
-import zipfile
 
 import numpy as np
 import pytest

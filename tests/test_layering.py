@@ -26,6 +26,7 @@ LAYER_OF = {
     "files": "leaf",
     "_checks": "leaf",
     "limits": "leaf",
+    "config": "leaf",
     "layout": "layout",
     "physics": "physics",
     "actuation": "actuation",

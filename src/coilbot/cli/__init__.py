@@ -5,11 +5,12 @@ imported here in order.  Heavy libraries (torch, magpylib, opencv) are
 imported inside the command functions so ``coilbot --help`` stays fast.
 
 Any :class:`~coilbot.errors.CoilbotError` becomes one line on stderr and
-exit status 2, never a traceback.  Commands check their inputs and output
-paths before they start (:mod:`coilbot._checks`, :mod:`coilbot.limits`,
-:func:`coilbot.files.check_writable`); as a last resort an ``OSError``
-(a file system that refuses a write mid-run) or a ``MemoryError`` also
-becomes one line and exit status 2.
+exit status 2, never a traceback; so does a missing optional dependency,
+with the extra that provides it (:data:`EXTRAS`).  Commands check their
+inputs and output paths before they start (:mod:`coilbot._checks`,
+:mod:`coilbot.limits`, :func:`coilbot.files.check_writable`); as a last
+resort an ``OSError`` (a file system that refuses a write mid-run) or a
+``MemoryError`` also becomes one line and exit status 2.
 """
 
 from __future__ import annotations
@@ -48,6 +49,15 @@ def _root(
     """Steer magnetic microrobots across a planar coil array."""
 
 
+#: Optional modules -> (what to call them, the extra of pyproject.toml that installs them).
+EXTRAS: dict[str, tuple[str, str]] = {
+    "torch": ("PyTorch", "deep"),
+    "safetensors": ("safetensors", "deep"),
+    "cv2": ("OpenCV", "hardware"),
+    "serial": ("pyserial", "hardware"),
+}
+
+
 def _load_commands() -> None:
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
         if not info.name.startswith("_"):
@@ -74,6 +84,12 @@ def main(argv: list[str] | None = None) -> int:
         ctx = getattr(exc, "ctx", None)
         hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
         return _error_line(exc.format_message() + hint)
+    except ModuleNotFoundError as exc:
+        top = (exc.name or "").partition(".")[0]
+        if top not in EXTRAS:
+            raise
+        what, extra = EXTRAS[top]
+        return _error_line(f"this command needs {what}, which is not installed: pip install 'coilbot[{extra}]'")
     except OSError as exc:  # last resort: commands check their paths before they start
         where = f"{exc.filename}: " if exc.filename else ""
         return _error_line(f"{where}{exc.strerror or exc} ({type(exc).__name__})")

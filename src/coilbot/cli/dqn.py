@@ -69,7 +69,7 @@ def train_dqn(
     if config is not None:
         from coilbot.deep.dqn import read_config, train
 
-        cfg, _ = read_config(checkpoint.resolve(config) / "config.json" if config.is_dir() else config)
+        cfg, _ = read_config(checkpoint.resolve(config) / "config.json" if config.is_dir() else config, "--config")
         summary = train(cfg, out, resume=resume, progress=progress and not as_json)
     elif variant == "lecture":
         kw = _env_kwargs(env, board, goal, start, case)

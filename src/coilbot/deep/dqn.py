@@ -224,14 +224,11 @@ class DQNConfig:
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_json(cls, d: dict) -> "DQNConfig":
-        if not isinstance(d, dict):
-            raise BadInput(f"a DQN config must be a JSON object, got {type(d).__name__}")
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = set(d) - names
-        if unknown:
-            raise BadInput(f"unknown DQN config keys {sorted(unknown)}; expected a subset of {sorted(names)}")
-        return cls(**d)
+    def from_json(cls, d: dict, *, source: str = "DQN config") -> "DQNConfig":
+        """A config from its JSON table (keys and types checked by :func:`coilbot.config.from_mapping`)."""
+        from coilbot.config import from_mapping
+
+        return from_mapping(cls, d, where=source)
 
 
 def epsilon(step: int, cfg: DQNConfig) -> float:
@@ -400,24 +397,26 @@ def save_checkpoint(out: Path, cfg: DQNConfig, q, *, meta: dict, train_state: di
     write_text(out / "config.json", doc + "\n")
 
 
-def read_config(path) -> tuple[DQNConfig, dict]:
+def read_config(path, what: str = "DQN config") -> tuple[DQNConfig, dict]:
     """Config and metadata of a checkpoint's ``config.json`` (or of a plain config JSON file).
 
     Accepts ``{"config": {...}, "meta": {...}}`` as checkpoints write it, or a bare config object.
+    ``what`` names the file in messages (``"--config"`` for the option).
     """
-    doc = read_json(path, "DQN config")
+    doc = read_json(path, what)
     if not isinstance(doc, dict):
-        raise BadInput(f"DQN config {path}: expected a JSON object (a DQN config, or a checkpoint's config.json), "
+        raise BadInput(f"{what} {path}: expected a JSON object (a DQN config, or a checkpoint's config.json), "
                        f"got {type(doc).__name__}")
     if "meta" in doc and "config" not in doc:
-        raise BadInput(f"DQN config {path}: has 'meta' but no 'config' object (a checkpoint's config.json holds both)")
+        raise BadInput(f"{what} {path}: has 'meta' but no 'config' object (a checkpoint's config.json holds both)")
     body, meta = doc.get("config", doc), doc.get("meta", {}) if "config" in doc else {}
     if not isinstance(body, dict) or not isinstance(meta, dict):
-        raise BadInput(f"DQN config {path}: 'config' and 'meta' must be JSON objects")
+        raise BadInput(f"{what} {path}: 'config' and 'meta' must be JSON objects")
     try:
-        return DQNConfig.from_json(body), meta
-    except BadInput as exc:
-        raise BadInput(f"{path}: {exc}") from None
+        return DQNConfig.from_json(body, source=f"{what} {path}"), meta
+    except BadInput as exc:  # the value checks of __post_init__ do not know the file: name it
+        message = str(exc)
+        raise BadInput(message if str(path) in message else f"{path}: {message}") from None
 
 
 def load_weights(q, model_file: Path) -> None:

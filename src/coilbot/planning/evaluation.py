@@ -12,7 +12,6 @@ import warnings
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from coilbot.errors import BadInput
 from coilbot.mdp.model import TabularMDP
@@ -129,9 +128,11 @@ def evaluate_exact(mdp: TabularMDP, policy) -> PlanningResult:
     M = sp.identity(len(live), format="csc") - mdp.gamma * P_pi[live][:, live].tocsc()
     V = np.zeros(S)
     if len(live):
+        from scipy.sparse.linalg import spsolve  # loads LAPACK: only for the solvers that need it
+
         with warnings.catch_warnings(), np.errstate(all="ignore"):  # a singular system is reported below, in one line
             warnings.simplefilter("ignore")
-            V[live] = np.atleast_1d(spla.spsolve(M, R_pi[live]))
+            V[live] = np.atleast_1d(spsolve(M, R_pi[live]))
     if not np.all(np.isfinite(V)):
         raise BadInput("exact evaluation gave NaN or infinite values: the policy's Bellman system is singular, or "
                        f"rewards up to {np.max(np.abs(mdp.rewards), initial=0.0):.3g} overflow float64; use "
