@@ -84,3 +84,26 @@ def test_entry_points_refuse_the_same_things_with_the_same_words():
     mdp = waypoint_mdp(2)
     assert _message(sarsa, mdp, episodes=True) == "episodes must be a positive integer, got True"
     assert _message(value_iteration, mdp, max_iter=True) == "max_iter must be a non-negative integer, got True"
+
+
+def test_numbers_too_large_for_a_float_and_long_values_stay_one_short_line():
+    message = _message(_checks.finite_float, 10**400, "probability")
+    assert message.startswith("probability must be a finite number, got 1000") and len(message) < 120
+    assert _message(_checks.integer, 10**400, "n", maximum=5).endswith("...")
+
+
+def test_seeds_lists_and_scalars_from_files():
+    assert _message(_checks.seed, -1, "--seed") == "--seed must be a non-negative integer, got -1"
+    a, b = _checks.rng(7), np.random.default_rng(7)
+    assert a.integers(1000) == b.integers(1000)
+    g = np.random.default_rng(1)
+    assert _checks.rng(g) is g
+    assert _checks.int_list(" 3, -4", "--goal", count=2) == (3, -4)
+    assert _message(_checks.int_list, "a,b", "--goal", count=2) == \
+        "--goal must be 2 comma-separated integers (e.g. '3,4'), got 'a,b'"
+    assert _message(_checks.int_list, "1,2,3", "--goal", count=2).endswith("got '1,2,3'")
+    assert _checks.array_scalar(np.float64(0.9), "gamma") == 0.9 and _checks.array_scalar(np.array([3]), "n") == 3
+    assert _message(_checks.array_scalar, np.array([0.9, 0.8]), "gamma") == \
+        "gamma must be a single number, got an array of shape (2,) and dtype float64"
+    assert "dtype <U3" in _message(_checks.array_scalar, np.array("0.9"), "gamma")
+    assert "dtype bool" in _message(_checks.array_scalar, np.array(True), "gamma")

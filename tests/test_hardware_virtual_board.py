@@ -221,3 +221,29 @@ def test_twin_refuses_every_coil_at_full_duty():
     assert _frame(vb, 12, Cmd.SET_COILS, P.pack_set_coils(entries[:60])).cmd == 0x83
     assert _frame(vb, 13, Cmd.APPLY).cmd == 0x84
     assert np.count_nonzero(vb.currents()) == 60 and vb.currents().sum() == 60.0
+
+
+def test_link_is_refused_when_it_exists_and_removed_at_stop_only_while_it_is_ours(tmp_path):
+    import os
+
+    from coilbot.errors import BadInput
+
+    board = VirtualBoard(default_board_map(8))
+    (tmp_path / "target").write_text("someone else's")
+    os.symlink(tmp_path / "target", tmp_path / "taken")
+    with pytest.raises(BadInput, match="already exists \\(a symlink\\)"):
+        VirtualBoardServer(board).serve_pty(tmp_path / "taken")
+    assert os.readlink(tmp_path / "taken") == str(tmp_path / "target")  # not replaced
+    srv = VirtualBoardServer(board)
+    path = srv.serve_pty(tmp_path / "tty")
+    assert os.readlink(tmp_path / "tty") == path
+    srv.stop()
+    assert not (tmp_path / "tty").is_symlink()  # ours: removed
+    srv = VirtualBoardServer(board)
+    srv.serve_pty(tmp_path / "tty2")
+    (tmp_path / "tty2").unlink()
+    os.symlink(tmp_path / "target", tmp_path / "tty2")  # replaced by someone else while serving
+    srv.stop()
+    assert os.readlink(tmp_path / "tty2") == str(tmp_path / "target")  # not ours any more: left alone
+    with pytest.raises(BadInput, match="--port must be an integer in 0..65535, got 70000"):
+        VirtualBoardServer(board).serve_tcp(70000)
