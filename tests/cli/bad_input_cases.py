@@ -326,18 +326,18 @@ train-dqn:ckpt | train-dqn --out r --config {F}/not_json.json | not valid JSON
 train-dqn:ckpt | train-dqn --out r --config {F}/list.json | expected a JSON object
 train-dqn:ckpt | train-dqn --out r --config {F}/deep_doc.json | nested too deeply
 train-dqn:ckpt | train-dqn --out r --config {F}/latin1.json | not UTF-8
-train-dqn:ckpt | train-dqn --out r --config {F}/good.json | unknown DQN config keys
+train-dqn:ckpt | train-dqn --out r --config {F}/good.json | --config .*good.json: unknown key 'name'
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_lr_nan | lr \(learning rate\) must be a number in \(0, 1\], got nan
-train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_lr_text/config.json | lr \(learning rate\) must be a number in \(0, 1\], got 'fast'
+train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_lr_text/config.json | lr must be a number, got 'fast'
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_threads | threads is 100,000, over the limit of 64 threads
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_negative_steps | total_steps must be a positive integer, got -5
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_double_text | double must be true or false, got 'yes'
-train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_unknown_key | unknown DQN config keys \['learning_rate'\]
+train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_unknown_key | unknown key 'learning_rate'; did you mean 'learning_starts'\?
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_config_digits | has 400 digits
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_no_config_key | has 'meta' but no 'config'
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_config_not_object | 'config' and 'meta' must be JSON objects
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_meta_list | 'config' and 'meta' must be JSON objects
-train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_env_kwargs_list | env_kwargs must be a JSON object
+train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_env_kwargs_list | env_kwargs must be a table, got \[1\]
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_pendulum | discrete actions
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_unknown_env | cannot make env 'NoSuchEnv-v3'
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_env_kwarg | unexpected keyword argument 'bogus'
@@ -380,14 +380,14 @@ evaluate:ckpt | evaluate {F}/ckpt_config_dir | no config.json
 evaluate:ckpt | evaluate {F}/ckpt_no_config_key --episodes 1 | has 'meta' but no 'config'
 evaluate:ckpt | evaluate {F}/ckpt_config_not_object --episodes 1 | must be JSON objects
 evaluate:ckpt | evaluate {F}/ckpt_meta_list --episodes 1 | must be JSON objects
-evaluate:ckpt | evaluate {F}/ckpt_unknown_key --episodes 1 | unknown DQN config keys \['learning_rate'\]
+evaluate:ckpt | evaluate {F}/ckpt_unknown_key --episodes 1 | unknown key 'learning_rate'; did you mean 'learning_starts'\?
 evaluate:ckpt | evaluate {F}/ckpt_other_env --episodes 1 | does not match the network its config.json describes
 evaluate:ckpt | evaluate {F}/ckpt_pendulum --episodes 1 | DQN needs an env with discrete actions
 evaluate:ckpt | evaluate {F}/ckpt_unknown_env --episodes 1 | cannot make env 'NoSuchEnv-v3'
 evaluate:ckpt | evaluate {F}/ckpt_env_kwarg --episodes 1 | unexpected keyword argument 'bogus'
 evaluate:ckpt | evaluate {F}/ckpt_env_board --episodes 1 | over the limit of 64 coils per side
 evaluate:ckpt | evaluate {F}/ckpt_env_board_text --episodes 1 | got 'two'
-evaluate:ckpt | evaluate {F}/ckpt_env_kwargs_list --episodes 1 | env_kwargs must be a JSON object
+evaluate:ckpt | evaluate {F}/ckpt_env_kwargs_list --episodes 1 | env_kwargs must be a table, got \[1\]
 evaluate:ckpt | evaluate {F}/ckpt_hidden_shape --episodes 1 | does not match the network its config.json describes: .*size mismatch
 evaluate:ckpt | evaluate {F}/ckpt_hidden_layers --episodes 1 | does not match the network its config.json describes
 evaluate:ckpt | evaluate {F}/ckpt_dueling --episodes 1 | does not match the network its config.json describes
@@ -491,9 +491,9 @@ hw virtual:map | hw virtual --board {F}/n_digits.toml --duration 0.01 | needs .*
 hw virtual:map | hw virtual --board {F}/n_zero.toml --duration 0.01 | n must be a positive integer, got 0
 hw virtual:map | hw virtual --board {F}/n_string.toml --duration 0.01 | n must be a positive integer, got '2'
 hw virtual:map | hw virtual --board {F}/n_float.toml --duration 0.01 | n must be a positive integer, got 2.0
-hw virtual:map | hw virtual --board {F}/no_n.toml --duration 0.01 | needs 'n'
-hw virtual:map | hw virtual --board {F}/no_units.toml --duration 0.01 | needs 'n' .* and \[\[units\]\]
-hw virtual:map | hw virtual --board {F}/units_empty.toml --duration 0.01 | needs 'n' \(coils per side\) and \[\[units\]\]
+hw virtual:map | hw virtual --board {F}/no_n.toml --duration 0.01 | missing key\(s\) 'n'
+hw virtual:map | hw virtual --board {F}/no_units.toml --duration 0.01 | missing key\(s\) 'units'
+hw virtual:map | hw virtual --board {F}/units_empty.toml --duration 0.01 | no \[\[units\]\]; add one per control unit
 hw virtual:map | hw virtual --board {F}/unit_no_id.toml --duration 0.01 | lacks the key 'id'
 hw virtual:map | hw virtual --board {F}/unit_id_list.toml --duration 0.01 | unit ids must be distinct integers 0..7, got \[\[1\]\]
 hw virtual:map | hw virtual --board {F}/unit_id_big.toml --duration 0.01 | unit ids must be distinct integers 0..7, got \[99\]
@@ -514,7 +514,7 @@ hw virtual:map | hw virtual --board {F}/total_limit_inf.toml --duration 0.01 | m
 hw virtual:map | hw virtual --board {F}/total_limit_nan.toml --duration 0.01 | max_total_current must be a positive finite number \(A\), got nan
 hw virtual:map | hw virtual --board {F}/full_scale_negative.toml --duration 0.01 | full_scale_current must be a positive finite number
 hw virtual:map | hw virtual --board {F}/full_scale_text.toml --duration 0.01 | full_scale_current must be a positive finite number .*got '1'
-hw virtual:map | hw virtual --board {F}/unknown_key.toml --duration 0.01 | unknown keys \['colour'\]
+hw virtual:map | hw virtual --board {F}/unknown_key.toml --duration 0.01 | unknown key 'colour'
 hw virtual:map | hw virtual --board {F}/mux_no_address.toml --duration 0.01 | \[mux\] needs an 'address'
 hw virtual:map | hw virtual --board {F}/mux_address.toml --duration 0.01 | TCA9548A address must be 0x71..0x77
 hw virtual:map | hw virtual --board {F}/mux_channel_no_mux.toml --duration 0.01 | mux_channel given but the map has no \[mux\] section

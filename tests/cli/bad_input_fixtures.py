@@ -236,7 +236,7 @@ def _toml(doc: dict) -> str:
             return "[" + ", ".join(value(x) for x in v) + "]"
         return str(v)
 
-    lines = [f"{k} = {value(v)}" for k, v in doc.items() if k not in ("units", "mux")]
+    lines = [f"{k} = {value(v)}" for k, v in doc.items() if k not in ("units", "mux") or v == []]
     if "mux" in doc:
         lines.append("[mux]")
         lines += [f"{k} = {value(v)}" for k, v in doc["mux"].items()]
