@@ -230,9 +230,9 @@ learn | learn --algo sarsa --board 2 --episodes 11 | --episodes is 11, over the 
 learn | learn --algo sarsa --board 2 --seeds 0 | --seeds must be a positive integer, got 0
 learn | learn --algo sarsa --board 2 --seeds 100000000 | --seeds is 100,000,000, over the limit of 10,000
 learn | learn --algo sarsa --board 2 --seed -1 | --seed must be a non-negative integer, got -1
-learn | learn --algo sarsa --board 2 --alpha nan | --alpha must be a number in \(0, 1\], got nan
-learn | learn --algo sarsa --board 2 --alpha 2 | --alpha must be a number in \(0, 1\], got 2.0
-learn | learn --algo sarsa --board 2 --alpha -0.5 | --alpha must be a number in \(0, 1\]
+learn | learn --algo sarsa --board 2 --alpha nan | --alpha must be a number in \[0, 1\], got nan
+learn | learn --algo sarsa --board 2 --alpha 2 | --alpha must be a number in \[0, 1\], got 2.0
+learn | learn --algo sarsa --board 2 --alpha -0.5 | --alpha must be a number in \[0, 1\]
 learn | learn --algo sarsa --board 2 --epsilon nan | --epsilon must be a number in \[0, 1\], got nan
 learn | learn --algo sarsa --board 2 --epsilon 1.5 | --epsilon must be a number in \[0, 1\], got 1.5
 learn | learn --algo q-learning --board 2 --epsilon -1 | --epsilon must be a number in \[0, 1\]

@@ -59,7 +59,7 @@ def learner_kwargs(algo: str, alpha, epsilon, max_steps) -> dict:
     """Keyword arguments of the learner for the CLI's options (None = the learner's default)."""
     kw = {}
     if alpha is not None:
-        _checks.in_range(alpha, "--alpha", 0.0, 1.0, lo_open=True)
+        _checks.probability(alpha, "--alpha")
     if epsilon is not None:
         _checks.probability(epsilon, "--epsilon")
     if max_steps is not None:

@@ -60,9 +60,9 @@ from pathlib import Path
 import numpy as np
 
 from coilbot import _checks, limits
+from coilbot.deep import checkpoint
 from coilbot.deep.replay import HindsightEpisodes, NStep, ReplayBuffer
 from coilbot.errors import BadInput
-from coilbot.deep import checkpoint
 from coilbot.files import atomic_path, read_json, read_text, write_text
 
 #: Named hyper-parameter sets layered over :class:`DQNConfig`'s defaults.
