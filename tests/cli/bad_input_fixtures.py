@@ -25,17 +25,22 @@ GOOD_MDP = {
 }
 
 
-def _mdp(**changes) -> dict:
-    doc = json.loads(json.dumps(GOOD_MDP))
+_DROP = object()
+
+
+def _changed(base: dict, changes: dict) -> dict:
+    """``base`` with each key of ``changes`` set to its value, or removed where the value is ``_DROP``."""
+    out = dict(base)
     for key, value in changes.items():
         if value is _DROP:
-            doc.pop(key)
+            out.pop(key)
         else:
-            doc[key] = value
-    return doc
+            out[key] = value
+    return out
 
 
-_DROP = object()
+def _mdp(**changes) -> dict:
+    return _changed(json.loads(json.dumps(GOOD_MDP)), changes)
 _T = GOOD_MDP["transitions"]
 
 
@@ -140,12 +145,7 @@ def _npz_arrays(**changes) -> dict:
     base = dict(s=np.array([0, 0, 1, 1]), a=np.array([0, 1, 0, 1]), s_next=np.array([1, 0, 2, 1]), p=np.ones(4),
                 r=np.array([-1.0, -2.0, 10.0, -2.0]), gamma=np.float64(0.9), n_states=np.int64(3),
                 n_actions=np.int64(2), terminal=np.array([2]))
-    for key, value in changes.items():
-        if value is _DROP:
-            base.pop(key)
-        else:
-            base[key] = value
-    return base
+    return _changed(base, changes)
 
 
 def _header_bomb() -> bytes:
@@ -247,13 +247,7 @@ def _toml(doc: dict) -> str:
 
 
 def _map(**changes) -> str:
-    doc = {"name": "test 2x2", "n": 2, "units": _units(2)}
-    for key, value in changes.items():
-        if value is _DROP:
-            doc.pop(key)
-        else:
-            doc[key] = value
-    return _toml(doc)
+    return _toml(_changed({"name": "test 2x2", "n": 2, "units": _units(2)}, changes))
 
 
 #: name -> TOML text (or bytes).
@@ -456,16 +450,10 @@ def build(root: Path) -> Path:
     os.mkfifo(root / "fifo.toml")
     (root / "adir.json").mkdir()
     (root / "adir.toml").mkdir()
-    good = root / "ckpt_good"
-    build_checkpoint(good)
-    for name, breaker in CHECKPOINTS.items():
-        if name != "ckpt_good":
-            shutil.copytree(good, root / name)
-            breaker(root / name)
-    run = root / "run_good"
-    build_run(run)
-    for name, breaker in RUNS.items():
-        if name != "run_good":
-            shutil.copytree(run, root / name)
-            breaker(root / name)
+    for make, breakers in ((build_checkpoint, CHECKPOINTS), (build_run, RUNS)):
+        good, *broken = breakers
+        make(root / good)
+        for name in broken:  # a copy of the good one, broken one way
+            shutil.copytree(root / good, root / name)
+            breakers[name](root / name)
     return root
