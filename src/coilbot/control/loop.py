@@ -25,6 +25,7 @@ import numpy as np
 from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, Lattice
+from coilbot.progress import Task
 
 
 @dataclass
@@ -116,13 +117,19 @@ class LoopResult:
 
 
 def policy_from_mapping(mapping: Mapping, lattice: Lattice) -> Callable[[int], str]:
-    """A policy ``state number -> action name`` from ``{state: action}`` (keys may be strings)."""
+    """A policy ``state number -> action name`` from ``{state: action}`` (keys may be strings).
+
+    ``null`` actions (terminal states in ``coilbot solve --json``) and
+    non-numeric states (the MDP's ``"off"``) are skipped.
+    """
     table = {}
     for k, a in mapping.items():
         try:
             s = int(k)
         except (TypeError, ValueError):
             continue  # e.g. the MDP's "off" state
+        if a is None:
+            continue  # a terminal state: no action is ever asked for there
         if isinstance(a, Mapping):  # stochastic {action: p}: take the most likely
             if not a:
                 raise BadInput(f"the policy gives no action probabilities for state {s}")
@@ -151,6 +158,10 @@ def dp_policy(n: int, goal: int, *, case: str = "deterministic") -> Callable[[in
     return policy_from_mapping({mdp.states[s]: mdp.actions[int(a)] for s, a in enumerate(res.policy)}, Lattice(n))
 
 
+#: Loop period on hardware, s: the paper's camera runs at 1 Hz, one observation per second at most.
+HARDWARE_PERIOD = 1.0
+
+
 def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], str], goal: int, *,
              wait: Callable[[float], None] = time.sleep, max_steps: int = 60, period: float = 0.0,
              truth: Callable[[], object] | None = None, on_frame: Callable[[np.ndarray, StepLog], None] | None = None,
@@ -172,7 +183,7 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
     max_steps : int
         Moves before giving up.
     period : float
-        Minimum time per loop step (1.0 for the paper's 1 Hz camera on hardware); the
+        Minimum time per loop step (:data:`HARDWARE_PERIOD` on hardware); the
         remainder after the pattern is waited with the last (hold) currents on.
     truth : callable, optional
         True robot position (m) for the log, in simulation.
@@ -194,8 +205,10 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
     log: list[StepLog] = []
     path: list[int] = []
     reason, last_xy = "max steps", None
+    task = Task("closed loop: moves", None)
     try:
         for step in range(max_steps + 1):
+            task.update(step, note="" if not path else f"state {path[-1]}")
             frame = camera.read()
             ob = tracker.locate(frame)
             true_xy = truth() if truth is not None else None
@@ -233,6 +246,7 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
                 waited(period - spent)
     finally:
         board.all_off()
+        task.close()
     err = None if last_xy is None else float(np.linalg.norm(last_xy - lattice.position(*goal_rc)) * 1e3)
     steps = max(len(path) - 1, 0)
     return LoopResult(reached=reason == "goal", steps=steps, path=path, final_error_mm=err, stop_reason=reason, log=log)

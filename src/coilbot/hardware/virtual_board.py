@@ -120,9 +120,9 @@ def check_link(link: str | os.PathLike) -> Path:
     return check_writable(link, "--link")
 
 
-def check_port(port) -> int:
-    """A TCP port for ``--port``: 0 (any free port) to 65535."""
-    return _checks.integer(port, "--port", minimum=0, maximum=65535, fix="0 picks any free port")
+def check_port(port, name: str = "--port") -> int:
+    """A TCP port (option ``name`` in messages): 0 (any free port) to 65535."""
+    return _checks.integer(port, name, minimum=0, maximum=65535, fix="0 picks any free port")
 
 
 class VirtualBoardServer:
