@@ -95,6 +95,8 @@ class Limit:
         return value
 
 
+#: Trials of one sweep spec (cases x grid or random draws x seeds), checked before they are listed.
+TRIALS = Limit("trials", 100_000, "COILBOT_MAX_TRIALS")
 #: Coils per side of a board (the paper's PCB: 11).
 BOARD = Limit("coils per side", 64, "COILBOT_MAX_BOARD")
 #: State-action pairs of a tabular MDP (the 11x11 lattice MDP has 529 x 9).

@@ -157,7 +157,7 @@ solve:npz | solve {F}/fifo.npz | is a FIFO, not a regular file
 mdp | mdp waypoint --board 2 --out fifo.json | --out fifo.json exists and is a FIFO, not a regular file
 mdp | mdp waypoint --board 2 --out link.json | --out link.json exists and is a symlink, not a regular file
 mdp | mdp waypoint --board 2 --out dangling.json | --out dangling.json exists and is a symlink
-mdp | mdp waypoint --board 2 --out adir.json | --out adir.json exists and is a directory
+mdp | mdp waypoint --board 2 --out adir.json | --out 'adir.json' is a directory; name a .json or .npz file
 mdp | mdp waypoint --board 2 --out fifo.npz | --out fifo.npz exists and is a FIFO
 mdp | mdp waypoint --board 2 --out missing/x.json | directory missing does not exist; create it first
 mdp | mdp waypoint --board 2 --out afile/x.json | afile is not a directory
@@ -258,14 +258,14 @@ learn:npz | learn --algo sarsa --mdp {F}/gamma_pair.npz | must be a single numbe
 simulate | simulate --out x.gif | --path needs at least two states
 simulate | simulate --path 138 --out x.gif | --path needs at least two states, got \[138\]
 simulate | simulate --path 138 a --out x.gif | --path states must be integers .*, got 'a'
-simulate | simulate --path 138 1 --out x.gif | path steps must be single diagonal moves
+simulate | simulate --path 138 1 --out x.gif | --path 138 -> 1 is not one diagonal move; from 138 one move reaches 126 \(NW\), 127 \(NE\), 149 \(SW\), 150 \(SE\)
 simulate | simulate --path 138 0 --out x.gif | waypoint state must be an integer in 1..265, got 0
 simulate | simulate --path 138 99999 --out x.gif | waypoint state must be an integer in 1..265, got 99999
-simulate | simulate --path 138 149 --bogus --out x.gif | unexpected option '--bogus' among the --path states
+simulate | simulate --path 138 149 --bogus --out x.gif | No such option: --bogus
 simulate | simulate --path 138 149 --out x.png | --out must name a .gif file, got 'x.png'
 simulate | simulate --path 138 149 --out fifo.gif | --out fifo.gif exists and is a FIFO
 simulate | simulate --path 138 149 --out link.gif | --out link.gif exists and is a symlink
-simulate | simulate --path 138 149 --out adir.gif | --out adir.gif exists and is a directory
+simulate | simulate --path 138 149 --out adir.gif | --out 'adir.gif' is a directory; name a .gif file
 simulate | simulate --path 138 149 --out missing/x.gif | directory missing does not exist
 simulate | simulate --path 138 149 --out afile/x.gif | afile is not a directory
 simulate | simulate --path 138 149 --out /proc/coilbot-test.gif | cannot create files in /proc
@@ -316,8 +316,8 @@ train-dqn | train-dqn --out fifo | --out fifo exists and is a FIFO, not a direct
 train-dqn | train-dqn --out afile | --out afile exists and is a regular file, not a directory
 train-dqn | train-dqn --out afile/run | afile is not a directory
 train-dqn | train-dqn --out /proc/coilbot-run | cannot create files in /proc
-train-dqn | train-dqn --out adir --resume | --resume needs a checkpoint in adir
-train-dqn | train-dqn --out missing --resume | --resume needs a checkpoint in missing
+train-dqn | train-dqn --out adir --resume | --resume needs a run in adir \(its 'checkpoint' file\)
+train-dqn | train-dqn --out missing --resume | --resume needs a run in missing \(its 'checkpoint' file\)
 train-dqn | train-dqn --steps 10 | Missing option '--out'
 # -- train-dqn --config: the DQN config loader -----------------------------------------------------------------------
 train-dqn:ckpt | train-dqn --out r --config {F}/missing.json | no such file
@@ -410,9 +410,9 @@ evaluate | evaluate | Missing argument 'checkpoint'
 # -- run ---------------------------------------------------------------------------------------------------------------
 run | run --max-steps 0 | --max-steps must be a positive integer, got 0
 run | run --max-steps -1 | --max-steps must be a positive integer, got -1
-run | run --size 0 | --size must be a positive integer, got 0
-run | run --size 1000000 | --size is 1,000,000, over the limit of 64
-run | run --size 5 | shipped board maps exist for 8x8 and 11x11 boards, got n=5
+run | run --size 0 | --board must be a positive integer, got 0 \(note: run --size N is deprecated, write --board N
+run | run --size 1000000 | --board is 1,000,000, over the limit of 64 .*\(note: run --size N is deprecated
+run | run --board 5 | shipped board maps exist for 8x8 and 11x11 boards, got n=5
 run | run --start 0 | must be an integer in 1..265, got 0
 run | run --goal 99999 | must be an integer in 1..265, got 99999
 run | run --seed -1 | --seed must be a non-negative integer, got -1
@@ -433,15 +433,15 @@ run | run --log afile | --log afile exists and is a regular file, not a director
 run | run --log afile/sub | afile is not a directory
 run | run --log /proc/coilbot-log | cannot create files in /proc
 run | run --camera 0 | --camera sim shows the simulated robot
-run | run --board socket://127.0.0.1:1 | --camera sim shows the simulated robot
-run | run --board socket://127.0.0.1:1 --camera 0 | a real camera needs --intrinsics
-run | run --board socket://127.0.0.1:1 --camera 0 --intrinsics {F}/missing.json | no such file
-run | run --board socket://127.0.0.1:1 --camera 0 --intrinsics {F}/intrinsics_list.json | need a JSON object with 'K'
-run | run --board socket://127.0.0.1:1 --camera 0 --intrinsics {F}/intrinsics_no_k.json | need a JSON object with 'K'
-run | run --board socket://127.0.0.1:1 --camera 0 --intrinsics {F}/intrinsics_k_shape.json | need a JSON object with 'K'
-run | run --board socket://127.0.0.1:1 --camera 0 --intrinsics {F}/intrinsics_k_nan.json | 'K' and 'dist' must be finite
-run | run --board socket://127.0.0.1:1 --camera 0 --intrinsics {F}/intrinsics_k_text.json | need a JSON object with 'K'
-run:map | run --map {F}/good.toml | --map .*good.toml is for a 2x2 board, but --size is 11
+run | run --port socket://127.0.0.1:1 | --camera sim shows the simulated robot
+run | run --port socket://127.0.0.1:1 --camera 0 | a real camera needs --intrinsics
+run | run --port socket://127.0.0.1:1 --camera 0 --intrinsics {F}/missing.json | no such file
+run | run --port socket://127.0.0.1:1 --camera 0 --intrinsics {F}/intrinsics_list.json | need a JSON object with 'K'
+run | run --port socket://127.0.0.1:1 --camera 0 --intrinsics {F}/intrinsics_no_k.json | need a JSON object with 'K'
+run | run --port socket://127.0.0.1:1 --camera 0 --intrinsics {F}/intrinsics_k_shape.json | need a JSON object with 'K'
+run | run --port socket://127.0.0.1:1 --camera 0 --intrinsics {F}/intrinsics_k_nan.json | 'K' and 'dist' must be finite
+run | run --port socket://127.0.0.1:1 --camera 0 --intrinsics {F}/intrinsics_k_text.json | need a JSON object with 'K'
+run:map | run --map {F}/good.toml | --map .*good.toml is for a 2x2 board, but --board is 11; pass --board 2
 run:map | run --map {F}/n_huge.toml | n = 30000 needs 900,000,000 coils
 run:map | run --map {F}/latin1.toml | not UTF-8
 run:map | run --map {F}/fifo.toml | is a FIFO
@@ -462,14 +462,14 @@ hw check | hw check --port afile --current 2 | --current must be a number of amp
 hw check | hw check --port afile --current 0.0001 | rounds to duty 0 of 4095
 hw check | hw check --port afile --current lots | Invalid value for '--current'
 hw check | hw check | Missing option '--port'
-hw check:map | hw check --port afile --board {F}/n_huge.toml | n = 30000 needs 900,000,000 coils
-hw check:map | hw check --port afile --board {F}/latin1.toml | not UTF-8
-hw check:map | hw check --port afile --board {F}/coil_limit_50A.toml | max_coil_current = 50.0 A is over the 1.0 A
-hw check:map | hw check --port afile --board {F}/fifo.toml | is a FIFO
-hw check:map | hw check --port afile --board 12x12 | no shipped board map '12x12'
+hw check:map | hw check --port afile --map {F}/n_huge.toml | n = 30000 needs 900,000,000 coils
+hw check:map | hw check --port afile --map {F}/latin1.toml | not UTF-8
+hw check:map | hw check --port afile --map {F}/coil_limit_50A.toml | max_coil_current = 50.0 A is over the 1.0 A
+hw check:map | hw check --port afile --map {F}/fifo.toml | is a FIFO
+hw check:map | hw check --port afile --map 12x12 | no shipped board map '12x12'
 # -- hw virtual ------------------------------------------------------------------------------------------------------------
-hw virtual | hw virtual --port 70000 --duration 0.01 | --port must be an integer in 0..65535, got 70000
-hw virtual | hw virtual --port -1 --duration 0.01 | --port must be an integer in 0..65535, got -1
+hw virtual | hw virtual --port 70000 --duration 0.01 | --listen must be an integer in 0..65535, got 70000.*hw virtual --port N is deprecated
+hw virtual | hw virtual --port -1 --duration 0.01 | --listen must be an integer in 0..65535, got -1
 hw virtual | hw virtual --port http --duration 0.01 | Invalid value for '--port'
 hw virtual | hw virtual --duration 0 | --duration must be a positive finite number \(s\), got 0.0
 hw virtual | hw virtual --duration -1 | --duration must be a positive finite number
@@ -484,45 +484,45 @@ hw virtual | hw virtual --link fifo --duration 0.01 | --link fifo already exists
 hw virtual | hw virtual --link missing/tty --duration 0.01 | directory missing does not exist
 hw virtual | hw virtual --link afile/tty --duration 0.01 | afile is not a directory
 hw virtual | hw virtual --link /proc/coilbot-tty --duration 0.01 | cannot create files in /proc
-hw virtual:map | hw virtual --board {F}/latin1.toml --duration 0.01 | board map file .*latin1.toml is not UTF-8 text
-hw virtual:map | hw virtual --board {F}/not_toml.toml --duration 0.01 | is not valid TOML
-hw virtual:map | hw virtual --board {F}/n_huge.toml --duration 0.01 | n = 30000 needs 900,000,000 coils, but the firmware drives at most 8 units
-hw virtual:map | hw virtual --board {F}/n_digits.toml --duration 0.01 | needs .* coils, but the firmware drives at most
-hw virtual:map | hw virtual --board {F}/n_zero.toml --duration 0.01 | n must be a positive integer, got 0
-hw virtual:map | hw virtual --board {F}/n_string.toml --duration 0.01 | n must be a positive integer, got '2'
-hw virtual:map | hw virtual --board {F}/n_float.toml --duration 0.01 | n must be a positive integer, got 2.0
-hw virtual:map | hw virtual --board {F}/no_n.toml --duration 0.01 | missing key\(s\) 'n'
-hw virtual:map | hw virtual --board {F}/no_units.toml --duration 0.01 | missing key\(s\) 'units'
-hw virtual:map | hw virtual --board {F}/units_empty.toml --duration 0.01 | no \[\[units\]\]; add one per control unit
-hw virtual:map | hw virtual --board {F}/unit_no_id.toml --duration 0.01 | lacks the key 'id'
-hw virtual:map | hw virtual --board {F}/unit_id_list.toml --duration 0.01 | unit ids must be distinct integers 0..7, got \[\[1\]\]
-hw virtual:map | hw virtual --board {F}/unit_id_big.toml --duration 0.01 | unit ids must be distinct integers 0..7, got \[99\]
-hw virtual:map | hw virtual --board {F}/pca_range.toml --duration 0.01 | PCA9685 address must be 0x40..0x7F
-hw virtual:map | hw virtual --board {F}/pca_allcall.toml --duration 0.01 | except the All-Call address 0x70
-hw virtual:map | hw virtual --board {F}/pca_string.toml --duration 0.01 | PCA9685 address must be 0x40..0x7F .*got '0x40'
-hw virtual:map | hw virtual --board {F}/sx_address.toml --duration 0.01 | SX1509 address must be one of
-hw virtual:map | hw virtual --board {F}/sx_pins_short.toml --duration 0.01 | sx_pins must list each SX1509 pin 0..15 once
-hw virtual:map | hw virtual --board {F}/sx_pins_text.toml --duration 0.01 | sx_pins must list each SX1509 pin 0..15 once
-hw virtual:map | hw virtual --board {F}/coil_range.toml --duration 0.01 | coil must be \[row, col\] with 1 <= row, col <= 2, got \[2, 3\]
-hw virtual:map | hw virtual --board {F}/coil_twice.toml --duration 0.01 | coil \(1, 1\) is already wired
-hw virtual:map | hw virtual --board {F}/coil_missing.toml --duration 0.01 | 1 coils are not wired, first \(2, 2\)
-hw virtual:map | hw virtual --board {F}/coil_shape.toml --duration 0.01 | coil must be \[row, col\]
-hw virtual:map | hw virtual --board {F}/coil_text.toml --duration 0.01 | a unit drives 1..16 coils, got 3|coil must be
-hw virtual:map | hw virtual --board {F}/coils_17.toml --duration 0.01 | a unit drives 1..16 coils, got 25
-hw virtual:map | hw virtual --board {F}/coil_limit_50A.toml --duration 0.01 | max_coil_current = 50.0 A is over the 1.0 A per-coil rating
-hw virtual:map | hw virtual --board {F}/total_limit_inf.toml --duration 0.01 | max_total_current must be a positive finite number \(A\), got inf
-hw virtual:map | hw virtual --board {F}/total_limit_nan.toml --duration 0.01 | max_total_current must be a positive finite number \(A\), got nan
-hw virtual:map | hw virtual --board {F}/full_scale_negative.toml --duration 0.01 | full_scale_current must be a positive finite number
-hw virtual:map | hw virtual --board {F}/full_scale_text.toml --duration 0.01 | full_scale_current must be a positive finite number .*got '1'
-hw virtual:map | hw virtual --board {F}/unknown_key.toml --duration 0.01 | unknown key 'colour'
-hw virtual:map | hw virtual --board {F}/mux_no_address.toml --duration 0.01 | \[mux\] needs an 'address'
-hw virtual:map | hw virtual --board {F}/mux_address.toml --duration 0.01 | TCA9548A address must be 0x71..0x77
-hw virtual:map | hw virtual --board {F}/mux_channel_no_mux.toml --duration 0.01 | mux_channel given but the map has no \[mux\] section
-hw virtual:map | hw virtual --board {F}/units_9.toml --duration 0.01 | the firmware drives at most 8 units, the map has 9
-hw virtual:map | hw virtual --board {F}/missing.toml --duration 0.01 | no such file
-hw virtual:map | hw virtual --board {F}/adir.toml --duration 0.01 | is a directory, not a regular file
-hw virtual:map | hw virtual --board {F}/fifo.toml --duration 0.01 | is a FIFO, not a regular file
-hw virtual:map | hw virtual --board 13x13 --duration 0.01 | no shipped board map '13x13'
+hw virtual:map | hw virtual --map {F}/latin1.toml --duration 0.01 | board map file .*latin1.toml is not UTF-8 text
+hw virtual:map | hw virtual --map {F}/not_toml.toml --duration 0.01 | is not valid TOML
+hw virtual:map | hw virtual --map {F}/n_huge.toml --duration 0.01 | n = 30000 needs 900,000,000 coils, but the firmware drives at most 8 units
+hw virtual:map | hw virtual --map {F}/n_digits.toml --duration 0.01 | needs .* coils, but the firmware drives at most
+hw virtual:map | hw virtual --map {F}/n_zero.toml --duration 0.01 | n must be a positive integer, got 0
+hw virtual:map | hw virtual --map {F}/n_string.toml --duration 0.01 | n must be a positive integer, got '2'
+hw virtual:map | hw virtual --map {F}/n_float.toml --duration 0.01 | n must be a positive integer, got 2.0
+hw virtual:map | hw virtual --map {F}/no_n.toml --duration 0.01 | missing key\(s\) 'n'
+hw virtual:map | hw virtual --map {F}/no_units.toml --duration 0.01 | missing key\(s\) 'units'
+hw virtual:map | hw virtual --map {F}/units_empty.toml --duration 0.01 | no \[\[units\]\]; add one per control unit
+hw virtual:map | hw virtual --map {F}/unit_no_id.toml --duration 0.01 | lacks the key 'id'
+hw virtual:map | hw virtual --map {F}/unit_id_list.toml --duration 0.01 | unit ids must be distinct integers 0..7, got \[\[1\]\]
+hw virtual:map | hw virtual --map {F}/unit_id_big.toml --duration 0.01 | unit ids must be distinct integers 0..7, got \[99\]
+hw virtual:map | hw virtual --map {F}/pca_range.toml --duration 0.01 | PCA9685 address must be 0x40..0x7F
+hw virtual:map | hw virtual --map {F}/pca_allcall.toml --duration 0.01 | except the All-Call address 0x70
+hw virtual:map | hw virtual --map {F}/pca_string.toml --duration 0.01 | PCA9685 address must be 0x40..0x7F .*got '0x40'
+hw virtual:map | hw virtual --map {F}/sx_address.toml --duration 0.01 | SX1509 address must be one of
+hw virtual:map | hw virtual --map {F}/sx_pins_short.toml --duration 0.01 | sx_pins must list each SX1509 pin 0..15 once
+hw virtual:map | hw virtual --map {F}/sx_pins_text.toml --duration 0.01 | sx_pins must list each SX1509 pin 0..15 once
+hw virtual:map | hw virtual --map {F}/coil_range.toml --duration 0.01 | coil must be \[row, col\] with 1 <= row, col <= 2, got \[2, 3\]
+hw virtual:map | hw virtual --map {F}/coil_twice.toml --duration 0.01 | coil \(1, 1\) is already wired
+hw virtual:map | hw virtual --map {F}/coil_missing.toml --duration 0.01 | 1 coils are not wired, first \(2, 2\)
+hw virtual:map | hw virtual --map {F}/coil_shape.toml --duration 0.01 | coil must be \[row, col\]
+hw virtual:map | hw virtual --map {F}/coil_text.toml --duration 0.01 | a unit drives 1..16 coils, got 3|coil must be
+hw virtual:map | hw virtual --map {F}/coils_17.toml --duration 0.01 | a unit drives 1..16 coils, got 25
+hw virtual:map | hw virtual --map {F}/coil_limit_50A.toml --duration 0.01 | max_coil_current = 50.0 A is over the 1.0 A per-coil rating
+hw virtual:map | hw virtual --map {F}/total_limit_inf.toml --duration 0.01 | max_total_current must be a positive finite number \(A\), got inf
+hw virtual:map | hw virtual --map {F}/total_limit_nan.toml --duration 0.01 | max_total_current must be a positive finite number \(A\), got nan
+hw virtual:map | hw virtual --map {F}/full_scale_negative.toml --duration 0.01 | full_scale_current must be a positive finite number
+hw virtual:map | hw virtual --map {F}/full_scale_text.toml --duration 0.01 | full_scale_current must be a positive finite number .*got '1'
+hw virtual:map | hw virtual --map {F}/unknown_key.toml --duration 0.01 | unknown key 'colour'
+hw virtual:map | hw virtual --map {F}/mux_no_address.toml --duration 0.01 | \[mux\] needs an 'address'
+hw virtual:map | hw virtual --map {F}/mux_address.toml --duration 0.01 | TCA9548A address must be 0x71..0x77
+hw virtual:map | hw virtual --map {F}/mux_channel_no_mux.toml --duration 0.01 | mux_channel given but the map has no \[mux\] section
+hw virtual:map | hw virtual --map {F}/units_9.toml --duration 0.01 | the firmware drives at most 8 units, the map has 9
+hw virtual:map | hw virtual --map {F}/missing.toml --duration 0.01 | no such file
+hw virtual:map | hw virtual --map {F}/adir.toml --duration 0.01 | is a directory, not a regular file
+hw virtual:map | hw virtual --map {F}/fifo.toml --duration 0.01 | is a FIFO, not a regular file
+hw virtual:map | hw virtual --map 13x13 --duration 0.01 | no shipped board map '13x13'
 # -- reproduce ------------------------------------------------------------------------------------------------------------
 reproduce | reproduce --only nosuch | unknown reproduce step\(s\) nosuch
 reproduce | reproduce --only lecture --only nosuch | unknown reproduce step\(s\) nosuch
@@ -539,6 +539,163 @@ sweep | sweep paper_sarsa_seeds --out afile | --out afile exists and is a regula
 sweep | sweep paper_sarsa_seeds --out /proc/coilbot-sweep | cannot create files in /proc
 sweep | sweep report | needs the sweep folder
 sweep | sweep report adir | holds no results.csv
+# -- sweep: the spec loader, --out, --ray, the trial limits --------------------------------------------------------
+sweep:spec | sweep {F}/sweep_not_toml.toml --out s | is not valid TOML
+sweep:spec | sweep {F}/sweep_duplicate_key.toml --out s | duplicate key
+sweep:spec | sweep {F}/sweep_no_command.toml --out s | no `command`
+sweep:spec | sweep {F}/sweep_command_number.toml --out s | command: expected a string, got 3
+sweep:spec | sweep {F}/sweep_command_unknown.toml --out s | command = 'frobnicate' cannot be swept; choose one of learn, train-dqn, evaluate
+sweep:spec | sweep {F}/sweep_command_hw.toml --out s | cannot be swept
+sweep:spec | sweep {F}/sweep_unknown_key.toml --out s | unknown key 'colour'
+sweep:spec | sweep {F}/sweep_no_seeds.toml --out s | no `seeds`
+sweep:spec | sweep {F}/sweep_seeds_negative.toml --out s | seeds: expected non-negative integers, got -1
+sweep:spec | sweep {F}/sweep_seeds_twice.toml --out s | seed 1 is listed twice
+sweep:spec | sweep {F}/sweep_seeds_text.toml --out s | seeds: expected a non-empty list
+sweep:spec | sweep {F}/sweep_seeds_huge.toml --out s | seeds count is 1,000,000,000,000, over the limit of 10,000 seeds
+sweep:spec | sweep {F}/sweep_seeds_range_keys.toml --out s | seeds: expected \{start = S, count = N\}
+sweep:spec | sweep {F}/sweep_retries.toml --out s | retries: expected an integer >= 0, got -1
+sweep:spec | sweep {F}/sweep_timeout.toml --out s | timeout: expected seconds per attempt
+sweep:spec | sweep {F}/sweep_launcher.toml --out s | launcher: expected a list of non-empty strings
+sweep:spec | sweep {F}/sweep_unknown_option.toml --out s | has no option --colour
+sweep:spec | sweep {F}/sweep_owned_option.toml --out s | the sweep sets --seed
+sweep:spec | sweep {F}/sweep_option_type.toml --out s | expected
+sweep:spec | sweep {F}/sweep_refused_trial.toml --out s | \[fixed\] case: expected one of 'deterministic', 'stochastic' \(the type of --case\), got 'wobbly'
+sweep:spec | sweep {F}/sweep_grid_empty.toml --out s | \[grid\] is empty
+sweep:spec | sweep {F}/sweep_grid_not_list.toml --out s | expected a list of values to try, got 5
+sweep:spec | sweep {F}/sweep_grid_empty_list.toml --out s | the list of values is empty
+sweep:spec | sweep {F}/sweep_grid_twice.toml --out s | the value 5 is listed twice
+sweep:spec | sweep {F}/sweep_grid_overlap.toml --out s | duplicate key 'board'
+sweep:spec | sweep {F}/sweep_grid_huge.toml --out s | \[grid\] settings is 997,002,999, over the limit of 100,000 trials; set COILBOT_MAX_TRIALS
+sweep:spec | sweep {F}/sweep_grid_and_random.toml --out s | give \[grid\] or \[random\], not both
+sweep:spec | sweep {F}/sweep_random_huge.toml --out s | \[random\] samples is 1,000,000,000,000, over the limit of 100,000 trials
+sweep:spec | sweep {F}/sweep_random_no_space.toml --out s | \[random.space\] is missing or empty
+sweep:spec | sweep {F}/sweep_random_bad_range.toml --out s | needs \[lo, hi\] with lo < hi
+sweep:spec | sweep {F}/sweep_random_bad_kind.toml --out s | expected one of \{uniform
+sweep:spec | sweep {F}/sweep_random_int_kind.toml --out s | draws
+sweep:spec | sweep {F}/sweep_cases_empty.toml --out s | cases must be a non-empty array of tables
+sweep:spec | sweep {F}/sweep_case_empty.toml --out s | \[\[cases\]\] number 1 is empty
+sweep:spec | sweep {F}/sweep_case_overlap.toml --out s | duplicate key 'board'
+sweep:spec | sweep {F}/sweep_cases_twice.toml --out s | comes out twice
+sweep:spec | sweep {F}/missing.toml --out s | no such file
+sweep:spec | sweep {F}/adir.toml --out s | is a directory
+sweep | sweep nosuchspec --out s | no shipped sweep spec 'nosuchspec'
+sweep | sweep paper_sarsa_seeds --out s.json | names a .json file, but the command writes a directory
+sweep | sweep paper_sarsa_seeds --out fifo | --out fifo exists and is a FIFO, not a directory
+sweep | sweep paper_sarsa_seeds --out s --max-parallel 0 | --max-parallel must be at least 1, got 0
+sweep | sweep paper_sarsa_seeds --out s --ray auto | --ray needs Ray Tune|cannot join a Ray cluster
+sweep | sweep {F}/good.toml report --out s | unexpected argument
+sweep | sweep report afile | holds no results.csv|not a directory
+sweep | sweep report missing | holds no results.csv|no such
+sweep | sweep paper_sarsa_seeds --out s | cases x settings x seeds is 100, over the limit of 50 trials | COILBOT_MAX_TRIALS=50
+sweep:report | sweep report {F}/sweep_report_header_only | results.csv has no trials \(or is not a sweep results table\)
+sweep:report | sweep report {F}/sweep_report_binary | sweep results table .*results.csv is not UTF-8 text
+sweep:report | sweep report {F}/sweep_report_no_status | results.csv has no trials
+sweep:report | sweep report {F}/sweep_report_fifo | sweep_report_fifo holds no results.csv
+sweep:report | sweep report {F}/sweep_report_big | sweep results table .* over the limit of 100 bytes | COILBOT_MAX_TEXT_BYTES=100
+# -- train-dqn: --overwrite, --resume and --config with options overriding fields, the learner options -------------
+train-dqn | train-dqn --out COPY:run_good | --out run already holds files \(a run\?\); add --resume to continue it, --overwrite
+train-dqn | train-dqn --out COPY:run_good --resume --overwrite | give --resume .* or --overwrite .*, not both
+train-dqn | train-dqn --out {F} --overwrite | --overwrite replaces a coilbot run, but .* has no 'checkpoint' or config.json
+train-dqn | train-dqn --out COPY:run_good --overwrite --env coilbot/Lattice-v0 --board 2 --lr nan | lr \(learning rate\) must be a number in \(0, 1\], got nan
+train-dqn | train-dqn --out COPY:run_good --overwrite --env NoSuchEnv-v1 | cannot make env 'NoSuchEnv-v1'
+train-dqn | train-dqn --out COPY:run_good --overwrite --env coilbot/Lattice-v0 --board 1000000 | --board is 1,000,000, over the limit of 64
+train-dqn | train-dqn --out COPY:run_good --overwrite --variant lecture --env coilbot/Pixels-v0 | the lecture DQN needs a tabular env
+train-dqn | train-dqn --out COPY:run_good --overwrite --variant lecture --env coilbot/Lattice-v0 --steps 0 | --steps must be a positive integer
+train-dqn | train-dqn --out COPY:run_good --overwrite --variant rainbow | unknown DQN variant 'rainbow'
+train-dqn | train-dqn --out COPY:run_good --resume --variant lecture | the lecture DQN cannot be resumed
+train-dqn | train-dqn --out COPY:run_good --resume --variant rainbow | unknown DQN variant 'rainbow'
+train-dqn | train-dqn --out COPY:run_good --resume --lr nan | lr \(learning rate\) must be a number in \(0, 1\], got nan
+train-dqn | train-dqn --out COPY:run_good --resume --board 0 | --board must be a positive integer, got 0
+train-dqn | train-dqn --out COPY:run_good --resume --goal a,b | --goal must be 2 comma-separated integers
+train-dqn | train-dqn --out COPY:run_good --resume --env Pendulum-v1 | cannot make env 'Pendulum-v1' with \{"n": 2\}: TypeError: .*unexpected keyword argument 'n'
+train-dqn | train-dqn --out r --lr 0 | lr \(learning rate\) must be a number in \(0, 1\], got 0.0
+train-dqn | train-dqn --out r --lr 2 | lr \(learning rate\) must be a number in \(0, 1\], got 2.0
+train-dqn | train-dqn --out r --lr inf | lr \(learning rate\) must be a number in \(0, 1\], got inf
+train-dqn | train-dqn --out r --gamma 1.5 | gamma
+train-dqn | train-dqn --out r --gamma nan | gamma
+train-dqn | train-dqn --out r --gamma -0.1 | gamma
+train-dqn | train-dqn --out r --batch-size 0 | batch_size must be a positive integer, got 0
+train-dqn | train-dqn --out r --batch-size -4 | batch_size must be a positive integer, got -4
+train-dqn | train-dqn --out r --buffer-size 0 | buffer_size must be a positive integer, got 0
+train-dqn | train-dqn --out r --buffer-size 1000000000000 | buffer_size must be a positive integer <= 1,000,000,000, got 1000000000000
+train-dqn | train-dqn --out r --batch-size many | Invalid value for '--batch-size'
+train-dqn | train-dqn --out r.json | --out 'r.json' names a .json file, but the command writes a directory
+train-dqn | train-dqn --out r --tensorboard --steps 0 | tensorboard|--steps must be a positive integer
+train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_lecture_no_npz | is a lecture-DQN run; it cannot be resumed or reused with --config
+train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_good --lr nan | lr \(learning rate\) must be a number in \(0, 1\], got nan
+train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_good --board 1000000 | --board is 1,000,000, over the limit of 64
+train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_good --variant rainbow | unknown DQN variant 'rainbow'
+train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_good --env NoSuchEnv-v2 | cannot make env 'NoSuchEnv-v2'
+train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_good --steps -1 | total_steps must be a positive integer
+train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_good/model.safetensors | not valid JSON|not UTF-8
+# -- evaluate --video ----------------------------------------------------------------------------------------------
+evaluate | evaluate {F}/ckpt_good --video x.png | --video must name a .gif or .mp4 file, got 'x.png'
+evaluate | evaluate {F}/ckpt_good --video adir.gif | --video 'adir.gif' is a directory
+evaluate | evaluate {F}/ckpt_good --video fifo.gif | --video fifo.gif exists and is a FIFO
+evaluate | evaluate {F}/ckpt_good --video link.gif | --video link.gif exists and is a symlink
+evaluate | evaluate {F}/ckpt_good --video missing/v.gif | directory missing does not exist
+evaluate | evaluate {F}/ckpt_good --video afile/v.gif | afile is not a directory
+evaluate | evaluate {F}/ckpt_good --video /proc/coilbot-v.gif | cannot create files in /proc
+evaluate | evaluate {F}/ckpt_good --video v.gif --video-episodes 0 | --video-episodes must be a positive integer, got 0
+evaluate | evaluate {F}/ckpt_good --video v.gif --video-episodes -2 | --video-episodes must be a positive integer, got -2
+evaluate | evaluate {F}/ckpt_lecture_no_npz --video v.gif | lecture.npz: no such file
+evaluate | evaluate {F}/ckpt_model_garbage --video v.gif | is not a readable safetensors file
+# -- solve --epsilon -----------------------------------------------------------------------------------------------
+solve | solve {F}/good.json --epsilon nan | epsilon
+solve | solve {F}/good.json --epsilon 0 | epsilon
+solve | solve {F}/good.json --epsilon -1 | epsilon
+solve | solve {F}/good.json --epsilon inf | epsilon
+solve | solve {F}/good.json --epsilon 0.01 --method policy-iteration | epsilon
+# -- plan --robot S:G ----------------------------------------------------------------------------------------------
+plan | plan --board 4 --robot 1:41 --robot 1:37 | start|same
+plan | plan --board 4 --robot 1:41 --robot 5:41 | goal|same
+plan | plan --board 4 --robot 1:41 --robot 5:37 --obstacle 41 | obstacle
+plan | plan --board 4 --robot 1:99999 | not a node|1..41
+plan | plan --board 4 --robot :41 | --robot takes START:GOAL
+plan | plan --board 4 --robot 1:41 --goal 41 | give robots either with --start/--goal
+plan | plan --board 1000000 --robot 1:2 | over the limit of 64
+# -- hw virtual --listen, --board N beside --map (and the 0.1 spellings, noted) ------------------------------------
+hw virtual | hw virtual --listen 70000 --duration 0.01 | --listen must be an integer in 0..65535, got 70000
+hw virtual | hw virtual --listen -1 --duration 0.01 | --listen must be an integer in 0..65535, got -1
+hw virtual | hw virtual --listen 5 --port 6 --duration 0.01 | --port 6 and --listen 5 disagree
+hw virtual | hw virtual --listen x --duration 0.01 | Invalid value for '--listen'
+hw virtual | hw virtual --board 2 --map 8x8 --duration 0.01 | --map 8x8 is a 8x8 board, but --board says 2
+hw virtual | hw virtual --board 0 --duration 0.01 | --board must be a positive
+hw virtual | hw virtual --board 5 --duration 0.01 | shipped board maps exist for 8x8 and 11x11
+hw virtual | hw virtual --board 1000000 --duration 0.01 | over the limit|shipped board maps
+hw virtual | hw virtual --board {F}/good.toml --map 8x8 --duration 0.01 | --board is the board size .* beside --map 8x8
+hw virtual:map | hw virtual --board {F}/n_zero.toml --duration 0.01 | n must be a positive integer, got 0 .*hw virtual --board MAP is deprecated
+# -- hw check --board N beside --map (and the 0.1 spelling, noted) -------------------------------------------------
+hw check | hw check --port afile --board 2 --map 8x8 | is a 8x8 board, but --board says 2
+hw check | hw check --port afile --board 0 | --board must be a positive
+hw check | hw check --port afile --board 1000000 | over the limit|shipped board maps
+hw check:map | hw check --port afile --board {F}/latin1.toml | not UTF-8 .*hw check --board MAP is deprecated
+# -- run --board N, --port (and the 0.1 spellings, noted), --log suffixes ------------------------------------------
+run | run --board 0 | --board must be a positive number of coils per side, got 0
+run | run --board -3 | --board must be a positive number of coils per side, got -3
+run | run --board 1000000 | --board is 1,000,000, over the limit of 64
+run | run --size 8 --board 11 | --size 8 and --board 11 disagree
+run | run --board socket://127.0.0.1:1 --port virtual | --board is the board size .* beside --port virtual
+run | run --board socket://127.0.0.1:1 | --camera sim shows the simulated robot.*run --board PORT is deprecated
+run | run --log x.csv | --log 'x.csv' names a .csv file, but the command writes a directory
+run | run --log link.json | names a .json file
+# -- learn --actions, --window, --window-unit ----------------------------------------------------------------------
+learn | learn --algo sarsa --board 2 --actions 3 | --actions must be 4 .* or 5 .*, got 3
+learn | learn --algo sarsa --env CliffWalking-v1 --actions 4 | --actions applies to --board only
+learn | learn --algo sarsa --board 2 --window 5 | --window applies to --algo paper-sarsa only
+learn | learn --algo q-learning --board 2 --window-unit steps | --window-unit applies to --algo paper-sarsa only
+learn | learn --algo paper-sarsa --board 2 --window 0 | window
+learn | learn --algo paper-sarsa --board 2 --window -1 | window
+learn | learn --algo paper-sarsa --board 2 --window-unit hours | Invalid value for '--window-unit'
+# -- reproduce --out suffixes --------------------------------------------------------------------------------------
+reproduce | reproduce --only lecture --out r.json | names a .json file, but the command writes a directory
+reproduce | reproduce --only lecture --out link.json | names a .json file
+# -- mdp --out suffixes, physics obstacles -------------------------------------------------------------------------
+mdp | mdp waypoint --board 2 --out x.gif | --out must name a .json or .npz file, got 'x.gif'
+mdp | mdp physics --board 2 --rollouts 1 --obstacle 9999 --out x.json | obstacle
+# -- simulate --out suffix, a small board's states -----------------------------------------------------------------
+simulate | simulate --path 138 149 --out x.GIF.png | --out must name a .gif file
+simulate | simulate --board 2 --path 1 99 --out x.gif | waypoint state must be an integer in 1..13, got 99
 # -- the CLI itself --------------------------------------------------------------------------------------------------------
 cli | frobnicate | No such command 'frobnicate'
 cli | solve --frobnicate {F}/good.json | No such option: --frobnicate

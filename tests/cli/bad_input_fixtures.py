@@ -420,10 +420,58 @@ RUN_FILES = {
     "intrinsics_k_text.json": {"K": "identity", "dist": [0]},
 }
 
+#: A valid sweep spec body (learn on a 2x2 board, one seed) that the broken specs below extend.
+_LEARN = 'command = "learn"\nseeds = [0]\n[fixed]\nalgo = "sarsa"\nboard = 2\n'
 #: Sweep specs for `coilbot sweep`.
 SWEEP_FILES = {
     "sweep_latin1.toml": b'command = "caf\xe9"\n',
     "sweep_not_toml.toml": "command = = 1\n",
+    "sweep_duplicate_key.toml": 'command = "learn"\ncommand = "learn"\n',
+    "sweep_no_command.toml": "seeds = [0]\n",
+    "sweep_command_number.toml": "command = 3\n",
+    "sweep_command_unknown.toml": 'command = "frobnicate"\n',
+    "sweep_command_hw.toml": 'command = "hw"\n',
+    "sweep_unknown_key.toml": 'command = "learn"\ncolour = 1\n',
+    "sweep_no_seeds.toml": 'command = "learn"\n[fixed]\nalgo = "sarsa"\nboard = 2\n',
+    "sweep_seeds_negative.toml": _LEARN.replace("seeds = [0]", "seeds = [-1]"),
+    "sweep_seeds_twice.toml": _LEARN.replace("seeds = [0]", "seeds = [1, 1]"),
+    "sweep_seeds_text.toml": _LEARN.replace("seeds = [0]", 'seeds = "all"'),
+    "sweep_seeds_huge.toml": _LEARN.replace("seeds = [0]", "seeds = {start = 0, count = 1000000000000}"),
+    "sweep_seeds_range_keys.toml": _LEARN.replace("seeds = [0]", "seeds = {first = 0, count = 2}"),
+    "sweep_retries.toml": "retries = -1\n" + _LEARN,
+    "sweep_timeout.toml": "timeout = 0\n" + _LEARN,
+    "sweep_launcher.toml": 'launcher = "srun"\n' + _LEARN,
+    "sweep_unknown_option.toml": _LEARN + "colour = 1\n",
+    "sweep_owned_option.toml": _LEARN + "seed = 1\n",
+    "sweep_option_type.toml": _LEARN + 'episodes = "many"\n',
+    "sweep_refused_trial.toml": _LEARN + 'case = "wobbly"\n',
+    "sweep_grid_empty.toml": _LEARN + "[grid]\n",
+    "sweep_grid_not_list.toml": _LEARN + "[grid]\nepisodes = 5\n",
+    "sweep_grid_empty_list.toml": _LEARN + "[grid]\nepisodes = []\n",
+    "sweep_grid_twice.toml": _LEARN + "[grid]\nepisodes = [5, 5]\n",
+    "sweep_grid_overlap.toml": _LEARN + "[grid]\nboard = [2, 3]\n",
+    "sweep_grid_huge.toml": _LEARN + "[grid]\n" + "".join(
+        f"{k} = [{', '.join(str(v / 1000) for v in range(1, 1000))}]\n" for k in ("alpha", "epsilon", "step-reward")),
+    "sweep_grid_and_random.toml": _LEARN + "[grid]\nepisodes = [5]\n[random]\nseed = 0\nsamples = 2\n",
+    "sweep_random_huge.toml": _LEARN + "[random]\nseed = 0\nsamples = 1000000000000\n[random.space]\nalpha = {uniform = [0.1, 0.5]}\n",
+    "sweep_random_no_space.toml": _LEARN + "[random]\nseed = 0\nsamples = 2\n",
+    "sweep_random_bad_range.toml": _LEARN + "[random]\nseed = 0\nsamples = 2\n[random.space]\nalpha = {uniform = [0.5, 0.1]}\n",
+    "sweep_random_bad_kind.toml": _LEARN + "[random]\nseed = 0\nsamples = 2\n[random.space]\nalpha = {normal = [0.5, 0.1]}\n",
+    "sweep_random_int_kind.toml": _LEARN + "[random]\nseed = 0\nsamples = 2\n[random.space]\nepisodes = {uniform = [1.5, 9.5]}\n",
+    "sweep_cases_empty.toml": _LEARN.replace("[fixed]", "cases = []\n[fixed]"),
+    "sweep_case_empty.toml": 'command = "learn"\nseeds = [0]\n[fixed]\nalgo = "sarsa"\n[[cases]]\n',
+    "sweep_case_overlap.toml": _LEARN + "[[cases]]\nboard = 3\n",
+    "sweep_cases_twice.toml": 'command = "learn"\nseeds = [0]\n[fixed]\nalgo = "sarsa"\n[[cases]]\nboard = 2\n[[cases]]\nboard = 2\n',
+}
+
+
+#: name -> ``results.csv`` of a sweep folder for `coilbot sweep report` (None: a FIFO in its place).
+SWEEP_REPORTS = {
+    "sweep_report_header_only": "trial,status\n",
+    "sweep_report_binary": b"\xff\xfe\x00garbage\n",
+    "sweep_report_no_status": "a,b\n1,2\n",
+    "sweep_report_big": "trial,command,status,seed\n" + "x,learn,ok,0\n" * 100,
+    "sweep_report_fifo": None,
 }
 
 
@@ -450,6 +498,12 @@ def build(root: Path) -> Path:
     os.mkfifo(root / "fifo.toml")
     (root / "adir.json").mkdir()
     (root / "adir.toml").mkdir()
+    for name, table in SWEEP_REPORTS.items():  # sweep folders whose results table is broken
+        (root / name).mkdir()
+        if table is None:
+            os.mkfifo(root / name / "results.csv")
+        else:
+            _write(root / name / "results.csv", table)
     for make, breakers in ((build_checkpoint, CHECKPOINTS), (build_run, RUNS)):
         good, *broken = breakers
         make(root / good)

@@ -15,7 +15,7 @@ from typing import Optional
 
 import typer
 
-from coilbot.cli import app
+from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
 REPORT = "report"
@@ -57,10 +57,9 @@ def sweep(
                        "(`coilbot sweep report DIR` summarises a sweep)")
     if out is None:
         raise BadInput("coilbot sweep SPEC.toml needs --out DIR (the sweep folder)")
-    from coilbot.files import check_writable
     from coilbot.sweep import shipped_spec
 
-    check_writable(out, "--out", directory=True)
+    _options.out_dir(out)
     from coilbot.sweep.runner import run_sweep
     from coilbot.sweep.spec import load_spec
 

@@ -768,14 +768,14 @@ class RunLog:
                  best_success: float = -1.0, record: dict | None = None, tensorboard: bool = False):
         self.out, self.cfg = Path(out), cfg
         self.out.mkdir(parents=True, exist_ok=True)
-        _record_session(self.out, record, resume)
         self.train_rows: list[list] = []
         self.eval_rows: list[list] = []
-        if resume:
+        if resume:  # the saved logs are read (and checked) before anything in the run is written
             saved = checkpoint.resolve(self.out)
             self.train_rows = [r for r in _read_csv(saved / "train.csv", TRAIN_HEADER) if r[0] <= step]
             self.eval_rows = [r for r in _read_csv(saved / "eval.csv", EVAL_HEADER) if r[0] <= step]
             self._write_logs()
+        _record_session(self.out, record, resume)
         self.recent: list[int] = []  # success of the last 100 episodes, for the bar
         self.best_success = max(best_success, _best_score(self.out / "best")) if resume else -1.0
         self.wall0 = wall_s

@@ -11,7 +11,6 @@ error bar, one point per setting).
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,7 +19,7 @@ import numpy as np
 
 from coilbot.errors import BadInput
 from coilbot.experiments import md_table
-from coilbot.files import write_text
+from coilbot.files import read_json, write_text
 from coilbot.sweep.results import read_table
 
 CONFIDENCE = 0.95
@@ -136,9 +135,9 @@ def write_report(sweep_dir: Path) -> tuple[str, list[Path]]:
     columns, rows = read_table(table)
     if "status" not in columns or not rows:
         raise BadInput(f"{table} has no trials (or is not a sweep results table)")
-    try:
-        command = json.loads((sweep_dir / "plan.json").read_text(encoding="utf-8"))["command"]
-    except (OSError, ValueError, KeyError):
+    try:  # through read_json: a FIFO in its place is refused, not read
+        command = str(read_json(sweep_dir / "plan.json", "sweep plan")["command"])
+    except (BadInput, KeyError, TypeError):
         command = "?"
     settings = summarize(columns, rows)
     title = f"Sweep {sweep_dir.name}: `coilbot {command}`, {len(rows)} trials"

@@ -26,7 +26,7 @@ import io
 import json
 from pathlib import Path
 
-from coilbot.files import atomic_path, write_text
+from coilbot.files import atomic_path, read_text, write_text
 from coilbot.sweep.commands import SweepCommand
 from coilbot.sweep.trial import TrialJob, read_status
 
@@ -111,7 +111,6 @@ def write_tables(rows: list[dict], out: Path) -> list[Path]:
 
 
 def read_table(path: Path) -> tuple[list[str], list[dict]]:
-    """Columns and rows (strings) of a ``results.csv``."""
-    with open(path, newline="", encoding="utf-8") as fh:
-        reader = csv.DictReader(fh)
-        return list(reader.fieldnames or []), list(reader)
+    """Columns and rows (strings) of a ``results.csv``; BadInput unless it is a regular UTF-8 file."""
+    reader = csv.DictReader(io.StringIO(read_text(path, "sweep results table"), newline=""))
+    return list(reader.fieldnames or []), list(reader)

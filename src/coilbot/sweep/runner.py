@@ -79,13 +79,24 @@ def run_sweep(spec: SweepSpec, out: Path, *, ray: str | None = None, max_paralle
     out = Path(out)
     if max_parallel is not None and max_parallel < 1:
         raise BadInput(f"--max-parallel must be at least 1, got {max_parallel}")
-    if ray is not None:
-        from coilbot.sweep.ray_backend import import_ray
-
-        import_ray()  # refuse before writing anything when Ray is not installed
     trials_dir = out / "trials"
     if not resume and trials_dir.is_dir() and any(trials_dir.iterdir()):
         raise BadInput(f"{out} already holds a sweep; add --resume to continue it, or choose a new --out")
+    connected = False
+    if ray is not None:
+        from coilbot.sweep.ray_backend import connect, import_ray
+
+        # refuse before writing anything when Ray is not installed or the cluster cannot be reached
+        ray_module, _ = import_ray()
+        connected = connect(ray_module, ray)
+    try:
+        return _run(spec, out, ray=ray, max_parallel=max_parallel, resume=resume, on_done=on_done)
+    finally:
+        if connected:
+            ray_module.shutdown()
+
+
+def _run(spec: SweepSpec, out: Path, *, ray, max_parallel, resume, on_done) -> SweepSummary:
     t0 = time.perf_counter()
     jobs = plan_jobs(spec, out)
     write_text(out / "spec.toml", spec.text)

@@ -56,6 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coilbot import limits
 from coilbot.errors import BadInput
 from coilbot.sweep.commands import OptionInfo, SweepCommand, command_argv, command_options, sweep_command
 
@@ -132,6 +133,7 @@ def parse_spec(text: str, name: str = "spec", *, cli) -> SweepSpec:
         _random(name, doc["random"], cmd, opts) if "random" in doc else [{}])
     seeds = _seeds(name, doc.get("seeds"), cmd)
     _no_overlap(name, fixed, cases, search)
+    limits.TRIALS.check(len(cases) * len(search) * len(seeds), f"{name}: cases x settings x seeds")
     trials = []
     for case in cases:
         for combo in search:
@@ -215,9 +217,10 @@ def _grid(name, table, cmd, opts) -> list[dict]:
         raise BadInput(f"{name}: [grid] is empty; list at least one option's values, or drop the table")
     for key, values in grid.items():
         seen = [json.dumps(v) for v in values]
-        dup = next((v for v, s in zip(values, seen) if seen.count(s) > 1), None)
+        dup = _first_repeated(values, seen)
         if dup is not None:
             raise BadInput(f"{name}: [grid] {key}: the value {dup!r} is listed twice")
+    limits.TRIALS.check(math.prod(len(v) for v in grid.values()), f"{name}: [grid] settings")
     return [dict(zip(grid, combo)) for combo in itertools.product(*grid.values())]
 
 
@@ -233,6 +236,7 @@ def _random(name, table, cmd, opts) -> list[dict]:
         if not isinstance(v, int) or isinstance(v, bool) or v < (1 if key == "samples" else 0):
             raise BadInput(f"{name}: [random] {key}: expected an integer >= {1 if key == 'samples' else 0} "
                            f"(a random search is seeded), got {v!r}")
+    limits.TRIALS.check(table["samples"], f"{name}: [random] samples")
     space = table.get("space")
     if not isinstance(space, dict) or not space:
         raise BadInput(f"{name}: [random.space] is missing or empty; give e.g. alpha = {{uniform = [0.05, 0.5]}}")
@@ -301,16 +305,26 @@ def _seeds(name: str, raw, cmd: SweepCommand) -> list:
         if set(raw) != {"start", "count"} or not all(isinstance(v, int) and not isinstance(v, bool)
                                                     for v in raw.values()):
             raise BadInput(f"{name}: seeds: expected {{start = S, count = N}} (integers), got {raw!r}")
+        limits.SEEDS.check(raw["count"], f"{name}: seeds count")
         raw = list(range(raw["start"], raw["start"] + raw["count"]))
     if not isinstance(raw, list) or not raw:
         raise BadInput(f"{name}: seeds: expected a non-empty list of integers or {{start, count}}, got {raw!r}")
     for s in raw:
         if not isinstance(s, int) or isinstance(s, bool) or s < 0:
             raise BadInput(f"{name}: seeds: expected non-negative integers, got {s!r}")
-    dup = next((s for s in raw if raw.count(s) > 1), None)
+    limits.SEEDS.check(len(raw), f"{name}: seeds")
+    dup = _first_repeated(raw, raw)
     if dup is not None:
         raise BadInput(f"{name}: seeds: seed {dup} is listed twice")
     return list(raw)
+
+
+def _first_repeated(values: list, keys: list):
+    """The first of ``values`` whose key comes up more than once in ``keys`` (linear time), or None."""
+    from collections import Counter
+
+    counts = Counter(keys)
+    return next((v for v, k in zip(values, keys) if counts[k] > 1), None)
 
 
 def _count(name: str, doc: dict, key: str, default: int, *, low: int) -> int:
