@@ -1,7 +1,7 @@
 """Every bad input is one line on stderr and exit status 2, leaves nothing behind and changes nothing.
 
 The cases are the rows of :data:`bad_input_cases.TABLE` (several hundred, across every command
-and through the JSON, NPZ, checkpoint, run-directory and board-map loaders).  Each runs in-process
+and through the JSON, NPZ, checkpoint, run-directory, board-map, sweep-spec and sweep-report loaders).  Each runs in-process
 through ``coilbot.cli.main(argv)`` in a fresh working directory holding the scratch targets of
 :data:`bad_input_cases.SCRATCH` (a FIFO, symlinks, a directory, regular files), and asserts:
 
@@ -175,6 +175,15 @@ def test_the_table_covers_every_command_and_loader():
     loaders = {g.split(":")[1] for g in groups if ":" in g}
     assert len(CASES) >= 300
     assert {"solve", "mdp", "plan", "learn", "simulate", "train-dqn", "evaluate", "run", "hw check", "hw virtual",
-            "reproduce"} <= commands
-    assert {"json", "npz", "ckpt", "run", "map"} <= loaders
+            "reproduce", "sweep", "cli"} <= commands
+    import typer.main
+
+    from coilbot.cli import _load_commands, app
+
+    _load_commands()
+    group = typer.main.get_command(app)
+    names = {f"hw {n}" if n in group.commands["hw"].commands else n
+             for n in [*group.commands, *group.commands["hw"].commands] if n != "hw"}
+    assert names <= commands, f"commands without a bad-input case: {sorted(names - commands)}"
+    assert {"json", "npz", "ckpt", "run", "map", "spec", "report"} <= loaders
     assert len({(a, tuple(sorted(e.items()))) for _, a, _, e in CASES}) == len(CASES), "a case is listed twice"
