@@ -209,8 +209,9 @@ def _read_npz(path: Path) -> TabularMDP:
     labels = {key: _npz_labels(path, data, key) for key in ("state_labels", "action_labels")}
     return TabularMDP.from_transitions(
         S, A, columns["s"], columns["a"], columns["s_next"], columns["p"], columns["r"], gamma=gamma,
-        terminal=columns.get("terminal", np.zeros(0, np.int64)).astype(np.int64), name=path.stem,
-        states=labels["state_labels"], actions=labels["action_labels"],
+        # an empty array of any dtype is no terminal state (casting an empty complex one would warn)
+        terminal=columns["terminal"].astype(np.int64) if "terminal" in columns and columns["terminal"].size
+        else np.zeros(0, np.int64), name=path.stem, states=labels["state_labels"], actions=labels["action_labels"],
     )
 
 
