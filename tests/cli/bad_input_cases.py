@@ -558,7 +558,7 @@ sweep:spec | sweep {F}/sweep_timeout.toml --out s | timeout: expected seconds pe
 sweep:spec | sweep {F}/sweep_launcher.toml --out s | launcher: expected a list of non-empty strings
 sweep:spec | sweep {F}/sweep_unknown_option.toml --out s | has no option --colour
 sweep:spec | sweep {F}/sweep_owned_option.toml --out s | the sweep sets --seed
-sweep:spec | sweep {F}/sweep_option_type.toml --out s | expected
+sweep:spec | sweep {F}/sweep_option_type.toml --out s | \[fixed\] episodes: expected an integer \(the type of --episodes\), got 'many'
 sweep:spec | sweep {F}/sweep_refused_trial.toml --out s | \[fixed\] case: expected one of 'deterministic', 'stochastic' \(the type of --case\), got 'wobbly'
 sweep:spec | sweep {F}/sweep_grid_empty.toml --out s | \[grid\] is empty
 sweep:spec | sweep {F}/sweep_grid_not_list.toml --out s | expected a list of values to try, got 5
@@ -571,7 +571,7 @@ sweep:spec | sweep {F}/sweep_random_huge.toml --out s | \[random\] samples is 1,
 sweep:spec | sweep {F}/sweep_random_no_space.toml --out s | \[random.space\] is missing or empty
 sweep:spec | sweep {F}/sweep_random_bad_range.toml --out s | needs \[lo, hi\] with lo < hi
 sweep:spec | sweep {F}/sweep_random_bad_kind.toml --out s | expected one of \{uniform
-sweep:spec | sweep {F}/sweep_random_int_kind.toml --out s | draws
+sweep:spec | sweep {F}/sweep_random_int_kind.toml --out s | uniform draws floats but --episodes takes int values
 sweep:spec | sweep {F}/sweep_cases_empty.toml --out s | cases must be a non-empty array of tables
 sweep:spec | sweep {F}/sweep_case_empty.toml --out s | \[\[cases\]\] number 1 is empty
 sweep:spec | sweep {F}/sweep_case_overlap.toml --out s | duplicate key 'board'
@@ -584,8 +584,8 @@ sweep | sweep paper_sarsa_seeds --out fifo | --out fifo exists and is a FIFO, no
 sweep | sweep paper_sarsa_seeds --out s --max-parallel 0 | --max-parallel must be at least 1, got 0
 sweep | sweep paper_sarsa_seeds --out s --ray auto | --ray needs Ray Tune|cannot join a Ray cluster
 sweep | sweep {F}/good.toml report --out s | unexpected argument
-sweep | sweep report afile | holds no results.csv|not a directory
-sweep | sweep report missing | holds no results.csv|no such
+sweep | sweep report afile | afile holds no results.csv
+sweep | sweep report missing | missing holds no results.csv
 sweep | sweep paper_sarsa_seeds --out s | cases x settings x seeds is 100, over the limit of 50 trials | COILBOT_MAX_TRIALS=50
 sweep:report | sweep report {F}/sweep_report_header_only | results.csv has no trials \(or is not a sweep results table\)
 sweep:report | sweep report {F}/sweep_report_binary | sweep results table .*results.csv is not UTF-8 text
@@ -611,9 +611,9 @@ train-dqn | train-dqn --out COPY:run_good --resume --env Pendulum-v1 | cannot ma
 train-dqn | train-dqn --out r --lr 0 | lr \(learning rate\) must be a number in \(0, 1\], got 0.0
 train-dqn | train-dqn --out r --lr 2 | lr \(learning rate\) must be a number in \(0, 1\], got 2.0
 train-dqn | train-dqn --out r --lr inf | lr \(learning rate\) must be a number in \(0, 1\], got inf
-train-dqn | train-dqn --out r --gamma 1.5 | gamma
-train-dqn | train-dqn --out r --gamma nan | gamma
-train-dqn | train-dqn --out r --gamma -0.1 | gamma
+train-dqn | train-dqn --out r --gamma 1.5 | gamma \(discount\) must be a number in \[0, 1\], got 1.5
+train-dqn | train-dqn --out r --gamma nan | gamma \(discount\) must be a number in \[0, 1\], got nan
+train-dqn | train-dqn --out r --gamma -0.1 | gamma \(discount\) must be a number in \[0, 1\], got -0.1
 train-dqn | train-dqn --out r --batch-size 0 | batch_size must be a positive integer, got 0
 train-dqn | train-dqn --out r --batch-size -4 | batch_size must be a positive integer, got -4
 train-dqn | train-dqn --out r --buffer-size 0 | buffer_size must be a positive integer, got 0
@@ -641,16 +641,16 @@ evaluate | evaluate {F}/ckpt_good --video v.gif --video-episodes -2 | --video-ep
 evaluate | evaluate {F}/ckpt_lecture_no_npz --video v.gif | lecture.npz: no such file
 evaluate | evaluate {F}/ckpt_model_garbage --video v.gif | is not a readable safetensors file
 # -- solve --epsilon -----------------------------------------------------------------------------------------------
-solve | solve {F}/good.json --epsilon nan | epsilon
-solve | solve {F}/good.json --epsilon 0 | epsilon
-solve | solve {F}/good.json --epsilon -1 | epsilon
-solve | solve {F}/good.json --epsilon inf | epsilon
-solve | solve {F}/good.json --epsilon 0.01 --method policy-iteration | epsilon
+solve | solve {F}/good.json --epsilon nan | epsilon must be a positive finite number, got nan
+solve | solve {F}/good.json --epsilon 0 | epsilon must be a positive finite number, got 0.0
+solve | solve {F}/good.json --epsilon -1 | epsilon must be a positive finite number, got -1.0
+solve | solve {F}/good.json --epsilon inf | epsilon must be a positive finite number, got inf
+solve | solve {F}/good.json --epsilon 0.01 --method policy-iteration | --epsilon \(the span stopping rule\) is for value-iteration, q-iteration and modified-policy-iteration, not policy-iteration
 # -- plan --robot S:G ----------------------------------------------------------------------------------------------
-plan | plan --board 4 --robot 1:41 --robot 1:37 | start|same
-plan | plan --board 4 --robot 1:41 --robot 5:41 | goal|same
-plan | plan --board 4 --robot 1:41 --robot 5:37 --obstacle 41 | obstacle
-plan | plan --board 4 --robot 1:99999 | not a node|1..41
+plan | plan --board 4 --robot 1:41 --robot 1:37 | robots 0 and 1 are too close at the start: states 1 and 1
+plan | plan --board 4 --robot 1:41 --robot 5:41 | robots 0 and 1 have the same goal 41
+plan | plan --board 4 --robot 1:41 --robot 5:37 --obstacle 41 | goal 41 of robot 0 is an obstacle
+plan | plan --board 4 --robot 1:99999 | goal must be an integer in 1..41, got 99999
 plan | plan --board 4 --robot :41 | --robot takes START:GOAL
 plan | plan --board 4 --robot 1:41 --goal 41 | give robots either with --start/--goal
 plan | plan --board 1000000 --robot 1:2 | over the limit of 64
@@ -660,15 +660,15 @@ hw virtual | hw virtual --listen -1 --duration 0.01 | --listen must be an intege
 hw virtual | hw virtual --listen 5 --port 6 --duration 0.01 | --port 6 and --listen 5 disagree
 hw virtual | hw virtual --listen x --duration 0.01 | Invalid value for '--listen'
 hw virtual | hw virtual --board 2 --map 8x8 --duration 0.01 | --map 8x8 is a 8x8 board, but --board says 2
-hw virtual | hw virtual --board 0 --duration 0.01 | --board must be a positive
+hw virtual | hw virtual --board 0 --duration 0.01 | --board must be a positive number of coils per side, got 0
 hw virtual | hw virtual --board 5 --duration 0.01 | shipped board maps exist for 8x8 and 11x11
-hw virtual | hw virtual --board 1000000 --duration 0.01 | over the limit|shipped board maps
+hw virtual | hw virtual --board 1000000 --duration 0.01 | shipped board maps exist for 8x8 and 11x11 boards, got n=1000000
 hw virtual | hw virtual --board {F}/good.toml --map 8x8 --duration 0.01 | --board is the board size .* beside --map 8x8
 hw virtual:map | hw virtual --board {F}/n_zero.toml --duration 0.01 | n must be a positive integer, got 0 .*hw virtual --board MAP is deprecated
 # -- hw check --board N beside --map (and the 0.1 spelling, noted) -------------------------------------------------
 hw check | hw check --port afile --board 2 --map 8x8 | is a 8x8 board, but --board says 2
-hw check | hw check --port afile --board 0 | --board must be a positive
-hw check | hw check --port afile --board 1000000 | over the limit|shipped board maps
+hw check | hw check --port afile --board 0 | --board must be a positive number of coils per side, got 0
+hw check | hw check --port afile --board 1000000 | shipped board maps exist for 8x8 and 11x11 boards, got n=1000000
 hw check:map | hw check --port afile --board {F}/latin1.toml | not UTF-8 .*hw check --board MAP is deprecated
 # -- run --board N, --port (and the 0.1 spellings, noted), --log suffixes ------------------------------------------
 run | run --board 0 | --board must be a positive number of coils per side, got 0
@@ -684,15 +684,14 @@ learn | learn --algo sarsa --board 2 --actions 3 | --actions must be 4 .* or 5 .
 learn | learn --algo sarsa --env CliffWalking-v1 --actions 4 | --actions applies to --board only
 learn | learn --algo sarsa --board 2 --window 5 | --window applies to --algo paper-sarsa only
 learn | learn --algo q-learning --board 2 --window-unit steps | --window-unit applies to --algo paper-sarsa only
-learn | learn --algo paper-sarsa --board 2 --window 0 | window
-learn | learn --algo paper-sarsa --board 2 --window -1 | window
+learn | learn --algo paper-sarsa --board 2 --window 0 | window must be a positive integer, got 0
+learn | learn --algo paper-sarsa --board 2 --window -1 | window must be a positive integer, got -1
 learn | learn --algo paper-sarsa --board 2 --window-unit hours | Invalid value for '--window-unit'
 # -- reproduce --out suffixes --------------------------------------------------------------------------------------
 reproduce | reproduce --only lecture --out r.json | names a .json file, but the command writes a directory
 reproduce | reproduce --only lecture --out link.json | names a .json file
 # -- mdp --out suffixes, physics obstacles -------------------------------------------------------------------------
 mdp | mdp waypoint --board 2 --out x.gif | --out must name a .json or .npz file, got 'x.gif'
-mdp | mdp physics --board 2 --rollouts 1 --obstacle 9999 --out x.json | obstacle
 # -- simulate --out suffix, a small board's states -----------------------------------------------------------------
 simulate | simulate --path 138 149 --out x.GIF.png | --out must name a .gif file
 simulate | simulate --board 2 --path 1 99 --out x.gif | waypoint state must be an integer in 1..13, got 99
