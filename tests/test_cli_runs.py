@@ -1,6 +1,7 @@
 """Runs as CleanRL and rl-zoo users expect: no silent overwrite, --config with overrides, run records, videos."""
 
 import json
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -8,6 +9,7 @@ import pytest
 
 import coilbot
 from coilbot.cli import main
+from coilbot.deep.checkpoint import resolve
 
 SMALL = ["--env", "coilbot/Lattice-v0", "--board", "2", "--steps", "600", "--eval-every", "300", "--no-progress",
          "--json"]
@@ -28,21 +30,18 @@ def first_run(tmp_path_factory):
 
 def test_an_existing_run_is_refused_unless_resume_or_overwrite(first_run, tmp_path, capsys):
     out = tmp_path / "a"
-    out.mkdir()
-    for f in first_run.iterdir():
-        if f.is_file():
-            (out / f.name).write_bytes(f.read_bytes())
-    model = (out / "model.safetensors").read_bytes()
+    shutil.copytree(first_run, out)
+    model = (resolve(out) / "model.safetensors").read_bytes()
     rc, cap = _train(capsys, out)
     assert rc == 2 and cap.out == "" and cap.err.count("\n") == 1
     assert "already holds files (a run?); add --resume to continue it, --overwrite to replace it" in cap.err
-    assert (out / "model.safetensors").read_bytes() == model  # untouched
+    assert (resolve(out) / "model.safetensors").read_bytes() == model  # untouched
     rc, cap = _train(capsys, out, "--resume", "--overwrite")
     assert rc == 2 and "give --resume (continue the run in --out) or --overwrite (replace it), not both" in cap.err
     # --overwrite replaces the run: the same seed and recipe give the same network again, one session recorded.
     (out / "stale.txt").write_text("from the old run")
     rc, cap = _train(capsys, out, "--overwrite")
-    assert rc == 0 and (out / "model.safetensors").read_bytes() == model and not (out / "stale.txt").exists()
+    assert rc == 0 and (resolve(out) / "model.safetensors").read_bytes() == model and not (out / "stale.txt").exists()
     sessions = json.loads((out / "run.json").read_text())["sessions"]
     assert [s["mode"] for s in sessions] == ["overwrite"]
     # A directory that is not a run is never cleared.
@@ -50,19 +49,19 @@ def test_an_existing_run_is_refused_unless_resume_or_overwrite(first_run, tmp_pa
     other.mkdir()
     (other / "keep.txt").write_text("mine")
     rc, cap = _train(capsys, other, "--overwrite")
-    assert rc == 2 and "has no config.json; remove it yourself" in cap.err and (other / "keep.txt").exists()
+    assert rc == 2 and "has no 'checkpoint' or config.json; remove it yourself" in cap.err and (other / "keep.txt").exists()
     rc, cap = _train(capsys, tmp_path / "empty", "--resume")
     assert rc == 2 and "--resume needs a run in" in cap.err
 
 
 def test_config_file_with_flags_overrides_exactly_those_fields(first_run, tmp_path, capsys):
-    base = json.loads((first_run / "config.json").read_text())["config"]
+    base = json.loads((resolve(first_run) / "config.json").read_text())["config"]
     out = tmp_path / "b"
-    assert main(["train-dqn", "--config", str(first_run / "config.json"), "--out", str(out), "--lr", "0.001",
+    assert main(["train-dqn", "--config", str(resolve(first_run) / "config.json"), "--out", str(out), "--lr", "0.001",
                  "--gamma", "0.95", "--batch-size", "16", "--buffer-size", "500", "--steps", "400", "--seed", "3",
                  "--start", "3,3", "--no-progress", "--json"]) == 0
     capsys.readouterr()
-    cfg = json.loads((out / "config.json").read_text())["config"]
+    cfg = json.loads((resolve(out) / "config.json").read_text())["config"]
     changed = {k for k in cfg if cfg[k] != base[k]}
     assert changed == {"lr", "gamma", "batch_size", "buffer_size", "total_steps", "seed", "env_kwargs"}
     assert (cfg["lr"], cfg["gamma"], cfg["batch_size"], cfg["buffer_size"]) == (0.001, 0.95, 16, 500)
@@ -70,10 +69,10 @@ def test_config_file_with_flags_overrides_exactly_those_fields(first_run, tmp_pa
     assert cfg["env_kwargs"] == {**base["env_kwargs"], "start": [3, 3]}
     # A variant given with --config re-applies that variant's fields over the file's.
     out = tmp_path / "c"
-    assert main(["train-dqn", "--config", str(first_run / "config.json"), "--out", str(out), "--variant", "paper",
+    assert main(["train-dqn", "--config", str(resolve(first_run) / "config.json"), "--out", str(out), "--variant", "paper",
                  "--steps", "200", "--no-progress", "--json"]) == 0
     capsys.readouterr()
-    cfg = json.loads((out / "config.json").read_text())["config"]
+    cfg = json.loads((resolve(out) / "config.json").read_text())["config"]
     assert (cfg["variant"], cfg["double"], cfg["optimizer"], cfg["lr"]) == ("paper", False, "rmsprop", 2.5e-4)
     assert cfg["eval_every"] == base["eval_every"]
 

@@ -23,6 +23,7 @@ text (``"138"``, ``"\"off\""``), so an MDP written from a board keeps its
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
