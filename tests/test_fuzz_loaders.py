@@ -68,8 +68,9 @@ def mdp_documents(draw):
     for _ in range(draw(st.integers(1, 3))):
         key = draw(st.sampled_from(["name", "gamma", "states", "actions", "terminal", "transitions", "policy", "row",
                                     "cell", "cell", "label", "label", "choice", "choice", "drop"]))
-        if key == "row":
-            doc["transitions"][draw(st.integers(0, 3))] = draw(json_values)
+        if key == "row" and isinstance(doc.get("transitions"), list) and doc["transitions"]:
+            # (an earlier round may have replaced or shortened the list)
+            doc["transitions"][draw(st.integers(0, len(doc["transitions"]) - 1))] = draw(json_values)
         elif key == "cell" and isinstance(doc.get("transitions"), list) and len(doc["transitions"]) == 4:
             row = doc["transitions"][draw(st.integers(0, 3))]
             if isinstance(row, list) and len(row) == 5:
