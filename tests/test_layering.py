@@ -28,6 +28,7 @@ LAYER_OF = {
     "errors": "leaf",
     "files": "leaf",
     "_checks": "leaf",
+    "limits": "leaf",
     "registration": "leaf",
     "progress": "leaf",
     "runinfo": "leaf",

@@ -35,7 +35,7 @@ from functools import cached_property
 
 import numpy as np
 
-from coilbot import _checks
+from coilbot import _checks, limits
 from coilbot.errors import BadInput
 
 #: Default coil pitch of the paper's PCB, metres.
@@ -72,13 +72,13 @@ def _square_only(rows: int, cols: int, what: str) -> int:
 def _board_dims(rows, cols) -> tuple[int, int]:
     """``(rows, cols)`` checked; ``cols=None`` means a square board of ``rows`` coils per side."""
     if cols is None:
-        n = _checks.positive_int(rows, "board size (coils per side)")
+        n = limits.board_size(rows, "board size (coils per side)")
         return n, n
-    rows = _checks.positive_int(rows, "board rows (coils per column)")
+    rows = limits.board_size(rows, "board rows (coils per column)")
     cols = _checks.positive_int(cols, "board columns (coils per row)",
                                 fix="the pitch is a keyword argument: write Lattice(n, pitch=p)"
                                 if _checks.is_number(cols) and not _checks.is_integer(cols) else "")
-    return rows, cols
+    return rows, limits.BOARD.check(cols, "board columns (coils per row)")
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,11 @@ Any :class:`~coilbot.errors.CoilbotError` becomes one line on stderr and
 exit status 2, never a traceback; so does a missing optional dependency,
 with the extra that provides it (:data:`EXTRAS`).  The option vocabulary
 shared by every command, and the deprecated spellings it still accepts,
-are in :mod:`coilbot.cli._options`.
+are in :mod:`coilbot.cli._options`.  Commands check their inputs and output
+paths before they start (:mod:`coilbot._checks`, :mod:`coilbot.limits`,
+:func:`coilbot.files.check_writable`); as a last resort an ``OSError`` (a
+file system that refuses a write mid-run) or a ``MemoryError`` also becomes
+one line and exit status 2.
 """
 
 from __future__ import annotations
@@ -132,6 +136,11 @@ def _run(args: list[str]) -> int:
             raise
         what, extra = EXTRAS[top]
         return _error_line(f"this command needs {what}, which is not installed: pip install 'coilbot[{extra}]'")
+    except OSError as exc:  # last resort: commands check their paths before they start
+        where = f"{exc.filename}: " if exc.filename else ""
+        return _error_line(f"{where}{exc.strerror or exc} ({type(exc).__name__})")
+    except MemoryError:  # last resort: sizes are checked against coilbot.limits before allocating
+        return _error_line("out of memory; use a smaller board, MDP or run (see coilbot.limits)")
     except (typer.Abort, KeyboardInterrupt):
         _warn_deprecated()
         typer.echo("coilbot: interrupted", err=True)

@@ -39,6 +39,7 @@ from pathlib import Path
 import typer
 
 from coilbot.errors import BadInput
+from coilbot.files import check_writable
 
 BOARD_HELP = "Board size: coils per side (11 for the paper's PCB)."
 PORT_HELP = "Controller connection: 'virtual' (simulated rig), a serial port or pty path, or socket://HOST:PORT."
@@ -102,23 +103,22 @@ def board_size(value: str, old: str, new: str) -> int | None:
 
 
 def out_file(path: Path, suffixes: tuple[str, ...], option: str = "--out") -> Path:
-    """``path`` if its suffix is one the command writes; BadInput before any work otherwise."""
+    """``path`` if its suffix is one the command writes and it can be written; BadInput before any work otherwise."""
     if path.suffix.lower() not in suffixes:
         raise BadInput(f"{option} must name a {' or '.join(suffixes)} file, got {str(path)!r}; "
                        f"change the suffix")
     if path.is_dir():
         raise BadInput(f"{option} {str(path)!r} is a directory; name a {' or '.join(suffixes)} file")
-    return path
+    return check_writable(path, option)
 
 
-def out_dir(path: Path, option: str = "--out") -> Path:
-    """``path`` if it can be the directory the command writes into; BadInput before any work otherwise."""
-    if path.exists() and not path.is_dir():
-        raise BadInput(f"{option} {str(path)!r} is a file; the command writes a directory")
+def out_dir(path: Path, option: str = "--out", files: tuple[str, ...] = ()) -> Path:
+    """``path`` if it can be the directory the command writes ``files`` into (:func:`coilbot.files.check_writable`);
+    BadInput before any work otherwise."""
     if path.suffix.lower() in FILE_SUFFIXES:
         raise BadInput(f"{option} {str(path)!r} names a {path.suffix} file, but the command writes a directory; "
                        "drop the suffix")
-    return path
+    return check_writable(path, option, directory=True, files=files)
 
 
 def board_file_option():

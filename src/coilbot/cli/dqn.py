@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from coilbot import _checks
+from coilbot import _checks, limits
 from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
@@ -35,26 +35,25 @@ def _board_size(env: str, board: Optional[int], board_file: Optional[Path]) -> O
     return lat.n
 
 
+def _point(text: str, env: str, option: str):
+    """A ``--goal``/``--start`` value: 'random', a paper state number (Waypoint-v0 only) or 'r,c'."""
+    if text == "random":
+        return text
+    if text.strip().isdigit() and env == "coilbot/Waypoint-v0":
+        return int(text)
+    return list(_checks.int_list(text, option, count=2, example="1,1"))
+
+
 def _env_kwargs(env: str, board: Optional[int], goal: Optional[str], start: Optional[str], case: Optional[str]) -> dict:
     kw: dict = {}
     if board is not None:
-        kw["n"] = board
+        kw["n"] = limits.board_size(board)
     if case is not None:
         kw["case"] = case
     if goal is not None:
-        if goal != "random" and env == "coilbot/Waypoint-v0":
-            kw["goal"] = int(goal) if goal.isdigit() else [int(x) for x in goal.split(",")]
-        elif goal != "random":
-            kw["goal"] = [int(x) for x in goal.split(",")]
-        else:
-            kw["goal"] = goal
+        kw["goal"] = _point(goal, env, "--goal")
     if start is not None:
-        if start == "random":
-            kw["start"] = start
-        elif start.isdigit():
-            kw["start"] = int(start)
-        else:
-            kw["start"] = [int(x) for x in start.split(",")]
+        kw["start"] = "random" if start == "random" else int(start) if start.strip().isdigit() else _point(start, env, "--start")
     return kw
 
 
@@ -63,6 +62,7 @@ CONFIG_FIELDS = {
     "env": "env_id", "steps": "total_steps", "seed": "seed", "stop_success": "stop_success",
     "eval_every": "eval_every", "target_update": "target_update", "train_freq": "train_freq", "augment": "augment",
     "her": "her", "lr": "lr", "gamma": "gamma", "batch_size": "batch_size", "buffer_size": "buffer_size",
+    "checkpoint_every": "checkpoint_every",
 }
 #: Options that edit the env's constructor arguments.
 ENV_OPTIONS = ("board", "goal", "start", "case")
@@ -72,23 +72,37 @@ def _given(ctx: typer.Context, name: str) -> bool:
     return ctx.get_parameter_source(name).name == "COMMANDLINE"
 
 
-def check_run_dir(out: Path, *, resume: bool, overwrite: bool) -> None:
-    """Refuse to train into an existing run unless ``--resume`` or ``--overwrite``; clear it for ``--overwrite``."""
-    import shutil
+def check_run_dir(out: Path, *, resume: bool, overwrite: bool) -> bool:
+    """Refuse to train into an existing run unless ``--resume`` or ``--overwrite``.
 
-    _options.out_dir(out)
+    Returns whether ``--overwrite`` must clear ``out``: the caller does so (:func:`_clear`) only once
+    every other option has been checked, so bad input never costs the run it would have replaced.
+    """
+    from coilbot.deep import checkpoint
+    from coilbot.deep.dqn import LOGS
+
+    _options.out_dir(out, files=(checkpoint.POINTER, "config.json", "run.json", *LOGS))
     if resume and overwrite:
         raise BadInput("give --resume (continue the run in --out) or --overwrite (replace it), not both")
     held = out.is_dir() and any(out.iterdir())
-    if resume and not (out / "config.json").is_file():
-        raise BadInput(f"--resume needs a run in {out} (its config.json); train without --resume first")
+    # a run: the pointer of a checkpoint set, or the flat config.json of a lecture run or of coilbot 0.1
+    is_run = out.is_dir() and ((out / checkpoint.POINTER).is_file() or (out / "config.json").is_file())
+    if resume and not is_run:
+        raise BadInput(f"--resume needs a run in {out} (its '{checkpoint.POINTER}' file); train without --resume first")
     if held and not (resume or overwrite):
         raise BadInput(f"--out {out} already holds files (a run?); add --resume to continue it, --overwrite to "
                        "replace it, or pick another --out")
     if held and overwrite:
-        if not (out / "config.json").is_file():
-            raise BadInput(f"--overwrite replaces a coilbot run, but {out} has no config.json; remove it yourself "
-                           "or pick another --out")
+        if not is_run:
+            raise BadInput(f"--overwrite replaces a coilbot run, but {out} has no '{checkpoint.POINTER}' or "
+                           "config.json; remove it yourself or pick another --out")
+    return held and overwrite
+
+
+def _clear(out: Path, clear: bool) -> None:
+    import shutil
+
+    if clear:
         shutil.rmtree(out)
 
 
@@ -98,17 +112,19 @@ def build_config(ctx: typer.Context, values: dict, *, config: Optional[Path], re
     The base is ``--config``, the run being resumed, or the options; every option given on the command line
     then overrides its field.
     """
+    from coilbot.deep import checkpoint
     from coilbot.deep.dqn import VARIANTS, DQNConfig
 
     base = None
     if config is not None:
-        base = _read_config(config, f"--config {config}")
+        base = _read_config(checkpoint.resolve(config) / "config.json" if config.is_dir() else config, "--config")
     elif resume:
-        base = _read_config(out / "config.json", f"the config of {out}")
+        base = _read_config(checkpoint.resolve(out) / "config.json", f"the config of {out}")
     if base is None:
         steps = values["steps"]
         kw = _env_kwargs(values["env"], values["board"], values["goal"], values["start"], values["case"])
-        optional = {k: values[k] for k in ("train_freq", "lr", "gamma", "batch_size", "buffer_size")
+        _checks.positive_int(steps, "--steps")
+        optional = {k: values[k] for k in ("train_freq", "lr", "gamma", "batch_size", "buffer_size", "checkpoint_every")
                     if values[k] is not None}
         return DQNConfig.from_variant(
             values["variant"], env_id=values["env"], env_kwargs=kw, total_steps=steps, seed=values["seed"],
@@ -131,17 +147,14 @@ def build_config(ctx: typer.Context, values: dict, *, config: Optional[Path], re
 
 
 def _read_config(path: Path, what: str):
-    from coilbot.deep.dqn import DQNConfig
+    """The DQNConfig in ``path`` (:func:`coilbot.deep.dqn.read_config`); a lecture run's config refused."""
+    from coilbot.deep.dqn import read_config
+    from coilbot.files import read_json
 
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise BadInput(f"--config needs a readable JSON file, got {path}: {exc}") from None
-    if not isinstance(doc, dict) or not isinstance(doc.get("config", doc), dict):
-        raise BadInput(f"{what}: expected a JSON object (a DQN config, or a checkpoint's config.json)")
-    if doc.get("kind") == "lecture":
-        raise BadInput(f"{what} is a lecture-DQN run; it cannot be resumed or reused with --config")
-    return DQNConfig.from_json(doc.get("config", doc), source=what)
+    doc = read_json(path, what)
+    if isinstance(doc, dict) and doc.get("kind") == "lecture":
+        raise BadInput(f"{what} {path} is a lecture-DQN run; it cannot be resumed or reused with --config")
+    return read_config(path, what)[0]
 
 
 def _record(mode: str, seeds: list, **extra) -> dict:
@@ -176,6 +189,8 @@ def train_dqn(
     buffer_size: Optional[int] = typer.Option(None, "--buffer-size", help="Replay buffer transitions (default 30000)."),
     resume: bool = typer.Option(False, "--resume", help="Continue the run in --out from its train_state.pt (its config, "
                                 "with the options given here overriding fields, e.g. a larger --steps)."),
+    checkpoint_every: Optional[int] = typer.Option(
+        None, "--checkpoint-every", help="Env steps between checkpoints (default 50000; always one at the end)."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace the run already in --out (otherwise refused)."),
     config: Optional[Path] = typer.Option(
         None, "--config", help="Start from the config in this JSON file (a checkpoint's config.json reruns its "
@@ -194,14 +209,23 @@ def train_dqn(
     if tensorboard and importlib.util.find_spec("tensorboard") is None:
         raise BadInput("--tensorboard needs the tensorboard package, which is not installed: pip install tensorboard")
     values = {**ctx.params, "board": _board_size(env, board, board_file)}
-    check_run_dir(out, resume=resume, overwrite=overwrite)
+    clear = check_run_dir(out, resume=resume, overwrite=overwrite)
     if variant == "lecture" and config is None:
         if resume:
             raise BadInput("the lecture DQN cannot be resumed; train it again with --overwrite")
-        kw = _env_kwargs(env, values["board"], goal, start, case)
-        summary = _train_lecture(out, env, kw, steps, seed)
+        kw = {"start": "random", **_env_kwargs(env, values["board"], goal, start, case)}
+        lecture_env = _lecture_env(env, kw, "--env")
+        _checks.positive_int(steps, "--steps")
+        _checks.seed(seed, "--seed")
+        _clear(out, clear)
+        summary = _train_lecture(out, env, kw, lecture_env, steps, seed)
     else:
+        from coilbot.deep.dqn import make_env
+
         cfg = build_config(ctx, values, config=config, resume=resume, out=out)
+        if cfg.env_id not in _multi_env_names():
+            make_env(cfg)  # BadInput for an env that cannot be made, before --overwrite clears anything
+        _clear(out, clear)
         mode = "resume" if resume else "overwrite" if overwrite else "new"
         record = _record(mode, [cfg.seed], total_steps=cfg.total_steps, variant=cfg.variant, env_id=cfg.env_id)
         summary = _train_config(cfg, out, resume=resume, progress=progress, record=record, tensorboard=tensorboard)
@@ -211,9 +235,8 @@ def train_dqn(
 def _train_config(cfg, out: Path, **kw) -> dict:
     """Train a config: the single-robot DQN, or the shared DQN when ``env_id`` names a multi-robot env."""
     from coilbot.deep.dqn import train
-    from coilbot.envs.multi import ENV_NAMES
 
-    if cfg.env_id not in ENV_NAMES:
+    if cfg.env_id not in _multi_env_names():
         return train(cfg, out, **kw)
     from coilbot.deep.shared_dqn import train_shared
 
@@ -222,17 +245,27 @@ def _train_config(cfg, out: Path, **kw) -> dict:
     return train_shared(cfg, out, **kw)
 
 
-def _train_lecture(out: Path, env_id: str, kw: dict, steps: int, seed: int) -> dict:
+def _lecture_env(env_id, kw, where: str, render_mode: str | None = None):
+    """The unwrapped tabular env of the lecture DQN; BadInput for another env or arguments it does not take."""
+    import gymnasium as gym
+
+    from coilbot.envs import make_unwrapped
+
+    if env_id not in ("coilbot/Waypoint-v0", "coilbot/Lattice-v0"):
+        raise BadInput(f"{where}: the lecture DQN needs a tabular env (coilbot/Waypoint-v0 or coilbot/Lattice-v0), "
+                       f"got {env_id}")
+    try:
+        return make_unwrapped(env_id, render_mode=render_mode, **kw)
+    except (TypeError, gym.error.Error) as exc:  # an argument the env does not take
+        raise BadInput(f"{where}: cannot make env {env_id!r} with {json.dumps(kw)[:200]}: {exc}") from None
+
+
+def _train_lecture(out: Path, env_id: str, kw: dict, env, steps: int, seed: int) -> dict:
     import numpy as np
 
     from coilbot.deep.lecture_dqn import train_lecture_dqn
-    from coilbot.envs import make_unwrapped
     from coilbot.files import write_json, write_npz
 
-    if env_id not in ("coilbot/Waypoint-v0", "coilbot/Lattice-v0"):
-        raise BadInput(f"the lecture DQN needs a tabular env (coilbot/Waypoint-v0 or coilbot/Lattice-v0), got {env_id}")
-    kw = {"start": "random", **kw}
-    env = make_unwrapped(env_id, **kw)
     scale = 1 / 500 if env_id == "coilbot/Waypoint-v0" else 1.0
     episodes = max(1, steps // 20)
     res = train_lecture_dqn(env, episodes=episodes, hidden=(16,), eta=0.2, reward_scale=scale, seed=seed)
@@ -251,14 +284,7 @@ def load_actor(path: Path, doc: dict, render_mode: str | None = None):
     from coilbot.envs import make_unwrapped
 
     if doc.get("kind") == "lecture":
-        from coilbot.deep.mlp import MLP
-
-        with np.load(path / "lecture.npz", allow_pickle=False) as z:
-            Ws = [z[f"W{l + 1}"] for l in range(len(z.files))]
-        net = MLP(Ws, [tuple(a) for a in doc["acts"]])
-        env = make_unwrapped(doc["env_id"], render_mode=render_mode, **doc["env_kwargs"])
-        eye = np.eye(env.observation_space.n)
-        return (lambda obs: net(eye[obs]).argmax(axis=1)), env
+        return _lecture_actor(path, doc, render_mode)
     import torch
 
     from coilbot.deep.dqn import greedy_actor, load_checkpoint
@@ -266,6 +292,33 @@ def load_actor(path: Path, doc: dict, render_mode: str | None = None):
     torch.set_num_threads(1)
     cfg, q, _ = load_checkpoint(path)
     return greedy_actor(q), make_unwrapped(cfg.env_id, render_mode=render_mode, **cfg.env_kwargs)
+
+
+def _lecture_actor(path: Path, doc: dict, render_mode: str | None):
+    """``(act, env)`` of a lecture run, every part of its files checked (a BadInput, never a traceback)."""
+    import numpy as np
+
+    from coilbot.deep.mlp import MLP
+    from coilbot.files import read_npz
+
+    where = f"lecture checkpoint {path}"
+    arrays = read_npz(path / "lecture.npz", "lecture checkpoint weights")
+    names = [f"W{l + 1}" for l in range(len(arrays))]
+    if sorted(arrays) != sorted(names) or any(arrays[k].ndim != 2 or arrays[k].dtype.kind != "f" for k in names):
+        raise BadInput(f"{where}: lecture.npz must hold float matrices W1..Wn, got {sorted(arrays)[:5]}")
+    acts, env_id, env_kwargs = doc.get("acts"), doc.get("env_id"), doc.get("env_kwargs")
+    if not (isinstance(acts, list) and all(isinstance(a, list) and len(a) == 2 for a in acts)
+            and isinstance(env_kwargs, dict)):
+        raise BadInput(f"{where}: config.json needs 'acts' [[name, a], ...], 'env_id' (Waypoint-v0 or Lattice-v0) "
+                       "and 'env_kwargs'")
+    net = MLP([arrays[k] for k in names], [tuple(a) for a in acts])
+    env = _lecture_env(env_id, env_kwargs, where, render_mode)
+    n_in, n_out = net.weights[0].shape[1] - 1, net.weights[-1].shape[0]  # column 0 of each W is the bias
+    if (n_in, n_out) != (env.observation_space.n, env.action_space.n):
+        raise BadInput(f"{where}: the network maps {n_in} inputs to {n_out} outputs, but {env_id} has "
+                       f"{env.observation_space.n} states and {env.action_space.n} actions")
+    eye = np.eye(env.observation_space.n)
+    return (lambda obs: net(eye[obs]).argmax(axis=1)), env
 
 
 def episode_frames(act, env, episodes: int, seed: int) -> list:
@@ -298,16 +351,25 @@ def evaluate(
 
     A shared multi-robot DQN reports joint success (every robot on its goal).
     """
-    _checks.positive_int(episodes, "--episodes")
+    from coilbot.deep import checkpoint as ckpt
+    from coilbot.files import read_json
+
+    limits.EPISODES.check(_checks.positive_int(episodes, "--episodes"), "--episodes")
+    _checks.seed(seed, "--seed")
     _checks.positive_int(video_episodes, "--video-episodes")
     if video is not None:
         _options.out_file(video, (".gif", ".mp4"), "--video")
-    path = checkpoint.parent if checkpoint.is_file() else checkpoint
+    if not (checkpoint.exists() or checkpoint.is_symlink()):
+        raise BadInput(f"{checkpoint}: no such checkpoint directory")
+    path = ckpt.resolve(checkpoint)
     cfg_file = path / "config.json"
     if not cfg_file.is_file():
         raise BadInput(f"{checkpoint} is not a checkpoint: no config.json in {path}")
-    doc = json.loads(cfg_file.read_text(encoding="utf-8"))
-    if doc.get("config", {}).get("env_id") in _multi_env_names():
+    doc = read_json(cfg_file, "checkpoint config")
+    if not isinstance(doc, dict):
+        raise BadInput(f"{cfg_file}: expected a JSON object (a checkpoint's config.json), got {type(doc).__name__}")
+    saved = doc.get("config")
+    if isinstance(saved, dict) and saved.get("env_id") in _multi_env_names():
         if video is not None:
             raise BadInput(f"--video records single-robot checkpoints; {checkpoint} is a shared multi-robot DQN "
                            "(evaluate it without --video)")

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import typer
 
+from coilbot import _checks
 from coilbot.cli import _options, app
 from coilbot.errors import BadInput, CoilbotError, HardwareError
 
@@ -63,17 +64,22 @@ def virtual(
                                  "that reach it) as one JSON line once serving."),
 ):
     """Serve a virtual controller (firmware + PCA9685/SX1509 models) on a pty and optionally TCP."""
-    from coilbot.hardware.virtual_board import VirtualBoard, VirtualBoardServer
-
     import signal
 
+    from coilbot.hardware.virtual_board import VirtualBoard, VirtualBoardServer, check_link, check_port
+
+    # Every argument is checked before the pty opens or the link is made.
     if port is not None:
         _options.deprecated("hw virtual --port N", "--listen N")
         if listen is not None and listen != port:
             raise BadInput(f"--port {port} and --listen {listen} disagree; give only --listen N")
         listen = port
-    if listen is not None and not 0 <= listen < 65536:
-        raise BadInput(f"--listen must be a TCP port in 0..65535, got {listen}")
+    if listen is not None:
+        check_port(listen, "--listen")
+    if duration is not None:
+        _checks.positive_float(duration, "--duration", unit="s")
+    if link is not None:
+        check_link(link)
     bm = board_map_of("virtual", board, board_map, board_file, virtual=True)
     server = VirtualBoardServer(VirtualBoard(bm))
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-from coilbot import _checks
+from coilbot import _checks, limits
 from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
@@ -50,6 +50,8 @@ def build_problem(board, case, step_reward, env, mdp_file, actions=None, board_f
         raise BadInput("give exactly one of --board N (or --board-file FILE), --env GYMNASIUM_ID or --mdp FILE")
     if given[0]:
         from coilbot.experiments.paper import with_actions
+        if board is not None:
+            limits.board_size(board)
         from coilbot.mdp.builders import paper_start, waypoint_mdp
 
         lat = _options.resolve_board(board, board_file).lattice
@@ -71,6 +73,10 @@ def build_problem(board, case, step_reward, env, mdp_file, actions=None, board_f
 def learner_kwargs(algo: str, alpha, epsilon, max_steps, window=None, window_unit=None) -> dict:
     """Keyword arguments of the learner for the CLI's options (None = the learner's default)."""
     kw = {}
+    if alpha is not None:
+        _checks.probability(alpha, "--alpha")
+    if epsilon is not None:
+        _checks.probability(epsilon, "--epsilon")
     if max_steps is not None:
         kw["max_steps"] = max_steps
     for value, name in ((window, "window"), (window_unit, "window_unit")):
@@ -155,8 +161,9 @@ def learn(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object: algo, episodes, total_steps, returns, policy, Q."),
 ) -> None:
     """Learn a policy with a tabular model-free method; board runs start at the centre of coil (N, N)."""
-    _checks.positive_int(seeds, "--seeds")
-    _checks.non_negative_int(seed, "--seed")
+    limits.SEEDS.check(_checks.positive_int(seeds, "--seeds"), "--seeds")
+    limits.EPISODES.check(_checks.positive_int(episodes, "--episodes"), "--episodes")
+    _checks.seed(seed, "--seed")
     problem, start = build_problem(board, case.value, step_reward, env, mdp, actions, board_file)
     kwargs = learner_kwargs(algo.value, alpha, epsilon, max_steps, window,
                             None if window_unit is None else window_unit.value)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 
+from coilbot import limits
 from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
@@ -101,6 +102,7 @@ def mdp_command(
     from coilbot.mdp.io import write_mdp
 
     _options.out_file(out, (".json", ".npz"))
+    limits.board_size(board)
     mdp = build_mdp(
         kind.value, _options.resolve_board(board, board_file), case=None if case is None else case.value,
         step_reward=step_reward, gamma=gamma,

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import typer
 
+from coilbot import _checks, limits
 from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
@@ -128,11 +129,14 @@ def plan(
     ),
 ) -> None:
     """Optimal waypoint path by backward recursion, or a joint plan for several robots (--robot S:G repeated)."""
+    if board is not None:
+        limits.board_size(board)
     lat = _options.resolve_board(board, board_file).lattice
     robots = [parse_robot(r) for r in robot or []]
     if robots and (start is not None or goal is not None):
         raise BadInput("give robots either with --start/--goal (one robot) or with --robot START:GOAL, not both")
     if len(robots) > 1:
+        _checks.positive_float(time_limit, "--time-limit", unit="s")
         _plan_joint(lat, robots, objective.value, planner.value, separation, list(obstacle or []), time_limit,
                     as_json)
         return

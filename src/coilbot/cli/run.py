@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from coilbot import _checks
+from coilbot import _checks, limits
 from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
@@ -16,15 +16,13 @@ def load_policy(spec: str, lattice, goal: int):
     """``"dp"`` (value iteration for ``goal`` on the board of ``lattice``) or a JSON file ``{state: action}``."""
     from coilbot.control.loop import dp_policy, policy_from_mapping
 
+    from coilbot.files import read_json
+
     if spec == "dp":
         return dp_policy(lattice, goal)
-    path = Path(spec)
-    if not path.is_file():
+    if not Path(spec).exists():
         raise BadInput(f"--policy must be 'dp' or a JSON policy file, got {spec!r} (no such file)")
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise BadInput(f"policy file {spec} is not JSON: {exc}") from None
+    doc = read_json(spec, "--policy file")
     mapping = doc.get("policy", doc) if isinstance(doc, dict) else None
     if not isinstance(mapping, dict):
         raise BadInput(f"policy file {spec} must hold {{state: action}} or {{'policy': {{state: action}}}} "
@@ -33,16 +31,35 @@ def load_policy(spec: str, lattice, goal: int):
 
 
 def load_intrinsics(path: str | None):
-    """``(K (3, 3), dist)`` of a real camera from its JSON file (``--intrinsics``)."""
+    """``(K (3, 3), dist)`` of a real camera from its JSON file (``--intrinsics``), finite numbers."""
     import numpy as np
+
+    from coilbot.files import read_json
 
     if path is None:
         raise BadInput("a real camera needs --intrinsics FILE.json with its 'K' (3x3) and 'dist' (OpenCV order)")
+    cal = read_json(path, "--intrinsics file")
     try:
-        cal = json.loads(Path(path).read_text(encoding="utf-8"))
-        return np.asarray(cal["K"], float).reshape(3, 3), np.asarray(cal["dist"], float).ravel()
-    except (OSError, KeyError, TypeError, ValueError) as exc:
-        raise BadInput(f"--intrinsics {path}: need a JSON file with 'K' and 'dist' ({exc})") from None
+        K, dist = np.asarray(cal["K"], float).reshape(3, 3), np.asarray(cal["dist"], float).ravel()
+    except (KeyError, TypeError, ValueError) as exc:
+        raise BadInput(f"--intrinsics {path}: need a JSON object with 'K' (3x3) and 'dist' "
+                       f"({type(exc).__name__}: {exc})") from None
+    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(dist))):
+        raise BadInput(f"--intrinsics {path}: 'K' and 'dist' must be finite numbers")
+    return K, dist
+
+
+def _board_map(map_file: str | None, lattice):
+    """The board map of ``--map`` (None without one); BadInput unless it is for the board of ``lattice``."""
+    from coilbot.hardware.board_map import load_board_map
+
+    if not map_file:
+        return None
+    bm = load_board_map(map_file)
+    if (bm.rows, bm.cols) != (lattice.rows, lattice.cols):
+        fix = f"pass --board {bm.rows}" if bm.rows == bm.cols else "pass that board's --board-file"
+        raise BadInput(f"--map {map_file} is for a {bm.rows}x{bm.cols} board, but the board is {lattice.dims}; {fix}")
+    return bm
 
 
 def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal: int | None, spec,
@@ -55,6 +72,7 @@ def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal:
     from coilbot.experiments.closed_loop import Recorder, log_csv
     from coilbot.mdp.builders import paper_goal, paper_start
 
+    _checks.seed(seed, "--seed")
     lat = spec.lattice
     start = lat.waypoint_number(*paper_start(lat)) if start is None else start
     goal = lat.waypoint_number(*paper_goal(lat)) if goal is None else goal
@@ -66,9 +84,8 @@ def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal:
         raise BadInput("--camera sim shows the simulated robot, which only --port virtual moves: use both or neither")
     if simulated:
         from coilbot.control.loop import VirtualRig
-        from coilbot.hardware.board_map import load_board_map
 
-        bm = load_board_map(board_map) if board_map else spec.virtual_map()
+        bm = _board_map(board_map, lat) or spec.virtual_map()
         with VirtualRig(spec.coils, start, seed=seed, board_map=bm, sim=spec.simulator(),
                         params=spec.params()) as rig:
             rec = Recorder() if log_dir else None
@@ -78,12 +95,11 @@ def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal:
 
         from coilbot.control.loop import HARDWARE_PERIOD, run_loop
         from coilbot.hardware.board import CoilBoard
-        from coilbot.hardware.board_map import load_board_map
         from coilbot.hardware.camera import OpenCVCamera
         from coilbot.hardware.tracker import Tracker
 
         K, dist = load_intrinsics(intrinsics)
-        bm = load_board_map(board_map) if board_map else spec.board_map
+        bm = _board_map(board_map, lat) or spec.board_map
         if bm is None:
             raise BadInput(f"a real {lat.dims} board needs its wiring: give --map FILE.toml or a board file with [map]")
         cam = OpenCVCamera(camera)
@@ -175,7 +191,9 @@ def run(
     port, n = _connection(ctx, port, board, size)
     _checks.positive_int(max_steps, "--max-steps")
     if log_dir is not None:
-        _options.out_dir(log_dir, "--log")
+        _options.out_dir(log_dir, "--log", files=("run.csv", "run.avi"))
+    if n is not None:
+        limits.board_size(n)
     spec = _options.resolve_board(n, board_file)
     if robot and len(robot) > 1:
         if board_file is not None:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from coilbot import _checks
+from coilbot import _checks, limits
 from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
@@ -29,6 +29,16 @@ def _parse_path(given: list[str] | None) -> list[int]:
     if len(out) < 2:
         raise BadInput(f"--path needs at least two states, got {out}")
     return out
+
+
+def frame_count(duration: float, *, fps: int, speed: float) -> int:
+    """Frames of an animation of ``duration`` simulated seconds; BadInput over :data:`coilbot.limits.FRAMES`."""
+    frames = int(duration * fps / speed) + 2  # one every speed/fps seconds, and the end
+    limit = limits.FRAMES.value()
+    if frames > limit:
+        raise BadInput(f"--speed {speed:g} at --fps {fps} would render {frames:,} frames for {duration:.3g} s simulated, "
+                       f"over the limit of {limit:,}; raise --speed or lower --fps ({limits.FRAMES.fix()})")
+    return frames
 
 
 def check_moves(lat, states: list[int]) -> list[tuple[int, int]]:
@@ -91,18 +101,21 @@ def simulate(
     as_json: bool = typer.Option(False, "--json", help="Print the deviation summary as one JSON object."),
 ) -> None:
     """Animate the robot following a waypoint path through the coil actuation patterns."""
-    from coilbot.actuation import simulate_path
+    from coilbot.actuation import path_duration, simulate_path
     from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE
 
+    limits.board_size(board)
     states = _parse_path(path)
     _checks.choice(noise, "--noise", ("nominal", "none"))
     _checks.positive_int(fps, "--fps")
     _checks.positive_float(speed, "--speed")
+    _checks.seed(seed, "--seed")
     _options.out_file(out, (".gif",))
     spec = _options.resolve_board(board, board_file)
     lat = spec.lattice
     points = check_moves(lat, states)
     sim = spec.simulator()
+    frame_count(path_duration(sim.coils, points, params=spec.params()), fps=fps, speed=speed)
     run = simulate_path(sim, points, rollouts=1, noise=NOMINAL_NOISE if noise == "nominal" else NO_NOISE, seed=seed,
                         params=spec.params())
     render_gif(sim, run, out, params=spec.params(), fps=fps, speed=speed)

@@ -15,7 +15,7 @@ from typing import Optional
 
 import typer
 
-from coilbot.cli import app
+from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
 REPORT = "report"
@@ -58,6 +58,8 @@ def sweep(
     if out is None:
         raise BadInput("coilbot sweep SPEC.toml needs --out DIR (the sweep folder)")
     from coilbot.sweep import shipped_spec
+
+    _options.out_dir(out)
     from coilbot.sweep.runner import run_sweep
     from coilbot.sweep.spec import load_spec
 

@@ -76,7 +76,7 @@ class PhysicsPlant:
         self.lost = np.zeros(len(self.xy), dtype=bool) if self.lost is None else self.lost
         shape = (self.sim.coils.rows, self.sim.coils.cols)
         self.currents = np.zeros(shape) if self.currents is None else np.asarray(self.currents, float)
-        self.rng = np.random.default_rng(self.seed)
+        self.rng = _checks.rng(self.seed)
         self._walk = self.rng.spawn(1)[0]  # the simulator's own draws and the random walk, apart from rng
 
     def set_currents(self, currents: np.ndarray) -> None:
@@ -177,7 +177,10 @@ def policy_from_mapping(mapping: Mapping, lattice: Lattice) -> Callable[[int], s
         if a is None:
             continue  # a terminal state: no action is ever asked for there
         if isinstance(a, Mapping):  # stochastic {action: p}: take the most likely
-            a = max(a.items(), key=lambda kv: kv[1])[0]
+            if not a:
+                raise BadInput(f"the policy gives no action probabilities for state {s}")
+            probs = {act: _checks.probability(p, f"policy probability of {act!r} in state {s}") for act, p in a.items()}
+            a = max(probs.items(), key=lambda kv: kv[1])[0]
         table[s] = _checks.choice(a, f"policy action for state {s}", WAYPOINT_ACTIONS)
     missing = [s for s in range(1, lattice.n_waypoints + 1) if s not in table]
     if len(missing) == lattice.n_waypoints:
