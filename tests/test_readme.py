@@ -51,6 +51,8 @@ SHORTER = {
     # the optional flags in [brackets]: the ones a quick run takes
     "coilbot sweep paper_sarsa_seeds --out runs/paper [--max-parallel 2] [--resume] [--ray auto]": [
         ("[--max-parallel 2] [--resume] [--ray auto]", "--max-parallel 2")],
+    # the page serves until stopped; its --screenshot runs it on the virtual rig and exits
+    "coilbot lab": [("coilbot lab", "coilbot lab --http-port 0 --screenshot lab.png")],
     "coilbot reproduce --out results [--quick] [--full] [--only lecture]": [
         ("[--quick] [--full] [--only lecture]", "--quick --only lecture")],
 }

@@ -208,7 +208,7 @@ plan | plan --board 4 --robot 1 | --robot takes START:GOAL
 plan | plan --board 4 --robot a:b | --robot takes START:GOAL
 plan | plan --board 4 --robot 1:2:3 | --robot takes START:GOAL
 plan | plan --board 4 --robot 1:41 --start 1 | give robots either with --start/--goal
-plan | plan --board 4 --robot 1:41 --robot 0:40 | start of robot 1 0 is not a node
+plan | plan --board 4 --separation 2 --robot 1:41 --robot 0:40 | start of robot 1 0 is not a node
 plan | plan --board 4 --robot 1:41 --robot 5:37 --separation nan | separation must be a finite number of lattice units >= 0, got nan
 plan | plan --board 4 --robot 1:41 --robot 5:37 --separation -1 | separation must be a finite number of lattice units >= 0, got -1.0
 plan | plan --board 4 --robot 1:41 --robot 5:37 --time-limit nan | --time-limit must be a positive finite number \(s\), got nan
@@ -216,7 +216,7 @@ plan | plan --board 4 --robot 1:41 --robot 5:37 --time-limit 0 | --time-limit mu
 plan | plan --objective fastest | Invalid value for '--objective'
 plan | plan --planner magic | Invalid value for '--planner'
 # -- learn -----------------------------------------------------------------------------------------------------------
-learn | learn --algo sarsa | give exactly one of --board N, --env GYMNASIUM_ID or --mdp FILE
+learn | learn --algo sarsa | give exactly one of --board N \(or --board-file FILE\), --env GYMNASIUM_ID or --mdp FILE
 learn | learn --algo sarsa --board 2 --env CliffWalking-v1 | give exactly one of
 learn | learn --algo sarsa --board 2 --mdp {F}/good.json | give exactly one of
 learn | learn --algo bogus --board 2 | Invalid value for '--algo'
@@ -412,7 +412,7 @@ run | run --max-steps 0 | --max-steps must be a positive integer, got 0
 run | run --max-steps -1 | --max-steps must be a positive integer, got -1
 run | run --size 0 | --board must be a positive integer, got 0 \(note: run --size N is deprecated, write --board N
 run | run --size 1000000 | --board is 1,000,000, over the limit of 64 .*\(note: run --size N is deprecated
-run | run --board 5 | shipped board maps exist for 8x8 and 11x11 boards, got n=5
+run:map | run --board 5 --map {F}/good.toml | --map .*good.toml is for a 2x2 board, but the board is 5x5; pass --board 2
 run | run --start 0 | must be an integer in 1..265, got 0
 run | run --goal 99999 | must be an integer in 1..265, got 99999
 run | run --seed -1 | --seed must be a non-negative integer, got -1
@@ -441,8 +441,8 @@ run | run --port socket://127.0.0.1:1 --camera 0 --intrinsics {F}/intrinsics_no_
 run | run --port socket://127.0.0.1:1 --camera 0 --intrinsics {F}/intrinsics_k_shape.json | need a JSON object with 'K'
 run | run --port socket://127.0.0.1:1 --camera 0 --intrinsics {F}/intrinsics_k_nan.json | 'K' and 'dist' must be finite
 run | run --port socket://127.0.0.1:1 --camera 0 --intrinsics {F}/intrinsics_k_text.json | need a JSON object with 'K'
-run:map | run --map {F}/good.toml | --map .*good.toml is for a 2x2 board, but --board is 11; pass --board 2
-run:map | run --map {F}/n_huge.toml | n = 30000 needs 900,000,000 coils
+run:map | run --map {F}/good.toml | --map .*good.toml is for a 2x2 board, but the board is 11x11; pass --board 2
+run:map | run --map {F}/n_huge.toml | a 30000x30000 board needs 900,000,000 coils
 run:map | run --map {F}/latin1.toml | not UTF-8
 run:map | run --map {F}/fifo.toml | is a FIFO
 run:map | run --map {F}/missing.toml | no such file
@@ -462,7 +462,7 @@ hw check | hw check --port afile --current 2 | --current must be a number of amp
 hw check | hw check --port afile --current 0.0001 | rounds to duty 0 of 4095
 hw check | hw check --port afile --current lots | Invalid value for '--current'
 hw check | hw check | Missing option '--port'
-hw check:map | hw check --port afile --map {F}/n_huge.toml | n = 30000 needs 900,000,000 coils
+hw check:map | hw check --port afile --map {F}/n_huge.toml | a 30000x30000 board needs 900,000,000 coils
 hw check:map | hw check --port afile --map {F}/latin1.toml | not UTF-8
 hw check:map | hw check --port afile --map {F}/coil_limit_50A.toml | max_coil_current = 50.0 A is over the 1.0 A
 hw check:map | hw check --port afile --map {F}/fifo.toml | is a FIFO
@@ -486,12 +486,12 @@ hw virtual | hw virtual --link afile/tty --duration 0.01 | afile is not a direct
 hw virtual | hw virtual --link /proc/coilbot-tty --duration 0.01 | cannot create files in /proc
 hw virtual:map | hw virtual --map {F}/latin1.toml --duration 0.01 | board map file .*latin1.toml is not UTF-8 text
 hw virtual:map | hw virtual --map {F}/not_toml.toml --duration 0.01 | is not valid TOML
-hw virtual:map | hw virtual --map {F}/n_huge.toml --duration 0.01 | n = 30000 needs 900,000,000 coils, but the firmware drives at most 8 units
+hw virtual:map | hw virtual --map {F}/n_huge.toml --duration 0.01 | a 30000x30000 board needs 900,000,000 coils, but the firmware drives at most 8 units
 hw virtual:map | hw virtual --map {F}/n_digits.toml --duration 0.01 | needs .* coils, but the firmware drives at most
-hw virtual:map | hw virtual --map {F}/n_zero.toml --duration 0.01 | n must be a positive integer, got 0
-hw virtual:map | hw virtual --map {F}/n_string.toml --duration 0.01 | n must be a positive integer, got '2'
-hw virtual:map | hw virtual --map {F}/n_float.toml --duration 0.01 | n must be a positive integer, got 2.0
-hw virtual:map | hw virtual --map {F}/no_n.toml --duration 0.01 | missing key\(s\) 'n'
+hw virtual:map | hw virtual --map {F}/n_zero.toml --duration 0.01 | rows must be a positive integer, got 0
+hw virtual:map | hw virtual --map {F}/n_string.toml --duration 0.01 | rows must be a positive integer, got '2'
+hw virtual:map | hw virtual --map {F}/n_float.toml --duration 0.01 | rows must be a positive integer, got 2.0
+hw virtual:map | hw virtual --map {F}/no_n.toml --duration 0.01 | needs 'n' \(coils per side\) or 'rows' and 'cols'
 hw virtual:map | hw virtual --map {F}/no_units.toml --duration 0.01 | missing key\(s\) 'units'
 hw virtual:map | hw virtual --map {F}/units_empty.toml --duration 0.01 | no \[\[units\]\]; add one per control unit
 hw virtual:map | hw virtual --map {F}/unit_no_id.toml --duration 0.01 | lacks the key 'id'
@@ -647,9 +647,9 @@ solve | solve {F}/good.json --epsilon -1 | epsilon must be a positive finite num
 solve | solve {F}/good.json --epsilon inf | epsilon must be a positive finite number, got inf
 solve | solve {F}/good.json --epsilon 0.01 --method policy-iteration | --epsilon \(the span stopping rule\) is for value-iteration, q-iteration and modified-policy-iteration, not policy-iteration
 # -- plan --robot S:G ----------------------------------------------------------------------------------------------
-plan | plan --board 4 --robot 1:41 --robot 1:37 | robots 0 and 1 are too close at the start: states 1 and 1
-plan | plan --board 4 --robot 1:41 --robot 5:41 | robots 0 and 1 have the same goal 41
-plan | plan --board 4 --robot 1:41 --robot 5:37 --obstacle 41 | goal 41 of robot 0 is an obstacle
+plan | plan --board 4 --separation 2 --robot 1:41 --robot 1:37 | robots 0 and 1 are too close at the start: states 1 and 1
+plan | plan --board 4 --separation 2 --robot 1:41 --robot 5:41 | robots 0 and 1 have the same goal 41
+plan | plan --board 4 --separation 2 --robot 1:41 --robot 5:37 --obstacle 41 | goal 41 of robot 0 is an obstacle
 plan | plan --board 4 --robot 1:99999 | goal must be an integer in 1..41, got 99999
 plan | plan --board 4 --robot :41 | --robot takes START:GOAL
 plan | plan --board 4 --robot 1:41 --goal 41 | give robots either with --start/--goal
@@ -664,7 +664,7 @@ hw virtual | hw virtual --board 0 --duration 0.01 | --board must be a positive n
 hw virtual | hw virtual --board 5 --duration 0.01 | shipped board maps exist for 8x8 and 11x11
 hw virtual | hw virtual --board 1000000 --duration 0.01 | shipped board maps exist for 8x8 and 11x11 boards, got n=1000000
 hw virtual | hw virtual --board {F}/good.toml --map 8x8 --duration 0.01 | --board is the board size .* beside --map 8x8
-hw virtual:map | hw virtual --board {F}/n_zero.toml --duration 0.01 | n must be a positive integer, got 0 .*hw virtual --board MAP is deprecated
+hw virtual:map | hw virtual --board {F}/n_zero.toml --duration 0.01 | rows must be a positive integer, got 0 .*hw virtual --board MAP is deprecated
 # -- hw check --board N beside --map (and the 0.1 spelling, noted) -------------------------------------------------
 hw check | hw check --port afile --board 2 --map 8x8 | is a 8x8 board, but --board says 2
 hw check | hw check --port afile --board 0 | --board must be a positive number of coils per side, got 0
@@ -699,6 +699,19 @@ simulate | simulate --board 2 --path 1 99 --out x.gif | waypoint state must be a
 cli | frobnicate | No such command 'frobnicate'
 cli | solve --frobnicate {F}/good.json | No such option: --frobnicate
 cli | hw frobnicate | No such command 'frobnicate'
+# -- bench, board, lab ------------------------------------------------------------------------------------------------
+bench | bench nosuch | unknown bench task\(s\) nosuch; choose from swap-2-4x4
+bench | bench --seed -1 | --seed must be a non-negative integer, got -1
+bench | bench --out real.json | --out 'real.json' names a .json file, but the command writes a directory
+bench | bench --model nosuch | Invalid value for '--model'
+board | board init --out b.json | --out must name a .toml file, got 'b.json'; change the suffix
+board | board init --out b.toml --rows 0 | board rows \(coils per column\) must be a positive integer, got 0
+board | board init --out b.toml --rows 100000 | board rows \(coils per column\) is 100,000, over the limit of 64
+board | board show missing.toml | board file 'missing.toml' does not exist; write one with `coilbot board init
+board | board show real.json | board file real.json is not valid TOML
+lab | lab --http-port 70000 | --http-port must be an integer in 0..65535, got 70000
+lab | lab --http-port 0 --board 0 | board size \(coils per side\) must be a positive integer, got 0
+lab | lab --http-port 0 --fps 0 | fps must be a number in \(0, 60\], got 0.0
 """
 
 

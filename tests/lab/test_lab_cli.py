@@ -21,7 +21,7 @@ from coilbot.cli import main
     (["--port", "/dev/ttyUSB7"], "--camera sim shows the simulated robot, which only --port virtual moves"),
     (["--camera", "0"], "--camera sim shows the simulated robot, which only --port virtual moves"),
     (["--http-port", "70000"], "--http-port must be an integer in 0..65535, got 70000"),
-    (["--board", "7"], "shipped board maps exist for 8x8 and 11x11 boards, got n=7"),
+    (["--board", "0"], "board size (coils per side) must be a positive integer, got 0"),
     (["--board", "8", "--map", "11x11"], "is a 11x11 board but --board is 8"),
     (["--fps", "0"], "fps must be a number in (0, 60], got 0.0"),
 ])
@@ -120,6 +120,7 @@ def test_the_screenshot_shows_the_page_during_a_run(tmp_path, capsys):
     need_lab_extra()
     need_browser()
     path = tmp_path / "results" / "lab.png"
+    path.parent.mkdir()  # as `make demo` has, after reproduce wrote results/ (outputs never create parents)
     assert main(["lab", "--board", "8", "--screenshot", str(path), "--json"]) == 0
     assert json.loads(capsys.readouterr().out) == {"screenshot": str(path)}
     image = cv2.imread(str(path))

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import typer
 
+from coilbot import _checks
 from coilbot.cli import _options, app
 
 
@@ -49,6 +50,7 @@ def bench(
         for t in TASKS.values():
             typer.echo(f"{t.name:18s} {t.board}x{t.board}, {t.n_robots} robots: {t.description}")
         return
+    _checks.seed(seed, "--seed")
     if out is not None:
         _options.out_dir(out)
     doc = run_suite(task or [], quick=quick, controllers=[c.value for c in controller or []],

@@ -26,7 +26,7 @@ def init(
     """Write the paper's board file: 11x11 coils, N52 discs in oil, its limits and wiring; edit it for your PCB.
 
     With --rows/--cols the same coils, magnet and oil on another grid, without wiring (a virtual rig
-    generates one; a real board needs a [map]).
+    generates one; a real board needs a \\[map]).
     """
     import dataclasses
 

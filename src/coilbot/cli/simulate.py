@@ -104,7 +104,8 @@ def simulate(
     from coilbot.actuation import path_duration, simulate_path
     from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE
 
-    limits.board_size(board)
+    if board is not None:
+        limits.board_size(board)
     states = _parse_path(path)
     _checks.choice(noise, "--noise", ("nominal", "none"))
     _checks.positive_int(fps, "--fps")
