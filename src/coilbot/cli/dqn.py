@@ -53,6 +53,13 @@ def train_dqn(
     train_freq: Optional[int] = typer.Option(None, "--train-freq", help="Env steps per gradient update (default 4; the shipped fixed-goal run used 8, the random-goal run 4)."),
     augment: bool = typer.Option(False, "--augment", help="Board-symmetry augmentation of minibatches (Pixels-v0)."),
     her: float = typer.Option(0.0, "--her", help="Fraction of each minibatch relabelled with hindsight goals (Pixels-v0, random goal)."),
+    double: Optional[bool] = typer.Option(None, "--double/--no-double", help="Double-DQN targets (default: the variant's)."),
+    dueling: Optional[bool] = typer.Option(None, "--dueling/--no-dueling", help="Dueling head (default: the variant's)."),
+    n_step: Optional[int] = typer.Option(None, "--n-step", help="Return length before bootstrapping (default: the variant's)."),
+    optimizer: Optional[str] = typer.Option(None, "--optimizer", help="adam or rmsprop (default: the variant's)."),
+    buffer_size: Optional[int] = typer.Option(None, "--buffer-size", help="Replay capacity, transitions (default 30,000)."),
+    eps_steps: Optional[int] = typer.Option(None, "--eps-steps", help="Steps of the linear epsilon decay (default: a fifth of --steps, at most 30,000)."),
+    eval_episodes: Optional[int] = typer.Option(None, "--eval-episodes", help="Episodes of each greedy evaluation (default 100)."),
     resume: bool = typer.Option(False, "--resume", help="Continue the run in --out from its train_state.pt."),
     config: Optional[Path] = typer.Option(
         None, "--config", help="Train exactly the config in this JSON file (a checkpoint's config.json reruns its recipe); "
@@ -79,12 +86,15 @@ def train_dqn(
         from coilbot.deep.dqn import DQNConfig, train
 
         kw = _env_kwargs(env, board, goal, start, case)
+        given = {"train_freq": train_freq, "double": double, "dueling": dueling, "n_step": n_step,
+                 "optimizer": optimizer, "buffer_size": buffer_size, "eval_episodes": eval_episodes}
         cfg = DQNConfig.from_variant(
             variant, env_id=env, env_kwargs=kw, total_steps=steps, seed=seed, stop_success=stop_success,
             eval_every=eval_every, target_update=target_update, augment=augment, her=her,
-            **({} if train_freq is None else {"train_freq": train_freq}),
+            **{k: v for k, v in given.items() if v is not None},
             # Short runs explore for a fifth of their steps (at most 30k) and start learning after a tenth.
-            eps_steps=max(1_000, min(30_000, steps // 5)), learning_starts=max(100, min(2_000, steps // 10)),
+            eps_steps=eps_steps if eps_steps is not None else max(1_000, min(30_000, steps // 5)),
+            learning_starts=max(100, min(2_000, steps // 10)),
         )
         if resume:
             saved = out / "config.json"
