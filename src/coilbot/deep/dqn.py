@@ -413,7 +413,7 @@ class Learner:
         import torch
 
         with torch.inference_mode():
-            return int(self.q(torch.as_tensor(np.asarray(obs)[None])).argmax(dim=1)[0])
+            return int(self.q(torch.as_tensor(obs).unsqueeze(0)).argmax(dim=1)[0])
 
     def sync_target(self) -> None:
         """Hard copy of the online network into the target network."""
@@ -429,15 +429,16 @@ def update_step(learner: Learner, batch: dict) -> float:
     import torch
 
     B = len(batch["action"])
+    q = learner.q
     with torch.no_grad():
-        next_t = torch.as_tensor(batch["next_obs"])
-        q_t_target = learner.target(next_t)
+        x_t = q.scale(torch.as_tensor(batch["next_obs"]))  # scaled once, for both networks
+        q_t_target = learner.target.from_scaled(x_t)
     if learner.double:
         # One online pass over [o_tm1; o_t]: the o_t half picks a*, the o_tm1 half is trained.
-        both = learner.q(torch.cat([torch.as_tensor(batch["obs"]), next_t]))
+        both = q.from_scaled(torch.cat([q.scale(torch.as_tensor(batch["obs"])), x_t]))
         q_tm1, q_t_online = both[:B], both[B:].detach()
     else:
-        q_tm1, q_t_online = learner.q(torch.as_tensor(batch["obs"])), None
+        q_tm1, q_t_online = q(torch.as_tensor(batch["obs"])), None
     y = td_targets(
         q_t_target, q_t_online, torch.as_tensor(batch["reward"]), torch.as_tensor(batch["done"]),
         torch.as_tensor(batch["discount"]), double=learner.double,
@@ -446,9 +447,26 @@ def update_step(learner: Learner, batch: dict) -> float:
     loss = learner.loss_fn(q_a, y)
     learner.optimizer.zero_grad(set_to_none=True)
     loss.backward()
-    torch.nn.utils.clip_grad_norm_(learner.q.parameters(), learner.max_grad_norm)
+    clip_gradients(q.parameters(), learner.max_grad_norm)
     learner.optimizer.step()
     return loss.item()
+
+
+def clip_gradients(parameters, max_norm: float) -> None:
+    """``torch.nn.utils.clip_grad_norm_``, bit for bit, without its multiply by exactly 1.0 when not clipping.
+
+    The global norm is the same computation (``get_total_norm``); gradients are scaled only when the
+    coefficient ``max_norm / (norm + 1e-6)`` is below 1, which is when torch's clamped coefficient
+    differs from 1.  Otherwise the multiply is skipped: it would leave every gradient unchanged but
+    costs a read and a write of all of them (4.7 MB for the paper network) on each update.
+    """
+    import torch
+
+    params = [p for p in parameters if p.grad is not None]
+    total = torch.nn.utils.get_total_norm([p.grad for p in params])
+    coef = float(max_norm) / (total + 1e-6)  # torch's own float32 expression, so the test below is its clamp's
+    if not bool(coef >= 1.0):  # (a NaN norm scales, as torch does)
+        torch.nn.utils.clip_grads_with_norm_(params, max_norm, total)
 
 
 def training_state(learner: Learner, rng: np.random.Generator, *, step: int, episode: int, wall_s: float) -> dict:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import torch
 from torch import nn
+from torch.nn import functional as F
 
 
 class Scale(nn.Module):
@@ -58,7 +59,13 @@ class PaperCNN(nn.Module):
         self.out_features = 256
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.fc(self.conv(x))
+        # The layers' own functions on their parameters, ReLUs in place: the same arithmetic as calling
+        # the Sequentials, without ~10 module calls and three temporaries per pass (a batch-1 pass, one
+        # per environment step, is mostly such overhead).
+        c1, c2, fc = self.conv[0], self.conv[2], self.fc[0]
+        x = F.conv2d(x, c1.weight, c1.bias, c1.stride).relu_()
+        x = F.conv2d(x, c2.weight, c2.bias, c2.stride).relu_()
+        return F.linear(x.flatten(1), fc.weight, fc.bias).relu_()
 
 
 class MLPTorso(nn.Module):
@@ -74,7 +81,9 @@ class MLPTorso(nn.Module):
         self.out_features = in_features
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.body(x)
+        for layer in self.body[::2]:  # Linear, ReLU, Linear, ReLU, ...: see PaperCNN.forward
+            x = F.linear(x, layer.weight, layer.bias).relu_()
+        return x
 
 
 class QNetwork(nn.Module):
@@ -109,7 +118,11 @@ class QNetwork(nn.Module):
             self.head = nn.Linear(f, n_actions)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        h = self.torso(self.scale(obs))
+        return self.from_scaled(self.scale(obs))
+
+    def from_scaled(self, x: torch.Tensor) -> torch.Tensor:
+        """Q-values of observations already through :attr:`scale` (shared by two networks on one batch)."""
+        h = self.torso(x)
         if self.dueling:
             a = self.advantage(h)
             return self.value(h) + a - a.mean(dim=1, keepdim=True)
