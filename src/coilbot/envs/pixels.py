@@ -9,7 +9,7 @@ from gymnasium import spaces
 from coilbot import _checks
 from coilbot.envs.discrete import sample_move
 from coilbot.envs.rendering import BoardRenderer
-from coilbot.layout import LATTICE_ACTIONS, STEPS
+from coilbot.layout import STEPS
 from coilbot.mdp.builders import motion_mdp
 from coilbot.mdp.task import PAPER_SLIP, RANDOM, BoardTask
 
@@ -20,14 +20,17 @@ class PixelsEnv(gym.Env):
     Description
         The paper's pixel simulator.  The hidden state is the robot's point
         on the ``(2n+1)``×``(2n+1)`` lattice (23×23 = 529 for the 11×11
-        board) moving as in :func:`coilbot.mdp.builders.lattice_mdp`; the
+        board) moving as in :func:`coilbot.mdp.builders.lattice_mdp` (or,
+        with ``states="waypoint"``, one of the paper's 265 waypoints, moving
+        diagonally as in the waypoint MDP and the closed loop); the
         agent sees a top-down frame of the board: the coils (those holding
         the robot at its point shaded as energised), the robot (white) and
         the goal marked in green.  The goal is fixed (default the centre of
         coil (1, 1)) or drawn afresh each episode; starts are random or fixed.
 
     Action Space
-        ``Discrete(9)``: ``LATTICE_ACTIONS`` = N, NE, E, SE, S, SW, W, NW, STAY.
+        ``Discrete(9)``: ``LATTICE_ACTIONS`` = N, NE, E, SE, S, SW, W, NW, STAY
+        (``states="waypoint"``: ``Discrete(5)``, ``WAYPOINT_ACTIONS``).
 
     Observation Space
         ``Box(0, 255, (pixels, pixels, C * frame_stack), uint8)`` with
@@ -42,14 +45,20 @@ class PixelsEnv(gym.Env):
     Episode End
         Terminated on reaching the goal (``info["is_success"]`` true) or on
         leaving the board; truncated after ``max_steps`` steps (default 100,
-        over four times the longest shortest path on the 11×11 board).
+        over four times the longest shortest path on the 11×11 board).  With
+        ``off_board="hold"`` a move off the board is not terminal: the robot
+        stays where it was and the step is rewarded ``edge_reward``.
 
     Parameters
     ----------
     n : int
         Coils per side.
     case : {"deterministic", "stochastic"}
+    states : {"lattice", "waypoint"}
+        Every lattice point (9 compass moves), or the waypoints (4 diagonal moves and STAY).
     step_reward, goal_reward, edge_reward : float
+    off_board : {"lose", "hold"}
+        A move off the board loses the robot (terminal) or holds it in place.
     slip : (float, float, float)
     goal : (int, int), "r,c" or "random"
         Goal lattice point, or ``"random"`` for a uniform draw each episode.
@@ -72,9 +81,11 @@ class PixelsEnv(gym.Env):
         n: int = 11,
         case: str = "deterministic",
         *,
+        states: str = "lattice",
         step_reward: float = -0.01,
         goal_reward: float = 1.0,
         edge_reward: float = -1.0,
+        off_board: str = "lose",
         slip=PAPER_SLIP,
         goal=(1, 1),
         start="random",
@@ -87,9 +98,11 @@ class PixelsEnv(gym.Env):
         self.render_mode = _checks.choice(render_mode, "render_mode", self.metadata["render_modes"] + [None])
         self.max_steps = _checks.positive_int(max_steps, "max_steps")
         self.frame_stack = _checks.positive_int(frame_stack, "frame_stack")
-        self.task = BoardTask(n, case, "lattice", step_reward=step_reward, goal_reward=goal_reward,
+        self.off_board = _checks.choice(off_board, "off_board", ("lose", "hold"))
+        self.task = BoardTask(n, case, states, step_reward=step_reward, goal_reward=goal_reward,
                               edge_reward=edge_reward, slip=slip, goal=goal, start=start)
         self.lattice = self.task.lattice
+        self.points = self.task.points  # (K, 2) lattice point of each state; state K is off the board
         self.n = self.task.n
         self.motion = motion_mdp(self.task)
         self.rewards = (self.task.step_reward, self.task.goal_reward, self.task.edge_reward)
@@ -101,7 +114,7 @@ class PixelsEnv(gym.Env):
         H, W, C = self.renderer.shape
         self.observation_space = spaces.Box(0, 255, (H, W, C * self.frame_stack), dtype=np.uint8)
         self.action_space = spaces.Discrete(self.motion.n_actions)
-        self.off = self.lattice.n_points
+        self.off = len(self.points)
         self.s = 0
         self.goal = self._goal if self._goal is not None else 0
         self.t = 0
@@ -110,13 +123,18 @@ class PixelsEnv(gym.Env):
     # -- observation ---------------------------------------------------------
 
     def frame_of(self, s: int, goal: int) -> np.ndarray:
-        """The frame of hidden state ``s`` (lattice index, or ``size**2`` = off) with goal ``goal``."""
-        g = divmod(int(goal), self.lattice.size)
+        """The frame of hidden state ``s`` (state index, or :attr:`off`) with goal ``goal``."""
+        g = self.point_of(goal)
         if s == self.off:
             img = self.renderer.background.copy()
             img[self.renderer.sprite_box(*g)] = self.renderer._palette["goal"]
             return img
-        return self.renderer.frame(divmod(int(s), self.lattice.size), g)
+        return self.renderer.frame(self.point_of(s), g)
+
+    def point_of(self, s: int) -> tuple[int, int]:
+        """Lattice point ``(r, c)`` of state ``s`` (not :attr:`off`)."""
+        r, c = self.points[int(s)]
+        return int(r), int(c)
 
     def outcome(self, s2: int, goal: int) -> tuple[float, bool, bool]:
         """``(reward, terminated, success)`` of arriving at ``s2`` when the goal is ``goal``."""
@@ -139,7 +157,7 @@ class PixelsEnv(gym.Env):
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        P = self.lattice.n_points
+        P = len(self.points)
         rng = self.np_random
         self.goal = int(rng.integers(P)) if self.random_goal else self._goal
         if self.random_start:
@@ -156,9 +174,11 @@ class PixelsEnv(gym.Env):
 
     def step(self, action):
         s2, _ = sample_move(self, self.motion, action)
-        self.s = s2
         self.t += 1
         reward, terminated, success = self.outcome(s2, self.goal)
+        if s2 == self.off and self.off_board == "hold":
+            s2, terminated = self.s, False  # no coil drives a move off the board: the robot stays
+        self.s = s2
         truncated = not terminated and self.t >= self.max_steps
         frame = self._frame()
         if self.frame_stack == 1:
@@ -177,29 +197,8 @@ class PixelsEnv(gym.Env):
         that fix it (for (1, 1): the identity and the transpose), a random
         goal all eight of the square's.
         """
-        L = self.lattice.size
-
-        def move(r, c, k, flip):
-            if flip:
-                c = L - 1 - c
-            for _ in range(k):
-                r, c = L - 1 - c, r
-            return r, c
-
-        steps = [STEPS[a] for a in LATTICE_ACTIONS]
-        out = []
-        for k in range(4):
-            for flip in (False, True):
-                if not self.random_goal and move(*divmod(self._goal, L), k, flip) != divmod(self._goal, L):
-                    continue
-                perm = []
-                for dr, dc in steps:
-                    # Transform a step as the difference of two transformed points.
-                    r0, c0 = move(L // 2, L // 2, k, flip)
-                    r1, c1 = move(L // 2 + dr, L // 2 + dc, k, flip)
-                    perm.append(steps.index((r1 - r0, c1 - c0)))
-                out.append((k, flip, np.array(perm, dtype=np.int64)))
-        return out
+        goal = None if self.random_goal else self.point_of(self._goal)
+        return board_symmetries(self.lattice.size, self.task.actions, goal)
 
     def render(self):
         if self.render_mode != "rgb_array":
@@ -207,3 +206,34 @@ class PixelsEnv(gym.Env):
         frame = self._frames[-1] if self._frames else self._frame()
         # rgb_array is (H, W, 3): a grayscale frame is repeated over the three channels.
         return np.repeat(frame, 3, axis=-1) if frame.shape[-1] == 1 else frame.copy()
+
+
+def board_symmetries(size: int, actions, goal: tuple[int, int] | None = None) -> list[tuple[int, bool, np.ndarray]]:
+    """The square's symmetries ``(k, flip, perm)`` of a ``size``×``size`` lattice (see :meth:`PixelsEnv.symmetries`).
+
+    ``perm[a]`` is the index in ``actions`` of action ``a``'s step seen through the
+    symmetry; with a ``goal`` point only the symmetries that fix it are kept.
+    """
+    L = size
+
+    def move(r, c, k, flip):
+        if flip:
+            c = L - 1 - c
+        for _ in range(k):
+            r, c = L - 1 - c, r
+        return r, c
+
+    steps = [STEPS[a] for a in actions]
+    out = []
+    for k in range(4):
+        for flip in (False, True):
+            if goal is not None and move(*goal, k, flip) != tuple(goal):
+                continue
+            perm = []
+            for dr, dc in steps:
+                # Transform a step as the difference of two transformed points.
+                r0, c0 = move(L // 2, L // 2, k, flip)
+                r1, c1 = move(L // 2 + dr, L // 2 + dc, k, flip)
+                perm.append(steps.index((r1 - r0, c1 - c0)))
+            out.append((k, flip, np.array(perm, dtype=np.int64)))
+    return out
