@@ -6,7 +6,9 @@ imported inside the command functions so ``coilbot --help`` stays fast.
 
 Any :class:`~coilbot.errors.CoilbotError` becomes one line on stderr and
 exit status 2, never a traceback; so does a missing optional dependency,
-with the extra that provides it (:data:`EXTRAS`).
+with the extra that provides it (:data:`EXTRAS`).  The option vocabulary
+shared by every command, and the deprecated spellings it still accepts,
+are in :mod:`coilbot.cli._options`.
 """
 
 from __future__ import annotations
@@ -41,8 +43,21 @@ def _root(
     version: bool = typer.Option(
         False, "--version", help="Print the version and exit.", is_eager=True, callback=_print_version
     ),
+    verbose: bool = typer.Option(False, "--verbose", "-v", help="Also print debug log lines (on stderr)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress or log lines, only warnings and errors."),
 ) -> None:
-    """Steer magnetic microrobots across a planar coil array."""
+    """Steer magnetic microrobots across a planar coil array.
+
+    Long commands show progress on stderr: a bar on a terminal, a log line
+    every 10 s otherwise (COILBOT_PROGRESS_INTERVAL sets the seconds).
+    """
+    from coilbot import progress
+
+    if verbose and quiet:
+        from coilbot.errors import BadInput
+
+        raise BadInput("give --verbose or --quiet, not both")
+    progress.setup(1 if verbose else -1 if quiet else 0)
 
 
 #: Optional modules -> (what to call them, the extra of pyproject.toml that installs them).
@@ -61,17 +76,45 @@ def _load_commands() -> None:
 
 
 def _error_line(message: str) -> int:
-    """Print one error line on stderr; return exit status 2."""
-    first = " ".join(message.split())
+    """Print one error line on stderr (with this call's deprecation notes); return exit status 2."""
+    from coilbot.cli._options import take_notes
+
+    notes = take_notes()
+    first = " ".join(message.split()) + (f" (note: {'; '.join(notes)})" if notes else "")
     typer.echo(f"coilbot: error: {first}", err=True)
     return 2
 
 
+def _warn_deprecated() -> None:
+    from coilbot.cli._options import take_notes
+
+    for note in take_notes():
+        typer.echo(f"coilbot: warning: {note}", err=True)
+
+
+#: The arguments of the running :func:`main` call (recorded in run metadata).
+ARGV: list[str] = []
+
+
 def main(argv: list[str] | None = None) -> int:
     """Console-script entry point."""
+    from coilbot.cli._options import expand_multi_values, take_notes
+
     _load_commands()
+    take_notes()
+    args = expand_multi_values(list(sys.argv[1:] if argv is None else argv))
+    ARGV[:] = ["coilbot", *(sys.argv[1:] if argv is None else argv)]
     try:
-        rc = typer.main.get_command(app).main(args=argv, prog_name="coilbot", standalone_mode=False)
+        return _run(args)
+    finally:
+        from coilbot import progress
+
+        progress.teardown()
+
+
+def _run(args: list[str]) -> int:
+    try:
+        rc = typer.main.get_command(app).main(args=args, prog_name="coilbot", standalone_mode=False)
     except CoilbotError as exc:
         return _error_line(str(exc) or type(exc).__name__)
     except typer.TyperException as exc:  # usage errors: unknown option, bad value, ...
@@ -87,8 +130,10 @@ def main(argv: list[str] | None = None) -> int:
         what, extra = EXTRAS[top]
         return _error_line(f"this command needs {what}, which is not installed: pip install 'coilbot[{extra}]'")
     except (typer.Abort, KeyboardInterrupt):
+        _warn_deprecated()
         typer.echo("coilbot: interrupted", err=True)
         return 130
+    _warn_deprecated()
     return rc if isinstance(rc, int) else 0
 
 

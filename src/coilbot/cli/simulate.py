@@ -8,13 +8,13 @@ from pathlib import Path
 import typer
 
 from coilbot import _checks
-from coilbot.cli import app
+from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
 
-def _parse_path(first: list[str] | None, extra: list[str]) -> list[int]:
+def _parse_path(given: list[str] | None) -> list[int]:
     tokens = []
-    for tok in list(first or []) + list(extra):
+    for tok in list(given or []):
         tokens.extend(t for t in str(tok).replace(",", " ").split() if t)
     if not tokens:
         raise BadInput("--path needs at least two states in paper numbering, e.g. --path 138 149 160")
@@ -31,6 +31,24 @@ def _parse_path(first: list[str] | None, extra: list[str]) -> list[int]:
     return out
 
 
+def check_moves(lat, states: list[int]) -> list[tuple[int, int]]:
+    """Lattice points of ``states``; BadInput naming the legal next states when a step is not one diagonal move."""
+    from coilbot.layout import WAYPOINT_ACTIONS
+
+    points = [lat.waypoint_point(s) for s in states]
+    for (a, p), (b, q) in zip(zip(states, points), zip(states[1:], points[1:])):
+        reach = {}
+        for name in WAYPOINT_ACTIONS:
+            t = lat.step(*p, name)
+            if name != "STAY" and lat.contains(*t):
+                reach[lat.waypoint_number(*t)] = name
+        if b not in reach:
+            options = ", ".join(f"{s} ({name})" for s, name in sorted(reach.items()))
+            raise BadInput(f"--path {a} -> {b} is not one diagonal move; from {a} one move reaches {options}. "
+                           f"`coilbot plan --board {lat.n} --start {a} --goal {b}` prints a legal path")
+    return points
+
+
 def render_gif(board: int, run, out: Path, *, fps: int = 10, speed: float = 2.0) -> Path:
     """Write an animated GIF of a :class:`~coilbot.actuation.PathRun` (robot 0) atomically."""
     import numpy as np
@@ -39,6 +57,7 @@ def render_gif(board: int, run, out: Path, *, fps: int = 10, speed: float = 2.0)
 
     from coilbot import plots
     from coilbot.layout import Lattice
+    from coilbot.progress import Task
 
     lat = Lattice(board)
     fig, ax = plots.plt.subplots(figsize=(5, 5), dpi=80)
@@ -56,21 +75,24 @@ def render_gif(board: int, run, out: Path, *, fps: int = 10, speed: float = 2.0)
     frame_t = np.append(np.arange(0.0, times[-1], speed / fps), times[-1])  # always show the end
     idx = np.minimum(np.searchsorted(times, frame_t), len(times) - 1)
 
+    task = Task("simulate: GIF frames", len(idx))
+
     def draw(k):
         i = idx[k]
         trail.set_data(path[: i + 1, 0], path[: i + 1, 1])
         robot.center = (path[i, 0], path[i, 1])
         title.set_text(f"t = {times[i]:.2f} s")
+        task.update(k + 1)
         return trail, robot, title
 
     anim = FuncAnimation(fig, draw, frames=len(idx), blit=False)
-    return plots.save_animation(fig, anim, out, fps=fps)
+    with task:
+        return plots.save_animation(fig, anim, out, fps=fps)
 
 
-@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
+@app.command()
 def simulate(
-    ctx: typer.Context,
-    board: int = typer.Option(11, "--board", help="Coils per side."),
+    board: int = typer.Option(11, "--board", help=_options.BOARD_HELP),
     path: list[str] = typer.Option(None, "--path", help="States along the path, paper numbering: --path 138 149 160 ..."),
     out: Path = typer.Option(..., "--out", help="Animated GIF to write."),
     noise: str = typer.Option("nominal", "--noise", help="'nominal' (0.2 mm start, 5 % currents, 5 % moment) or 'none'."),
@@ -84,14 +106,13 @@ def simulate(
     from coilbot.layout import CoilArray, Lattice
     from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE, Simulator
 
-    states = _parse_path(path, ctx.args)
+    states = _parse_path(path)
     _checks.choice(noise, "--noise", ("nominal", "none"))
     _checks.positive_int(fps, "--fps")
     _checks.positive_float(speed, "--speed")
-    if out.suffix.lower() != ".gif":
-        raise BadInput(f"--out must name a .gif file, got {str(out)!r}")
+    _options.out_file(out, (".gif",))
     lat = Lattice(board)
-    points = [lat.waypoint_point(s) for s in states]
+    points = check_moves(lat, states)
     sim = Simulator(CoilArray(board))
     run = simulate_path(sim, points, rollouts=1, noise=NOMINAL_NOISE if noise == "nominal" else NO_NOISE, seed=seed)
     render_gif(board, run, out, fps=fps, speed=speed)

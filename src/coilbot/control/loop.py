@@ -25,6 +25,7 @@ import numpy as np
 from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, Lattice
+from coilbot.progress import Task
 
 
 @dataclass
@@ -91,6 +92,8 @@ def pattern_currents(pattern, n: int) -> list[tuple[np.ndarray, float]]:
 
 @dataclass(frozen=True)
 class StepLog:
+    """One closed-loop step as logged: what was tracked, commanded and measured."""
+
     step: int
     time_s: float
     state: int | None
@@ -103,6 +106,8 @@ class StepLog:
 
 @dataclass(frozen=True)
 class LoopResult:
+    """The outcome of one closed-loop run."""
+
     reached: bool
     steps: int
     path: list[int]
@@ -111,18 +116,25 @@ class LoopResult:
     log: list[StepLog]
 
     def as_json(self) -> dict:
+        """The result as a JSON object (the fields of ``run --json``)."""
         return {"reached": self.reached, "steps": self.steps, "path": self.path,
                 "final_error_mm": self.final_error_mm, "stop_reason": self.stop_reason}
 
 
 def policy_from_mapping(mapping: Mapping, lattice: Lattice) -> Callable[[int], str]:
-    """A policy ``state number -> action name`` from ``{state: action}`` (keys may be strings)."""
+    """A policy ``state number -> action name`` from ``{state: action}`` (keys may be strings).
+
+    ``null`` actions (terminal states in ``coilbot solve --json``) and
+    non-numeric states (the MDP's ``"off"``) are skipped.
+    """
     table = {}
     for k, a in mapping.items():
         try:
             s = int(k)
         except (TypeError, ValueError):
             continue  # e.g. the MDP's "off" state
+        if a is None:
+            continue  # a terminal state: no action is ever asked for there
         if isinstance(a, Mapping):  # stochastic {action: p}: take the most likely
             a = max(a.items(), key=lambda kv: kv[1])[0]
         table[s] = _checks.choice(a, f"policy action for state {s}", WAYPOINT_ACTIONS)
@@ -148,6 +160,10 @@ def dp_policy(n: int, goal: int, *, case: str = "deterministic") -> Callable[[in
     return policy_from_mapping({mdp.states[s]: mdp.actions[int(a)] for s, a in enumerate(res.policy)}, Lattice(n))
 
 
+#: Loop period on hardware, s: the paper's camera runs at 1 Hz, one observation per second at most.
+HARDWARE_PERIOD = 1.0
+
+
 def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], str], goal: int, *,
              wait: Callable[[float], None] = time.sleep, max_steps: int = 60, period: float = 0.0,
              truth: Callable[[], object] | None = None, on_frame: Callable[[np.ndarray, StepLog], None] | None = None,
@@ -169,7 +185,7 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
     max_steps : int
         Moves before giving up.
     period : float
-        Minimum time per loop step (1.0 for the paper's 1 Hz camera on hardware); the
+        Minimum time per loop step (:data:`HARDWARE_PERIOD` on hardware); the
         remainder after the pattern is waited with the last (hold) currents on.
     truth : callable, optional
         True robot position (m) for the log, in simulation.
@@ -191,8 +207,10 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
     log: list[StepLog] = []
     path: list[int] = []
     reason, last_xy = "max steps", None
+    task = Task("closed loop: moves", None)
     try:
         for step in range(max_steps + 1):
+            task.update(step, note="" if not path else f"state {path[-1]}")
             frame = camera.read()
             ob = tracker.locate(frame)
             true_xy = truth() if truth is not None else None
@@ -230,6 +248,7 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
                 waited(period - spent)
     finally:
         board.all_off()
+        task.close()
     err = None if last_xy is None else float(np.linalg.norm(last_xy - lattice.position(*goal_rc)) * 1e3)
     steps = max(len(path) - 1, 0)
     return LoopResult(reached=reason == "goal", steps=steps, path=path, final_error_mm=err, stop_reason=reason, log=log)
@@ -291,5 +310,6 @@ class VirtualRig:
                 self._server.stop()
 
     def run(self, policy: Callable[[int], str], goal: int, **kwargs) -> LoopResult:
+        """Run ``policy`` to ``goal`` on the simulated rig; keyword arguments go to :func:`run_loop`."""
         return run_loop(self.board, self.camera, self.tracker, self.lattice, policy, goal,
                         wait=self.plant.advance, truth=self.plant.position, **kwargs)

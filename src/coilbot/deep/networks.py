@@ -27,6 +27,7 @@ class Scale(nn.Module):
         self.n = n
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Float inputs: images (B, H, W, C) uint8 to (B, C, H, W) in [0, 1], states one-hot, vectors as float."""
         if self.kind == "image":
             return x.permute(0, 3, 1, 2).float().mul_(1.0 / 255.0)
         if self.kind == "discrete":
@@ -59,6 +60,7 @@ class PaperCNN(nn.Module):
         self.out_features = 256
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Features (B, F) of a batch of images (B, C, H, W)."""
         # The layers' own functions on their parameters, ReLUs in place: the same arithmetic as calling
         # the Sequentials, without ~10 module calls and three temporaries per pass (a batch-1 pass, one
         # per environment step, is mostly such overhead).
@@ -81,6 +83,7 @@ class MLPTorso(nn.Module):
         self.out_features = in_features
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Features (B, F) of a batch of vectors (B, n)."""
         for layer in self.body[::2]:  # Linear, ReLU, Linear, ReLU, ...: see PaperCNN.forward
             x = F.linear(x, layer.weight, layer.bias).relu_()
         return x
@@ -118,6 +121,7 @@ class QNetwork(nn.Module):
             self.head = nn.Linear(f, n_actions)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Action values (B, n_actions) of a batch of raw observations."""
         return self.from_scaled(self.scale(obs))
 
     def from_scaled(self, x: torch.Tensor) -> torch.Tensor:
