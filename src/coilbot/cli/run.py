@@ -13,15 +13,20 @@ from coilbot.errors import BadInput
 
 
 def load_policy(spec: str, n: int, goal: int):
-    """``"dp"`` (value iteration for ``goal``) or a JSON file with a ``policy`` object ``{state: action}``."""
+    """``"dp"`` (value iteration for ``goal``), a DQN checkpoint directory, or a JSON file ``{state: action}``."""
     from coilbot.control.loop import dp_policy, policy_from_mapping
     from coilbot.layout import Lattice
 
     if spec == "dp":
         return dp_policy(n, goal)
     path = Path(spec)
+    if path.is_dir() or path.suffix == ".safetensors":
+        from coilbot.control.pixel_policy import CheckpointPolicy
+
+        return CheckpointPolicy(path if path.is_dir() else path.parent, Lattice(n), goal)
     if not path.is_file():
-        raise BadInput(f"--policy must be 'dp' or a JSON policy file, got {spec!r} (no such file)")
+        raise BadInput(f"--policy must be 'dp', a DQN checkpoint directory or a JSON policy file, got {spec!r} "
+                       "(no such file)")
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
@@ -117,7 +122,7 @@ def _connection(ctx: typer.Context, port: str, board: str, size: int | None) -> 
 @app.command()
 def run(
     ctx: typer.Context,
-    policy: str = typer.Option("dp", "--policy", help="'dp' (value iteration) or a JSON policy file ({state: action})."),
+    policy: str = typer.Option("dp", "--policy", help="'dp' (value iteration), a DQN checkpoint directory (train-dqn --out), or a JSON policy file ({state: action})."),
     port: str = typer.Option("virtual", "--port", help=_options.PORT_HELP),
     camera: str = typer.Option("sim", "--camera", help="'sim', a camera index, or a video file / URL."),
     start: int = typer.Option(None, "--start", help="Start state (paper number; default the centre of coil (N, N))."),

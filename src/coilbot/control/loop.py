@@ -177,7 +177,9 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
     tracker : Tracker
         Calibrated.
     policy : callable
-        ``state number -> action name``.
+        ``state number -> action name``; one with an ``observe(frame, tracker)``
+        method (a pixel policy, :mod:`coilbot.control.pixel_policy`) is shown each
+        frame before it is asked.
     goal : int
         Paper state number.
     wait : callable
@@ -204,6 +206,7 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
         elapsed[0] += seconds
 
     now = clock or (lambda: elapsed[0])
+    observe = getattr(policy, "observe", None)
     log: list[StepLog] = []
     path: list[int] = []
     reason, last_xy = "max steps", None
@@ -224,6 +227,8 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
                 break
             last_xy = ob.xy
             path.append(ob.state)
+            if observe is not None:
+                observe(frame, tracker)
             action = None if ob.state == goal else policy(ob.state)
             entry = StepLog(step, now(), ob.state, float(ob.xy[0] * 1e3), float(ob.xy[1] * 1e3), action, tx, ty)
             log.append(entry)

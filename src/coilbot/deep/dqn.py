@@ -87,6 +87,9 @@ class DQNConfig:
         Constructor arguments of the env (JSON values).
     total_steps : int
         Environment steps of training.
+    total_episodes : int or None
+        Also stop after this many episodes (the paper counts its run in
+        episodes: 3000); None: steps only.
     seed : int
     variant : str
         Name of the :data:`VARIANTS` entry the run started from (informative).
@@ -133,6 +136,7 @@ class DQNConfig:
     env_id: str = "coilbot/Pixels-v0"
     env_kwargs: dict = field(default_factory=dict)
     total_steps: int = 300_000
+    total_episodes: int | None = None
     seed: int = 0
     variant: str = "coilbot"
     double: bool = True
@@ -166,6 +170,8 @@ class DQNConfig:
                     "target_update", "eval_every", "eval_episodes", "checkpoint_every", "threads")
         for name in positive:
             _checks.positive_int(getattr(self, name), f"DQN config {name}")
+        if self.total_episodes is not None:
+            _checks.positive_int(self.total_episodes, "DQN config total_episodes")
         _checks.choice(self.optimizer, "optimizer", ("adam", "rmsprop"))
         _checks.choice(self.loss, "loss", ("huber", "mse"))
         _checks.in_range(self.gamma, "discount gamma", 0.0, 1.0)
@@ -756,7 +762,8 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True, r
     ep = _Episode([_hidden_state(env)])
     with RunLog(out, cfg, resume=resume, step=step, wall_s=wall0, progress=progress, record=record,
                 tensorboard=tensorboard) as log:
-        while step < cfg.total_steps:
+        episodes_done = False
+        while step < cfg.total_steps and not episodes_done:
             # -- act ----------------------------------------------------------
             if rng.random() < epsilon(step, cfg):
                 action = int(rng.integers(n_actions))
@@ -774,6 +781,7 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True, r
                 replay.end_episode(ep.states, ep.actions)
                 obs, info = env.reset(seed=cfg.seed + episode)
                 ep = _Episode([_hidden_state(env)])
+                episodes_done = cfg.total_episodes is not None and episode >= cfg.total_episodes
             # -- learn --------------------------------------------------------
             if step >= start_step + cfg.learning_starts and step % cfg.train_freq == 0:
                 for _ in range(cfg.gradient_steps):
@@ -783,7 +791,7 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True, r
             if step % cfg.target_update == 0:
                 learner.sync_target()
             # -- evaluate / checkpoint ----------------------------------------
-            if step % cfg.eval_every == 0 or step == cfg.total_steps:
+            if step % cfg.eval_every == 0 or step == cfg.total_steps or episodes_done:
                 te = time.perf_counter()
                 last_eval = evaluate_greedy(learner.q, eval_env, cfg.eval_episodes, seed=1_000_000 + step)
                 eval_s += time.perf_counter() - te

@@ -68,8 +68,14 @@ def make_unwrapped(env_id: str, **kwargs) -> gym.Env:
     """The bare env of ``env_id`` (no wrappers), cutting its episodes at the spec's ``max_episode_steps``.
 
     For code that steps the env itself (DQN training and evaluation);
-    ``max_steps`` in ``kwargs`` wins.
+    ``max_steps`` in ``kwargs`` wins.  ``"module:id"`` imports ``module`` first (as ``gym.make`` does),
+    for envs registered outside this package (``coilbot.control.camera_env``).
     """
+    if ":" in env_id:
+        import importlib
+
+        module, env_id = env_id.split(":", 1)
+        importlib.import_module(module)
     spec = gym.spec(env_id)
     if env_id in ENV_SPECS and spec.max_episode_steps is not None:
         kwargs = {"max_steps": spec.max_episode_steps, **kwargs}

@@ -74,8 +74,126 @@ def plot_curves(runs: dict[str, Path], target: Path) -> Path:
     return plots.save(fig, target, tight=False)
 
 
+#: The paper's episode cap (Fig. 11: "Steps less than 50 represents the goal achievement").
+PAPER_MAX_STEPS = 50
+#: Episodes of the paper's DQN run: published (``full``), default, ``quick``.
+PAPER_EPISODES = {"full": 3000, "default": 300, "quick": 100}
+
+
+def paper_config(episodes: int, *, seed: int = 0):
+    """The paper's DQN (section V.D-F) on Pixels-v0 11×11, goal at coil (1, 1), random starts.
+
+    Published: the network (:class:`~coilbot.deep.networks.PaperCNN`), RMSProp,
+    the squared error, one-step targets from the (non-double) network, 9 actions,
+    rewards only at the end ("giving terminal state rewards": +1 at the goal, -1
+    leaving the board, 0 per step), episodes of at most :data:`PAPER_MAX_STEPS`
+    steps, and a run counted in episodes.  Not published, so taken from the
+    literature it follows (Mnih et al. 2015): an update every 4 steps, a target
+    copy every 1,000, ε from 1 to 0.1 over the first tenth of the run's steps
+    at most, a 30,000-transition replay (the paper's 10^6 would not fill).
+    """
+    from coilbot.deep.dqn import DQNConfig
+
+    cap = episodes * PAPER_MAX_STEPS
+    return DQNConfig.from_variant(
+        "paper", env_id="coilbot/Pixels-v0", seed=seed, total_steps=cap, total_episodes=episodes,
+        env_kwargs={"n": 11, "goal": [1, 1], "start": "random", "max_steps": PAPER_MAX_STEPS,
+                    "step_reward": 0.0, "goal_reward": 1.0, "edge_reward": -1.0},
+        eps_end=0.1, eps_steps=max(1_000, cap // 10), learning_starts=min(2_000, cap // 10), buffer_size=30_000,
+        train_freq=4, target_update=1_000, eval_every=10 * cap, eval_episodes=100,
+    )
+
+
+def paper_dqn(out: Path, *, episodes: int) -> list[Path]:
+    """Train :func:`paper_config`; write ``dqn_paper.json`` / ``.md`` and its curve beside ours."""
+    from coilbot.deep.dqn import train
+
+    cfg = paper_config(episodes)
+    res = train(cfg, out / "paper_run", progress=True)
+    tr = _read_csv(out / "paper_run" / "train.csv")
+    last = tr["success"][-100:]
+    fig = plot_paper_curve(out / "paper_run", checkpoint_dir(CHECKPOINTS["fixed goal (1,1), random starts"]),
+                           out / "dqn_paper.png")
+    doc = {"episodes": int(res["episodes"]), "max_steps": PAPER_MAX_STEPS, "steps": int(res["steps"]),
+           "success_rate_last_100": float(last.mean()) if len(last) else 0.0,
+           "greedy_success_rate": res["final_eval"]["success_rate"], "wall_s": res["wall_s"],
+           "figure": fig.name, "config": cfg.to_json()}
+    text = md_table(["run", "episodes", "env steps", "training success, last 100 episodes", "greedy success (100)"],
+                    [["paper's DQN configuration", doc["episodes"], f"{doc['steps']:,}",
+                      f"{doc['success_rate_last_100']:.0%}", f"{doc['greedy_success_rate']:.0%}"]], align="lrrrr")
+    return [write_json(out / "dqn_paper.json", doc), write_text(out / "dqn_paper.md", text + "\n"), fig]
+
+
+def plot_paper_curve(paper_run: Path, ours: Path, target: Path) -> Path:
+    """Fig. 11 (reward and steps per episode) for the paper's configuration, beside our shipped run's."""
+    from coilbot import plots
+
+    fig, axes = plots.plt.subplots(2, 2, figsize=(10, 5.5), sharey="row")
+    for col, (label, d) in enumerate((("paper's configuration", paper_run), ("coilbot (shipped fixed-goal run)", ours))):
+        tr = _read_csv(d / "train.csv")
+        ep = tr["episode"]
+        for row, (key, what) in enumerate((("return", "reward per episode"), ("length", "steps per episode"))):
+            ax = axes[row, col]
+            ax.plot(ep, tr[key], ".", ms=1.5, alpha=0.5)
+            ax.plot(ep, _rolling(tr[key], 100), lw=1.2, label="100-episode mean")
+            ax.set_ylabel(what)
+            if row == 0:
+                ax.set_title(f"{label}: {len(ep):,} episodes, {int(tr['step'][-1]) if len(ep) else 0:,} steps", fontsize=9)
+            else:
+                ax.set_xlabel("episode")
+            ax.legend(fontsize=7, loc="upper right")
+    fig.suptitle("DQN on Pixels-v0, 11×11, goal coil (1, 1) (paper Fig. 11: reward > 0 or steps < 50 is the goal)",
+                 fontsize=9)
+    fig.tight_layout()
+    return plots.save(fig, target, tight=False)
+
+
+#: Ablation knobs of the dqn_ablation sweep, in its case order: option -> (value of the shipped recipe, label off).
+ABLATED = {
+    "double": (True, "no Double DQN"),
+    "dueling": (True, "no dueling head"),
+    "n-step": (3, "1-step returns"),
+    "her": (0.5, "no hindsight relabelling"),
+    "augment": (True, "no symmetry augmentation"),
+    "optimizer": ("adam", "RMSProp instead of Adam"),
+}
+
+
+def ablation_label(params: dict) -> str:
+    """What a setting of the ablation sweep removes from the shipped recipe (``param.*`` values as strings)."""
+    removed = [label for key, (recipe, label) in ABLATED.items()
+               if key in params and params[key] != "" and params[key].lower() != str(recipe).lower()]
+    return ", ".join(removed) or "shipped recipe (all of them)"
+
+
+def ablation_table(sweep_dir: Path) -> tuple[str, list[dict]]:
+    """The ablation table of a ``dqn_ablation`` sweep: greedy success at the end, per setting, over seeds.
+
+    Rows in the sweep's order; cells are mean ± 95 % t-interval half-width over the
+    seeds that finished (:func:`coilbot.sweep.report.summarize`).
+    """
+    from coilbot.sweep.report import interval_text, summarize
+    from coilbot.sweep.results import read_table
+
+    columns, rows = read_table(Path(sweep_dir) / "results.csv")
+    out, body = [], []
+    for s in summarize(columns, rows):
+        succ = s.metrics.get("final_eval.success_rate")
+        first = s.metrics.get("first_step_at_target")
+        steps = s.metrics.get("steps")
+        row = {"setting": ablation_label(s.params), "seeds_ok": s.ok, "seeds_failed": s.not_ok,
+               "success": None if succ is None else succ[:2], "steps": None if steps is None else steps[:2],
+               "first_step_at_target": None if first is None else first[:2]}
+        out.append(row)
+        body.append([row["setting"], s.ok, "-" if succ is None else interval_text(100 * succ[0], 100 * succ[1]),
+                     "-" if steps is None else f"{steps[0]:,.0f}"])
+    text = md_table(["removed from the recipe", "seeds", "greedy success at the end (%)", "env steps trained"], body,
+                    align="lrrr")
+    return text, out
+
+
 def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
-    """Evaluate the shipped DQN checkpoints, plot their curves; retrain under ``full``."""
+    """Evaluate the shipped DQN checkpoints, plot their curves, run the paper's DQN; retrain under ``full``."""
     from coilbot.deep.dqn import DQNConfig, evaluate_checkpoint, train
 
     out = Path(out) / "dqn"
@@ -109,4 +227,8 @@ def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
     written.append(write_text(out / "dqn.md", table + "\n"))
     if runs:
         written.append(plot_curves(runs, out / "dqn_learning_curves.png"))
+    written += paper_dqn(out, episodes=PAPER_EPISODES["full" if full else "quick" if quick else "default"])
+    if (out / "ablation" / "results.csv").is_file():
+        text, table = ablation_table(out / "ablation")
+        written += [write_text(out / "dqn_ablation.md", text + "\n"), write_json(out / "dqn_ablation.json", table)]
     return written
