@@ -39,6 +39,7 @@ class CheckpointPolicy:
     """
 
     def __init__(self, path, lattice: Lattice, goal: int):
+        from coilbot.control.camera_env import CameraPixelsEnv
         from coilbot.deep.dqn import load_checkpoint, make_env
 
         self.cfg, self.q, _ = load_checkpoint(Path(path))
@@ -53,7 +54,7 @@ class CheckpointPolicy:
                            f"{lattice.n}x{lattice.n}; give --board {self.env.n} or another checkpoint")
         self.lattice = lattice
         self.goal = self.state_index(goal)
-        self.camera = hasattr(self.env, "camera_seed")  # CameraPixelsEnv: act on the camera frame
+        self.camera = isinstance(self.env, CameraPixelsEnv)  # act on the camera frame, not a rendering
         self._frame = None
         self._view = None
 
