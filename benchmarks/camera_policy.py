@@ -7,7 +7,7 @@ on one CPU core.  This draws ``--pairs`` distinct start/goal waypoint pairs
 :func:`coilbot.control.loop.run_loop` on a :class:`~coilbot.control.loop.VirtualRig`
 for each, and prints the success rate beside value iteration's on the same
 pairs (the peer: the same loop acting on the tracked state).  Inference is
-timed per frame with one torch thread: the warp of the camera frame to the
+timed per frame (wall and thread CPU time) with one torch thread: the warp of the camera frame to the
 view (camera checkpoints) or the rendering of the tracked state (baseline),
 plus the network's forward pass, i.e. everything the policy adds to a loop
 step.
@@ -37,20 +37,20 @@ def pairs(lattice, count: int, seed: int) -> list[tuple[int, int]]:
 
 
 class Timed:
-    """The policy, with the time of each call (observe + act) recorded."""
+    """The policy, with the wall and CPU time (this thread's) of each frame (observe + act) recorded."""
 
     def __init__(self, policy):
-        self.policy, self.times, self._t = policy, [], 0.0
+        self.policy, self.times, self._t = policy, [], (0.0, 0.0)
 
     def observe(self, frame, tracker):
-        self._t = time.perf_counter()
+        t = (time.perf_counter(), time.thread_time())
         self.policy.observe(frame, tracker)
-        self._t = time.perf_counter() - self._t
+        self._t = (time.perf_counter() - t[0], time.thread_time() - t[1])
 
     def __call__(self, state):
-        t = time.perf_counter()
+        t = (time.perf_counter(), time.thread_time())
         action = self.policy(state)
-        self.times.append(self._t + time.perf_counter() - t)
+        self.times.append((self._t[0] + time.perf_counter() - t[0], self._t[1] + time.thread_time() - t[1]))
         return action
 
 
@@ -92,9 +92,10 @@ def main() -> None:
     print(f"  reached the goal: checkpoint {reached['checkpoint']}/{len(todo)} "
           f"({reached['checkpoint'] / len(todo):.0%})" + ("" if args.no_dp else
           f", value iteration {reached['dp']}/{len(todo)} ({reached['dp'] / len(todo):.0%})"))
-    ms = np.array(times) * 1e3
-    print(f"  inference per frame, 1 thread: median {statistics.median(ms):.2f} ms, "
-          f"95th percentile {np.percentile(ms, 95):.2f} ms over {len(ms)} frames")
+    ms = np.array(times).reshape(-1, 2) * 1e3
+    for k, what in enumerate(("wall", "CPU (this thread; less sensitive to a shared machine)")):
+        print(f"  inference per frame, 1 torch thread, {what}: median {statistics.median(ms[:, k]):.2f} ms, "
+              f"95th percentile {np.percentile(ms[:, k], 95):.2f} ms over {len(ms)} frames")
 
 
 if __name__ == "__main__":

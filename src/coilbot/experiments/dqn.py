@@ -169,27 +169,49 @@ def ablation_label(params: dict) -> str:
 def ablation_table(sweep_dir: Path) -> tuple[str, list[dict]]:
     """The ablation table of a ``dqn_ablation`` sweep: greedy success at the end, per setting, over seeds.
 
-    Rows in the sweep's order; cells are mean ± 95 % t-interval half-width over the
-    seeds that finished (:func:`coilbot.sweep.report.summarize`).
+    Reads the sweep's ``results.csv`` (one row per trial; settings are the
+    distinct ``param.*`` values, in the sweep's order).  Cells are the mean and
+    the half-width of the two-sided 95 % Student-t interval over the seeds that
+    finished, as ``coilbot sweep report`` gives them (which this module may not
+    import: :mod:`coilbot.sweep` sits above the experiments).
     """
-    from coilbot.sweep.report import interval_text, summarize
-    from coilbot.sweep.results import read_table
+    import csv
 
-    columns, rows = read_table(Path(sweep_dir) / "results.csv")
+    with open(Path(sweep_dir) / "results.csv", newline="", encoding="utf-8") as fh:
+        trials = list(csv.DictReader(fh))
+    settings: dict[tuple, list[dict]] = {}
+    for t in trials:
+        settings.setdefault(tuple((k, v) for k, v in t.items() if k.startswith("param.")), []).append(t)
     out, body = [], []
-    for s in summarize(columns, rows):
-        succ = s.metrics.get("final_eval.success_rate")
-        first = s.metrics.get("first_step_at_target")
-        steps = s.metrics.get("steps")
-        row = {"setting": ablation_label(s.params), "seeds_ok": s.ok, "seeds_failed": s.not_ok,
-               "success": None if succ is None else succ[:2], "steps": None if steps is None else steps[:2],
-               "first_step_at_target": None if first is None else first[:2]}
+    for key, members in settings.items():
+        ok = [t for t in members if t["status"] == "ok"]
+        succ = _mean_interval([float(t["metric.final_eval.success_rate"]) for t in ok])
+        steps = _mean_interval([float(t["metric.steps"]) for t in ok])
+        params = {k.removeprefix("param."): v for k, v in key}
+        row = {"setting": ablation_label(params), "seeds_ok": len(ok), "seeds_failed": len(members) - len(ok),
+               "success": succ, "steps": steps}
         out.append(row)
-        body.append([row["setting"], s.ok, "-" if succ is None else interval_text(100 * succ[0], 100 * succ[1]),
+        body.append([row["setting"], len(ok), "-" if succ is None else _pm(100 * succ[0], 100 * succ[1]),
                      "-" if steps is None else f"{steps[0]:,.0f}"])
     text = md_table(["removed from the recipe", "seeds", "greedy success at the end (%)", "env steps trained"], body,
                     align="lrrr")
     return text, out
+
+
+def _mean_interval(values: list[float]) -> tuple[float, float] | None:
+    """(mean, 95 % t half-width; NaN for one value), or None for no values."""
+    from scipy import stats
+
+    if not values:
+        return None
+    x = np.asarray(values)
+    if len(x) < 2:
+        return float(x.mean()), float("nan")
+    return float(x.mean()), float(stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x)))
+
+
+def _pm(mean: float, half_width: float) -> str:
+    return f"{mean:.0f}" if np.isnan(half_width) else f"{mean:.0f} ± {half_width:.0f}"
 
 
 def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
