@@ -40,6 +40,11 @@ def test_reproduce_quick_writes_table_and_curve(tmp_path):
     rows = json.loads((tmp_path / "dqn" / "dqn.json").read_text())
     fixed = [r for r in rows if r["checkpoint"] == "pixels11_fixed"][0]
     assert fixed["success_rate"] >= 0.95 and fixed["episodes"] == 100
+    # The paper's configuration, counted in episodes (quick: 100) of at most 50 steps: the fidelity table's slot.
+    assert {"dqn_paper.json", "dqn_paper.png"} <= names
+    paper = json.loads((tmp_path / "dqn" / "dqn_paper.json").read_text())
+    assert paper["episodes"] == 100 and paper["max_steps"] == 50 and paper["steps"] <= 100 * 50
+    assert 0.0 <= paper["success_rate_last_100"] <= 1.0 and paper["figure"] == "dqn_paper.png"
 
 
 @pytest.mark.slow
