@@ -52,6 +52,15 @@ def test_every_case_of_the_shipped_ablation_removes_one_ingredient():
     assert sorted(labels[1:]) == sorted(label for _, label in exp.ABLATED.values())  # each once, nothing twice
 
 
+def test_the_shipped_ablation_spec_loads_as_train_dqn_trials():
+    from coilbot.cli.sweep import coilbot_group
+    from coilbot.sweep.spec import load_spec
+
+    spec = load_spec(shipped_spec("dqn_ablation"), cli=coilbot_group())
+    assert spec.command.name == "train-dqn" and len(spec.trials) == 7 * 3  # 7 settings, 3 seeds each
+    assert {t.params["steps"] for t in spec.trials} == {300_000} and {t.params["goal"] for t in spec.trials} == {"random"}
+
+
 def test_ablation_table_from_a_sweep_results_table(tmp_path):
     # Two settings, two seeds each: success 0.9 and 1.0 (mean 0.95), and 0.5 and 0.7 (mean 0.6).
     cols = ["trial_id", "seed", "status", "attempts", "param.augment", "param.her", "param.double",

@@ -152,7 +152,7 @@ def test_shipped_paper_spec_is_the_paper_study():
     assert {t.params["episodes"] for t in spec.trials} == {EPISODES}
     assert {t.params["algo"] for t in spec.trials} == {"paper-sarsa"}
     assert sorted({t.seed for t in spec.trials}) == list(range(SEEDS))
-    with pytest.raises(BadInput, match="shipped: paper_sarsa_seeds"):
+    with pytest.raises(BadInput, match="shipped: dqn_ablation, paper_sarsa_seeds"):
         shipped_spec("nope")
     assert Path(shipped_spec("paper_sarsa_seeds.toml")) == shipped_spec("paper_sarsa_seeds")
 
