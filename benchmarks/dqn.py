@@ -223,7 +223,9 @@ def main() -> None:
     print(f"DQN on coilbot/Pixels-v0 {board}x{board} board, paper network, {steps} steps max, {args.threads} thread(s), "
           f"train_freq {cfg.train_freq}, batch {cfg.batch_size}, {cfg.n_step}-step returns, stop at 95% greedy success")
     # Throughput: the same number of steps for both, no evaluations, no early stop.
-    timed = dataclasses.replace(cfg, total_steps=args.speed_steps or steps // 2, stop_success=None, eval_every=10**9)
+    # eval_episodes=1: the one greedy evaluation train() runs at its last step is not training (SB3 runs none).
+    timed = dataclasses.replace(cfg, total_steps=args.speed_steps or steps // 2, stop_success=None, eval_every=10**9,
+                                eval_episodes=1)
     if args.profile:
         profile(timed)
         return
