@@ -48,6 +48,7 @@ nav:
   - MDP file format: mdp-format.md
   - Walkthrough: walkthrough.md
   - Hardware: hardware.md
+  - Lab dashboard: lab.md
   - Wire protocol: protocol.md
   - Lecture errata: lecture_errata.md
   - API reference:
@@ -62,6 +63,8 @@ nav:
       - coilbot.deep: api/deep.md
       - coilbot.hardware: api/hardware.md
       - coilbot.control: api/control.md
+      - coilbot.lab: api/lab.md
       - coilbot.experiments: api/experiments.md
+      - coilbot.bench: api/bench.md
       - coilbot.sweep: api/sweep.md
       - Utilities: api/utilities.md

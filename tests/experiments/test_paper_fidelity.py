@@ -77,15 +77,18 @@ def test_without_results_only_the_codes_constants_are_filled(tmp_path):
     # The paper gives the magnet twice; coilbot follows II.B.
     assert by["magnet thickness (mm), first description"]["verdict"] == "mismatch"
     assert by["total steps, 11x11 deterministic case 1"]["verdict"] == "not yet computed"
-    assert by["robot separation for independent motion (mm)"]["reason"] == "physics_separation.json not written"
+    assert by["robot separation for independent motion (mm)"]["reason"] == "multi_robot.json not written"
 
 
 def test_reproduce_writes_the_table_from_other_steps_files(tmp_path):
     (tmp_path / "paper_nine_coils.json").write_text(json.dumps({"coils_needed": 4}))
+    (tmp_path / "multi_robot.json").write_text(json.dumps({"separation_mm": {"rest": 15.12}}))
     written = fidelity.reproduce(tmp_path, quick=True, full=False)
     assert sorted(p.name for p in written) == ["paper_fidelity.json", "paper_fidelity.md"]
     rows = {r["quantity"]: r for r in json.loads((tmp_path / "paper_fidelity.json").read_text())["rows"]}
     nine = rows["coils a centre -> corner move needs"]
     assert (nine["paper"], nine["ours"], nine["verdict"]) == ("nine", "4", "mismatch")
+    sep = rows["robot separation for independent motion (mm)"]
+    assert (sep["paper"], sep["verdict"]) == ("15", "match") and sep["ours"].startswith("15.1")
     md = (tmp_path / "paper_fidelity.md").read_text()
     assert "| II.A | coils a centre -> corner move needs | nine |" in md

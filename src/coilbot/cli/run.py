@@ -38,6 +38,19 @@ def load_policy(spec: str, n: int, goal: int):
     return policy_from_mapping(mapping, Lattice(n))
 
 
+def load_intrinsics(path: str | None):
+    """``(K (3, 3), dist)`` of a real camera from its JSON file (``--intrinsics``)."""
+    import numpy as np
+
+    if path is None:
+        raise BadInput("a real camera needs --intrinsics FILE.json with its 'K' (3x3) and 'dist' (OpenCV order)")
+    try:
+        cal = json.loads(Path(path).read_text(encoding="utf-8"))
+        return np.asarray(cal["K"], float).reshape(3, 3), np.asarray(cal["dist"], float).ravel()
+    except (OSError, KeyError, TypeError, ValueError) as exc:
+        raise BadInput(f"--intrinsics {path}: need a JSON file with 'K' and 'dist' ({exc})") from None
+
+
 def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal: int | None, size: int,
                 board_map: str | None, max_steps: int, seed: int, intrinsics: str | None, log_dir: Path | None):
     """Run the loop from the CLI arguments; return ``(LoopResult, written paths)``."""
@@ -65,21 +78,13 @@ def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal:
     else:
         import time
 
-        import numpy as np
-
         from coilbot.control.loop import HARDWARE_PERIOD, run_loop
         from coilbot.hardware.board import CoilBoard
         from coilbot.hardware.board_map import default_board_map, load_board_map
         from coilbot.hardware.camera import OpenCVCamera
         from coilbot.hardware.tracker import Tracker
 
-        if intrinsics is None:
-            raise BadInput("a real camera needs --intrinsics FILE.json with its 'K' (3x3) and 'dist' (OpenCV order)")
-        try:
-            cal = json.loads(Path(intrinsics).read_text(encoding="utf-8"))
-            K, dist = np.asarray(cal["K"], float).reshape(3, 3), np.asarray(cal["dist"], float).ravel()
-        except (OSError, KeyError, ValueError) as exc:
-            raise BadInput(f"--intrinsics {intrinsics}: need a JSON file with 'K' and 'dist' ({exc})") from None
+        K, dist = load_intrinsics(intrinsics)
         bm = load_board_map(board_map) if board_map else default_board_map(size)
         cam = OpenCVCamera(camera)
         try:
@@ -91,15 +96,42 @@ def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal:
                                   max_steps=max_steps, on_frame=rec, clock=time.monotonic)
         finally:
             cam.close()
-    paths = []
-    if log_dir:
-        from coilbot.files import write_text
+    return result, (_write_log(log_dir, log_csv(result.log), rec) if log_dir else [])
 
-        paths.append(write_text(log_dir / "run.csv", log_csv(result.log)))
-        video = rec.write_video(log_dir / "run.avi")
-        if video is not None:
-            paths.append(video)
-    return result, paths
+
+def joint_closed_loop(robots: list[str], *, port: str, camera: str, size: int, board_map: str | None,
+                      max_steps: int, seed: int, log_dir: Path | None):
+    """Several robots (``--robot S:G`` repeated) on the virtual rig; return ``(JointLoopResult, written paths)``."""
+    from coilbot.cli.plan import parse_robot
+    from coilbot.control.loop import VirtualRig
+    from coilbot.experiments.multi_robot import joint_log_csv, joint_recorder
+    from coilbot.hardware.board_map import load_board_map
+
+    if port != "virtual" or camera != "sim":
+        raise BadInput("several robots run on the virtual rig only (the virtual port and --camera sim) for now")
+    from coilbot.control.joint import joint_planner
+    from coilbot.planning.mapf import PhysicsRule
+
+    pairs = [parse_robot(r) for r in robots]
+    starts, goals = [s for s, _ in pairs], [g for _, g in pairs]
+    rule = PhysicsRule.for_board(size)
+    for i, (s, g) in enumerate(pairs):
+        rule.graph.node(s, f"start of robot {i}"), rule.graph.node(g, f"goal of robot {i}")
+    rule.check_robots(starts, goals)
+    bm = load_board_map(board_map) if board_map else None
+    rec = joint_recorder() if log_dir else None
+    with VirtualRig(size, starts, seed=seed, board_map=bm) as rig:
+        result = rig.run_joint(goals, joint_planner(size, goals, rule=rule), max_steps=max_steps, on_frame=rec)
+    return result, (_write_log(log_dir, joint_log_csv(result.log), rec) if log_dir else [])
+
+
+def _write_log(log_dir: Path, csv_text: str, recorder) -> list[Path]:
+    """``run.csv`` and, when frames were recorded, ``run.avi`` in ``log_dir``; the written paths."""
+    from coilbot.files import write_text
+
+    paths = [write_text(log_dir / "run.csv", csv_text)]
+    video = recorder.write_video(log_dir / "run.avi")
+    return paths + ([video] if video is not None else [])
 
 
 def _connection(ctx: typer.Context, port: str, board: str, size: int | None) -> tuple[str, int]:
@@ -135,12 +167,23 @@ def run(
     intrinsics: str = typer.Option(None, "--intrinsics", help="Camera intrinsics JSON (real camera only)."),
     log_dir: Path = typer.Option(None, "--log", help="Write run.csv and run.avi into this directory."),
     as_json: bool = typer.Option(False, "--json", help='Print {"reached", "steps", "path", "final_error_mm", ...}.'),
+    robot: list[str] = typer.Option(None, "--robot", help="START:GOAL of a robot; repeat for several (a joint plan "
+                                    "under the physics-derived rule, executed phase by phase)."),
 ) -> None:
     """Closed loop: camera -> waypoint state -> policy -> coil pattern -> board, until the goal or a stop."""
     port, n = _connection(ctx, port, board, size)
     _checks.positive_int(max_steps, "--max-steps")
     if log_dir is not None:
         _options.out_dir(log_dir, "--log")
+    if robot and len(robot) > 1:
+        _run_joint(robot, port, camera, n, board_map, max_steps, seed, log_dir, as_json)
+        return
+    if robot:
+        from coilbot.cli.plan import parse_robot
+
+        if start is not None or goal is not None:
+            raise BadInput("give the robot either with --start/--goal or with --robot START:GOAL, not both")
+        start, goal = parse_robot(robot[0])
     result, paths = closed_loop(policy=policy, port=port, camera=camera, start=start, goal=goal, size=n,
                                 board_map=board_map, max_steps=max_steps, seed=seed, intrinsics=intrinsics,
                                 log_dir=log_dir)
@@ -154,4 +197,22 @@ def run(
         for p in paths:
             typer.echo(f"wrote {p}")
     if not result.reached:
+        raise typer.Exit(code=1)
+
+
+def _run_joint(robots, port, camera, size, board_map, max_steps, seed, log_dir, as_json) -> None:
+    result, paths = joint_closed_loop(robots, port=port, camera=camera, size=size, board_map=board_map,
+                                      max_steps=max_steps, seed=seed, log_dir=log_dir)
+    if as_json:
+        typer.echo(json.dumps(result.as_json(), allow_nan=False))
+    else:
+        sep = "n/a" if result.min_separation_mm is None else f"{result.min_separation_mm:.2f} mm"
+        typer.echo(f"{sum(result.reached)}/{len(robots)} robots reached their goals in {result.steps} phases "
+                   f"({result.stop_reason}); closest approach {sep}, contacts {result.contacts}")
+        for i, (p, e) in enumerate(zip(result.paths, result.final_error_mm)):
+            err = "n/a" if e is None else f"{e:.3f} mm"
+            typer.echo(f"robot {i}: {' '.join(map(str, p))}  (final error {err})")
+        for p in paths:
+            typer.echo(f"wrote {p}")
+    if not all(result.reached):
         raise typer.Exit(code=1)
