@@ -63,6 +63,8 @@ CONFIG_FIELDS = {
     "eval_every": "eval_every", "target_update": "target_update", "train_freq": "train_freq", "augment": "augment",
     "her": "her", "lr": "lr", "gamma": "gamma", "batch_size": "batch_size", "buffer_size": "buffer_size",
     "checkpoint_every": "checkpoint_every",
+    "double": "double", "dueling": "dueling", "n_step": "n_step", "optimizer": "optimizer", "eps_steps": "eps_steps",
+    "eval_episodes": "eval_episodes",
 }
 #: Options that edit the env's constructor arguments.
 ENV_OPTIONS = ("board", "goal", "start", "case")
@@ -124,14 +126,16 @@ def build_config(ctx: typer.Context, values: dict, *, config: Optional[Path], re
         steps = values["steps"]
         kw = _env_kwargs(values["env"], values["board"], values["goal"], values["start"], values["case"])
         _checks.positive_int(steps, "--steps")
-        optional = {k: values[k] for k in ("train_freq", "lr", "gamma", "batch_size", "buffer_size", "checkpoint_every")
+        optional = {k: values[k] for k in ("train_freq", "lr", "gamma", "batch_size", "buffer_size", "checkpoint_every",
+                                           "double", "dueling", "n_step", "optimizer", "eval_episodes")
                     if values[k] is not None}
         return DQNConfig.from_variant(
             values["variant"], env_id=values["env"], env_kwargs=kw, total_steps=steps, seed=values["seed"],
             stop_success=values["stop_success"], eval_every=values["eval_every"],
             target_update=values["target_update"], augment=values["augment"], her=values["her"], **optional,
             # Short runs explore for a fifth of their steps (at most 30k) and start learning after a tenth.
-            eps_steps=max(1_000, min(30_000, steps // 5)), learning_starts=max(100, min(2_000, steps // 10)),
+            eps_steps=values["eps_steps"] if values["eps_steps"] is not None else max(1_000, min(30_000, steps // 5)),
+            learning_starts=max(100, min(2_000, steps // 10)),
         )
     fields = base.to_json()
     if _given(ctx, "variant"):
@@ -183,6 +187,12 @@ def train_dqn(
     train_freq: Optional[int] = typer.Option(None, "--train-freq", help="Env steps per gradient update (default 4; the shipped fixed-goal run used 8, the random-goal run 4)."),
     augment: bool = typer.Option(False, "--augment", help="Board-symmetry augmentation of minibatches (Pixels-v0)."),
     her: float = typer.Option(0.0, "--her", help="Fraction of each minibatch relabelled with hindsight goals (Pixels-v0, random goal)."),
+    double: Optional[bool] = typer.Option(None, "--double/--no-double", help="Double-DQN targets (default: the variant's)."),
+    dueling: Optional[bool] = typer.Option(None, "--dueling/--no-dueling", help="Dueling head (default: the variant's)."),
+    n_step: Optional[int] = typer.Option(None, "--n-step", help="Return length before bootstrapping (default: the variant's)."),
+    optimizer: Optional[str] = typer.Option(None, "--optimizer", help="adam or rmsprop (default: the variant's)."),
+    eps_steps: Optional[int] = typer.Option(None, "--eps-steps", help="Steps of the linear epsilon decay (default: a fifth of --steps, at most 30,000)."),
+    eval_episodes: Optional[int] = typer.Option(None, "--eval-episodes", help="Episodes of each greedy evaluation (default 100)."),
     lr: Optional[float] = typer.Option(None, "--lr", help="Learning rate (default 5e-4; paper variant 2.5e-4)."),
     gamma: Optional[float] = typer.Option(None, "--gamma", help="Discount of the learner (default 0.99)."),
     batch_size: Optional[int] = typer.Option(None, "--batch-size", help="Minibatch size (default 32)."),

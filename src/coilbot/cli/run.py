@@ -13,15 +13,21 @@ from coilbot.errors import BadInput
 
 
 def load_policy(spec: str, lattice, goal: int):
-    """``"dp"`` (value iteration for ``goal`` on the board of ``lattice``) or a JSON file ``{state: action}``."""
+    """``"dp"`` (value iteration to ``goal``), a DQN checkpoint directory, or a JSON file ``{state: action}``."""
     from coilbot.control.loop import dp_policy, policy_from_mapping
 
     from coilbot.files import read_json
 
     if spec == "dp":
         return dp_policy(lattice, goal)
-    if not Path(spec).exists():
-        raise BadInput(f"--policy must be 'dp' or a JSON policy file, got {spec!r} (no such file)")
+    path = Path(spec)
+    if path.is_dir() or path.suffix == ".safetensors":
+        from coilbot.control.pixel_policy import CheckpointPolicy
+
+        return CheckpointPolicy(path if path.is_dir() else path.parent, lattice, goal)
+    if not path.exists():
+        raise BadInput(f"--policy must be 'dp', a DQN checkpoint directory or a JSON policy file, got {spec!r} "
+                       "(no such file)")
     doc = read_json(spec, "--policy file")
     mapping = doc.get("policy", doc) if isinstance(doc, dict) else None
     if not isinstance(mapping, dict):
@@ -170,7 +176,7 @@ def _connection(ctx: typer.Context, port: str, board: str | None, size: int | No
 @app.command()
 def run(
     ctx: typer.Context,
-    policy: str = typer.Option("dp", "--policy", help="'dp' (value iteration) or a JSON policy file ({state: action})."),
+    policy: str = typer.Option("dp", "--policy", help="'dp' (value iteration), a DQN checkpoint directory (train-dqn --out), or a JSON policy file ({state: action})."),
     port: str = typer.Option("virtual", "--port", help=_options.PORT_HELP),
     camera: str = typer.Option("sim", "--camera", help="'sim', a camera index, or a video file / URL."),
     start: int = typer.Option(None, "--start", help="Start state (paper number; default the centre of coil (N, N))."),

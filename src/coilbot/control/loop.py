@@ -246,7 +246,9 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
     tracker : Tracker
         Calibrated.
     policy : callable
-        ``state number -> action name``.
+        ``state number -> action name``; one with an ``observe(frame, tracker)``
+        method (a pixel policy, :mod:`coilbot.control.pixel_policy`) is shown each
+        frame before it is asked.
     goal : int
         Paper state number.
     wait : callable
@@ -272,6 +274,7 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
 
     params = DEFAULT_PARAMS if params is None else params
     waited, now = timer(wait, clock)
+    observe = getattr(policy, "observe", None)
     log: list[StepLog] = []
     path: list[int] = []
     reason, last_xy = "max steps", None
@@ -283,6 +286,8 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
             ob = tracker.locate(frame)
             true_xy = truth() if truth is not None else None
             tx, ty = (None, None) if true_xy is None else (float(true_xy[0] * 1e3), float(true_xy[1] * 1e3))
+            if observe is not None and ob is not None:
+                observe(frame, tracker)
             action = None if ob is None or ob.state == goal else policy(ob.state)
             seen = (None, None, None) if ob is None else (ob.state, float(ob.xy[0] * 1e3), float(ob.xy[1] * 1e3))
             log.append(StepLog(step, now(), *seen, action, tx, ty))

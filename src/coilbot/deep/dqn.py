@@ -102,6 +102,9 @@ class DQNConfig:
         Constructor arguments of the env (JSON values).
     total_steps : int
         Environment steps of training.
+    total_episodes : int or None
+        Also stop after this many episodes (the paper counts its run in
+        episodes: 3000); None: steps only.
     seed : int
     variant : str
         Name of the :data:`VARIANTS` entry the run started from (informative).
@@ -148,6 +151,7 @@ class DQNConfig:
     env_id: str = "coilbot/Pixels-v0"
     env_kwargs: dict = field(default_factory=dict)
     total_steps: int = 300_000
+    total_episodes: int | None = None
     seed: int = 0
     variant: str = "coilbot"
     double: bool = True
@@ -193,6 +197,8 @@ class DQNConfig:
             value = _checks.positive_int(getattr(self, name), f"{c} {name}")
             if value > most:
                 _checks.fail(f"{c} {name}", f"a positive integer <= {most:,}", value)
+        if self.total_episodes is not None:
+            _checks.positive_int(self.total_episodes, f"{c} total_episodes")
         _checks.non_negative_int(self.learning_starts, f"{c} learning_starts")
         _checks.seed(self.seed, f"{c} seed")
         limits.THREADS.check(_checks.positive_int(self.threads, f"{c} threads"), f"{c} threads")
@@ -274,9 +280,15 @@ def build_network(cfg: DQNConfig, env):
 def apply_symmetry(batch: dict, k: int, flip: bool, perm: np.ndarray) -> dict:
     """A minibatch of (B, H, W, C) frames seen through one board symmetry (see ``PixelsEnv.symmetries``)."""
     def t(x):
+        # Move whole pixels (all C channels as one opaque item): the transposing copy then moves
+        # C bytes per element instead of 1, about 2.4x faster for RGB frames; same bytes out.
+        x = np.ascontiguousarray(x)
+        B, H, W, C = x.shape
+        px = x.view(np.dtype((np.void, C * x.itemsize))).reshape(B, H, W)
         if flip:
-            x = x[:, :, ::-1]
-        return np.ascontiguousarray(np.rot90(x, k, axes=(1, 2)))
+            px = px[:, :, ::-1]
+        out = np.ascontiguousarray(np.rot90(px, k, axes=(1, 2)))
+        return out.view(x.dtype).reshape(B, *out.shape[1:], C)
 
     return {**batch, "obs": t(batch["obs"]), "next_obs": t(batch["next_obs"]), "action": perm[batch["action"]]}
 
@@ -506,7 +518,7 @@ class Learner:
         import torch
 
         with torch.inference_mode():
-            return int(self.q(torch.as_tensor(np.asarray(obs)[None])).argmax(dim=1)[0])
+            return int(self.q(torch.as_tensor(obs).unsqueeze(0)).argmax(dim=1)[0])
 
     def sync_target(self) -> None:
         """Hard copy of the online network into the target network."""
@@ -522,15 +534,16 @@ def update_step(learner: Learner, batch: dict) -> float:
     import torch
 
     B = len(batch["action"])
+    q = learner.q
     with torch.no_grad():
-        next_t = torch.as_tensor(batch["next_obs"])
-        q_t_target = learner.target(next_t)
+        x_t = q.scale(torch.as_tensor(batch["next_obs"]))  # scaled once, for both networks
+        q_t_target = learner.target.from_scaled(x_t)
     if learner.double:
         # One online pass over [o_tm1; o_t]: the o_t half picks a*, the o_tm1 half is trained.
-        both = learner.q(torch.cat([torch.as_tensor(batch["obs"]), next_t]))
+        both = q.from_scaled(torch.cat([q.scale(torch.as_tensor(batch["obs"])), x_t]))
         q_tm1, q_t_online = both[:B], both[B:].detach()
     else:
-        q_tm1, q_t_online = learner.q(torch.as_tensor(batch["obs"])), None
+        q_tm1, q_t_online = q(torch.as_tensor(batch["obs"])), None
     y = td_targets(
         q_t_target, q_t_online, torch.as_tensor(batch["reward"]), torch.as_tensor(batch["done"]),
         torch.as_tensor(batch["discount"]), double=learner.double,
@@ -539,9 +552,26 @@ def update_step(learner: Learner, batch: dict) -> float:
     loss = learner.loss_fn(q_a, y)
     learner.optimizer.zero_grad(set_to_none=True)
     loss.backward()
-    torch.nn.utils.clip_grad_norm_(learner.q.parameters(), learner.max_grad_norm)
+    clip_gradients(q.parameters(), learner.max_grad_norm)
     learner.optimizer.step()
     return loss.item()
+
+
+def clip_gradients(parameters, max_norm: float) -> None:
+    """``torch.nn.utils.clip_grad_norm_``, bit for bit, without its multiply by exactly 1.0 when not clipping.
+
+    The global norm is the same computation (``get_total_norm``); gradients are scaled only when the
+    coefficient ``max_norm / (norm + 1e-6)`` is below 1, which is when torch's clamped coefficient
+    differs from 1.  Otherwise the multiply is skipped: it would leave every gradient unchanged but
+    costs a read and a write of all of them (4.7 MB for the paper network) on each update.
+    """
+    import torch
+
+    params = [p for p in parameters if p.grad is not None]
+    total = torch.nn.utils.get_total_norm([p.grad for p in params])
+    coef = float(max_norm) / (total + 1e-6)  # torch's own float32 expression, so the test below is its clamp's
+    if not bool(coef >= 1.0):  # (a NaN norm scales, as torch does)
+        torch.nn.utils.clip_grads_with_norm_(params, max_norm, total)
 
 
 def training_state(learner: Learner, rng: np.random.Generator, *, step: int, episode: int, wall_s: float,
@@ -911,7 +941,8 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True, r
     ep = _Episode([_hidden_state(env)])
     with RunLog(out, cfg, resume=resume, step=step, wall_s=wall0, progress=progress,
                 best_success=counters["best_success"], record=record, tensorboard=tensorboard) as log:
-        while step < cfg.total_steps:
+        episodes_done = False
+        while step < cfg.total_steps and not episodes_done:
             # -- act ----------------------------------------------------------
             if rng.random() < epsilon(step, cfg):
                 action = int(rng.integers(n_actions))
@@ -929,6 +960,7 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True, r
                 replay.end_episode(ep.states, ep.actions)
                 obs, info = env.reset(seed=cfg.seed + episode)
                 ep = _Episode([_hidden_state(env)])
+                episodes_done = cfg.total_episodes is not None and episode >= cfg.total_episodes
             # -- learn --------------------------------------------------------
             if step >= start_step + cfg.learning_starts and step % cfg.train_freq == 0:
                 for _ in range(cfg.gradient_steps):
@@ -938,7 +970,7 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True, r
             if step % cfg.target_update == 0:
                 learner.sync_target()
             # -- evaluate / checkpoint ----------------------------------------
-            if step % cfg.eval_every == 0 or step == cfg.total_steps:
+            if step % cfg.eval_every == 0 or step == cfg.total_steps or episodes_done:
                 te = time.perf_counter()
                 last_eval = evaluate_greedy(learner.q, eval_env, cfg.eval_episodes, seed=1_000_000 + step)
                 eval_s += time.perf_counter() - te

@@ -11,7 +11,7 @@ from coilbot.envs import board_info
 from coilbot.envs.discrete import sample_move
 from coilbot.envs.rendering import RENDER_MODES, BoardRenderer, HumanWindow, check_render_mode, render_or_show
 from coilbot.errors import BadInput
-from coilbot.layout import LATTICE_ACTIONS, STEPS
+from coilbot.layout import STEPS
 from coilbot.mdp.builders import motion_mdp
 from coilbot.mdp.task import PAPER_SLIP, RANDOM, BoardTask
 
@@ -22,14 +22,17 @@ class PixelsEnv(gym.Env):
     Description
         The paper's pixel simulator.  The hidden state is the robot's point
         on the ``(2n+1)``×``(2n+1)`` lattice (23×23 = 529 for the 11×11
-        board) moving as in :func:`coilbot.mdp.builders.lattice_mdp`; the
+        board) moving as in :func:`coilbot.mdp.builders.lattice_mdp` (or,
+        with ``states="waypoint"``, one of the paper's 265 waypoints, moving
+        diagonally as in the waypoint MDP and the closed loop); the
         agent sees a top-down frame of the board: the coils (those holding
         the robot at its point shaded as energised), the robot (white) and
         the goal marked in green.  The goal is fixed (default the centre of
         coil (1, 1)) or drawn afresh each episode; starts are random or fixed.
 
     Action Space
-        ``Discrete(9)``: ``LATTICE_ACTIONS`` = N, NE, E, SE, S, SW, W, NW, STAY.
+        ``Discrete(9)``: ``LATTICE_ACTIONS`` = N, NE, E, SE, S, SW, W, NW, STAY
+        (``states="waypoint"``: ``Discrete(5)``, ``WAYPOINT_ACTIONS``).
 
     Observation Space
         ``Box(0, 255, (pixels, pixels, C * frame_stack), uint8)`` with
@@ -44,9 +47,12 @@ class PixelsEnv(gym.Env):
     Episode End
         Terminated on reaching the goal (``info["is_success"]`` true) or on
         leaving the board; truncated after ``max_steps`` steps (default 100,
-        over four times the longest shortest path on the 11×11 board).
+        over four times the longest shortest path on the 11×11 board).  With
+        ``off_board="hold"`` a move off the board is not terminal: the robot
+        stays where it was and the step is rewarded ``edge_reward``.
         ``info`` has the keys of :data:`coilbot.envs.INFO_KEYS`; the hidden
-        state is ``env.s`` (row-major lattice index, ``size**2`` off the
+        state is ``env.s`` (the state index: row-major lattice index, or the
+        waypoint index with ``states="waypoint"``; ``env.off`` off the
         board) and the goal ``env.goal``.
 
     Parameters
@@ -54,7 +60,11 @@ class PixelsEnv(gym.Env):
     n : int
         Coils per side.
     case : {"deterministic", "stochastic"}
+    states : {"lattice", "waypoint"}
+        Every lattice point (9 compass moves), or the waypoints (4 diagonal moves and STAY).
     step_reward, goal_reward, edge_reward : float
+    off_board : {"lose", "hold"}
+        A move off the board loses the robot (terminal) or holds it in place.
     slip : (float, float, float)
     goal : (int, int), "r,c" or "random"
         Goal lattice point, or ``"random"`` for a uniform draw each episode.
@@ -78,9 +88,11 @@ class PixelsEnv(gym.Env):
         n: int = 11,
         case: str = "deterministic",
         *,
+        states: str = "lattice",
         step_reward: float = -0.01,
         goal_reward: float = 1.0,
         edge_reward: float = -1.0,
+        off_board: str = "lose",
         slip=PAPER_SLIP,
         goal=(1, 1),
         start="random",
@@ -94,12 +106,14 @@ class PixelsEnv(gym.Env):
         self._window = HumanWindow(self.metadata["render_fps"]) if render_mode == "human" else None
         self.max_steps = None if max_steps is None else _checks.positive_int(max_steps, "max_steps")
         self.frame_stack = _checks.positive_int(frame_stack, "frame_stack")
-        self.task = BoardTask(n, case, "lattice", step_reward=step_reward, goal_reward=goal_reward,
+        self.off_board = _checks.choice(off_board, "off_board", ("lose", "hold"))
+        self.task = BoardTask(n, case, states, step_reward=step_reward, goal_reward=goal_reward,
                               edge_reward=edge_reward, slip=slip, goal=goal, start=start)
         self.lattice = self.task.lattice
         if self.lattice.rows != self.lattice.cols:  # the observation is a square image of the board
             raise BadInput(f"Pixels-v0 draws square boards only, this one is {self.lattice.dims}; "
                            "use Lattice-v0 or Physics-v0")
+        self.points = self.task.points  # (K, 2) lattice point of each state; state K is off the board
         self.n = self.task.n
         self.motion = motion_mdp(self.task)
         self.rewards = (self.task.step_reward, self.task.goal_reward, self.task.edge_reward)
@@ -111,7 +125,7 @@ class PixelsEnv(gym.Env):
         H, W, C = self.renderer.shape
         self.observation_space = spaces.Box(0, 255, (H, W, C * self.frame_stack), dtype=np.uint8)
         self.action_space = spaces.Discrete(self.motion.n_actions)
-        self.off = self.lattice.n_points
+        self.off = len(self.points)
         self.s = 0
         self.goal = self._goal if self._goal is not None else 0
         self.t = 0
@@ -120,13 +134,18 @@ class PixelsEnv(gym.Env):
     # -- observation ---------------------------------------------------------
 
     def frame_of(self, s: int, goal: int) -> np.ndarray:
-        """The frame of hidden state ``s`` (lattice index, or ``size**2`` = off) with goal ``goal``."""
-        g = divmod(int(goal), self.lattice.size)
+        """The frame of hidden state ``s`` (state index, or :attr:`off`) with goal ``goal``."""
+        g = self.point_of(goal)
         if s == self.off:
             img = self.renderer.background.copy()
             img[self.renderer.sprite_box(*g)] = self.renderer._palette["goal"]
             return img
-        return self.renderer.frame(divmod(int(s), self.lattice.size), g)
+        return self.renderer.frame(self.point_of(s), g)
+
+    def point_of(self, s: int) -> tuple[int, int]:
+        """Lattice point ``(r, c)`` of state ``s`` (not :attr:`off`)."""
+        r, c = self.points[int(s)]
+        return int(r), int(c)
 
     def outcome(self, s2: int, goal: int) -> tuple[float, bool, bool]:
         """``(reward, terminated, success)`` of arriving at ``s2`` when the goal is ``goal``."""
@@ -155,7 +174,7 @@ class PixelsEnv(gym.Env):
     def reset(self, *, seed=None, options=None):
         """Gymnasium ``reset``: a start (and, with random goals, a goal) and the first stacked frames."""
         super().reset(seed=seed)
-        P = self.lattice.n_points
+        P = len(self.points)
         rng = self.np_random
         self.goal = int(rng.integers(P)) if self.random_goal else self._goal
         if self.random_start:
@@ -175,9 +194,11 @@ class PixelsEnv(gym.Env):
     def step(self, action):
         """Gymnasium ``step``: sample the move and render the next frame."""
         s2, _ = sample_move(self, self.motion, action)
-        self.s = s2
         self.t += 1
         reward, terminated, success = self.outcome(s2, self.goal)
+        if s2 == self.off and self.off_board == "hold":
+            s2, terminated = self.s, False  # no coil drives a move off the board: the robot stays
+        self.s = s2
         truncated = not terminated and self.max_steps is not None and self.t >= self.max_steps
         frame = self._frame()
         if self.frame_stack == 1:
@@ -198,29 +219,8 @@ class PixelsEnv(gym.Env):
         that fix it (for (1, 1): the identity and the transpose), a random
         goal all eight of the square's.
         """
-        L = self.lattice.size
-
-        def move(r, c, k, flip):
-            if flip:
-                c = L - 1 - c
-            for _ in range(k):
-                r, c = L - 1 - c, r
-            return r, c
-
-        steps = [STEPS[a] for a in LATTICE_ACTIONS]
-        out = []
-        for k in range(4):
-            for flip in (False, True):
-                if not self.random_goal and move(*divmod(self._goal, L), k, flip) != divmod(self._goal, L):
-                    continue
-                perm = []
-                for dr, dc in steps:
-                    # Transform a step as the difference of two transformed points.
-                    r0, c0 = move(L // 2, L // 2, k, flip)
-                    r1, c1 = move(L // 2 + dr, L // 2 + dc, k, flip)
-                    perm.append(steps.index((r1 - r0, c1 - c0)))
-                out.append((k, flip, np.array(perm, dtype=np.int64)))
-        return out
+        goal = None if self.random_goal else self.point_of(self._goal)
+        return board_symmetries(self.lattice.size, self.task.actions, goal)
 
     def render(self):
         """Gymnasium ``render``: an RGB frame, or a window in ``human`` mode."""
@@ -235,3 +235,34 @@ class PixelsEnv(gym.Env):
         """Close the ``human`` render window, if one is open."""
         if self._window is not None:
             self._window.close()
+
+
+def board_symmetries(size: int, actions, goal: tuple[int, int] | None = None) -> list[tuple[int, bool, np.ndarray]]:
+    """The square's symmetries ``(k, flip, perm)`` of a ``size``×``size`` lattice (see :meth:`PixelsEnv.symmetries`).
+
+    ``perm[a]`` is the index in ``actions`` of action ``a``'s step seen through the
+    symmetry; with a ``goal`` point only the symmetries that fix it are kept.
+    """
+    L = size
+
+    def move(r, c, k, flip):
+        if flip:
+            c = L - 1 - c
+        for _ in range(k):
+            r, c = L - 1 - c, r
+        return r, c
+
+    steps = [STEPS[a] for a in actions]
+    out = []
+    for k in range(4):
+        for flip in (False, True):
+            if goal is not None and move(*goal, k, flip) != tuple(goal):
+                continue
+            perm = []
+            for dr, dc in steps:
+                # Transform a step as the difference of two transformed points.
+                r0, c0 = move(L // 2, L // 2, k, flip)
+                r1, c1 = move(L // 2 + dr, L // 2 + dc, k, flip)
+                perm.append(steps.index((r1 - r0, c1 - c0)))
+            out.append((k, flip, np.array(perm, dtype=np.int64)))
+    return out
