@@ -32,11 +32,13 @@ def build_mdp(
     rollouts: int | None = None,
     seed: int | None = None,
     obstacles: list[str] = (),
+    rig_file=None,
 ):
     """Build the MDP that ``coilbot mdp`` writes; a TabularMDP.
 
     ``None`` means "the builder's default" for ``case`` and ``step_reward``;
-    ``rollouts`` and ``seed`` apply to the physics MDP only.
+    ``rollouts``, ``seed`` and ``rig_file`` (a :class:`~coilbot.physics.rig.RigFile`)
+    apply to the physics MDP only.
     """
     from coilbot.mdp import builders
 
@@ -44,7 +46,7 @@ def build_mdp(
         raise BadInput(f"unknown MDP kind {kind!r}; choose waypoint, lattice or physics")
     kw = {} if step_reward is None else {"step_reward": step_reward}
     if kind == "lattice":
-        _refuse_rollouts(kind, rollouts, seed)
+        _refuse_rollouts(kind, rollouts, seed, rig_file)
         return builders.lattice_mdp(board, case or "deterministic", gamma=gamma, obstacles=list(obstacles), **kw)
     obs = []
     for o in obstacles:
@@ -53,7 +55,7 @@ def build_mdp(
         except ValueError:
             raise BadInput(f"waypoint obstacles are paper state numbers, got {o!r}") from None
     if kind == "waypoint":
-        _refuse_rollouts(kind, rollouts, seed)
+        _refuse_rollouts(kind, rollouts, seed, rig_file)
         return builders.waypoint_mdp(board, case or "deterministic", gamma=gamma, obstacles=obs, **kw)
     if case is not None:
         raise BadInput("--case does not apply to the physics MDP: its transitions are estimated from simulated rollouts")
@@ -61,13 +63,14 @@ def build_mdp(
 
     return physics_mdp(
         board, rollouts=200 if rollouts is None else rollouts, seed=0 if seed is None else seed, gamma=gamma,
-        obstacles=obs, **kw,
+        obstacles=obs, rig=None if rig_file is None else rig_file.rig,
+        prior=None if rig_file is None else rig_file.prior, **kw,
     ).mdp
 
 
-def _refuse_rollouts(kind: str, rollouts, seed) -> None:
-    if rollouts is not None or seed is not None:
-        raise BadInput(f"--rollouts and --seed apply to the physics MDP only, not to the {kind} MDP")
+def _refuse_rollouts(kind: str, rollouts, seed, rig_file=None) -> None:
+    if rollouts is not None or seed is not None or rig_file is not None:
+        raise BadInput(f"--rollouts, --seed and --rig apply to the physics MDP only, not to the {kind} MDP")
 
 
 @app.command("mdp")
@@ -85,16 +88,20 @@ def mdp_command(
         None, "--obstacle", help="Blocked states: paper numbers (waypoint, physics) or 'r,c' (lattice): "
         "--obstacle 100 101 ..."
     ),
+    rig: Path = typer.Option(None, "--rig", help="Physics MDP: a rig file (TOML, as `coilbot calibrate` "
+                             "writes); its [prior] table, if any, spreads every rollout."),
     out: Path = typer.Option(..., "--out", help="Output file: .json or .npz (both keep the state labels)."),
     as_json: bool = typer.Option(False, "--json", help='Print {"out", "name", "states", "actions", "gamma"}.'),
 ) -> None:
     """Write a waypoint, lattice or physics-estimated MDP for ``coilbot solve``."""
+    from coilbot.cli.calibrate import load_rig_file
     from coilbot.mdp.io import write_mdp
 
     _options.out_file(out, (".json", ".npz"))
     mdp = build_mdp(
         kind.value, board, case=None if case is None else case.value, step_reward=step_reward, gamma=gamma,
         rollouts=rollouts, seed=seed, obstacles=list(obstacle or []),
+        rig_file=None if rig is None else load_rig_file(rig),
     )
     write_mdp(mdp, out)
     if as_json:

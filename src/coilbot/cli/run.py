@@ -34,7 +34,8 @@ def load_policy(spec: str, n: int, goal: int):
 
 
 def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal: int | None, size: int,
-                board_map: str | None, max_steps: int, seed: int, intrinsics: str | None, log_dir: Path | None):
+                board_map: str | None, max_steps: int, seed: int, intrinsics: str | None, log_dir: Path | None,
+                rig=None, frame_interval: float | None = None):
     """Run the loop from the CLI arguments; return ``(LoopResult, written paths)``."""
     from coilbot.experiments.closed_loop import Recorder, log_csv
     from coilbot.layout import Lattice
@@ -54,9 +55,9 @@ def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal:
         from coilbot.hardware.board_map import load_board_map
 
         bm = load_board_map(board_map) if board_map else None
-        with VirtualRig(size, start, seed=seed, board_map=bm) as rig:
+        with VirtualRig(size, start, seed=seed, board_map=bm, rig=rig) as vrig:
             rec = Recorder() if log_dir else None
-            result = rig.run(pol, goal, max_steps=max_steps, on_frame=rec)
+            result = vrig.run(pol, goal, max_steps=max_steps, on_frame=rec, frame_interval=frame_interval)
     else:
         import time
 
@@ -83,14 +84,19 @@ def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal:
             rec = Recorder() if log_dir else None
             with CoilBoard.open(port, bm) as dev:
                 result = run_loop(dev, cam, tracker, lat, pol, goal, wait=time.sleep, period=HARDWARE_PERIOD,
-                                  max_steps=max_steps, on_frame=rec, clock=time.monotonic)
+                                  max_steps=max_steps, on_frame=rec, clock=time.monotonic,
+                                  frame_interval=frame_interval)
         finally:
             cam.close()
     paths = []
     if log_dir:
         from coilbot.files import write_text
 
+        from coilbot.physics.calibrate import frames_csv, phases_csv
+
         paths.append(write_text(log_dir / "run.csv", log_csv(result.log)))
+        paths.append(write_text(log_dir / "phases.csv", phases_csv(result.phases)))  # for `coilbot calibrate`
+        paths.append(write_text(log_dir / "frames.csv", frames_csv(result.frames)))
         video = rec.write_video(log_dir / "run.avi")
         if video is not None:
             paths.append(video)
@@ -128,7 +134,10 @@ def run(
     max_steps: int = typer.Option(60, "--max-steps", help="Moves before giving up."),
     seed: int = typer.Option(0, "--seed", help="Seed of the simulated noise."),
     intrinsics: str = typer.Option(None, "--intrinsics", help="Camera intrinsics JSON (real camera only)."),
-    log_dir: Path = typer.Option(None, "--log", help="Write run.csv and run.avi into this directory."),
+    log_dir: Path = typer.Option(None, "--log", help="Write run.csv, phases.csv, frames.csv and run.avi here."),
+    rig: Path = typer.Option(None, "--rig", help="Virtual rig: a rig file (TOML) for its physics and camera."),
+    frame_interval: float = typer.Option(None, "--frame-interval", help="Also track a frame every S seconds "
+                                         "during moves (calibration data for --log)."),
     as_json: bool = typer.Option(False, "--json", help='Print {"reached", "steps", "path", "final_error_mm", ...}.'),
 ) -> None:
     """Closed loop: camera -> waypoint state -> policy -> coil pattern -> board, until the goal or a stop."""
@@ -136,9 +145,16 @@ def run(
     _checks.positive_int(max_steps, "--max-steps")
     if log_dir is not None:
         _options.out_dir(log_dir, "--log")
+    from coilbot.cli.calibrate import load_rig_file
+
+    if rig is not None and port != "virtual":
+        raise BadInput(f"--rig sets the simulated rig's physics; it applies to --port virtual only, not {port}")
+    if frame_interval is not None:
+        _checks.positive_float(frame_interval, "--frame-interval", unit="s")
     result, paths = closed_loop(policy=policy, port=port, camera=camera, start=start, goal=goal, size=n,
                                 board_map=board_map, max_steps=max_steps, seed=seed, intrinsics=intrinsics,
-                                log_dir=log_dir)
+                                log_dir=log_dir, rig=None if rig is None else load_rig_file(rig).rig,
+                                frame_interval=frame_interval)
     if as_json:
         typer.echo(json.dumps(result.as_json(), allow_nan=False))
     else:

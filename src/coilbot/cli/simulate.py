@@ -99,6 +99,7 @@ def simulate(
     seed: int = typer.Option(0, "--seed", help="Random seed of the noise."),
     fps: int = typer.Option(10, "--fps", help="Frames per second of the GIF."),
     speed: float = typer.Option(2.0, "--speed", help="Simulated seconds per second of animation."),
+    rig: Path = typer.Option(None, "--rig", help="Rig file (TOML, as `coilbot calibrate` writes) for the physics."),
     as_json: bool = typer.Option(False, "--json", help="Print the deviation summary as one JSON object."),
 ) -> None:
     """Animate the robot following a waypoint path through the coil actuation patterns."""
@@ -113,7 +114,12 @@ def simulate(
     _options.out_file(out, (".gif",))
     lat = Lattice(board)
     points = check_moves(lat, states)
-    sim = Simulator(CoilArray(board))
+    if rig is None:
+        sim = Simulator(CoilArray(board))
+    else:
+        from coilbot.cli.calibrate import load_rig_file
+
+        sim = load_rig_file(rig).rig.simulator(CoilArray(board))
     run = simulate_path(sim, points, rollouts=1, noise=NOMINAL_NOISE if noise == "nominal" else NO_NOISE, seed=seed)
     render_gif(board, run, out, fps=fps, speed=speed)
     summary = {

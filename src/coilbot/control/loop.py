@@ -43,6 +43,11 @@ class PhysicsPlant:
     noise : coilbot.physics.simulator.Noise, optional
         Per-phase disturbances (current spread, diffusion).
     seed : int or Generator
+    latency : float
+        Camera latency, s: :meth:`seen_position` is the position this long ago.
+    tracking_sigma : float
+        Tracking noise per axis of :meth:`seen_position`, m (its own random
+        stream, so the physics draws do not depend on it).
     """
 
     sim: object
@@ -52,12 +57,18 @@ class PhysicsPlant:
     t: float = 0.0
     lost: bool = False
     currents: np.ndarray = field(default=None, repr=False)
+    latency: float = 0.0
+    tracking_sigma: float = 0.0
 
     def __post_init__(self) -> None:
         self.xy = np.asarray(self.xy, dtype=float).copy()
         n = self.sim.coils.n
         self.currents = np.zeros((n, n)) if self.currents is None else np.asarray(self.currents, float)
         self.rng = np.random.default_rng(self.seed)
+        _checks.non_negative_float(self.latency, "camera latency", unit="s")
+        _checks.non_negative_float(self.tracking_sigma, "tracking noise", unit="m")
+        self.track_rng = self.rng.spawn(1)[0]  # a child stream: the physics draws stay as they were
+        self.history_t, self.history_xy = [0.0], [self.xy.copy()]
 
     def set_currents(self, currents: np.ndarray) -> None:
         """New coil currents, shape (n, n), A (row i-1, column j-1 for coil (i, j))."""
@@ -75,14 +86,32 @@ class PhysicsPlant:
         if len(on):
             coil_xy = arr.coil_xy(on[:, 0] + 1, on[:, 1] + 1)
             cur = self.currents[on[:, 0], on[:, 1]][None, :]
-            roll = self.sim.run(self.xy, coil_xy, cur, [duration], noise=self.noise or NO_NOISE, seed=self.rng)
+            every = max(1, int(round(0.01 / self.sim.dt))) if self.latency > 0 else None
+            roll = self.sim.run(self.xy, coil_xy, cur, [duration], noise=self.noise or NO_NOISE, seed=self.rng,
+                                record_every=every)
+            if every:  # keep the path at 10 ms for the delayed camera
+                self.history_t += (self.t + roll.times).tolist()
+                self.history_xy += list(roll.path[:, 0])
             self.xy = roll.final[0].copy()
             self.lost = bool(roll.lost[0])
         self.t += duration
+        self.history_t.append(self.t)
+        self.history_xy.append(None if self.lost else self.xy.copy())
 
     def position(self):
         """The robot's position (m), or None once it has left the board."""
         return None if self.lost else self.xy.copy()
+
+    def seen_position(self):
+        """What the camera sees: the position ``latency`` ago plus tracking noise (m), or None when lost then."""
+        if self.latency > 0:
+            k = int(np.searchsorted(self.history_t, self.t - self.latency, side="right")) - 1
+            xy = self.history_xy[max(k, 0)]
+        else:
+            xy = self.position()
+        if xy is None:
+            return None
+        return xy + self.tracking_sigma * self.track_rng.standard_normal(2) if self.tracking_sigma > 0 else xy.copy()
 
 
 def pattern_currents(pattern, n: int) -> list[tuple[np.ndarray, float]]:
@@ -110,6 +139,10 @@ class LoopResult:
     final_error_mm: float | None
     stop_reason: str
     log: list[StepLog]
+    #: ``(step, time s, duration s, currents (n, n) A)`` of every commanded phase (calibration data).
+    phases: list = field(default_factory=list)
+    #: ``(step, time s, tracked xy m or None)`` of every tracked frame, mid-move ones included.
+    frames: list = field(default_factory=list)
 
     def as_json(self) -> dict:
         return {"reached": self.reached, "steps": self.steps, "path": self.path,
@@ -162,7 +195,7 @@ HARDWARE_PERIOD = 1.0
 def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], str], goal: int, *,
              wait: Callable[[float], None] = time.sleep, max_steps: int = 60, period: float = 0.0,
              truth: Callable[[], object] | None = None, on_frame: Callable[[np.ndarray, StepLog], None] | None = None,
-             clock: Callable[[], float] | None = None) -> LoopResult:
+             clock: Callable[[], float] | None = None, frame_interval: float | None = None) -> LoopResult:
     """Drive the robot to waypoint ``goal`` under ``policy``; see the module docstring.
 
     Parameters
@@ -188,17 +221,32 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
         ``on_frame(frame, step_log)`` for every observed frame (video).
     clock : callable, optional
         Time for the log, s (default: the sum of waited durations).
+    frame_interval : float, optional
+        Also track a frame every this many seconds during moves (into
+        ``LoopResult.frames``, for ``coilbot calibrate``).
     """
     from coilbot.actuation import pattern_for_move
 
     goal_rc = lattice.waypoint_point(goal)
     elapsed = [0.0]
 
-    def waited(seconds: float) -> None:
-        wait(seconds)
-        elapsed[0] += seconds
-
     now = clock or (lambda: elapsed[0])
+    phases: list = []
+    frames: list = []
+
+    def waited(seconds: float, currents: np.ndarray, step: int) -> None:
+        phases.append((step, now(), seconds, currents))
+        chunk = frame_interval if frame_interval else seconds
+        left = seconds
+        while left > 1e-12:
+            w = min(chunk, left)
+            wait(w)
+            elapsed[0] += w
+            left -= w
+            if frame_interval and left > 1e-12:
+                seen = tracker.locate(camera.read())
+                frames.append((step, now(), None if seen is None else seen.xy))
+
     log: list[StepLog] = []
     path: list[int] = []
     reason, last_xy = "max steps", None
@@ -218,6 +266,7 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
                 reason = "robot lost"
                 break
             last_xy = ob.xy
+            frames.append((step, now(), ob.xy))
             path.append(ob.state)
             action = None if ob.state == goal else policy(ob.state)
             entry = StepLog(step, now(), ob.state, float(ob.xy[0] * 1e3), float(ob.xy[1] * 1e3), action, tx, ty)
@@ -237,16 +286,17 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
             spent = 0.0
             for currents, duration in pattern_currents(pattern, lattice.n):
                 board.set_currents(currents)
-                waited(duration)
+                waited(duration, currents, step)
                 spent += duration
             if period > spent:
-                waited(period - spent)
+                waited(period - spent, currents, step)
     finally:
         board.all_off()
         task.close()
     err = None if last_xy is None else float(np.linalg.norm(last_xy - lattice.position(*goal_rc)) * 1e3)
     steps = max(len(path) - 1, 0)
-    return LoopResult(reached=reason == "goal", steps=steps, path=path, final_error_mm=err, stop_reason=reason, log=log)
+    return LoopResult(reached=reason == "goal", steps=steps, path=path, final_error_mm=err, stop_reason=reason, log=log,
+                      phases=phases, frames=frames)
 
 
 class VirtualRig:
@@ -265,9 +315,11 @@ class VirtualRig:
         Seeds the physics noise and the camera noise.
     noise : coilbot.physics.simulator.Noise, optional
         Default: 3 % per-coil current spread, redrawn every phase.
+    rig : coilbot.physics.rig.Rig, optional
+        The simulated rig's physics, camera latency and tracking noise (default: nominal).
     """
 
-    def __init__(self, n: int, start: int, *, seed: int = 0, noise=None, camera=None, board_map=None):
+    def __init__(self, n: int, start: int, *, seed: int = 0, noise=None, camera=None, board_map=None, rig=None):
         from coilbot.hardware.board_map import default_board_map
         from coilbot.hardware.camera import SimulatedCamera
         from coilbot.hardware.tracker import Tracker
@@ -275,14 +327,16 @@ class VirtualRig:
 
         self.lattice = Lattice(n)
         self.board_map = board_map or default_board_map(n)
-        sim = Simulator(CoilArray(n))
+        sim = Simulator(CoilArray(n)) if rig is None else rig.simulator(CoilArray(n))
         noise = Noise(current_sigma=0.03) if noise is None else noise
-        self.plant = PhysicsPlant(sim, self.lattice.position(*self.lattice.waypoint_point(start)), noise=noise, seed=seed)
+        self.plant = PhysicsPlant(sim, self.lattice.position(*self.lattice.waypoint_point(start)), noise=noise, seed=seed,
+                                  latency=0.0 if rig is None else rig.latency,
+                                  tracking_sigma=0.0 if rig is None else rig.tracking_sigma)
         self.camera = camera or SimulatedCamera(self.lattice, seed=seed)
         self.camera.position = None  # calibrate on an empty board
         self.tracker = Tracker(self.lattice, self.camera.model.K, self.camera.model.dist)
         self.tracker.calibrate(self.camera.read())
-        self.camera.position = self.plant.position
+        self.camera.position = self.plant.seen_position
         self._server = None
         self.board = None
 

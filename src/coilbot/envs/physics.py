@@ -40,7 +40,8 @@ class PhysicsTask:
 
     @classmethod
     def build(cls, n, actions, *, goal, start, step_reward, goal_reward, edge_reward, goal_radius, dt_action,
-              noise) -> "PhysicsTask":
+              noise, rig=None) -> "PhysicsTask":
+        from coilbot.physics.rig import as_rig
         from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE, Simulator
 
         mode = _checks.choice(actions, "actions", ("patterns", "currents"))
@@ -54,7 +55,8 @@ class PhysicsTask:
         start_rc = None if task.start == RANDOM else task.start
         if start_rc is not None and not board.lattice.is_waypoint(*start_rc):
             raise BadInput(f"start must be a waypoint (coil centre or corner), got {start_rc}")
-        return cls(board, Simulator(board), NOMINAL_NOISE if noise else NO_NOISE, mode, task.goal,
+        sim = Simulator(board) if rig is None else as_rig(rig).simulator(board)
+        return cls(board, sim, NOMINAL_NOISE if noise else NO_NOISE, mode, task.goal,
                    board.lattice.position(*task.goal), start_rc,
                    (task.step_reward, task.goal_reward, task.edge_reward), goal_radius, dt_action,
                    n * board.pitch / 2 + board.pitch)
@@ -227,6 +229,8 @@ class PhysicsEnv(gym.Env):
     dt_action : float
         Duration of one ``"currents"`` action, s.
     noise : bool
+    rig : Rig, RigFile or path, optional
+        The rig's physics (a rig file as ``coilbot calibrate`` writes; default nominal).
     max_steps : int or None
         Episode limit (None: none of its own, as ``gymnasium.make`` builds it).
     render_mode : {"rgb_array", "human", None}
@@ -247,6 +251,7 @@ class PhysicsEnv(gym.Env):
         goal_radius: float = 0.5e-3,
         dt_action: float = 0.25,
         noise: bool = True,
+        rig=None,
         max_steps: int | None = 50,
         render_mode=None,
     ):
@@ -254,7 +259,7 @@ class PhysicsEnv(gym.Env):
         self.max_steps = None if max_steps is None else _checks.positive_int(max_steps, "max_steps")
         self.core = PhysicsTask.build(n, actions, goal=goal, start=start, step_reward=step_reward,
                                       goal_reward=goal_reward, edge_reward=edge_reward, goal_radius=goal_radius,
-                                      dt_action=dt_action, noise=noise)
+                                      dt_action=dt_action, noise=noise, rig=rig)
         self.mode = self.core.mode
         self.board, self.lattice, self.n = self.core.board, self.core.lattice, int(n)
         self.goal_rc, self.goal_xy = self.core.goal_rc, self.core.goal_xy

@@ -45,7 +45,7 @@ class PhysicsVectorEnv(gym.vector.VectorEnv):
         spec's ``max_episode_steps``); default 50.
     render_mode : None
         No rendering (refused at construction).
-    n, actions, goal, start, step_reward, goal_reward, edge_reward, goal_radius, dt_action, noise
+    n, actions, goal, start, step_reward, goal_reward, edge_reward, goal_radius, dt_action, noise, rig
         As for :class:`~coilbot.envs.physics.PhysicsEnv`.
     """
 
@@ -54,7 +54,7 @@ class PhysicsVectorEnv(gym.vector.VectorEnv):
     def __init__(self, num_envs: int = 1, *, max_episode_steps: int | None = None, max_steps: int | None = None,
                  render_mode=None, n: int = 4, actions: str = "patterns", goal=(1, 1), start=None,
                  step_reward: float = -0.01, goal_reward: float = 1.0, edge_reward: float = -1.0,
-                 goal_radius: float = 0.5e-3, dt_action: float = 0.25, noise: bool = True):
+                 goal_radius: float = 0.5e-3, dt_action: float = 0.25, noise: bool = True, rig=None):
         if render_mode is not None:
             raise BadInput(f"the Physics-v0 vector env does not render, got render_mode={render_mode!r}; "
                            "render one coilbot/Physics-v0 env instead")
@@ -64,7 +64,7 @@ class PhysicsVectorEnv(gym.vector.VectorEnv):
         self.render_mode = None
         self.core = PhysicsTask.build(n, actions, goal=goal, start=start, step_reward=step_reward,
                                       goal_reward=goal_reward, edge_reward=edge_reward, goal_radius=goal_radius,
-                                      dt_action=dt_action, noise=noise)
+                                      dt_action=dt_action, noise=noise, rig=rig)
         self.single_observation_space = self.core.observation_space()
         self.single_action_space = self.core.action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)

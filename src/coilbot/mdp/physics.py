@@ -17,6 +17,7 @@ from coilbot.errors import BadInput
 from coilbot.layout import CoilArray
 from coilbot.mdp.builders import OFF, waypoint_mdp
 from coilbot.mdp.model import TabularMDP
+from coilbot.physics.rig import Rig, RigPrior
 from coilbot.physics.simulator import NOMINAL_NOISE, Noise, Simulator
 
 
@@ -44,6 +45,7 @@ def physics_mdp(
     n: int, *, rollouts: int = 200, seed=0, step_reward: float = -5.0, gamma: float = 0.9, goal=None,
     obstacles=(), goal_reward: float = 500.0, edge_reward: float = -500.0, noise: Noise = NOMINAL_NOISE,
     sim: Simulator | None = None, params: PatternParams = DEFAULT_PARAMS, from_rest: bool = True,
+    rig: Rig | None = None, prior: RigPrior | None = None,
 ) -> EstimatedMDP:
     """The waypoint MDP with transition probabilities estimated from physics rollouts.
 
@@ -56,11 +58,24 @@ def physics_mdp(
     rollouts, seed, noise, sim, params, from_rest
         Rollouts, as in :func:`coilbot.actuation.estimate.estimate_outcomes`
         (``sim`` defaults to the default simulator for an ``n``×``n`` board).
+    rig : Rig, optional
+        The rig's physics (``sim`` is then built from it; give one or the other).
+    prior : RigPrior, optional
+        Per-rollout spread of the rig (gap, friction, currents, moment, start),
+        replacing ``noise`` (see :data:`coilbot.physics.rig.DEFAULT_PRIOR`).
 
     Returns
     -------
     EstimatedMDP
     """
+    if prior is not None:
+        if noise is not NOMINAL_NOISE:
+            raise BadInput("give the rollouts' noise or a rig prior, not both: the prior replaces the noise")
+        noise = prior.noise()
+    if rig is not None or prior is not None:
+        if sim is not None:
+            raise BadInput("give a simulator or a rig (and prior), not both: the rig builds the simulator")
+        sim = (rig or Rig()).simulator(CoilArray(n), gap_span=0.0 if prior is None else prior.gap_spread)
     stats = estimate_outcomes(
         CoilArray(n), rollouts=rollouts, seed=seed, noise=noise, sim=sim, params=params, from_rest=from_rest
     )

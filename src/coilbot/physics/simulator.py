@@ -6,7 +6,10 @@ in well under a millisecond), so the robot moves at
     v = F_xy / drag                      (no friction), or
     v = F_xy / drag * max(0, 1 - mu N / |F_xy|)    (Coulomb friction)
 
-with ``N = weight - F_z`` the normal force of the glass.  The magnet is
+with ``N = weight - F_z`` the normal force of the glass.  With a static
+coefficient ``mu_s`` above the kinetic one a robot at rest stays put until
+``|F_xy| > mu_s N`` (every run starts at rest), then moves under the kinetic
+law until it stalls.  The magnet is
 assumed to stay flat (moment along +z); every step records the two things
 that would break this assumption: the net vertical force ``F_z - weight``
 (it must stay negative, the magnet pressed to the glass) and the tipping
@@ -23,7 +26,7 @@ method (explicit trapezoid) at a fixed step.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -58,16 +61,36 @@ class Noise:
         Relative standard deviation of the magnet's moment per rollout.
     diffusion : float
         Random walk of the position during motion, m / sqrt(s) per axis.
+    gap_spread : float
+        Half-width of a uniform per-rollout offset of the magnet's gap, m
+        (the simulator must tabulate that far: ``Simulator.gap_span``).
+    kinetic_friction, static_friction : tuple of float, optional
+        ``(low, high)``: per-rollout Coulomb coefficients drawn uniformly,
+        replacing the simulator's; the static one is raised to at least the
+        kinetic one.  None keeps the simulator's.
+
+    Draws beyond the first four fields happen only when they are set, so a
+    seed reproduces the rollouts it gave before they existed.
     """
 
     start_sigma: float = 0.0
     current_sigma: float = 0.0
     moment_sigma: float = 0.0
     diffusion: float = 0.0
+    gap_spread: float = 0.0
+    kinetic_friction: tuple[float, float] | None = None
+    static_friction: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
-        for name in ("start_sigma", "current_sigma", "moment_sigma", "diffusion"):
+        for name in ("start_sigma", "current_sigma", "moment_sigma", "diffusion", "gap_spread"):
             _checks.non_negative_float(getattr(self, name), f"noise {name}")
+        for name in ("kinetic_friction", "static_friction"):
+            rng = getattr(self, name)
+            if rng is None:
+                continue
+            if len(rng) != 2 or not 0 <= rng[0] <= rng[1]:
+                raise BadInput(f"noise {name} must be a range (low, high) with 0 <= low <= high, got {rng!r}")
+            object.__setattr__(self, name, (float(rng[0]), float(rng[1])))
 
 
 #: The issue's nominal noise: 0.2 mm start offset per axis, 5 % per-coil current, 5 % moment.
@@ -129,11 +152,19 @@ class Simulator:
     drag : float
         Translational drag, N s/m.
     friction : float
-        Coulomb friction coefficient (0: frictionless oil film).
+        Kinetic Coulomb friction coefficient (0: frictionless oil film).
     dt : float
         Integration step, s.
     spec : TableSpec
         Resolution of the force table.
+    static_friction : float, optional
+        Static coefficient, at least ``friction`` (default: equal to it).
+    current_scale : float
+        Delivered current per commanded ampere (a driver's gain error).
+    gap_span : float
+        Also tabulate the magnet at ``gap +- gap_span``, m, so that each robot
+        may have its own gap within that span (quadratic interpolation of the
+        three tables in the gap; exact at the three gaps).
     """
 
     coils: CoilArray
@@ -142,15 +173,49 @@ class Simulator:
     friction: float = 0.0
     dt: float = 2e-3
     spec: TableSpec = field(default_factory=TableSpec)
+    static_friction: float | None = None
+    current_scale: float = 1.0
+    gap_span: float = 0.0
     table: CoilTable = field(init=False, repr=False)
+    gap_tables: tuple = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         _checks.positive_float(self.drag, "drag", unit="N s/m")
         _checks.non_negative_float(self.friction, "friction coefficient")
         _checks.positive_float(self.dt, "time step dt", unit="s")
+        _checks.positive_float(self.current_scale, "current scale")
+        _checks.non_negative_float(self.gap_span, "gap span", unit="m")
+        if self.static_friction is None:
+            object.__setattr__(self, "static_friction", self.friction)
+        if self.static_friction < self.friction:
+            raise BadInput(f"static friction {self.static_friction!r} is below the kinetic {self.friction!r}; "
+                           "static friction is at least the kinetic one")
+        if self.gap_span >= self.robot.gap:
+            raise BadInput(f"gap span {self.gap_span!r} m must stay below the gap {self.robot.gap!r} m")
         object.__setattr__(self, "table", coil_table(self.coils, self.robot, self.spec))
+        tables = ()
+        if self.gap_span > 0:
+            tables = tuple(
+                coil_table(self.coils, replace(self.robot, gap=self.robot.gap + d), self.spec)
+                for d in (-self.gap_span, self.gap_span)
+            )
+        object.__setattr__(self, "gap_tables", tables)
 
-    def force_torque(self, pos, coil_xy, currents, moment=None) -> tuple[np.ndarray, np.ndarray]:
+    def channels(self, pos, coil_xy, currents, gap_offset=None) -> np.ndarray:
+        """Per-unit-moment channels ``(R, 5)`` of :func:`~coilbot.physics.table.superpose`, each robot at its gap.
+
+        ``gap_offset`` (shape (R,), m, within ``+-gap_span``) selects each
+        robot's gap; None is the nominal gap.
+        """
+        ch = superpose(self.table, pos, coil_xy, currents)
+        if gap_offset is None or not self.gap_tables:
+            return ch
+        t = np.asarray(gap_offset, dtype=float) / self.gap_span
+        lo, hi = (superpose(tb, pos, coil_xy, currents) for tb in self.gap_tables)
+        # Lagrange weights of the nodes -1, 0, +1 at t
+        return ((t * (t - 1) / 2)[:, None] * lo + (1 - t * t)[:, None] * ch + (t * (t + 1) / 2)[:, None] * hi)
+
+    def force_torque(self, pos, coil_xy, currents, moment=None, gap_offset=None) -> tuple[np.ndarray, np.ndarray]:
         """Magnetic force and tipping torque on robots.
 
         Parameters
@@ -163,6 +228,8 @@ class Simulator:
             Coil currents, A (positive attracts).
         moment : array_like, shape (R,) or None
             Magnet moments, A m^2 (default: nominal).
+        gap_offset : array_like, shape (R,) or None
+            Each robot's gap minus the nominal one, m (see :meth:`channels`).
 
         Returns
         -------
@@ -171,19 +238,21 @@ class Simulator:
         tau : ndarray, shape (R, 2)
             Torque about the magnet centre, horizontal components, N m.
         """
-        ch = superpose(self.table, pos, coil_xy, currents)
+        ch = self.channels(pos, coil_xy, currents, gap_offset)
         m = self.robot.moment if moment is None else np.asarray(moment, dtype=float)[:, None]
         ch = ch * m
         return ch[:, :3], ch[:, 3:]
 
-    def _velocity(self, F: np.ndarray) -> np.ndarray:
+    def _velocity(self, F: np.ndarray, mu_k, mu_s, moving: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # velocity (R, 2) and whether each robot slides; mu_k, mu_s scalars or (R,)
         v = F[:, :2] / self.drag
-        if self.friction > 0:
-            normal = np.maximum(self.robot.weight - F[:, 2], 0.0)
-            mag = np.linalg.norm(F[:, :2], axis=1)
-            scale = np.maximum(0.0, 1 - self.friction * normal / np.maximum(mag, 1e-300))
-            v = v * scale[:, None]
-        return v
+        if np.all(np.asarray(mu_s) == 0):
+            return v, np.ones(len(v), dtype=bool)
+        normal = np.maximum(self.robot.weight - F[:, 2], 0.0)
+        mag = np.linalg.norm(F[:, :2], axis=1)
+        sliding = moving | (mag > mu_s * normal)
+        scale = np.where(sliding, np.maximum(0.0, 1 - mu_k * normal / np.maximum(mag, 1e-300)), 0.0)
+        return v * scale[:, None], sliding & (scale > 0)
 
     def run(
         self,
@@ -198,6 +267,7 @@ class Simulator:
         record_every: int | None = None,
         moment=None,
         current_factor=None,
+        gap_offset=None,
     ) -> Rollout:
         """Simulate robots through phases of constant coil currents.
 
@@ -225,6 +295,8 @@ class Simulator:
             the other noise is unchanged.
         current_factor : array_like, shape (R, J), optional
             Relative coil current factors replacing the drawn ones.
+        gap_offset : array_like, shape (R,), optional
+            Each robot's gap minus the nominal one, m, replacing the drawn one.
 
         Returns
         -------
@@ -263,6 +335,8 @@ class Simulator:
         moment = moment_drawn if moment is None else np.broadcast_to(np.asarray(moment, dtype=float), (R,))
         if current_factor is not None:
             cur_factor = np.broadcast_to(np.asarray(current_factor, dtype=float), (R, J))
+        cur_factor = cur_factor * self.current_scale
+        gap_offset, mu_k, mu_s = self._draw_rig(noise, rng, R, gap_offset)
 
         W = self.robot.weight
         T0 = self.robot.restoring_torque
@@ -272,11 +346,12 @@ class Simulator:
         edge = self.coils.n * self.coils.pitch / 2
         stray, beyond = edge + self.coils.pitch / 2, edge + self.coils.pitch / 4
         lost = np.zeros(R, dtype=bool)
+        moving = np.zeros(R, dtype=bool)  # every run starts at rest
         path, times, t = [], [], 0.0
         step_no = 0
 
         def observe(p, cur):
-            F, tau = self.force_torque(p, coil_xy, cur, moment)
+            F, tau = self.force_torque(p, coil_xy, cur, moment, gap_offset)
             np.maximum(max_lift, F[:, 2] - W, out=max_lift)
             tq = np.linalg.norm(tau, axis=1)
             normal = W - F[:, 2]
@@ -294,10 +369,11 @@ class Simulator:
                 if record_every and step_no % record_every == 0:
                     path.append(pos.copy())
                     times.append(t)
-                v1 = self._velocity(F)
+                v1, sliding = self._velocity(F, mu_k, mu_s, moving)
                 trial = pos + self.dt * v1
                 F2 = observe(trial, cur)
-                pos = pos + 0.5 * self.dt * (v1 + self._velocity(F2))
+                v2, moving = self._velocity(F2, mu_k, mu_s, sliding)
+                pos = pos + 0.5 * self.dt * (v1 + v2)
                 if noise.diffusion > 0:
                     pos = pos + noise.diffusion * np.sqrt(self.dt) * rng.standard_normal((R, 2))
                 lost |= np.max(np.abs(pos), axis=1) > stray
@@ -319,6 +395,28 @@ class Simulator:
             path=np.array(path) if record_every else None,
             times=np.array(times) if record_every else None,
         )
+
+
+    def _draw_rig(self, noise: Noise, rng: np.random.Generator, R: int, gap_offset):
+        # per-robot gap offset (or None), kinetic and static friction; drawn only when the noise asks
+        if noise.gap_spread > self.gap_span * (1 + 1e-9):
+            raise BadInput(f"noise gap_spread {noise.gap_spread!r} m exceeds the simulator's gap_span "
+                           f"{self.gap_span!r} m; build the Simulator with gap_span >= the spread")
+        if noise.gap_spread > 0:
+            drawn = rng.uniform(-noise.gap_spread, noise.gap_spread, R)
+            gap_offset = drawn if gap_offset is None else gap_offset
+        if gap_offset is not None:
+            gap_offset = np.broadcast_to(np.asarray(gap_offset, dtype=float), (R,))
+            if np.any(np.abs(gap_offset) > self.gap_span * (1 + 1e-9)):
+                raise BadInput(f"gap offsets must lie within +-{self.gap_span!r} m (the simulator's gap_span), "
+                               f"got up to {np.abs(gap_offset).max()!r} m")
+        mu_k, mu_s = self.friction, self.static_friction
+        if noise.kinetic_friction is not None:
+            mu_k = rng.uniform(*noise.kinetic_friction, R)
+            mu_s = np.maximum(mu_s, mu_k)
+        if noise.static_friction is not None:
+            mu_s = np.maximum(rng.uniform(*noise.static_friction, R), mu_k)
+        return gap_offset, mu_k, mu_s
 
 
 def potential_map(sim: Simulator, xs, ys, coil_xy, currents) -> np.ndarray:
