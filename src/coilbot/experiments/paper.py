@@ -51,7 +51,7 @@ import numpy as np
 
 from coilbot.experiments import md_table
 from coilbot.files import write_json, write_text
-from coilbot.layout import Lattice
+from coilbot.layout import WAYPOINT_ACTIONS, Lattice
 from coilbot.mdp.builders import OFF, paper_goal, paper_start, waypoint_mdp
 from coilbot.mdp.model import TabularMDP
 from coilbot.mdp.policy import greedy_from_q, greedy_path
@@ -146,12 +146,42 @@ LEARNERS = {"paper-sarsa": PAPER_READING.run, "q-learning": _q, "expected-sarsa"
 
 
 def physics_case():
-    """(title, mdp, start label) of the physics-estimated MDP, or a note why there is none."""
+    """(title, mdp, start label) of the physics-estimated MDP under the rig prior, and a note on what it changed.
+
+    The rollouts spread over :data:`coilbot.physics.rig.DEFAULT_PRIOR` (gap,
+    friction, coil currents, moment, start); the note says which moves that
+    made uncertain, or that none did and why the row then repeats the
+    deterministic one.
+    """
     from coilbot.mdp.physics import physics_mdp
+    from coilbot.physics.rig import DEFAULT_PRIOR, Rig
 
     n = 4
-    est = physics_mdp(n, step_reward=-5.0, gamma=GAMMA)
-    return ("4x4 physics-estimated MDP", est.mdp, Lattice(n).waypoint_number(*paper_start(n))), None
+    est = physics_mdp(n, step_reward=-5.0, gamma=GAMMA, rig=Rig(), prior=DEFAULT_PRIOR)
+    return ("4x4 physics-estimated MDP (rig prior)", est.mdp, Lattice(n).waypoint_number(*paper_start(n))), \
+        prior_note(est.outcomes, DEFAULT_PRIOR)
+
+
+def prior_note(outcomes, prior) -> str:
+    """One sentence on how far the rig ``prior`` moved the physics MDP (its ``outcomes``) from the deterministic one."""
+    p, sim = outcomes.probabilities, outcomes.simulated
+    best = np.where(sim, p.max(axis=2), np.inf)
+    uncertain = int(np.sum(best < 1))
+    head = (f"Physics row: transition probabilities from {int(outcomes.trials[sim].max())} rollouts per move under the "
+            f"rig prior (gap +-{prior.gap_spread * 1e3:g} mm, kinetic friction {prior.kinetic_friction[0]:g}-"
+            f"{prior.kinetic_friction[1]:g}, static {prior.static_friction[0]:g}-{prior.static_friction[1]:g}, "
+            f"{prior.current_sigma:.0%} coil currents, {prior.moment_sigma:.0%} moment, "
+            f"{prior.start_sigma * 1e3:g} mm start; coilbot.physics.rig.DEFAULT_PRIOR).")
+    if uncertain == 0:
+        return (f"{head} Every one of the {int(sim.sum())} moves still ended on its target in every rollout "
+                "(p = 1.000), so the physics row repeats the deterministic row: the coil patterns are robust to "
+                "the whole prior, and the physics gives no reason for the paper's slip model at these spreads.")
+    s, a = np.unravel_index(np.argmin(best), best.shape)
+    lat = outcomes.lattice
+    dist = outcomes.distribution(*lat.waypoint_point(int(s) + 1), WAYPOINT_ACTIONS[a])
+    where = ", ".join(f"{'off' if pt is None else lat.waypoint_number(*pt)}: {q:.3f}" for pt, q in dist)
+    return (f"{head} {uncertain} of {int(sim.sum())} moves have p < 1 (worst: {WAYPOINT_ACTIONS[a]} from state "
+            f"{int(s) + 1}, outcomes {where}), so the physics row differs from the deterministic one for that reason.")
 
 
 def _learner_stats(model: TabularMDP, vi, s0: int, runs, opt_len: int, opt_return: float | None) -> dict:
@@ -551,9 +581,9 @@ def run_study(seeds: list[int]) -> tuple[dict, dict, list[str]]:
         model, vi, res = keep["paper-sarsa"]
         solved[case.key] = (model, case.n, vi, res, model.state_index(case.start()))
     phys, note = physics_case()
-    if phys is None:
+    if note:
         notes.append(note)
-    else:
+    if phys is not None:
         title, mdp, start = phys
         row, keep = study_case(title, mdp, start, seeds, readings=())
         rows["physics"] = row
