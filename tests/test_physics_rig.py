@@ -106,3 +106,27 @@ def test_prior_draws_per_robot_friction_and_gaps_reproducibly():
     np.testing.assert_array_equal(a.final, b.final)
     assert np.ptp(a.final[:, 0]) > 0  # the robots differ
     assert DEFAULT_PRIOR.noise().kinetic_friction == DEFAULT_PRIOR.kinetic_friction
+
+
+def test_the_camera_of_a_plant_with_latency_sees_the_robot_where_it_was():
+    from coilbot.control.loop import PhysicsPlant
+
+    sim = Simulator(BOARD)
+    start = COIL[0] + [2.5e-3, 0.0]
+    grid = np.zeros((4, 4))
+    grid[1, 1] = 1.0  # coil (2, 2) attracts
+    late = PhysicsPlant(sim, start, latency=0.03)
+    late.set_currents(grid)
+    late.advance(0.05)
+    then = PhysicsPlant(sim, start)
+    then.set_currents(grid)
+    past = []
+    for _ in range(3):  # where the robot was at 0.01, 0.02 and 0.03 s (the camera keeps 10 ms samples)
+        then.advance(0.01)
+        past.append(then.position())
+    seen = late.seen_position()
+    assert min(np.linalg.norm(seen - p) for p in past[:2]) < 1e-9
+    assert np.linalg.norm(seen - late.position()) > 0.1e-3  # it moved on since
+    noisy = PhysicsPlant(sim, start, tracking_sigma=0.05e-3, seed=1)
+    draws = np.array([noisy.seen_position() - start for _ in range(400)])
+    assert draws.std() == pytest.approx(0.05e-3, rel=0.15)

@@ -33,7 +33,10 @@ Reported per case and learner:
   does not) under every reading.
 
 The physics-estimated MDP (``coilbot.mdp.physics.physics_mdp``) is
-studied the same way (no readings table).
+studied the same way (no readings table), its rollouts spread over the
+documented rig prior (:data:`coilbot.physics.rig.DEFAULT_PRIOR`); a note
+says which moves the prior made uncertain, the reason the physics row
+differs from the deterministic one (or that it cannot).
 
 Writes ``paper_sarsa_study.md`` / ``.json``, ``paper_learning_curves.png``,
 ``paper_value_policy.png`` (value heatmaps and greedy arrows on the board,

@@ -469,6 +469,11 @@ def run_robots(
 
 
 def _kernel_constants(sim: Simulator, pair_force) -> tuple:
+    if sim.static_friction != sim.friction or sim.current_scale != 1.0:
+        # the compiled multi-robot kernel models kinetic friction only and commanded currents as delivered
+        raise BadInput("several robots are simulated with kinetic friction only and unscaled currents; got "
+                       f"static_friction {sim.static_friction!r} (kinetic {sim.friction!r}) and current_scale "
+                       f"{sim.current_scale!r}: use a rig without them for multi-robot runs")
     table = sim.table
     tab = (table._coeffs_last, float(table.axis[0]), table.step, table.extent, table.height,
            mu_0 * table.moment_c / (4 * np.pi))
