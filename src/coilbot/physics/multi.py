@@ -370,6 +370,9 @@ def _check_inputs(sim: Simulator, start, currents, durations, polarity, rollouts
 def _draw_noise(sim, start, C, noise, rng, moment, current_factor):
     # the single-robot simulator's draws, in its order, with a robot axis
     N, K = start.shape[:2]
+    if noise.gap_spread > 0 or noise.kinetic_friction is not None or noise.static_friction is not None:
+        raise BadInput("several robots are simulated at the nominal gap and friction: a noise with gap_spread or "
+                       "friction ranges (a rig prior) applies to one robot (Simulator.run) only")
     pos = start + noise.start_sigma * rng.standard_normal((N, K, 2))
     cur_factor = 1 + noise.current_sigma * rng.standard_normal((N, C))
     drawn = sim.robot.moment * (1 + noise.moment_sigma * rng.standard_normal((N, K)))

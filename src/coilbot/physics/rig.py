@@ -166,7 +166,17 @@ class RigPrior:
 #: - 5 % per-coil current: resistor and MOSFET spread of the drivers at a set duty.
 #: - 5 % moment: N52 remanence 1.43-1.48 T and the disc's dimensional tolerance.
 #: - 0.2 mm start offset: where the previous hold left the magnet, plus placement.
-#: Camera latency and tracking noise act in the closed loop only (see :data:`DEFAULT_CAMERA`).
+#: Camera latency and tracking noise act in the closed loop only (see :data:`DEFAULT_CAMERA`):
+#: every waypoint move starts from a robot its hold pattern has settled, so a stale frame shows the
+#: same waypoint, and 0.05 mm of noise is 35 sigma from the 1.8 mm to the nearest other waypoint.
+#:
+#: What it does to the 4x4 physics MDP (``estimate_outcomes``, seed 0, measured when it was added):
+#: under the whole prior 68 of 169 moves have p < 1 (lowest 0.43; 200 rollouts per move).  Each part
+#: alone (gap only, friction only, or currents + moment + start) leaves every move at p = 1 (50
+#: rollouts each).  Friction is the cause, through what it meets: with the nominal spread of
+#: currents, moment and start it makes 68 moves uncertain (lowest 0.42), with the gap spread 24
+#: (lowest 0.5).  A frictionless robot always slides on to the pattern's minimum; with friction a
+#: move that starts a little off, or pulls a little weaker, stalls short of it.
 DEFAULT_PRIOR = RigPrior()
 
 #: Latency and tracking noise of the paper's 1 Hz webcam set-up: a USB webcam frame is

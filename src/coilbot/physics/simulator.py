@@ -50,6 +50,9 @@ DEFAULT_DRAG = 0.1
 class Noise:
     """Independent per-rollout disturbances.
 
+    The draws of the last three fields happen only when they are set, so a
+    seed reproduces the rollouts it gave before they existed.
+
     Parameters
     ----------
     start_sigma : float
@@ -68,9 +71,6 @@ class Noise:
         ``(low, high)``: per-rollout Coulomb coefficients drawn uniformly,
         replacing the simulator's; the static one is raised to at least the
         kinetic one.  None keeps the simulator's.
-
-    Draws beyond the first four fields happen only when they are set, so a
-    seed reproduces the rollouts it gave before they existed.
     """
 
     start_sigma: float = 0.0
