@@ -130,3 +130,20 @@ def test_the_camera_of_a_plant_with_latency_sees_the_robot_where_it_was():
     noisy = PhysicsPlant(sim, start, tracking_sigma=0.05e-3, seed=1)
     draws = np.array([noisy.seen_position() - start for _ in range(400)])
     assert draws.std() == pytest.approx(0.05e-3, rel=0.15)
+
+
+def test_physics_env_takes_a_rig_file(tmp_path):
+    import gymnasium as gym
+
+    import coilbot  # noqa: F401  (registers the envs)
+
+    weak = tmp_path / "weak.toml"
+    weak.write_text(to_toml(RigFile(rig=Rig(current_scale=1e-4)).as_dict()))
+    moved = {}
+    for name, rig in (("nominal", None), ("weak", str(weak))):
+        env = gym.make("coilbot/Physics-v0", n=3, start=(3, 3), noise=False, rig=rig).unwrapped
+        obs, _ = env.reset(seed=0)
+        obs2, *_ = env.step(0)  # NE: centre (3, 3) -> corner (2, 4)
+        moved[name] = np.linalg.norm(obs2[:2] - obs[:2])
+        assert env.core.sim.current_scale == (1.0 if rig is None else 1e-4)
+    assert moved["nominal"] > 2e-3 and moved["weak"] < 1e-5  # 3.56 mm diagonal; a micrometre's creep
