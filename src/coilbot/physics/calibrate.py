@@ -5,7 +5,8 @@ phases (``phases.csv``: loop step, start time, duration, the coils' currents)
 and the tracked positions (``frames.csv``: loop step, time, x, y).  Each loop
 step is one *segment*: the simulator starts it at the position tracked when
 its first phase began, runs its phases, and predicts the position at every
-frame tracked during them.  The residuals, predicted minus tracked, are
+frame tracked during them (time counted from the start of its first
+phase).  The residuals, predicted minus tracked, are
 minimised over the gap, the drag, the kinetic friction (static taken equal)
 and the current scale with :func:`scipy.optimize.least_squares`; the
 uncertainties are the square roots of the diagonal of
@@ -134,7 +135,8 @@ def _segments(logs: list[RigLog], coils) -> list[_Batch]:
         for step in np.unique(log.phase_step):
             k = np.flatnonzero(log.phase_step == step)
             t0, t1 = log.phase_time[k[0]], log.phase_time[k[-1]] + log.phase_duration[k[-1]]
-            before = np.flatnonzero(np.abs(log.frame_time - t0) < 1e-6)
+            # the step's observation: taken just before its first phase (on hardware, a little before)
+            before = np.flatnonzero((log.frame_step == step) & (log.frame_time <= t0 + 1e-6))[-1:]
             inside = np.flatnonzero((log.frame_time > t0 + 1e-6) & (log.frame_time <= t1 + 1e-6))
             if len(before) == 0 or len(inside) == 0:
                 continue
