@@ -20,8 +20,14 @@ are told apart only through friction, whose normal force contains the
 magnet's known weight; on a frictionless rig only their ratio is measured.
 
 Starting each segment from a tracked position makes the fit robust to a
-move that fails (the error does not propagate), at the price of a small
-errors-in-variables bias from the tracking noise of that start.
+move that fails (the error does not propagate), at the price of an
+errors-in-variables bias from the tracking noise of that start, which a
+centre -> corner move (it starts on a hilltop) amplifies.  The quoted
+uncertainties are the formal least-squares ones and leave that bias out:
+on 60 s of synthetic data with 0.02 mm tracking noise (gap 0.52 mm, drag
+0.14, friction 0.12, current 0.92) the fit gave 0.544 +- 0.003 mm,
+0.1446 +- 0.0007, 0.1155 +- 0.0006 and 0.934 +- 0.004: inside 5 % (and
+the gap inside 0.05 mm), but several formal sigmas off.
 """
 
 from __future__ import annotations
