@@ -87,18 +87,19 @@ def board_axes(ax, lattice: Lattice, *, window=None, waypoints: bool = True, obs
         Line style of the coil cell outlines (default light grey, 0.6 pt, behind everything).
     """
     half = lattice.pitch / 2 * MM
-    edge = lattice.n * half  # the board spans [-edge, edge] in x and y
+    ex, ey = lattice.cols * half, lattice.rows * half  # the board spans [-ex, ex] x [-ey, ey]
     style = {"color": "0.85", "lw": 0.6, "zorder": 0, **(grid or {})}
-    for v in np.linspace(-edge, edge, lattice.n + 1):
-        ax.plot([-edge, edge], [v, v], **style)
-        ax.plot([v, v], [-edge, edge], **style)
+    for v in np.linspace(-ey, ey, lattice.rows + 1):
+        ax.plot([-ex, ex], [v, v], **style)
+    for v in np.linspace(-ex, ex, lattice.cols + 1):
+        ax.plot([v, v], [-ey, ey], **style)
     if waypoints:
         xy = board_xy(lattice, lattice.waypoints)
         ax.scatter(xy[:, 0], xy[:, 1], s=3, color="0.6", zorder=1)
     if len(obstacles):
         oxy = board_xy(lattice, [lattice.waypoint_point(o) for o in obstacles])
         ax.scatter(oxy[:, 0], oxy[:, 1], marker="s", s=40, color="k", zorder=3, label="obstacle")
-    x0, x1, y0, y1 = window if window is not None else (-edge - half, edge + half, -edge - half, edge + half)
+    x0, x1, y0, y1 = window if window is not None else (-ex - half, ex + half, -ey - half, ey + half)
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal")
@@ -117,7 +118,8 @@ def board_policy(ax, lattice: Lattice, actions, *, live=None, length: float = 0.
     Parameters
     ----------
     actions : sequence of str, length W
-        Action name (a key of :data:`coilbot.layout.STEPS`) of each waypoint, in paper order.
+        Action name (a key of :data:`coilbot.layout.STEPS`) of each waypoint, in paper order;
+        tied actions joined by ``|`` (:data:`TIE`), each drawn; ``""`` draws nothing.
     live : ndarray of bool, shape (W,), optional
         Waypoints to draw (default all; pass ``~terminal`` to leave terminal states blank).
     length : float
@@ -130,17 +132,21 @@ def board_policy(ax, lattice: Lattice, actions, *, live=None, length: float = 0.
     Returns
     -------
     ndarray of bool, shape (W,)
-        The live waypoints whose action is STAY.
+        The live waypoints whose action is (or ties with) STAY.
     """
     xy = board_xy(lattice, lattice.waypoints)
     live = np.ones(len(xy), bool) if live is None else np.asarray(live, bool)
-    d = np.array([STEPS[a] for a in actions], dtype=float)  # (dr, dc), r downwards
+    names = [[a for a in str(x).split(TIE) if a] for x in actions]  # "" (no action, e.g. terminal): no arrow
+    owner = np.array([k for k, tied in enumerate(names) for _ in tied], dtype=np.int64)
+    d = np.array([STEPS[a] for tied in names for a in tied], dtype=float).reshape(-1, 2)  # (dr, dc), r downwards
     step = length * lattice.pitch / 2 * MM
     u, v = d[:, 1] * step, -d[:, 0] * step
-    move = live & ((u != 0) | (v != 0))
-    ax.quiver(xy[move, 0], xy[move, 1], u[move], v[move], angles="xy", scale_units="xy", scale=1, width=width,
-              color=color, zorder=3)
-    stay = live & ~move
+    still = (u == 0) & (v == 0)
+    move = live[owner] & ~still
+    ax.quiver(xy[owner[move], 0], xy[owner[move], 1], u[move], v[move], angles="xy", scale_units="xy", scale=1,
+              width=width, color=color, zorder=3)
+    stay = np.zeros(len(xy), bool)
+    stay[owner[live[owner] & still]] = True
     if stay.any():
         ax.scatter(xy[stay, 0], xy[stay, 1], marker="x", color="tab:red", s=stay_size, linewidths=1.5, zorder=3,
                    label=stay_label)
@@ -160,7 +166,129 @@ def mark_start_goal(ax, lattice: Lattice, start: int | None, goal: int | None) -
         ax.annotate(f"{word} {state}", (x, y), textcoords="offset points", xytext=(5, 5), fontsize=8)
 
 
+def coil_levels(ax, lattice: Lattice, *, max_current: float, label: str = "coil current (A)"):
+    """An image of every coil's current over its cell (red attracts, blue repels) and its colour bar.
+
+    Returns the ``AxesImage``; ``set_data`` it with a (rows, cols) array of
+    currents, A (coil (i, j) at ``[i - 1, j - 1]``).  One scale,
+    ``±max_current``, for every frame.
+    """
+    half = lattice.pitch / 2 * MM
+    ex, ey = lattice.cols * half, lattice.rows * half
+    im = ax.imshow(np.zeros((lattice.rows, lattice.cols)), cmap="RdBu_r", vmin=-max_current, vmax=max_current,
+                   extent=(-ex, ex, -ey, ey), origin="upper", zorder=-1, interpolation="nearest")
+    ax.figure.colorbar(im, ax=ax, shrink=0.8, label=label)
+    return im
+
+
+def pattern_phases(lattice: Lattice, patterns) -> tuple[list, np.ndarray]:
+    """The coil currents of consecutive moves on one clock.
+
+    Parameters
+    ----------
+    patterns : sequence of ActuationPattern
+        One per move, run back to back from t = 0.
+
+    Returns
+    -------
+    phases : list of (float, float, ndarray)
+        ``(t_start, t_end, currents (rows, cols) A)`` of every phase.
+    move_edges : ndarray, shape (K + 1,)
+        Start of each move and the end of the last, s.
+    """
+    phases, edges, t = [], [0.0], 0.0
+    for pat in patterns:
+        for grid, d in zip(pat.as_grid(lattice.rows, lattice.cols), pat.durations):
+            phases.append((t, t + float(d), grid))
+            t += float(d)
+        edges.append(t)
+    return phases, np.asarray(edges)
+
+
+def path_frame_times(move_edges, *, fps: float, speed: float, min_per_move: int = 12) -> np.ndarray:
+    """Simulated times (s) of an animation's frames: ``speed / fps`` apart, and at least ``min_per_move`` a move.
+
+    ``move_edges`` (K + 1,): start of each move and the end of the last, s.
+    Returns the increasing frame times (F,), the end always last.
+    """
+    edges = np.asarray(move_edges, dtype=float)
+    out = [np.linspace(a, b, max(min_per_move, int(np.ceil((b - a) * fps / speed))), endpoint=False)
+           for a, b in zip(edges[:-1], edges[1:])]
+    return np.concatenate(out + [edges[-1:]])
+
+
+def path_animation(lattice: Lattice, run, patterns, *, max_current: float, fps: float = 10, speed: float = 2.0,
+                   radius: float = 3.125e-3 / 2, min_per_move: int = 12):
+    """The figure and frame function of a simulated path (robot 0 of a :class:`~coilbot.actuation.PathRun`).
+
+    Each frame shows every coil coloured by its current at that instant
+    (:func:`coil_levels`), the planned path, the trail so far, the magnet,
+    the start and the goal.
+
+    Parameters
+    ----------
+    run : PathRun
+    patterns : sequence of ActuationPattern
+        The pattern of each of ``run``'s moves.
+    max_current : float
+        Colour scale of the coils, A.
+    fps, speed : float
+        Frames per second, and simulated seconds per second of animation.
+    radius : float
+        The magnet's, m.
+    min_per_move : int
+        Frames at least per move (:func:`path_frame_times`).
+
+    Returns
+    -------
+    (Figure, callable, ndarray)
+        The figure, ``draw(k)`` that sets it to frame ``k``, and the frame times (F,), s.
+    """
+    from matplotlib.patches import Circle
+
+    phases, edges = pattern_phases(lattice, patterns)
+    edges[-1] = max(edges[-1], float(run.times[-1]))
+    fig, ax = plt.subplots(figsize=(6, 5), dpi=80)
+    board_axes(ax, lattice)
+    coils = coil_levels(ax, lattice, max_current=max_current)
+    ideal = run.ideal * MM
+    ax.plot(ideal[:, 0], ideal[:, 1], "k--", lw=1, label="planned")
+    mark_start_goal(ax, lattice, lattice.waypoint_number(*run.points[0]), lattice.waypoint_number(*run.points[-1]))
+    (trail,) = ax.plot([], [], "-", color="tab:purple", lw=1.4, label="simulated")
+    robot = Circle((ideal[0, 0], ideal[0, 1]), radius * MM, facecolor="tab:purple", edgecolor="k", zorder=5)
+    ax.add_patch(robot)
+    clock = ax.text(0.02, 0.98, "", transform=ax.transAxes, va="top", fontsize=9,
+                    bbox={"facecolor": "w", "alpha": 0.8, "lw": 0})
+    ax.legend(loc="upper right", fontsize=7)
+    times, path = run.times, run.path[:, 0] * MM
+    frame_t = path_frame_times(edges, fps=fps, speed=speed, min_per_move=min_per_move)
+    idx = np.minimum(np.searchsorted(times, frame_t), len(times) - 1)
+    off = np.zeros((lattice.rows, lattice.cols))
+
+    def draw(k):
+        i, t = idx[k], frame_t[k]
+        now = [g for t0, t1, g in phases if t0 <= t < t1]
+        coils.set_data(now[0] if now else off)
+        trail.set_data(path[: i + 1, 0], path[: i + 1, 1])
+        robot.center = (path[i, 0], path[i, 1])
+        clock.set_text(f"t = {t:.2f} s")
+        return coils, trail, robot, clock
+
+    fig.tight_layout()
+    return fig, draw, frame_t
+
+
 # -- grid worlds, in cell coordinates ------------------------------------------------------------
+
+#: Joins tied action names in :func:`policy_arrows` (``"up|left"``).
+TIE = "|"
+
+
+def mark_cells(ax, cells: dict) -> None:
+    """Letters on grid cells, e.g. ``{"S": (3, 0), "G": (3, 11)}`` for a start and a goal (bold, boxed)."""
+    for text, (r, c) in cells.items():
+        ax.text(c, r, text, ha="center", va="center", fontsize=9, fontweight="bold", zorder=5,
+                bbox={"boxstyle": "round,pad=0.15", "facecolor": "w", "edgecolor": "k", "lw": 0.6})
 
 
 def value_heatmap(ax, values: np.ndarray, *, title: str = "", fmt: str = "{:.2f}", mask=None, cmap="viridis",
@@ -201,7 +329,9 @@ def policy_arrows(ax, actions: np.ndarray, *, title: str = "", terminal=None, wa
     ----------
     actions : ndarray of str, shape (rows, cols)
         Action name per cell ("" for none); names in :data:`ARROWS` become
-        arrows, others ("STAY", "-1", ...) are written as text.
+        arrows, others ("STAY", "-1", ...) are written as text.  Tied actions
+        are joined by ``|`` (``"up|left"``, :data:`TIE`): one arrow from the
+        cell centre along each of them.
     terminal, walls : ndarray of bool, shape (rows, cols), optional
         Cells drawn as terminal (green) or walls (grey).
     """
@@ -216,7 +346,14 @@ def policy_arrows(ax, actions: np.ndarray, *, title: str = "", terminal=None, wa
         if terminal is not None and terminal[r, c]:
             ax.add_patch(plt.Rectangle((c - 0.5, r - 0.5), 1, 1, color="tab:green", alpha=0.4))
             continue
-        if name in ARROWS:
+        tied = str(name).split(TIE)
+        if len(tied) > 1 and all(t in ARROWS for t in tied):
+            for t in tied:  # a tie: every best action, each from the centre
+                dx, dy = ARROWS[t]
+                norm = 0.42 / np.hypot(dx, dy)
+                ax.annotate("", xy=(c + dx * norm, r - dy * norm), xytext=(c, r),
+                            arrowprops=dict(arrowstyle="->", color=color, lw=1.2))
+        elif name in ARROWS:
             dx, dy = ARROWS[name]
             norm = 0.35 / np.hypot(dx, dy)
             ax.annotate("", xy=(c + dx * norm, r - dy * norm), xytext=(c - dx * norm, r + dy * norm),
@@ -227,6 +364,40 @@ def policy_arrows(ax, actions: np.ndarray, *, title: str = "", terminal=None, wa
     ax.set_yticks(range(rows))
     ax.grid(False)
     ax.set_title(title, fontsize=10)
+
+
+# -- panels ------------------------------------------------------------------------------------------
+
+#: Width of a figure meant to fill a page's text width, inches (fonts stay >= 7 pt when printed).
+PAGE_WIDTH = 7.5
+
+
+def panel_grid(n: int, *, ncols: int = 3, width: float = PAGE_WIDTH, aspect: float = 0.75, **kw):
+    """``n`` panels in rows of ``ncols`` at page width, laid out without overlaps (constrained layout).
+
+    ``aspect`` is a panel's height over its width; ``kw`` go to
+    ``plt.subplots`` (``sharey=True`` for panels compared on one scale).
+    Unused cells of the last row are removed.  Returns ``(fig, axes)``,
+    ``axes`` a flat list of the ``n`` panels.
+    """
+    ncols = max(1, min(ncols, n))
+    nrows = -(-n // ncols)
+    fig, grid = plt.subplots(nrows, ncols, figsize=(width, width / ncols * aspect * nrows + 0.4), squeeze=False,
+                             layout="constrained", **kw)
+    flat = list(grid.ravel())
+    for ax in flat[n:]:
+        ax.remove()
+    return fig, flat[:n]
+
+
+def shared_clim(*arrays) -> tuple[float, float]:
+    """One colour scale for panels compared with each other: the finite range of all ``arrays`` together."""
+    finite = np.concatenate([np.asarray(a, dtype=float).ravel() for a in arrays])
+    finite = finite[np.isfinite(finite)]
+    if finite.size == 0:
+        return 0.0, 1.0
+    lo, hi = float(finite.min()), float(finite.max())
+    return (lo, hi) if hi > lo else (lo - 0.5, hi + 0.5)
 
 
 # -- saving -----------------------------------------------------------------------------------------

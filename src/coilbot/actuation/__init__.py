@@ -11,6 +11,10 @@
 * :mod:`coilbot.actuation.estimate` — outcome statistics of every move from
   rollouts (counts, probabilities, Wilson intervals); the MDP built from them
   is :func:`coilbot.mdp.physics.physics_mdp`.
+* :mod:`coilbot.actuation.separation` — which moves of two robots may share
+  a phase, derived from two-robot rollouts (coil sharing and disturbance per
+  move type and offset), shipped as a table; the planners' rule on top of it
+  is :class:`coilbot.planning.mapf.physics.PhysicsRule`.
 
 The layer sits above :mod:`coilbot.physics` and below :mod:`coilbot.mdp`.
 """
@@ -24,8 +28,10 @@ from coilbot.actuation.patterns import (
     ActuationPattern,
     PatternParams,
     batch_patterns,
+    check_board,
     coil_array,
     neighbourhood_pattern,
+    params_for,
     pattern_for_move,
 )
 from coilbot.actuation.verify import MoveReport, report_from_rollout, representative_moves, verify_move, verify_pattern
@@ -41,10 +47,12 @@ __all__ = [
     "PathRun",
     "PatternParams",
     "batch_patterns",
+    "check_board",
     "coil_array",
     "estimate_outcomes",
     "move_outcome_counts",
     "neighbourhood_pattern",
+    "params_for",
     "path_actions",
     "pattern_for_move",
     "report_from_rollout",

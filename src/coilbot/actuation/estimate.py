@@ -39,6 +39,7 @@ from coilbot.actuation.patterns import (
     ActuationPattern,
     PatternParams,
     batch_patterns,
+    check_board,
     coil_array,
     pattern_for_move,
 )
@@ -164,7 +165,7 @@ def _neighbourhood(lat: Lattice, r: int, c: int, action: str) -> tuple:
         for dc in range(-WINDOW, WINDOW + 1):
             rr, cc = r + dr, c + dc
             if rr % 2 == 1 and cc % 2 == 1:
-                mask.append(0 < rr < 2 * lat.n and 0 < cc < 2 * lat.n)
+                mask.append(0 < rr < 2 * lat.rows and 0 < cc < 2 * lat.cols)
     return (action, r % 2, tuple(mask))
 
 
@@ -227,6 +228,7 @@ def move_outcome_counts(
     lat = arr.lattice
     sim = sim if sim is not None else Simulator(arr)
     _checks.positive_int(rollouts, "rollouts")
+    check_board(sim, arr)
     members: dict[tuple, list] = {}
     for r, c in lat.waypoints:
         r, c = int(r), int(c)
@@ -235,7 +237,8 @@ def move_outcome_counts(
                 members.setdefault(_neighbourhood(lat, r, c, a), []).append((r, c, a))
     # Batch the neighbourhoods whose patterns share a phase schedule (one simulator run each), in a
     # fixed order, each batch with its own child seed.
-    patterns = {key: pattern_for_move(arr, mem[0][:2], mem[0][2], params=params) for key, mem in members.items()}
+    patterns = {key: pattern_for_move(arr, mem[0][:2], mem[0][2], params=params, polarity=sim.robot.polarity)
+                for key, mem in members.items()}
     batches: dict[tuple, list] = {}
     for key in members:
         sched = (_group_of(lat, *members[key][0]), tuple(np.round(patterns[key].durations, 12)))

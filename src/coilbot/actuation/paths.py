@@ -47,7 +47,8 @@ def path_actions(lattice: Lattice, points) -> list[str]:
     for (r, c), (r2, c2) in zip(pts, pts[1:]):
         for p in ((r, c), (r2, c2)):
             if not lattice.contains(*p) or not lattice.is_waypoint(*p):
-                raise BadInput(f"path point {p} is not a waypoint of the {lattice.size}x{lattice.size} lattice")
+                h, w = lattice.shape
+                raise BadInput(f"path point {p} is not a waypoint of the {h}x{w} lattice")
         step = (r2 - r, c2 - c)
         if step not in names:
             raise BadInput(f"path steps must be single diagonal moves, got {(r, c)} -> {(r2, c2)}")
@@ -156,7 +157,7 @@ def simulate_path(
     lift = np.full(rollouts, -np.inf)
     ratio = np.zeros(rollouts)
     for (r, c), a in zip(pts[:-1], actions):
-        pat = pattern_for_move(sim.coils, (r, c), a, params=params)
+        pat = pattern_for_move(sim.coils, (r, c), a, params=params, polarity=sim.robot.polarity)
         roll = simulate_pattern(sim, pat, pos, noise=later, seed=rng, record_every=record_every, moment=moment)
         paths.append(roll.path[:-1])
         times.append(roll.times[:-1] + t0)
@@ -215,7 +216,8 @@ def rest_positions(sim: Simulator, starts, *, params: PatternParams = DEFAULT_PA
     pts = [(int(r), int(c)) for r, c in starts]
     if not pts:
         return np.zeros((0, 2))
-    xy, amps = batch_patterns(arr, [pattern_for_move(arr, p, "STAY", params=params) for p in pts])
+    pats = [pattern_for_move(arr, p, "STAY", params=params, polarity=sim.robot.polarity) for p in pts]
+    xy, amps = batch_patterns(arr, pats)
     start = arr.lattice.position(np.array([p[0] for p in pts]), np.array([p[1] for p in pts]))
     roll = sim.run(start, xy, amps, [REST_TIME * sim.drag / DEFAULT_DRAG])
     return roll.final

@@ -66,6 +66,9 @@ EXTRAS: dict[str, tuple[str, str]] = {
     "safetensors": ("safetensors", "deep"),
     "cv2": ("OpenCV", "hardware"),
     "serial": ("pyserial", "hardware"),
+    "fastapi": ("FastAPI", "lab"),
+    "uvicorn": ("uvicorn", "lab"),
+    "websockets": ("websockets", "lab"),
 }
 
 

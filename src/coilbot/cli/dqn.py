@@ -13,6 +13,28 @@ from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
 
+def _board_size(env: str, board: Optional[int], board_file: Optional[Path]) -> Optional[int]:
+    """``--board N``, or the coils per side of ``--board-file``: a run's config records its board as N.
+
+    So the file must be square, and for Physics-v0 have the paper's coils, magnet and oil.
+    """
+    if board_file is None:
+        return board
+    from coilbot.boardfile import paper_board
+
+    spec = _options.resolve_board(board, board_file)
+    lat = spec.lattice
+    if lat.rows != lat.cols:
+        raise BadInput(f"train-dqn records its board as coils per side; the board file's {lat.dims} board is not "
+                       "square (train on it from Python with the env's n=Lattice(rows, cols))")
+    paper = paper_board(lat.n)
+    physics = (spec.coils, spec.robot, spec.drag, spec.pattern_current)
+    if env == "coilbot/Physics-v0" and physics != (paper.coils, paper.robot, paper.drag, paper.pattern_current):
+        raise BadInput("train-dqn records Physics-v0 by coils per side, not a board file's coils, magnet and oil; "
+                       "train on them from Python with the env's sim=board.simulator()")
+    return lat.n
+
+
 def _env_kwargs(env: str, board: Optional[int], goal: Optional[str], start: Optional[str], case: Optional[str]) -> dict:
     kw: dict = {}
     if board is not None:
@@ -71,8 +93,11 @@ def check_run_dir(out: Path, *, resume: bool, overwrite: bool) -> None:
 
 
 def build_config(ctx: typer.Context, values: dict, *, config: Optional[Path], resume: bool, out: Path):
-    """The DQNConfig of a train-dqn call: a base (``--config``, the run being resumed, or the options), then
-    every option given on the command line overriding its field."""
+    """The DQNConfig of a train-dqn call.
+
+    The base is ``--config``, the run being resumed, or the options; every option given on the command line
+    then overrides its field.
+    """
     from coilbot.deep.dqn import VARIANTS, DQNConfig
 
     base = None
@@ -98,7 +123,7 @@ def build_config(ctx: typer.Context, values: dict, *, config: Optional[Path], re
             raise BadInput(f"unknown DQN variant {values['variant']!r}; expected one of {', '.join(VARIANTS)}")
         fields.update(VARIANTS[values["variant"]], variant=values["variant"])
     fields.update({field: values[opt] for opt, field in CONFIG_FIELDS.items() if _given(ctx, opt)})
-    given_env = [o for o in ENV_OPTIONS if _given(ctx, o)]
+    given_env = [o for o in ENV_OPTIONS if _given(ctx, o) or (o == "board" and _given(ctx, "board_file"))]
     if given_env:
         kw = _env_kwargs(fields["env_id"], *(values[o] if o in given_env else None for o in ENV_OPTIONS))
         fields["env_kwargs"] = {**fields["env_kwargs"], **kw}
@@ -132,6 +157,7 @@ def train_dqn(
     out: Path = typer.Option(..., "--out", help="Run directory (checkpoint, config.json, train.csv, eval.csv, run.json)."),
     env: str = typer.Option("coilbot/Pixels-v0", "--env", help="Gymnasium id: coilbot/Pixels-v0, coilbot/Lattice-v0, coilbot/Waypoint-v0, ..."),
     board: Optional[int] = typer.Option(None, "--board", help="Board size: coils per side (default 11)."),
+    board_file: Optional[Path] = _options.board_file_option(),
     steps: int = typer.Option(300_000, "--steps", help="Environment steps of training (lecture: episodes = steps / 20)."),
     variant: str = typer.Option("coilbot", "--variant", help="lecture, paper, double, dueling, nstep or coilbot."),
     seed: int = typer.Option(0, "--seed"),
@@ -167,21 +193,33 @@ def train_dqn(
 
     if tensorboard and importlib.util.find_spec("tensorboard") is None:
         raise BadInput("--tensorboard needs the tensorboard package, which is not installed: pip install tensorboard")
-    values = {k: v for k, v in ctx.params.items()}
+    values = {**ctx.params, "board": _board_size(env, board, board_file)}
     check_run_dir(out, resume=resume, overwrite=overwrite)
     if variant == "lecture" and config is None:
         if resume:
             raise BadInput("the lecture DQN cannot be resumed; train it again with --overwrite")
-        kw = _env_kwargs(env, board, goal, start, case)
+        kw = _env_kwargs(env, values["board"], goal, start, case)
         summary = _train_lecture(out, env, kw, steps, seed)
     else:
-        from coilbot.deep.dqn import train
-
         cfg = build_config(ctx, values, config=config, resume=resume, out=out)
         mode = "resume" if resume else "overwrite" if overwrite else "new"
         record = _record(mode, [cfg.seed], total_steps=cfg.total_steps, variant=cfg.variant, env_id=cfg.env_id)
-        summary = train(cfg, out, resume=resume, progress=progress, record=record, tensorboard=tensorboard)
+        summary = _train_config(cfg, out, resume=resume, progress=progress, record=record, tensorboard=tensorboard)
     typer.echo(json.dumps(summary) if as_json else "\n".join(f"{k}: {v}" for k, v in summary.items()))
+
+
+def _train_config(cfg, out: Path, **kw) -> dict:
+    """Train a config: the single-robot DQN, or the shared DQN when ``env_id`` names a multi-robot env."""
+    from coilbot.deep.dqn import train
+    from coilbot.envs.multi import ENV_NAMES
+
+    if cfg.env_id not in ENV_NAMES:
+        return train(cfg, out, **kw)
+    from coilbot.deep.shared_dqn import train_shared
+
+    if kw.pop("resume"):
+        raise BadInput(f"--resume is not supported for the shared multi-robot DQN ({cfg.env_id!r}); train afresh")
+    return train_shared(cfg, out, **kw)
 
 
 def _train_lecture(out: Path, env_id: str, kw: dict, steps: int, seed: int) -> dict:
@@ -256,9 +294,10 @@ def evaluate(
     video_episodes: int = typer.Option(3, "--video-episodes", help="Episodes in the --video."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
-    """Greedy success rate, mean steps and mean return of a trained checkpoint on its env."""
-    from coilbot.deep.dqn import evaluate_policy
+    """Greedy success rate, mean steps and mean return of a trained checkpoint on its env.
 
+    A shared multi-robot DQN reports joint success (every robot on its goal).
+    """
     _checks.positive_int(episodes, "--episodes")
     _checks.positive_int(video_episodes, "--video-episodes")
     if video is not None:
@@ -268,6 +307,29 @@ def evaluate(
     if not cfg_file.is_file():
         raise BadInput(f"{checkpoint} is not a checkpoint: no config.json in {path}")
     doc = json.loads(cfg_file.read_text(encoding="utf-8"))
+    if doc.get("config", {}).get("env_id") in _multi_env_names():
+        if video is not None:
+            raise BadInput(f"--video records single-robot checkpoints; {checkpoint} is a shared multi-robot DQN "
+                           "(evaluate it without --video)")
+        from coilbot.deep.shared_dqn import evaluate_shared_checkpoint
+
+        result = evaluate_shared_checkpoint(path, episodes=episodes, seed=seed)
+    else:
+        result = _evaluate_single(path, doc, episodes, seed, video, video_episodes)
+    if as_json:
+        typer.echo(json.dumps(result))
+    else:
+        typer.echo(
+            f"episodes {result['episodes']}  success {result['success_rate']:.1%}  "
+            f"mean steps {result['mean_steps']:.2f}  mean return {result['mean_return']:.3f}"
+            + (f"  video {video} ({result['video_frames']} frames)" if video is not None else "")
+        )
+
+
+def _evaluate_single(path: Path, doc: dict, episodes: int, seed: int, video, video_episodes: int) -> dict:
+    """Greedy evaluation of a single-robot run directory, and its --video."""
+    from coilbot.deep.dqn import evaluate_policy
+
     act, env = load_actor(path, doc)
     result = evaluate_policy(act, env, episodes, seed)
     if video is not None:
@@ -277,11 +339,10 @@ def evaluate(
         frames = episode_frames(act, shown, min(video_episodes, episodes), seed)
         save_video(frames, video, fps=shown.metadata.get("render_fps", 4), scale=4)
         result = {**result, "video": str(video), "video_frames": len(frames)}
-    if as_json:
-        typer.echo(json.dumps(result))
-    else:
-        typer.echo(
-            f"episodes {result['episodes']}  success {result['success_rate']:.1%}  "
-            f"mean steps {result['mean_steps']:.2f}  mean return {result['mean_return']:.3f}"
-            + (f"  video {video} ({result['video_frames']} frames)" if video is not None else "")
-        )
+    return result
+
+
+def _multi_env_names() -> tuple[str, ...]:
+    from coilbot.envs.multi import ENV_NAMES
+
+    return ENV_NAMES

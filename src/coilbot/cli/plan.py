@@ -1,16 +1,18 @@
 """``coilbot plan``: the paper's deterministic shortest path on the waypoint board, or a joint plan.
 
 One robot (``--start/--goal`` or a single ``--robot S:G``): the paper's
-backward recursion, as before.  Several ``--robot S:G``: a joint plan under
-the separation rule (``--separation``, lattice units; default 6 = 15.12 mm,
-the paper's "approximately 15 mm apart at all times", until the
-physics-derived rule lands) by :func:`coilbot.planning.mapf.plan`.
+backward recursion, as before.  Several ``--robot S:G``: a joint plan by
+:func:`coilbot.planning.mapf.plan` under the rule derived from the physics
+(:class:`~coilbot.planning.mapf.physics.PhysicsRule`: coil sharing and
+simulated disturbance, per move type), or with ``--separation K`` under a
+fixed separation of ``K`` lattice units (2.52 mm each on the paper's board).
 """
 
 from __future__ import annotations
 
 import json
 from enum import Enum
+from pathlib import Path
 
 import typer
 
@@ -19,16 +21,22 @@ from coilbot.errors import BadInput
 
 
 class Cost(str, Enum):
+    """Edge costs of ``coilbot plan``: one per move, or the centre-to-centre distance."""
+
     steps = "steps"
     distance = "distance"
 
 
 class Objective(str, Enum):
+    """What a multi-robot plan minimises: the sum of the robots' costs, or the last arrival."""
+
     sum = "sum"
     makespan = "makespan"
 
 
 class Planner(str, Enum):
+    """The multi-robot planners; ``auto`` picks exact, CBS or prioritized by problem size."""
+
     auto = "auto"
     exact = "exact"
     cbs = "cbs"
@@ -44,13 +52,22 @@ def parse_robot(spec: str) -> tuple[int, int]:
         raise BadInput(f"--robot takes START:GOAL in paper state numbers, e.g. 138:85; got {spec!r}") from None
 
 
-def joint_plan(board: int, robots: list[tuple[int, int]], objective: str, planner: str, separation: float,
+def joint_plan(board, robots: list[tuple[int, int]], objective: str, planner: str, separation: float | None,
                obstacles: list[int], time_limit: float):
-    """Joint plan of several robots on the board's waypoint graph; returns (JointPlan, Graph)."""
-    from coilbot.planning.mapf import Problem, SeparationRule, board_graph, plan
+    """Joint plan of several robots on the waypoint graph of a square board's Lattice; (JointPlan, Graph).
 
-    graph = board_graph(board, obstacles)
-    problem = Problem.from_labels(SeparationRule(graph, separation), [s for s, _ in robots], [g for _, g in robots])
+    ``separation`` None: the physics-derived rule (the paper's coil pitch); else a fixed separation in lattice
+    units.
+    """
+    from coilbot.planning.mapf import PhysicsRule, Problem, SeparationRule, board_graph, plan
+
+    if board.rows != board.cols:
+        raise BadInput(f"joint plans of several robots need a square board for now, this one is {board.dims}")
+    graph = board_graph(board.n, obstacles, pitch=board.pitch)
+    rule = PhysicsRule(graph, board.n) if separation is None else SeparationRule(graph, separation)
+    if separation is None:
+        rule.check_robots([s for s, _ in robots], [g for _, g in robots])
+    problem = Problem.from_labels(rule, [s for s, _ in robots], [g for _, g in robots])
     return plan(problem, objective=objective, planner=planner, time_limit=time_limit), graph
 
 
@@ -69,22 +86,21 @@ def joint_json(result, graph) -> dict:
     }
 
 
-def plan_path(board: int, start: int | None, goal: int | None, cost: str, obstacles: list[int]):
-    """Run the planner with the paper's default start/goal filled in; return a PathResult."""
-    from coilbot.layout import Lattice
+def plan_path(lat, start: int | None, goal: int | None, cost: str, obstacles: list[int]):
+    """Run the planner on the board of Lattice ``lat`` with the paper's default start/goal filled in; a PathResult."""
     from coilbot.mdp.builders import paper_goal, paper_start
     from coilbot.planning.shortest_path import shortest_path
 
-    lat = Lattice(board)
-    start = lat.waypoint_number(*paper_start(board)) if start is None else start
-    goal = lat.waypoint_number(*paper_goal(board)) if goal is None else goal
-    return shortest_path(board, start, goal, cost=cost, obstacles=obstacles)
+    start = lat.waypoint_number(*paper_start(lat)) if start is None else start
+    goal = lat.waypoint_number(*paper_goal(lat)) if goal is None else goal
+    return shortest_path(lat, start, goal, cost=cost, obstacles=obstacles)
 
 
 @app.command()
 def plan(
-    board: int = typer.Option(11, "--board", help=_options.BOARD_HELP),
-    start: int = typer.Option(None, "--start", help="Start state, paper numbering (default: centre of coil (n, n))."),
+    board: int = typer.Option(None, "--board", help=_options.BOARD_HELP),
+    board_file: Path = _options.board_file_option(),
+    start: int = typer.Option(None, "--start", help="Start state, paper numbering (default: centre of the last coil)."),
     goal: int = typer.Option(None, "--goal", help="Goal state, paper numbering (default: centre of coil (1, 1))."),
     cost: Cost = typer.Option(
         Cost.distance, "--cost",
@@ -100,9 +116,9 @@ def plan(
         help="Joint plans: auto (CBS up to 8 robots, else prioritized), exact, cbs or prioritized.",
     ),
     separation: float = typer.Option(
-        6.0, "--separation",
-        help="Joint plans: robots stay this many lattice units apart at every instant (default 6 = 15.12 mm, "
-        "the paper's ~15 mm, until the physics-derived rule lands).",
+        None, "--separation",
+        help="Joint plans: robots stay this many lattice units (2.52 mm each) apart at every instant, instead of "
+        "the default rule derived from the physics (coil sharing and simulated disturbance, per move type).",
     ),
     time_limit: float = typer.Option(10.0, "--time-limit", help="Joint plans: planning time limit, seconds."),
     as_json: bool = typer.Option(
@@ -112,16 +128,17 @@ def plan(
     ),
 ) -> None:
     """Optimal waypoint path by backward recursion, or a joint plan for several robots (--robot S:G repeated)."""
+    lat = _options.resolve_board(board, board_file).lattice
     robots = [parse_robot(r) for r in robot or []]
     if robots and (start is not None or goal is not None):
         raise BadInput("give robots either with --start/--goal (one robot) or with --robot START:GOAL, not both")
     if len(robots) > 1:
-        _plan_joint(board, robots, objective.value, planner.value, separation, list(obstacle or []), time_limit,
+        _plan_joint(lat, robots, objective.value, planner.value, separation, list(obstacle or []), time_limit,
                     as_json)
         return
     if robots:
         start, goal = robots[0]
-    res = plan_path(board, start, goal, cost.value, list(obstacle or []))
+    res = plan_path(lat, start, goal, cost.value, list(obstacle or []))
     if as_json:
         typer.echo(json.dumps(res.to_json(), allow_nan=False))
         return
@@ -129,7 +146,7 @@ def plan(
     from rich.table import Table
 
     typer.echo(
-        f"{res.path[0]} -> {res.path[-1]} on the {board}x{board} board: {res.moves} move(s), "
+        f"{res.path[0]} -> {res.path[-1]} on the {lat.dims} board: {res.moves} move(s), "
         f"{cost.value} cost {res.cost:.6g}" + (f", obstacles {', '.join(map(str, obstacle))}" if obstacle else "")
     )
     table = Table()
@@ -151,7 +168,7 @@ def _plan_joint(board, robots, objective, planner, separation, obstacles, time_l
     from rich.table import Table
 
     typer.echo(
-        f"{len(robots)} robots on the {board}x{board} board ({out['planner']}, "
+        f"{len(robots)} robots on the {board.dims} board ({out['planner']}, "
         f"{'optimal' if out['optimal'] else 'not proved optimal'} for the {objective}): makespan {out['makespan']}, "
         f"sum of costs {out['sum_of_costs']}, closest approach {out['min_separation_mm']:.2f} mm"
     )

@@ -12,13 +12,12 @@ from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
 
-def load_policy(spec: str, n: int, goal: int):
-    """``"dp"`` (value iteration for ``goal``) or a JSON file with a ``policy`` object ``{state: action}``."""
+def load_policy(spec: str, lattice, goal: int):
+    """``"dp"`` (value iteration for ``goal`` on the board of ``lattice``) or a JSON file ``{state: action}``."""
     from coilbot.control.loop import dp_policy, policy_from_mapping
-    from coilbot.layout import Lattice
 
     if spec == "dp":
-        return dp_policy(n, goal)
+        return dp_policy(lattice, goal)
     path = Path(spec)
     if not path.is_file():
         raise BadInput(f"--policy must be 'dp' or a JSON policy file, got {spec!r} (no such file)")
@@ -30,23 +29,40 @@ def load_policy(spec: str, n: int, goal: int):
     if not isinstance(mapping, dict):
         raise BadInput(f"policy file {spec} must hold {{state: action}} or {{'policy': {{state: action}}}} "
                        "(e.g. `coilbot learn --json` output)")
-    return policy_from_mapping(mapping, Lattice(n))
+    return policy_from_mapping(mapping, lattice)
 
 
-def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal: int | None, size: int,
+def load_intrinsics(path: str | None):
+    """``(K (3, 3), dist)`` of a real camera from its JSON file (``--intrinsics``)."""
+    import numpy as np
+
+    if path is None:
+        raise BadInput("a real camera needs --intrinsics FILE.json with its 'K' (3x3) and 'dist' (OpenCV order)")
+    try:
+        cal = json.loads(Path(path).read_text(encoding="utf-8"))
+        return np.asarray(cal["K"], float).reshape(3, 3), np.asarray(cal["dist"], float).ravel()
+    except (OSError, KeyError, TypeError, ValueError) as exc:
+        raise BadInput(f"--intrinsics {path}: need a JSON file with 'K' and 'dist' ({exc})") from None
+
+
+def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal: int | None, spec,
                 board_map: str | None, max_steps: int, seed: int, intrinsics: str | None, log_dir: Path | None,
                 rig=None, frame_interval: float | None = None):
-    """Run the loop from the CLI arguments; return ``(LoopResult, written paths)``."""
+    """Run the loop from the CLI arguments; return ``(LoopResult, written paths)``.
+
+    ``spec`` is the :class:`~coilbot.boardfile.Board` of ``--board``/``--board-file``
+    (:func:`~coilbot.cli._options.resolve_board`); ``rig`` a
+    :class:`~coilbot.physics.rig.Rig` for the virtual rig's physics and camera.
+    """
     from coilbot.experiments.closed_loop import Recorder, log_csv
-    from coilbot.layout import Lattice
     from coilbot.mdp.builders import paper_goal, paper_start
 
-    lat = Lattice(size)
-    start = lat.waypoint_number(*paper_start(size)) if start is None else start
-    goal = lat.waypoint_number(*paper_goal(size)) if goal is None else goal
+    lat = spec.lattice
+    start = lat.waypoint_number(*paper_start(lat)) if start is None else start
+    goal = lat.waypoint_number(*paper_goal(lat)) if goal is None else goal
     for name, s in (("--start", start), ("--goal", goal)):
         lat.waypoint_point(s)  # BadInput when out of range
-    pol = load_policy(policy, size, goal)
+    pol = load_policy(policy, lat, goal)
     simulated = camera == "sim"
     if simulated != (port == "virtual"):
         raise BadInput("--camera sim shows the simulated robot, which only --port virtual moves: use both or neither")
@@ -54,29 +70,26 @@ def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal:
         from coilbot.control.loop import VirtualRig
         from coilbot.hardware.board_map import load_board_map
 
-        bm = load_board_map(board_map) if board_map else None
-        with VirtualRig(size, start, seed=seed, board_map=bm, rig=rig) as vrig:
+        bm = load_board_map(board_map) if board_map else spec.virtual_map()
+        sim = spec.simulator()
+        sim = sim if rig is None else rig.simulator(spec.coils, base=sim.robot)
+        with VirtualRig(spec.coils, start, seed=seed, board_map=bm, sim=sim, params=spec.params(),
+                        rig=rig) as vrig:
             rec = Recorder() if log_dir else None
             result = vrig.run(pol, goal, max_steps=max_steps, on_frame=rec, frame_interval=frame_interval)
     else:
         import time
 
-        import numpy as np
-
         from coilbot.control.loop import HARDWARE_PERIOD, run_loop
         from coilbot.hardware.board import CoilBoard
-        from coilbot.hardware.board_map import default_board_map, load_board_map
+        from coilbot.hardware.board_map import load_board_map
         from coilbot.hardware.camera import OpenCVCamera
         from coilbot.hardware.tracker import Tracker
 
-        if intrinsics is None:
-            raise BadInput("a real camera needs --intrinsics FILE.json with its 'K' (3x3) and 'dist' (OpenCV order)")
-        try:
-            cal = json.loads(Path(intrinsics).read_text(encoding="utf-8"))
-            K, dist = np.asarray(cal["K"], float).reshape(3, 3), np.asarray(cal["dist"], float).ravel()
-        except (OSError, KeyError, ValueError) as exc:
-            raise BadInput(f"--intrinsics {intrinsics}: need a JSON file with 'K' and 'dist' ({exc})") from None
-        bm = load_board_map(board_map) if board_map else default_board_map(size)
+        K, dist = load_intrinsics(intrinsics)
+        bm = load_board_map(board_map) if board_map else spec.board_map
+        if bm is None:
+            raise BadInput(f"a real {lat.dims} board needs its wiring: give --map FILE.toml or a board file with [map]")
         cam = OpenCVCamera(camera)
         try:
             tracker = Tracker(lat, K, dist)
@@ -84,37 +97,66 @@ def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal:
             rec = Recorder() if log_dir else None
             with CoilBoard.open(port, bm) as dev:
                 result = run_loop(dev, cam, tracker, lat, pol, goal, wait=time.sleep, period=HARDWARE_PERIOD,
-                                  max_steps=max_steps, on_frame=rec, clock=time.monotonic,
-                                  frame_interval=frame_interval)
+                                  max_steps=max_steps, on_frame=rec, clock=time.monotonic, params=spec.params(),
+                                  polarity=spec.robot.polarity, frame_interval=frame_interval)
         finally:
             cam.close()
-    paths = []
-    if log_dir:
-        from coilbot.files import write_text
+    if not log_dir:
+        return result, []
+    from coilbot.files import write_text
+    from coilbot.physics.calibrate import frames_csv, phases_csv
 
-        from coilbot.physics.calibrate import frames_csv, phases_csv
-
-        paths.append(write_text(log_dir / "run.csv", log_csv(result.log)))
-        paths.append(write_text(log_dir / "phases.csv", phases_csv(result.phases)))  # for `coilbot calibrate`
-        paths.append(write_text(log_dir / "frames.csv", frames_csv(result.frames)))
-        video = rec.write_video(log_dir / "run.avi")
-        if video is not None:
-            paths.append(video)
-    return result, paths
+    extra = [write_text(log_dir / "phases.csv", phases_csv(result.phases)),  # for `coilbot calibrate`
+             write_text(log_dir / "frames.csv", frames_csv(result.frames))]
+    return result, _write_log(log_dir, log_csv(result.log), rec) + extra
 
 
-def _connection(ctx: typer.Context, port: str, board: str, size: int | None) -> tuple[str, int]:
-    """``(port, board size)`` from the options, accepting 0.1's ``--board PORT`` and ``--size N``."""
-    n = _options.board_size(board, "run --board PORT", "--port PORT")
-    size_given = n is not None and ctx.get_parameter_source("board").name == "COMMANDLINE"
-    if n is None:  # 0.1: --board named the connection
+def joint_closed_loop(robots: list[str], *, port: str, camera: str, size: int, board_map: str | None,
+                      max_steps: int, seed: int, log_dir: Path | None):
+    """Several robots (``--robot S:G`` repeated) on the virtual rig; return ``(JointLoopResult, written paths)``."""
+    from coilbot.cli.plan import parse_robot
+    from coilbot.control.loop import VirtualRig
+    from coilbot.experiments.multi_robot import joint_log_csv, joint_recorder
+    from coilbot.hardware.board_map import load_board_map
+
+    if port != "virtual" or camera != "sim":
+        raise BadInput("several robots run on the virtual rig only (the virtual port and --camera sim) for now")
+    from coilbot.control.joint import joint_planner
+    from coilbot.planning.mapf import PhysicsRule
+
+    pairs = [parse_robot(r) for r in robots]
+    starts, goals = [s for s, _ in pairs], [g for _, g in pairs]
+    rule = PhysicsRule.for_board(size)
+    for i, (s, g) in enumerate(pairs):
+        rule.graph.node(s, f"start of robot {i}"), rule.graph.node(g, f"goal of robot {i}")
+    rule.check_robots(starts, goals)
+    bm = load_board_map(board_map) if board_map else None
+    rec = joint_recorder() if log_dir else None
+    with VirtualRig(size, starts, seed=seed, board_map=bm) as rig:
+        result = rig.run_joint(goals, joint_planner(size, goals, rule=rule), max_steps=max_steps, on_frame=rec)
+    return result, (_write_log(log_dir, joint_log_csv(result.log), rec) if log_dir else [])
+
+
+def _write_log(log_dir: Path, csv_text: str, recorder) -> list[Path]:
+    """``run.csv`` and, when frames were recorded, ``run.avi`` in ``log_dir``; the written paths."""
+    from coilbot.files import write_text
+
+    paths = [write_text(log_dir / "run.csv", csv_text)]
+    video = recorder.write_video(log_dir / "run.avi")
+    return paths + ([video] if video is not None else [])
+
+
+def _connection(ctx: typer.Context, port: str, board: str | None, size: int | None) -> tuple[str, int | None]:
+    """``(port, board size or None)`` from the options, accepting 0.1's ``--board PORT`` and ``--size N``."""
+    n = None if board is None else _options.board_size(board, "run --board PORT", "--port PORT")
+    if board is not None and n is None:  # 0.1: --board named the connection
         if ctx.get_parameter_source("port").name == "COMMANDLINE":
             raise BadInput(f"--board is the board size (coils per side), got {board!r} beside --port {port}; "
                            f"drop --board {board}")
-        port, n = board, 11
+        port = board
     if size is not None:
         _options.deprecated("run --size N", "--board N")
-        if size_given and n != size:
+        if n is not None and n != size:
             raise BadInput(f"--size {size} and --board {board} disagree; give only --board N")
         n = size
     return port, n
@@ -128,7 +170,8 @@ def run(
     camera: str = typer.Option("sim", "--camera", help="'sim', a camera index, or a video file / URL."),
     start: int = typer.Option(None, "--start", help="Start state (paper number; default the centre of coil (N, N))."),
     goal: int = typer.Option(None, "--goal", help="Goal state (paper number; default the centre of coil (1, 1))."),
-    board: str = typer.Option("11", "--board", help=_options.BOARD_HELP),
+    board: str = typer.Option(None, "--board", help=_options.BOARD_HELP),
+    board_file: Path = _options.board_file_option(),
     size: int = typer.Option(None, "--size", hidden=True, help="Deprecated spelling of --board N."),
     board_map: str = typer.Option(None, "--map", help=_options.MAP_HELP),
     max_steps: int = typer.Option(60, "--max-steps", help="Moves before giving up."),
@@ -139,6 +182,8 @@ def run(
     frame_interval: float = typer.Option(None, "--frame-interval", help="Also track a frame every S seconds "
                                          "during moves (calibration data for --log)."),
     as_json: bool = typer.Option(False, "--json", help='Print {"reached", "steps", "path", "final_error_mm", ...}.'),
+    robot: list[str] = typer.Option(None, "--robot", help="START:GOAL of a robot; repeat for several (a joint plan "
+                                    "under the physics-derived rule, executed phase by phase)."),
 ) -> None:
     """Closed loop: camera -> waypoint state -> policy -> coil pattern -> board, until the goal or a stop."""
     port, n = _connection(ctx, port, board, size)
@@ -151,7 +196,19 @@ def run(
         raise BadInput(f"--rig sets the simulated rig's physics; it applies to --port virtual only, not {port}")
     if frame_interval is not None:
         _checks.positive_float(frame_interval, "--frame-interval", unit="s")
-    result, paths = closed_loop(policy=policy, port=port, camera=camera, start=start, goal=goal, size=n,
+    spec = _options.resolve_board(n, board_file)
+    if robot and len(robot) > 1:
+        if board_file is not None:
+            raise BadInput("several robots run on the paper's board physics for now: drop --board-file, give --board N")
+        _run_joint(robot, port, camera, spec.lattice.n, board_map, max_steps, seed, log_dir, as_json)
+        return
+    if robot:
+        from coilbot.cli.plan import parse_robot
+
+        if start is not None or goal is not None:
+            raise BadInput("give the robot either with --start/--goal or with --robot START:GOAL, not both")
+        start, goal = parse_robot(robot[0])
+    result, paths = closed_loop(policy=policy, port=port, camera=camera, start=start, goal=goal, spec=spec,
                                 board_map=board_map, max_steps=max_steps, seed=seed, intrinsics=intrinsics,
                                 log_dir=log_dir, rig=None if rig is None else load_rig_file(rig).rig,
                                 frame_interval=frame_interval)
@@ -165,4 +222,22 @@ def run(
         for p in paths:
             typer.echo(f"wrote {p}")
     if not result.reached:
+        raise typer.Exit(code=1)
+
+
+def _run_joint(robots, port, camera, size, board_map, max_steps, seed, log_dir, as_json) -> None:
+    result, paths = joint_closed_loop(robots, port=port, camera=camera, size=size, board_map=board_map,
+                                      max_steps=max_steps, seed=seed, log_dir=log_dir)
+    if as_json:
+        typer.echo(json.dumps(result.as_json(), allow_nan=False))
+    else:
+        sep = "n/a" if result.min_separation_mm is None else f"{result.min_separation_mm:.2f} mm"
+        typer.echo(f"{sum(result.reached)}/{len(robots)} robots reached their goals in {result.steps} phases "
+                   f"({result.stop_reason}); closest approach {sep}, contacts {result.contacts}")
+        for i, (p, e) in enumerate(zip(result.paths, result.final_error_mm)):
+            err = "n/a" if e is None else f"{e:.3f} mm"
+            typer.echo(f"robot {i}: {' '.join(map(str, p))}  (final error {err})")
+        for p in paths:
+            typer.echo(f"wrote {p}")
+    if not all(result.reached):
         raise typer.Exit(code=1)

@@ -24,22 +24,27 @@ import numpy as np
 
 from coilbot import _checks
 from coilbot.errors import BadInput
-from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, Lattice
+from coilbot.layout import WAYPOINT_ACTIONS, CoilArray, Lattice, as_lattice
 from coilbot.progress import Task
 
 
 @dataclass
 class PhysicsPlant:
-    """The simulated robot the virtual board drives.
+    """The simulated robots the virtual board drives: one, or several that feel each other.
 
     ``set_currents`` is the virtual board's ``on_change`` hook; ``advance``
-    integrates the overdamped motion under the latest currents.
+    integrates the overdamped motion under the latest currents with the
+    multi-magnet simulator (:func:`coilbot.physics.multi.run_robots`: coil
+    forces, magnet-magnet forces, hard-disc contacts).  Each phase draws
+    its noise as :meth:`~coilbot.physics.simulator.Simulator.run` would for
+    one robot (start offset, one current factor per driven coil, moment), so
+    a single robot moves exactly as it did under the single-robot simulator.
 
     Parameters
     ----------
     sim : coilbot.physics.simulator.Simulator
-    xy : array_like (2,)
-        Start position, m.
+    xy : array_like (2,) or (K, 2)
+        Start position(s), m.
     noise : coilbot.physics.simulator.Noise, optional
         Per-phase disturbances (current spread, diffusion).
     seed : int or Generator
@@ -48,6 +53,15 @@ class PhysicsPlant:
     tracking_sigma : float
         Tracking noise per axis of :meth:`seen_position`, m (its own random
         stream, so the physics draws do not depend on it).
+
+    Attributes
+    ----------
+    lost : ndarray of bool, shape (K,)
+        Robots that left the board (no longer simulated or drawn).
+    contacts : int
+        Contacts begun between any two robots so far.
+    min_separation : float
+        Smallest centre distance of any two robots so far, m (``inf`` for one robot).
     """
 
     sim: object
@@ -55,52 +69,79 @@ class PhysicsPlant:
     noise: object = None
     seed: object = 0
     t: float = 0.0
-    lost: bool = False
+    lost: np.ndarray = field(default=None)
     currents: np.ndarray = field(default=None, repr=False)
+    contacts: int = 0
+    min_separation: float = float("inf")
     latency: float = 0.0
     tracking_sigma: float = 0.0
 
     def __post_init__(self) -> None:
-        self.xy = np.asarray(self.xy, dtype=float).copy()
-        n = self.sim.coils.n
-        self.currents = np.zeros((n, n)) if self.currents is None else np.asarray(self.currents, float)
+        xy = np.asarray(self.xy, dtype=float)
+        self.single = xy.ndim == 1
+        self.xy = xy.reshape(-1, 2).copy()
+        self.lost = np.zeros(len(self.xy), dtype=bool) if self.lost is None else self.lost
+        shape = (self.sim.coils.rows, self.sim.coils.cols)
+        self.currents = np.zeros(shape) if self.currents is None else np.asarray(self.currents, float)
         self.rng = np.random.default_rng(self.seed)
+        self._walk = self.rng.spawn(1)[0]  # the simulator's own draws and the random walk, apart from rng
         _checks.non_negative_float(self.latency, "camera latency", unit="s")
         _checks.non_negative_float(self.tracking_sigma, "tracking noise", unit="m")
         self.track_rng = self.rng.spawn(1)[0]  # a child stream: the physics draws stay as they were
-        self.history_t, self.history_xy = [0.0], [self.xy.copy()]
+        self.history_t, self.history_xy = [0.0], [self.xy[0].copy()]
 
     def set_currents(self, currents: np.ndarray) -> None:
-        """New coil currents, shape (n, n), A (row i-1, column j-1 for coil (i, j))."""
+        """New coil currents, shape (rows, cols), A (row i-1, column j-1 for coil (i, j))."""
         self.currents = np.asarray(currents, dtype=float).copy()
 
     def advance(self, duration: float) -> None:
         """Let ``duration`` seconds pass under the present currents."""
-        from coilbot.physics.simulator import NO_NOISE
+        from coilbot.physics.multi import run_robots
+        from coilbot.physics.simulator import NO_NOISE, Noise
 
-        if self.lost or duration <= 0:
-            self.t += max(duration, 0.0)
+        lost = np.broadcast_to(np.asarray(self.lost, dtype=bool), (len(self.xy),)).copy()
+        on = np.flatnonzero(self.currents.ravel() != 0)
+        active = np.flatnonzero(~lost)
+        if duration <= 0 or not len(active) or (len(active) == 1 and not len(on)):
+            self.t += max(duration, 0.0)  # one robot without current does not move
             return
-        arr: CoilArray = self.sim.coils
-        on = np.argwhere(self.currents != 0)
-        if len(on):
-            coil_xy = arr.coil_xy(on[:, 0] + 1, on[:, 1] + 1)
-            cur = self.currents[on[:, 0], on[:, 1]][None, :]
-            every = max(1, int(round(0.01 / self.sim.dt))) if self.latency > 0 else None
-            roll = self.sim.run(self.xy, coil_xy, cur, [duration], noise=self.noise or NO_NOISE, seed=self.rng,
-                                record_every=every)
-            if every:  # keep the path at 10 ms for the delayed camera
-                self.history_t += (self.t + roll.times).tolist()
-                self.history_xy += list(roll.path[:, 0])
-            self.xy = roll.final[0].copy()
-            self.lost = bool(roll.lost[0])
+        noise = self.noise or NO_NOISE
+        K, C = len(active), self.sim.coils.n_coils
+        start = self.xy[active] + noise.start_sigma * self.rng.standard_normal((1, K, 2))
+        factor = np.ones((1, C))
+        factor[0, on] = 1 + noise.current_sigma * self.rng.standard_normal((1, len(on)))
+        moment = self.sim.robot.moment * (1 + noise.moment_sigma * self.rng.standard_normal((1, K)))
+        if K == 1 and (self.latency > 0 or _rig_physics(self.sim)):
+            # one robot through the single-robot simulator: it models a rig's static friction and current
+            # scale, which the multi-robot kernel does not, and records the path for the delayed camera
+            every = max(1, int(round(0.01 / self.sim.dt)))
+            roll = self.sim.run(start[0], self.sim.coils.coil_centres[on], self.currents.ravel()[on][None, :],
+                                [duration], moment=moment[0], current_factor=factor[:, on],
+                                noise=Noise(diffusion=noise.diffusion), seed=self._walk, record_every=every)
+            self.history_t += (self.t + roll.times).tolist()
+            self.history_xy += list(roll.path[:, 0])
+        else:
+            roll = run_robots(self.sim, start, self.currents.reshape(1, C), [duration], moment=moment,
+                              current_factor=factor, noise=Noise(diffusion=noise.diffusion), seed=self._walk)
+            self.contacts += int(roll.contacts[0])
+            self.min_separation = min(self.min_separation, float(roll.closest[0]))
+        self.xy[active] = roll.final[0] if roll.final.ndim == 3 else roll.final
+        lost[active] = roll.lost[0] if roll.lost.ndim == 2 else roll.lost
+        self.lost = lost
         self.t += duration
         self.history_t.append(self.t)
-        self.history_xy.append(None if self.lost else self.xy.copy())
+        self.history_xy.append(None if self.lost[0] else self.xy[0].copy())
+
+    def positions(self) -> np.ndarray:
+        """Every robot's position, shape (K, 2), m; NaN rows for robots that left the board."""
+        out = self.xy.copy()
+        out[np.broadcast_to(np.asarray(self.lost, dtype=bool), (len(out),))] = np.nan
+        return out
 
     def position(self):
-        """The robot's position (m), or None once it has left the board."""
-        return None if self.lost else self.xy.copy()
+        """The (first) robot's position (m), or None once it has left the board."""
+        xy = self.positions()[0]
+        return None if np.any(np.isnan(xy)) else xy
 
     def seen_position(self):
         """What the camera sees: the position ``latency`` ago plus tracking noise (m), or None when lost then."""
@@ -114,13 +155,25 @@ class PhysicsPlant:
         return xy + self.tracking_sigma * self.track_rng.standard_normal(2) if self.tracking_sigma > 0 else xy.copy()
 
 
-def pattern_currents(pattern, n: int) -> list[tuple[np.ndarray, float]]:
-    """The phases of an ActuationPattern as ``(currents (n, n) A, duration s)``."""
-    return [(grid, float(dur)) for grid, dur in zip(pattern.as_grid(n), pattern.durations)]
+def _rig_physics(sim) -> bool:
+    # whether the simulator has what only the single-robot simulator models (a rig's)
+    return sim.static_friction != sim.friction or sim.current_scale != 1.0 or bool(sim.gap_tables)
+
+
+def pattern_currents(pattern, board) -> list[tuple[np.ndarray, float]]:
+    """The phases of an ActuationPattern as ``(currents (rows, cols) A, duration s)``.
+
+    ``board``: coils per side of a square board, a Lattice or a CoilArray.
+    """
+    lat = as_lattice(board)
+    grids = pattern.as_grid(lat.rows, lat.cols)
+    return [(grid, float(dur)) for grid, dur in zip(grids, pattern.durations)]
 
 
 @dataclass(frozen=True)
 class StepLog:
+    """One closed-loop step as logged: what was tracked, commanded and measured."""
+
     step: int
     time_s: float
     state: int | None
@@ -133,6 +186,8 @@ class StepLog:
 
 @dataclass(frozen=True)
 class LoopResult:
+    """The outcome of one closed-loop run."""
+
     reached: bool
     steps: int
     path: list[int]
@@ -145,6 +200,7 @@ class LoopResult:
     frames: list = field(default_factory=list)
 
     def as_json(self) -> dict:
+        """The result as a JSON object (the fields of ``run --json``)."""
         return {"reached": self.reached, "steps": self.steps, "path": self.path,
                 "final_error_mm": self.final_error_mm, "stop_reason": self.stop_reason}
 
@@ -178,24 +234,50 @@ def policy_from_mapping(mapping: Mapping, lattice: Lattice) -> Callable[[int], s
     return policy
 
 
-def dp_policy(n: int, goal: int, *, case: str = "deterministic") -> Callable[[int], str]:
-    """Value-iteration policy of the paper's waypoint MDP with ``goal`` (paper state number)."""
+def dp_policy(board, goal: int, *, case: str = "deterministic") -> Callable[[int], str]:
+    """Value-iteration policy of the paper's waypoint MDP with ``goal`` (paper state number).
+
+    ``board``: coils per side of a square board, a Lattice or a CoilArray.
+    """
     from coilbot.mdp.builders import waypoint_mdp
     from coilbot.planning import value_iteration
 
-    mdp = waypoint_mdp(n, case, goal=goal)
+    lat = as_lattice(board)
+    mdp = waypoint_mdp(lat, case, goal=goal)
     res = value_iteration(mdp)
-    return policy_from_mapping({mdp.states[s]: mdp.actions[int(a)] for s, a in enumerate(res.policy)}, Lattice(n))
+    return policy_from_mapping({mdp.states[s]: mdp.actions[int(a)] for s, a in enumerate(res.policy)}, lat)
 
 
 #: Loop period on hardware, s: the paper's camera runs at 1 Hz, one observation per second at most.
 HARDWARE_PERIOD = 1.0
 
 
+def apply_frames(board, frames, wait: Callable[[float], None]) -> float:
+    """Drive ``(currents (rows, cols) A, duration s)`` frames: each one atomic board update, then wait; return the time."""
+    spent = 0.0
+    for currents, duration in frames:
+        board.set_currents(currents)
+        wait(duration)
+        spent += duration
+    return spent
+
+
+def timer(wait: Callable[[float], None], clock: Callable[[], float] | None):
+    """``(wait that also sums the time, clock)``: the clock is ``clock`` or that sum."""
+    elapsed = [0.0]
+
+    def waited(seconds: float) -> None:
+        wait(seconds)
+        elapsed[0] += seconds
+
+    return waited, clock or (lambda: elapsed[0])
+
+
 def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], str], goal: int, *,
              wait: Callable[[float], None] = time.sleep, max_steps: int = 60, period: float = 0.0,
              truth: Callable[[], object] | None = None, on_frame: Callable[[np.ndarray, StepLog], None] | None = None,
-             clock: Callable[[], float] | None = None, frame_interval: float | None = None) -> LoopResult:
+             clock: Callable[[], float] | None = None, params=None, polarity: int = 1,
+             frame_interval: float | None = None) -> LoopResult:
     """Drive the robot to waypoint ``goal`` under ``policy``; see the module docstring.
 
     Parameters
@@ -224,28 +306,36 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
     frame_interval : float, optional
         Also track a frame every this many seconds during moves (into
         ``LoopResult.frames``, for ``coilbot calibrate``).
+    params : PatternParams, optional
+        Pattern numbers (default :data:`~coilbot.actuation.DEFAULT_PARAMS`);
+        for a board file's board, its :meth:`~coilbot.boardfile.Board.params`.
+    polarity : int
+        The robot's, +1 north up or -1 south up (the patterns' currents reversed).
     """
-    from coilbot.actuation import pattern_for_move
+    from coilbot.actuation import DEFAULT_PARAMS, pattern_for_move
 
-    goal_rc = lattice.waypoint_point(goal)
-    elapsed = [0.0]
-
-    now = clock or (lambda: elapsed[0])
+    params = DEFAULT_PARAMS if params is None else params
+    plain_wait, now = timer(wait, clock)
     phases: list = []
     frames: list = []
+    note = {"step": 0, "grid": None}
 
-    def waited(seconds: float, currents: np.ndarray, step: int) -> None:
-        phases.append((step, now(), seconds, currents))
-        chunk = frame_interval if frame_interval else seconds
+    def waited(seconds: float) -> None:
+        # log the phase (calibration data); track frames every frame_interval within it
+        phases.append((note["step"], now(), seconds, note["grid"]))
         left = seconds
         while left > 1e-12:
-            w = min(chunk, left)
-            wait(w)
-            elapsed[0] += w
+            w = min(frame_interval or seconds, left)
+            plain_wait(w)
             left -= w
             if frame_interval and left > 1e-12:
                 seen = tracker.locate(camera.read())
-                frames.append((step, now(), None if seen is None else seen.xy))
+                frames.append((note["step"], now(), None if seen is None else seen.xy))
+
+    def noted(phase_list):
+        for grid, duration in phase_list:
+            note["grid"] = grid
+            yield grid, duration
 
     log: list[StepLog] = []
     path: list[int] = []
@@ -258,42 +348,33 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
             ob = tracker.locate(frame)
             true_xy = truth() if truth is not None else None
             tx, ty = (None, None) if true_xy is None else (float(true_xy[0] * 1e3), float(true_xy[1] * 1e3))
+            action = None if ob is None or ob.state == goal else policy(ob.state)
+            seen = (None, None, None) if ob is None else (ob.state, float(ob.xy[0] * 1e3), float(ob.xy[1] * 1e3))
+            log.append(StepLog(step, now(), *seen, action, tx, ty))
+            if on_frame:
+                on_frame(frame, log[-1])
             if ob is None:
-                entry = StepLog(step, now(), None, None, None, None, tx, ty)
-                log.append(entry)
-                if on_frame:
-                    on_frame(frame, entry)
                 reason = "robot lost"
                 break
             last_xy = ob.xy
             frames.append((step, now(), ob.xy))
             path.append(ob.state)
-            action = None if ob.state == goal else policy(ob.state)
-            entry = StepLog(step, now(), ob.state, float(ob.xy[0] * 1e3), float(ob.xy[1] * 1e3), action, tx, ty)
-            log.append(entry)
-            if on_frame:
-                on_frame(frame, entry)
-            if ob.state == goal:
-                reason = "goal"
-                break
-            if step == max_steps:
+            if ob.state == goal or step == max_steps:
+                reason = "goal" if ob.state == goal else reason
                 break
             try:
-                pattern = pattern_for_move(lattice, ob.point, action)
+                pattern = pattern_for_move(lattice, ob.point, action, params=params, polarity=polarity)
             except BadInput:
                 reason = f"no coil pattern for {action} from state {ob.state}"
                 break
-            spent = 0.0
-            for currents, duration in pattern_currents(pattern, lattice.n):
-                board.set_currents(currents)
-                waited(duration, currents, step)
-                spent += duration
+            note["step"] = step
+            spent = apply_frames(board, noted(pattern_currents(pattern, lattice)), waited)
             if period > spent:
-                waited(period - spent, currents, step)
+                waited(period - spent)
     finally:
         board.all_off()
         task.close()
-    err = None if last_xy is None else float(np.linalg.norm(last_xy - lattice.position(*goal_rc)) * 1e3)
+    err = None if last_xy is None else float(np.linalg.norm(last_xy - lattice.position(*lattice.waypoint_point(goal))) * 1e3)
     steps = max(len(path) - 1, 0)
     return LoopResult(reached=reason == "goal", steps=steps, path=path, final_error_mm=err, stop_reason=reason, log=log,
                       phases=phases, frames=frames)
@@ -302,41 +383,63 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
 class VirtualRig:
     """The whole simulated rig: physics, virtual board on a pty (driven through pyserial), camera, tracker.
 
-    Use as a context manager; :meth:`run` drives one closed-loop run.
-    ``camera`` may be passed in to reuse its precomputed geometry across rigs.
+    Use as a context manager; :meth:`run` drives one robot in closed loop,
+    :meth:`run_joint` several.  ``camera`` may be passed in to reuse its
+    precomputed geometry across rigs.
 
     Parameters
     ----------
-    n : int
-        Board size (8 or 11: a shipped board map).
-    start : int
-        Paper state number where the robot is put.
+    board : int, Lattice or CoilArray
+        Coils per side of a square board, or any board (its coils are
+        ``sim``'s when a simulator is given).
+    start : int or sequence of int
+        Paper state number(s) where the robot(s) are put; several robots feel
+        each other (the plant is the multi-magnet simulator).
     seed : int
         Seeds the physics noise and the camera noise.
     noise : coilbot.physics.simulator.Noise, optional
         Default: 3 % per-coil current spread, redrawn every phase.
+    board_map : BoardMap, optional
+        The electronics; default the shipped map of an 8x8 or 11x11 board,
+        else :func:`~coilbot.hardware.board_map.generated_board_map` (at the
+        coils' current limit).
+    sim : Simulator, optional
+        The physics (a board file's, or a rig's); default the default simulator of ``board``.
+    params : PatternParams, optional
+        Pattern numbers for :func:`run_loop` (default: ``params_for(sim)``).
     rig : coilbot.physics.rig.Rig, optional
-        The simulated rig's physics, camera latency and tracking noise (default: nominal).
+        The camera's latency and tracking noise (its physics: pass ``rig.simulator(...)`` as ``sim``).
     """
 
-    def __init__(self, n: int, start: int, *, seed: int = 0, noise=None, camera=None, board_map=None, rig=None):
-        from coilbot.hardware.board_map import default_board_map
+    def __init__(self, board, start, *, seed: int = 0, noise=None, camera=None, board_map=None, sim=None,
+                 params=None, rig=None):
+        from coilbot.actuation import params_for
         from coilbot.hardware.camera import SimulatedCamera
         from coilbot.hardware.tracker import Tracker
         from coilbot.physics.simulator import Noise, Simulator
 
-        self.lattice = Lattice(n)
-        self.board_map = board_map or default_board_map(n)
-        sim = Simulator(CoilArray(n)) if rig is None else rig.simulator(CoilArray(n))
+        lat = as_lattice(board)
+        coils = board if isinstance(board, CoilArray) else CoilArray(lat.rows, lat.cols, pitch=lat.pitch)
+        sim = Simulator(coils) if sim is None else sim
+        if sim.coils.lattice != lat:
+            raise BadInput(f"the simulator's board {sim.coils.lattice.dims} is not the rig's {lat.dims}")
+        self.lattice = lat
+        self.board_map = board_map or _virtual_map(sim.coils)
+        if (self.board_map.rows, self.board_map.cols) != (lat.rows, lat.cols):
+            raise BadInput(f"the board map {self.board_map.name!r} is {self.board_map.rows}x{self.board_map.cols}, "
+                           f"the board {lat.dims}")
+        self.params = params_for(sim) if params is None else params
         noise = Noise(current_sigma=0.03) if noise is None else noise
-        self.plant = PhysicsPlant(sim, self.lattice.position(*self.lattice.waypoint_point(start)), noise=noise, seed=seed,
+        starts = np.atleast_1d(np.asarray(start))
+        xy = np.array([self.lattice.position(*self.lattice.waypoint_point(int(s))) for s in starts])
+        self.plant = PhysicsPlant(sim, xy[0] if np.ndim(start) == 0 else xy, noise=noise, seed=seed,
                                   latency=0.0 if rig is None else rig.latency,
                                   tracking_sigma=0.0 if rig is None else rig.tracking_sigma)
         self.camera = camera or SimulatedCamera(self.lattice, seed=seed)
         self.camera.position = None  # calibrate on an empty board
         self.tracker = Tracker(self.lattice, self.camera.model.K, self.camera.model.dist)
         self.tracker.calibrate(self.camera.read())
-        self.camera.position = self.plant.seen_position
+        self.camera.position = self.plant.seen_position if self.plant.single else self.plant.positions
         self._server = None
         self.board = None
 
@@ -359,5 +462,35 @@ class VirtualRig:
                 self._server.stop()
 
     def run(self, policy: Callable[[int], str], goal: int, **kwargs) -> LoopResult:
+        """Run ``policy`` to ``goal`` on the simulated rig; keyword arguments go to :func:`run_loop`."""
         return run_loop(self.board, self.camera, self.tracker, self.lattice, policy, goal,
-                        wait=self.plant.advance, truth=self.plant.position, **kwargs)
+                        wait=self.plant.advance, truth=self.plant.position, params=self.params,
+                        polarity=self.plant.sim.robot.polarity, **kwargs)
+
+    def run_joint(self, goals, plan_from=None, **kwargs):
+        """Several robots to ``goals`` (paper numbers) by :func:`coilbot.control.joint.run_joint_loop`.
+
+        ``plan_from`` defaults to :func:`~coilbot.control.joint.joint_planner` under the physics rule;
+        the result's ``min_separation_mm`` and ``contacts`` are the plant's (true, continuous).
+        """
+        from dataclasses import replace
+
+        from coilbot.control.joint import joint_planner, run_joint_loop
+        from coilbot.hardware.tracker import MultiTracker
+
+        plan_from = joint_planner(self.lattice.n, goals) if plan_from is None else plan_from
+        tracker = MultiTracker(self.tracker, self.plant.positions())
+        result = run_joint_loop(self.board, self.camera, tracker, self.lattice, goals, plan_from,
+                                wait=self.plant.advance, truth=self.plant.positions, **kwargs)
+        sep = self.plant.min_separation
+        return replace(result, min_separation_mm=float(sep * 1e3) if np.isfinite(sep) else None,
+                       contacts=self.plant.contacts)
+
+
+def _virtual_map(coils: CoilArray):
+    # the shipped map of an 8x8 or 11x11 board, else a generated one at the coils' current limit
+    from coilbot.hardware.board_map import default_board_map, generated_board_map
+
+    if coils.rows == coils.cols and coils.rows in (8, 11):
+        return default_board_map(coils.rows)
+    return generated_board_map(coils.rows, coils.cols, max_coil_current=coils.max_current)

@@ -10,6 +10,7 @@ from coilbot import _checks
 from coilbot.envs import board_info
 from coilbot.envs.discrete import sample_move
 from coilbot.envs.rendering import RENDER_MODES, BoardRenderer, HumanWindow, check_render_mode, render_or_show
+from coilbot.errors import BadInput
 from coilbot.layout import LATTICE_ACTIONS, STEPS
 from coilbot.mdp.builders import motion_mdp
 from coilbot.mdp.task import PAPER_SLIP, RANDOM, BoardTask
@@ -96,6 +97,9 @@ class PixelsEnv(gym.Env):
         self.task = BoardTask(n, case, "lattice", step_reward=step_reward, goal_reward=goal_reward,
                               edge_reward=edge_reward, slip=slip, goal=goal, start=start)
         self.lattice = self.task.lattice
+        if self.lattice.rows != self.lattice.cols:  # the observation is a square image of the board
+            raise BadInput(f"Pixels-v0 draws square boards only, this one is {self.lattice.dims}; "
+                           "use Lattice-v0 or Physics-v0")
         self.n = self.task.n
         self.motion = motion_mdp(self.task)
         self.rewards = (self.task.step_reward, self.task.goal_reward, self.task.edge_reward)
@@ -149,6 +153,7 @@ class PixelsEnv(gym.Env):
     # -- API --------------------------------------------------------------------
 
     def reset(self, *, seed=None, options=None):
+        """Gymnasium ``reset``: a start (and, with random goals, a goal) and the first stacked frames."""
         super().reset(seed=seed)
         P = self.lattice.n_points
         rng = self.np_random
@@ -168,6 +173,7 @@ class PixelsEnv(gym.Env):
         return self._obs(), self._info()
 
     def step(self, action):
+        """Gymnasium ``step``: sample the move and render the next frame."""
         s2, _ = sample_move(self, self.motion, action)
         self.s = s2
         self.t += 1
@@ -217,6 +223,7 @@ class PixelsEnv(gym.Env):
         return out
 
     def render(self):
+        """Gymnasium ``render``: an RGB frame, or a window in ``human`` mode."""
         return render_or_show(self.render_mode, self._window, self._rgb_frame)
 
     def _rgb_frame(self) -> np.ndarray:
@@ -225,5 +232,6 @@ class PixelsEnv(gym.Env):
         return np.repeat(frame, 3, axis=-1) if frame.shape[-1] == 1 else frame.copy()
 
     def close(self):
+        """Close the ``human`` render window, if one is open."""
         if self._window is not None:
             self._window.close()

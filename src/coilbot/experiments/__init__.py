@@ -23,7 +23,9 @@ REPRODUCE_STEPS: tuple[str, ...] = (
     "paper_figures",
     "dqn",
     "closed_loop",
+    "multi_robot",
     "fidelity",
+    "bench",
 )
 
 

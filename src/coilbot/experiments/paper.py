@@ -82,9 +82,11 @@ class Case:
     short: str = ""
 
     def mdp(self) -> TabularMDP:
+        """The case's waypoint MDP."""
         return waypoint_mdp(self.n, self.case, step_reward=self.step_reward, gamma=GAMMA)
 
     def start(self) -> int:
+        """The paper's start waypoint on this board."""
         return Lattice(self.n).waypoint_number(*paper_start(self.n))
 
 
@@ -121,6 +123,7 @@ class Reading:
         return with_actions(mdp, self.actions)
 
     def run(self, model: TabularMDP, **kw):
+        """Learn on ``model`` under this reading: plain SARSA without a window, else paper-SARSA."""
         if self.window is None:
             return sarsa(model, alpha=paper_alpha(), epsilon=paper_epsilon(), **kw)
         return paper_sarsa(model, window=self.window, window_unit=self.unit, **kw)
@@ -479,24 +482,32 @@ def _markdown(rows: dict, seeds: list[int], notes: list[str], table: list[dict])
 
 
 def plot_curves(rows: dict, path: Path) -> Path:
+    """The learning curves of every case in a grid at page width, on one return scale."""
+    import textwrap
+
     from coilbot import plots
 
-    fig, axes = plots.plt.subplots(1, len(rows), figsize=(4.2 * len(rows), 3.6), squeeze=False)
+    fig, axes = plots.panel_grid(len(rows), ncols=3, sharey=True, sharex=True)
     x = np.arange(1, EPISODES + 1)
-    for ax, row in zip(axes[0], rows.values()):
+    for k, (ax, row) in enumerate(zip(axes, rows.values())):
         for name, color in zip(LEARNERS, ("tab:blue", "tab:orange", "tab:green")):
             st = row["learners"][name]
             ax.plot(x, _smooth(st["curve_median"]), color=color, lw=1, label=name)
             ax.fill_between(x, _smooth(st["curve_p10"]), _smooth(st["curve_p90"]), color=color, alpha=0.15, lw=0)
         if row["optimal_return_start"] is not None:
             ax.axhline(row["optimal_return_start"], color="k", ls="--", lw=0.8, label="optimal policy's return")
-        ax.set_title(row["title"], fontsize=8)
-        ax.set_xlabel("episode")
+        ax.set_title(textwrap.fill(row["title"], 40), fontsize=7)
+        ax.tick_params(labelsize=7)
         ax.set_ylim(-1200, 600)
-    axes[0, 0].set_ylabel("return per episode (10-episode running mean)")
-    axes[0, 0].legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
-    return plots.save(fig, path, dpi=110, tight=False)
+        if k % 3 == 0:
+            ax.set_ylabel("return per episode", fontsize=7)
+        if k >= len(rows) - 3:
+            ax.set_xlabel("episode", fontsize=7)
+            ax.xaxis.set_tick_params(labelbottom=True)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=len(labels), fontsize=7, frameon=False)
+    fig.suptitle("median and 10-90 % band over seeds, 10-episode running mean", fontsize=8)
+    return plots.save(fig, path, dpi=150, tight=False)
 
 
 def _board(ax, mdp: TabularMDP, n: int, V: np.ndarray, policy: np.ndarray, path_idx, title: str):
@@ -513,6 +524,8 @@ def _board(ax, mdp: TabularMDP, n: int, V: np.ndarray, policy: np.ndarray, path_
     plots.board_policy(ax, lat, [mdp.actions[int(a)] for a in policy[:W]], live=live, length=0.6, color="w",
                        width=0.004)
     _draw_path(ax, lat, path_idx, color="tab:red", lw=1.5)
+    if len(path_idx):
+        plots.mark_start_goal(ax, lat, mdp.states[path_idx[0]], lat.waypoint_number(*paper_goal(n)))
     ax.set_title(title, fontsize=7)
     return sc
 
@@ -528,6 +541,7 @@ def _draw_path(ax, lat: Lattice, path_idx, **style) -> None:
 
 
 def plot_boards(solved: dict, path: Path) -> Path:
+    """Plot each case's values (top) and greedy paths (bottom) on the board and save to ``path``."""
     from coilbot import plots
 
     fig, axes = plots.plt.subplots(2, len(solved), figsize=(3.2 * len(solved), 6.6), squeeze=False)
@@ -537,7 +551,7 @@ def plot_boards(solved: dict, path: Path) -> Path:
         op, _ = greedy_path(mdp, vi.policy, s0)
         sc = _board(axes[0, j], mdp, n, res.V, res.policy, lp, f"{title}: paper SARSA, seed 0")
         _board(axes[1, j], mdp, n, vi.V, vi.policy, op, f"{title}: value iteration")
-    fig.colorbar(sc, ax=axes, shrink=0.6, label="V (x: STAY; red: greedy path from the start)")
+    fig.colorbar(sc, ax=axes, shrink=0.6, label="V (expected return); x: STAY, red: greedy path from the start")
     return plots.save(fig, path, dpi=110, tight=False)
 
 

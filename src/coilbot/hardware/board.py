@@ -42,12 +42,14 @@ class Transport(Protocol):
 
     name: str
 
-    def write(self, data: bytes) -> None: ...
+    def write(self, data: bytes) -> None:
+        """Send all of ``data``."""
 
     def read(self, n: int, timeout: float) -> bytes:
         """Up to ``n`` bytes; return as soon as any arrive, ``b""`` after ``timeout`` s."""
 
-    def close(self) -> None: ...
+    def close(self) -> None:
+        """Release the connection."""
 
 
 class CurrentLimitError(BadInput, HardwareError):
@@ -72,6 +74,7 @@ class SerialTransport:
         self._exc = (serial.SerialException, OSError)
 
     def write(self, data: bytes) -> None:
+        """Send all of ``data`` and flush it to the device."""
         try:
             self._ser.write(data)
             self._ser.flush()
@@ -79,6 +82,7 @@ class SerialTransport:
             raise HardwareError(f"serial port {self.name} failed while writing (unplugged?): {exc}") from None
 
     def read(self, n: int, timeout: float) -> bytes:
+        """Up to ``n`` bytes; return as soon as any arrive, ``b""`` after ``timeout`` s."""
         deadline = time.monotonic() + max(timeout, 0.0)
         try:
             while True:
@@ -92,6 +96,7 @@ class SerialTransport:
             raise HardwareError(f"serial port {self.name} is closed: {exc}") from None
 
     def close(self) -> None:
+        """Close the port; errors while closing are ignored (the port may be gone)."""
         try:
             self._ser.close()
         except self._exc:
@@ -264,9 +269,11 @@ class CoilBoard:
         return P.parse_limits(self.request(Cmd.LIMITS, P.pack_limits(coil, total)))
 
     def heartbeat(self) -> None:
+        """Reset the firmware's watchdog."""
         self.request(Cmd.HEARTBEAT)
 
     def status(self) -> P.Status:
+        """The board's status record."""
         return P.parse_status(self.request(Cmd.STATUS))
 
     def read_unit(self, unit: int) -> list[tuple[int, int]]:
@@ -283,20 +290,20 @@ class CoilBoard:
 
         Parameters
         ----------
-        currents : array_like (n, n) or mapping {(row, col): amperes}
+        currents : array_like (rows, cols) or mapping {(row, col): amperes}
             Coil currents in amperes; rows/cols 1-based in the mapping form.
             Coils not in a mapping are switched off.
         """
         b = self.board
         if isinstance(currents, Mapping):
-            table = np.zeros((b.n, b.n))
+            table = np.zeros((b.rows, b.cols))
             for (row, col), amps in currents.items():
                 b.coil(row, col)
                 table[row - 1, col - 1] = amps
         else:
             table = np.asarray(currents, dtype=float)
-            if table.shape != (b.n, b.n):
-                raise BadInput(f"currents must have shape ({b.n}, {b.n}) for board {b.name!r}, got {table.shape}")
+            if table.shape != (b.rows, b.cols):
+                raise BadInput(f"currents must have shape ({b.rows}, {b.cols}) for board {b.name!r}, got {table.shape}")
         if not np.all(np.isfinite(table)):
             raise BadInput("currents must be finite numbers of amperes")
         over = np.argwhere(np.abs(table) > b.max_coil_current + 1e-12)
