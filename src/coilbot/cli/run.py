@@ -200,6 +200,8 @@ def run(
     if robot and len(robot) > 1:
         if board_file is not None:
             raise BadInput("several robots run on the paper's board physics for now: drop --board-file, give --board N")
+        if rig is not None or frame_interval is not None:
+            raise BadInput("--rig and --frame-interval apply to one robot; drop them for several --robot")
         _run_joint(robot, port, camera, spec.lattice.n, board_map, max_steps, seed, log_dir, as_json)
         return
     if robot:
