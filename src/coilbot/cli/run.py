@@ -69,11 +69,13 @@ def _board_map(map_file: str | None, lattice):
 
 
 def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal: int | None, spec,
-                board_map: str | None, max_steps: int, seed: int, intrinsics: str | None, log_dir: Path | None):
+                board_map: str | None, max_steps: int, seed: int, intrinsics: str | None, log_dir: Path | None,
+                rig=None, frame_interval: float | None = None):
     """Run the loop from the CLI arguments; return ``(LoopResult, written paths)``.
 
     ``spec`` is the :class:`~coilbot.boardfile.Board` of ``--board``/``--board-file``
-    (:func:`~coilbot.cli._options.resolve_board`).
+    (:func:`~coilbot.cli._options.resolve_board`); ``rig`` a
+    :class:`~coilbot.physics.rig.Rig` for the virtual rig's physics and camera.
     """
     from coilbot.experiments.closed_loop import Recorder, log_csv
     from coilbot.mdp.builders import paper_goal, paper_start
@@ -92,10 +94,12 @@ def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal:
         from coilbot.control.loop import VirtualRig
 
         bm = _board_map(board_map, lat) or spec.virtual_map()
-        with VirtualRig(spec.coils, start, seed=seed, board_map=bm, sim=spec.simulator(),
-                        params=spec.params()) as rig:
+        sim = spec.simulator()
+        sim = sim if rig is None else rig.simulator(spec.coils, base=sim.robot)
+        with VirtualRig(spec.coils, start, seed=seed, board_map=bm, sim=sim, params=spec.params(),
+                        rig=rig) as vrig:
             rec = Recorder() if log_dir else None
-            result = rig.run(pol, goal, max_steps=max_steps, on_frame=rec)
+            result = vrig.run(pol, goal, max_steps=max_steps, on_frame=rec, frame_interval=frame_interval)
     else:
         import time
 
@@ -116,10 +120,17 @@ def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal:
             with CoilBoard.open(port, bm) as dev:
                 result = run_loop(dev, cam, tracker, lat, pol, goal, wait=time.sleep, period=HARDWARE_PERIOD,
                                   max_steps=max_steps, on_frame=rec, clock=time.monotonic, params=spec.params(),
-                                  polarity=spec.robot.polarity)
+                                  polarity=spec.robot.polarity, frame_interval=frame_interval)
         finally:
             cam.close()
-    return result, (_write_log(log_dir, log_csv(result.log), rec) if log_dir else [])
+    if not log_dir:
+        return result, []
+    from coilbot.files import write_text
+    from coilbot.physics.calibrate import frames_csv, phases_csv
+
+    extra = [write_text(log_dir / "phases.csv", phases_csv(result.phases)),  # for `coilbot calibrate`
+             write_text(log_dir / "frames.csv", frames_csv(result.frames))]
+    return result, _write_log(log_dir, log_csv(result.log), rec) + extra
 
 
 def joint_closed_loop(robots: list[str], *, port: str, camera: str, size: int, board_map: str | None,
@@ -188,7 +199,10 @@ def run(
     max_steps: int = typer.Option(60, "--max-steps", help="Moves before giving up."),
     seed: int = typer.Option(0, "--seed", help="Seed of the simulated noise."),
     intrinsics: str = typer.Option(None, "--intrinsics", help="Camera intrinsics JSON (real camera only)."),
-    log_dir: Path = typer.Option(None, "--log", help="Write run.csv and run.avi into this directory."),
+    log_dir: Path = typer.Option(None, "--log", help="Write run.csv, phases.csv, frames.csv and run.avi here."),
+    rig: Path = typer.Option(None, "--rig", help="Virtual rig: a rig file (TOML) for its physics and camera."),
+    frame_interval: float = typer.Option(None, "--frame-interval", help="Also track a frame every S seconds "
+                                         "during moves (calibration data for --log)."),
     as_json: bool = typer.Option(False, "--json", help='Print {"reached", "steps", "path", "final_error_mm", ...}.'),
     robot: list[str] = typer.Option(None, "--robot", help="START:GOAL of a robot; repeat for several (a joint plan "
                                     "under the physics-derived rule, executed phase by phase)."),
@@ -197,13 +211,21 @@ def run(
     port, n = _connection(ctx, port, board, size)
     _checks.positive_int(max_steps, "--max-steps")
     if log_dir is not None:
-        _options.out_dir(log_dir, "--log", files=("run.csv", "run.avi"))
+        _options.out_dir(log_dir, "--log", files=("run.csv", "run.avi", "phases.csv", "frames.csv"))
     if n is not None:
         limits.board_size(n)
+    from coilbot.cli.calibrate import load_rig_file
+
+    if rig is not None and port != "virtual":
+        raise BadInput(f"--rig sets the simulated rig's physics; it applies to --port virtual only, not {port}")
+    if frame_interval is not None:
+        _checks.positive_float(frame_interval, "--frame-interval", unit="s")
     spec = _options.resolve_board(n, board_file)
     if robot and len(robot) > 1:
         if board_file is not None:
             raise BadInput("several robots run on the paper's board physics for now: drop --board-file, give --board N")
+        if rig is not None or frame_interval is not None:
+            raise BadInput("--rig and --frame-interval apply to one robot; drop them for several --robot")
         _run_joint(robot, port, camera, spec.lattice.n, board_map, max_steps, seed, log_dir, as_json)
         return
     if robot:
@@ -214,7 +236,8 @@ def run(
         start, goal = parse_robot(robot[0])
     result, paths = closed_loop(policy=policy, port=port, camera=camera, start=start, goal=goal, spec=spec,
                                 board_map=board_map, max_steps=max_steps, seed=seed, intrinsics=intrinsics,
-                                log_dir=log_dir)
+                                log_dir=log_dir, rig=None if rig is None else load_rig_file(rig).rig,
+                                frame_interval=frame_interval)
     if as_json:
         typer.echo(json.dumps(result.as_json(), allow_nan=False))
     else:

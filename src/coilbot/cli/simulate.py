@@ -98,6 +98,7 @@ def simulate(
     seed: int = typer.Option(0, "--seed", help="Random seed of the noise."),
     fps: int = typer.Option(10, "--fps", help="Frames per second of the GIF."),
     speed: float = typer.Option(2.0, "--speed", help="Simulated seconds per second of animation."),
+    rig: Path = typer.Option(None, "--rig", help="Rig file (TOML, as `coilbot calibrate` writes) for the physics."),
     as_json: bool = typer.Option(False, "--json", help="Print the deviation summary as one JSON object."),
 ) -> None:
     """Animate the robot following a waypoint path through the coil actuation patterns."""
@@ -116,6 +117,10 @@ def simulate(
     lat = spec.lattice
     points = check_moves(lat, states)
     sim = spec.simulator()
+    if rig is not None:
+        from coilbot.cli.calibrate import load_rig_file
+
+        sim = load_rig_file(rig).rig.simulator(spec.coils, base=sim.robot)
     frame_count(path_duration(sim.coils, points, params=spec.params()), fps=fps, speed=speed)
     run = simulate_path(sim, points, rollouts=1, noise=NOMINAL_NOISE if noise == "nominal" else NO_NOISE, seed=seed,
                         params=spec.params())

@@ -185,7 +185,7 @@ def run_joint_loop(board, camera, tracker, lattice: Lattice, goals: Sequence[int
         Phases before giving up.
     """
     goals = [int(g) for g in goals]
-    arr = CoilArray(lattice.n, lattice.pitch)
+    arr = CoilArray(lattice.n, pitch=lattice.pitch)
     waited, now = timer(wait, clock)
     log, paths, plan, k, replans = [], [[] for _ in goals], None, 0, -1
     reason, last, closest = "max steps", None, np.inf

@@ -48,6 +48,11 @@ class PhysicsPlant:
     noise : coilbot.physics.simulator.Noise, optional
         Per-phase disturbances (current spread, diffusion).
     seed : int or Generator
+    latency : float
+        Camera latency, s: :meth:`seen_position` is the position this long ago.
+    tracking_sigma : float
+        Tracking noise per axis of :meth:`seen_position`, m (its own random
+        stream, so the physics draws do not depend on it).
 
     Attributes
     ----------
@@ -68,6 +73,8 @@ class PhysicsPlant:
     currents: np.ndarray = field(default=None, repr=False)
     contacts: int = 0
     min_separation: float = float("inf")
+    latency: float = 0.0
+    tracking_sigma: float = 0.0
 
     def __post_init__(self) -> None:
         xy = np.asarray(self.xy, dtype=float)
@@ -78,6 +85,10 @@ class PhysicsPlant:
         self.currents = np.zeros(shape) if self.currents is None else np.asarray(self.currents, float)
         self.rng = _checks.rng(self.seed)
         self._walk = self.rng.spawn(1)[0]  # the simulator's own draws and the random walk, apart from rng
+        _checks.non_negative_float(self.latency, "camera latency", unit="s")
+        _checks.non_negative_float(self.tracking_sigma, "tracking noise", unit="m")
+        self.track_rng = self.rng.spawn(1)[0]  # a child stream: the physics draws stay as they were
+        self.history_t, self.history_xy = [0.0], [self.xy[0].copy()]
 
     def set_currents(self, currents: np.ndarray) -> None:
         """New coil currents, shape (rows, cols), A (row i-1, column j-1 for coil (i, j))."""
@@ -100,14 +111,26 @@ class PhysicsPlant:
         factor = np.ones((1, C))
         factor[0, on] = 1 + noise.current_sigma * self.rng.standard_normal((1, len(on)))
         moment = self.sim.robot.moment * (1 + noise.moment_sigma * self.rng.standard_normal((1, K)))
-        roll = run_robots(self.sim, start, self.currents.reshape(1, C), [duration], moment=moment,
-                          current_factor=factor, noise=Noise(diffusion=noise.diffusion), seed=self._walk)
-        self.xy[active] = roll.final[0]
-        lost[active] = roll.lost[0]
+        if K == 1 and (self.latency > 0 or _rig_physics(self.sim)):
+            # one robot through the single-robot simulator: it models a rig's static friction and current
+            # scale, which the multi-robot kernel does not, and records the path for the delayed camera
+            every = max(1, int(round(0.01 / self.sim.dt)))
+            roll = self.sim.run(start[0], self.sim.coils.coil_centres[on], self.currents.ravel()[on][None, :],
+                                [duration], moment=moment[0], current_factor=factor[:, on],
+                                noise=Noise(diffusion=noise.diffusion), seed=self._walk, record_every=every)
+            self.history_t += (self.t + roll.times).tolist()
+            self.history_xy += list(roll.path[:, 0])
+        else:
+            roll = run_robots(self.sim, start, self.currents.reshape(1, C), [duration], moment=moment,
+                              current_factor=factor, noise=Noise(diffusion=noise.diffusion), seed=self._walk)
+            self.contacts += int(roll.contacts[0])
+            self.min_separation = min(self.min_separation, float(roll.closest[0]))
+        self.xy[active] = roll.final[0] if roll.final.ndim == 3 else roll.final
+        lost[active] = roll.lost[0] if roll.lost.ndim == 2 else roll.lost
         self.lost = lost
-        self.contacts += int(roll.contacts[0])
-        self.min_separation = min(self.min_separation, float(roll.closest[0]))
         self.t += duration
+        self.history_t.append(self.t)
+        self.history_xy.append(None if self.lost[0] else self.xy[0].copy())
 
     def positions(self) -> np.ndarray:
         """Every robot's position, shape (K, 2), m; NaN rows for robots that left the board."""
@@ -119,6 +142,22 @@ class PhysicsPlant:
         """The (first) robot's position (m), or None once it has left the board."""
         xy = self.positions()[0]
         return None if np.any(np.isnan(xy)) else xy
+
+    def seen_position(self):
+        """What the camera sees: the position ``latency`` ago plus tracking noise (m), or None when lost then."""
+        if self.latency > 0:
+            k = int(np.searchsorted(self.history_t, self.t - self.latency, side="right")) - 1
+            xy = self.history_xy[max(k, 0)]
+        else:
+            xy = self.position()
+        if xy is None:
+            return None
+        return xy + self.tracking_sigma * self.track_rng.standard_normal(2) if self.tracking_sigma > 0 else xy.copy()
+
+
+def _rig_physics(sim) -> bool:
+    # whether the simulator has what only the single-robot simulator models (a rig's)
+    return sim.static_friction != sim.friction or sim.current_scale != 1.0 or bool(sim.gap_tables)
 
 
 def pattern_currents(pattern, board) -> list[tuple[np.ndarray, float]]:
@@ -155,6 +194,10 @@ class LoopResult:
     final_error_mm: float | None
     stop_reason: str
     log: list[StepLog]
+    #: ``(step, time s, duration s, currents (n, n) A)`` of every commanded phase (calibration data).
+    phases: list = field(default_factory=list)
+    #: ``(step, time s, tracked xy m or None)`` of every tracked frame, mid-move ones included.
+    frames: list = field(default_factory=list)
 
     def as_json(self) -> dict:
         """The result as a JSON object (the fields of ``run --json``)."""
@@ -236,7 +279,8 @@ def timer(wait: Callable[[float], None], clock: Callable[[], float] | None):
 def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], str], goal: int, *,
              wait: Callable[[float], None] = time.sleep, max_steps: int = 60, period: float = 0.0,
              truth: Callable[[], object] | None = None, on_frame: Callable[[np.ndarray, StepLog], None] | None = None,
-             clock: Callable[[], float] | None = None, params=None, polarity: int = 1) -> LoopResult:
+             clock: Callable[[], float] | None = None, params=None, polarity: int = 1,
+             frame_interval: float | None = None) -> LoopResult:
     """Drive the robot to waypoint ``goal`` under ``policy``; see the module docstring.
 
     Parameters
@@ -264,6 +308,9 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
         ``on_frame(frame, step_log)`` for every observed frame (video).
     clock : callable, optional
         Time for the log, s (default: the sum of waited durations).
+    frame_interval : float, optional
+        Also track a frame every this many seconds during moves (into
+        ``LoopResult.frames``, for ``coilbot calibrate``).
     params : PatternParams, optional
         Pattern numbers (default :data:`~coilbot.actuation.DEFAULT_PARAMS`);
         for a board file's board, its :meth:`~coilbot.boardfile.Board.params`.
@@ -273,8 +320,29 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
     from coilbot.actuation import DEFAULT_PARAMS, pattern_for_move
 
     params = DEFAULT_PARAMS if params is None else params
-    waited, now = timer(wait, clock)
+    plain_wait, now = timer(wait, clock)
     observe = getattr(policy, "observe", None)
+    phases: list = []
+    frames: list = []
+    note = {"step": 0, "grid": None}
+
+    def waited(seconds: float) -> None:
+        # log the phase (calibration data); track frames every frame_interval within it
+        phases.append((note["step"], now(), seconds, note["grid"]))
+        left = seconds
+        while left > 1e-12:
+            w = min(frame_interval or seconds, left)
+            plain_wait(w)
+            left -= w
+            if frame_interval and left > 1e-12:
+                seen = tracker.locate(camera.read())
+                frames.append((note["step"], now(), None if seen is None else seen.xy))
+
+    def noted(phase_list):
+        for grid, duration in phase_list:
+            note["grid"] = grid
+            yield grid, duration
+
     log: list[StepLog] = []
     path: list[int] = []
     reason, last_xy = "max steps", None
@@ -297,6 +365,7 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
                 reason = "robot lost"
                 break
             last_xy = ob.xy
+            frames.append((step, now(), ob.xy))
             path.append(ob.state)
             if ob.state == goal or step == max_steps:
                 reason = "goal" if ob.state == goal else reason
@@ -306,7 +375,8 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
             except BadInput:
                 reason = f"no coil pattern for {action} from state {ob.state}"
                 break
-            spent = apply_frames(board, pattern_currents(pattern, lattice), waited)
+            note["step"] = step
+            spent = apply_frames(board, noted(pattern_currents(pattern, lattice)), waited)
             if period > spent:
                 waited(period - spent)
     finally:
@@ -314,7 +384,8 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
         task.close()
     err = None if last_xy is None else float(np.linalg.norm(last_xy - lattice.position(*lattice.waypoint_point(goal))) * 1e3)
     steps = max(len(path) - 1, 0)
-    return LoopResult(reached=reason == "goal", steps=steps, path=path, final_error_mm=err, stop_reason=reason, log=log)
+    return LoopResult(reached=reason == "goal", steps=steps, path=path, final_error_mm=err, stop_reason=reason, log=log,
+                      phases=phases, frames=frames)
 
 
 class VirtualRig:
@@ -341,13 +412,15 @@ class VirtualRig:
         else :func:`~coilbot.hardware.board_map.generated_board_map` (at the
         coils' current limit).
     sim : Simulator, optional
-        The physics (a board file's); default the default simulator of ``board``.
+        The physics (a board file's, or a rig's); default the default simulator of ``board``.
     params : PatternParams, optional
         Pattern numbers for :func:`run_loop` (default: ``params_for(sim)``).
+    rig : coilbot.physics.rig.Rig, optional
+        The camera's latency and tracking noise (its physics: pass ``rig.simulator(...)`` as ``sim``).
     """
 
     def __init__(self, board, start, *, seed: int = 0, noise=None, camera=None, board_map=None, sim=None,
-                 params=None):
+                 params=None, rig=None):
         from coilbot.actuation import params_for
         from coilbot.hardware.camera import SimulatedCamera
         from coilbot.hardware.tracker import Tracker
@@ -367,12 +440,14 @@ class VirtualRig:
         noise = Noise(current_sigma=0.03) if noise is None else noise
         starts = np.atleast_1d(np.asarray(start))
         xy = np.array([self.lattice.position(*self.lattice.waypoint_point(int(s))) for s in starts])
-        self.plant = PhysicsPlant(sim, xy[0] if np.ndim(start) == 0 else xy, noise=noise, seed=seed)
+        self.plant = PhysicsPlant(sim, xy[0] if np.ndim(start) == 0 else xy, noise=noise, seed=seed,
+                                  latency=0.0 if rig is None else rig.latency,
+                                  tracking_sigma=0.0 if rig is None else rig.tracking_sigma)
         self.camera = camera or SimulatedCamera(self.lattice, seed=seed)
         self.camera.position = None  # calibrate on an empty board
         self.tracker = Tracker(self.lattice, self.camera.model.K, self.camera.model.dist)
         self.tracker.calibrate(self.camera.read())
-        self.camera.position = self.plant.position if self.plant.single else self.plant.positions
+        self.camera.position = self.plant.seen_position if self.plant.single else self.plant.positions
         self._server = None
         self.board = None
 

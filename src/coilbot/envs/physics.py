@@ -42,13 +42,15 @@ class PhysicsTask:
 
     @classmethod
     def build(cls, n, actions, *, goal, start, step_reward, goal_reward, edge_reward, goal_radius, dt_action,
-              noise, sim=None, params=None) -> "PhysicsTask":
+              noise, sim=None, params=None, rig=None) -> "PhysicsTask":
         """The task of a Physics-v0 env from its constructor arguments, each one checked.
 
         ``sim`` (default: the default simulator of board ``n``) must be of board ``n``; ``params`` default
-        :func:`coilbot.actuation.params_for` it.
+        :func:`coilbot.actuation.params_for` it.  ``rig`` (a Rig, RigFile or rig file path) replaces the
+        simulator's physics by that rig's (on its magnet).
         """
         from coilbot.actuation import coil_array, params_for
+        from coilbot.physics.rig import as_rig
         from coilbot.physics.simulator import NO_NOISE, NOMINAL_NOISE, Simulator
 
         mode = _checks.choice(actions, "actions", ("patterns", "currents"))
@@ -62,6 +64,8 @@ class PhysicsTask:
         sim = Simulator(coil_array(n if isinstance(n, CoilArray) else lattice)) if sim is None else sim
         if sim.coils.lattice != lattice:
             raise BadInput(f"the simulator's board {sim.coils.lattice.dims} is not the env's {lattice.dims}")
+        if rig is not None:
+            sim = as_rig(rig).simulator(sim.coils, base=sim.robot)
         board = sim.coils
         start_rc = None if task.start == RANDOM else task.start
         if start_rc is not None and not board.lattice.is_waypoint(*start_rc):
@@ -246,6 +250,8 @@ class PhysicsEnv(gym.Env):
     dt_action : float
         Duration of one ``"currents"`` action, s.
     noise : bool
+    rig : Rig, RigFile or path, optional
+        The rig's physics (a rig file as ``coilbot calibrate`` writes; default nominal).
     max_steps : int or None
         Episode limit (None: none of its own, as ``gymnasium.make`` builds it).
     render_mode : {"rgb_array", "human", None}
@@ -273,6 +279,7 @@ class PhysicsEnv(gym.Env):
         goal_radius: float = 0.5e-3,
         dt_action: float = 0.25,
         noise: bool = True,
+        rig=None,
         max_steps: int | None = 50,
         render_mode=None,
         sim=None,
@@ -282,7 +289,7 @@ class PhysicsEnv(gym.Env):
         self.max_steps = None if max_steps is None else _checks.positive_int(max_steps, "max_steps")
         self.core = PhysicsTask.build(n, actions, goal=goal, start=start, step_reward=step_reward,
                                       goal_reward=goal_reward, edge_reward=edge_reward, goal_radius=goal_radius,
-                                      dt_action=dt_action, noise=noise, sim=sim, params=params)
+                                      dt_action=dt_action, noise=noise, sim=sim, params=params, rig=rig)
         self.mode = self.core.mode
         self.board, self.lattice, self.sim = self.core.board, self.core.lattice, self.core.sim
         square_render(self, self.lattice, render_mode)

@@ -370,6 +370,9 @@ def _check_inputs(sim: Simulator, start, currents, durations, polarity, rollouts
 def _draw_noise(sim, start, C, noise, rng, moment, current_factor):
     # the single-robot simulator's draws, in its order, with a robot axis
     N, K = start.shape[:2]
+    if noise.gap_spread > 0 or noise.kinetic_friction is not None or noise.static_friction is not None:
+        raise BadInput("several robots are simulated at the nominal gap and friction: a noise with gap_spread or "
+                       "friction ranges (a rig prior) applies to one robot (Simulator.run) only")
     pos = start + noise.start_sigma * rng.standard_normal((N, K, 2))
     cur_factor = 1 + noise.current_sigma * rng.standard_normal((N, C))
     drawn = sim.robot.moment * (1 + noise.moment_sigma * rng.standard_normal((N, K)))
@@ -470,6 +473,11 @@ def run_robots(
 
 
 def _kernel_constants(sim: Simulator, pair_force) -> tuple:
+    if sim.static_friction != sim.friction or sim.current_scale != 1.0:
+        # the compiled multi-robot kernel models kinetic friction only and commanded currents as delivered
+        raise BadInput("several robots are simulated with kinetic friction only and unscaled currents; got "
+                       f"static_friction {sim.static_friction!r} (kinetic {sim.friction!r}) and current_scale "
+                       f"{sim.current_scale!r}: use a rig without them for multi-robot runs")
     table = sim.table
     tab = (table._coeffs_last, float(table.axis[0]), table.step, table.extent, table.height,
            mu_0 * table.moment_c / (4 * np.pi))
