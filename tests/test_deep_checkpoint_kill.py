@@ -1,9 +1,9 @@
 """kill -9 during DQN training, again and again, then --resume: the checkpoint is always one consistent step.
 
 A training session runs in a forked child (torch is imported once, so a session starts in
-milliseconds) and is killed with SIGKILL at a random moment drawn from a seeded generator: in
-the middle of an episode, of an evaluation, of a checkpoint being written, of the pointer
-switch.  After every kill the run directory must hold exactly one current checkpoint whose
+milliseconds) and is killed with SIGKILL at a random moment drawn from a seeded generator (a
+fraction of an uninterrupted run's time): in the middle of an episode, of an evaluation, of a
+checkpoint being written, of the pointer switch.  After every kill the run directory must hold exactly one current checkpoint whose
 files agree (weights = the train state's network, config.json, train_state.pt and both logs at
 the same step, one train.csv row per episode), and the live logs must never repeat a step.  The
 next session resumes from it.  After the last kill one session runs to the end.
@@ -16,6 +16,7 @@ import multiprocessing
 import os
 import re
 import signal
+import time
 
 import numpy as np
 import pytest
@@ -81,8 +82,12 @@ def _stale(out) -> list[str]:
 @pytest.mark.slow
 def test_kill_9_at_random_moments_then_resume(tmp_path):
     torch.set_num_threads(1)
-    # Warm up in this process (lazy imports, first torch calls), so each forked session starts at once.
-    train(dataclasses.replace(CFG, total_steps=60), tmp_path / "warm-up", progress=False)
+    # Warm up in this process (lazy imports, first torch calls), so each forked session starts at once, and time
+    # one whole run: kill moments are drawn as fractions of it, so the kills land inside sessions on a fast
+    # machine and a slow one alike (about 20 sessions' worth of moments before the run could finish).
+    started = time.perf_counter()
+    train(CFG, tmp_path / "warm-up", progress=False)
+    whole_run = time.perf_counter() - started
     rng = np.random.default_rng(12)
     ctx = multiprocessing.get_context("fork")
     out = tmp_path / "run"
@@ -91,7 +96,7 @@ def test_kill_9_at_random_moments_then_resume(tmp_path):
         resume = checkpoint.current(out) is not None if out.is_dir() else False
         child = ctx.Process(target=_session, args=(str(out), resume))
         child.start()
-        delay = float(rng.uniform(0.05, 1.0))
+        delay = float(rng.uniform(0.005, 0.1)) * whole_run
         child.join(delay)
         if child.is_alive():
             os.kill(child.pid, signal.SIGKILL)

@@ -417,7 +417,7 @@ run | run --start 0 | must be an integer in 1..265, got 0
 run | run --goal 99999 | must be an integer in 1..265, got 99999
 run | run --seed -1 | --seed must be a non-negative integer, got -1
 run | run --policy missing.json | --policy must be 'dp', a DQN checkpoint directory or a JSON policy file, got 'missing.json'
-run | run --policy adir | is a directory, not a regular file
+run | run --policy adir | adir is not a DQN checkpoint \(expected config.json and model.safetensors in it\)
 run | run --policy fifo | is a FIFO, not a regular file
 run | run --policy {F}/not_json.json | not valid JSON
 run | run --policy {F}/latin1.json | not UTF-8

@@ -6,6 +6,7 @@ import json
 import pytest
 
 from coilbot.cli import main
+from coilbot.deep import checkpoint
 from coilbot.deep.dqn import DQNConfig, build_network, make_env, train
 from coilbot.deep.networks import PaperCNN
 from coilbot.experiments import dqn as exp
@@ -87,7 +88,7 @@ def test_train_dqn_ablation_flags_reach_the_config(tmp_path, capsys):
             "--eval-episodes", "3", "--no-double", "--no-dueling", "--n-step", "2", "--optimizer", "rmsprop",
             "--eps-steps", "150", "--out", str(out), "--json", "--no-progress"]
     assert main(argv) == 0
-    cfg = json.loads((out / "config.json").read_text())["config"]
+    cfg = json.loads((checkpoint.resolve(out) / "config.json").read_text())["config"]  # the current checkpoint
     assert (cfg["double"], cfg["dueling"], cfg["n_step"], cfg["optimizer"], cfg["eps_steps"], cfg["eval_episodes"]) == \
         (False, False, 2, "rmsprop", 150, 3)
     assert json.loads(capsys.readouterr().out)["final_eval"]["episodes"] == 3
