@@ -114,7 +114,8 @@ def coilbot_run(cfg, out) -> dict:
 
     c0 = time.process_time()
     res = train(cfg, out, progress=False)
-    cpu = time.process_time() - c0  # includes building the learner, as SB3's includes nothing of the kind: a bias against us
+    # includes building the learner, as SB3's includes nothing of the kind: a bias against us
+    cpu = time.process_time() - c0
     return {"steps": res["steps"], "steps_per_s": res["steps_per_s"], "steps_per_cpu_s": res["steps"] / cpu,
             "first_step_at_target": res["first_step_at_target"]}
 
@@ -203,11 +204,13 @@ def main() -> None:
     ap.add_argument("--board", type=int, default=None)
     ap.add_argument("--steps", type=int, default=None)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--speed-steps", type=int, default=None, help="length of the throughput runs (default: half of --steps)")
+    ap.add_argument("--speed-steps", type=int, default=None, help="length of the throughput runs (default: half of "
+                                                                  "--steps)")
     ap.add_argument("--speed-only", action="store_true", help="only the throughput runs, not the runs to 95 %%")
     ap.add_argument("--repeats", type=int, default=1, help="pairs of throughput runs (median)")
     ap.add_argument("--threads", type=int, default=1, help="torch.set_num_threads for both (default 1)")
-    ap.add_argument("--profile", action="store_true", help="where coilbot's training time goes, instead of the comparison")
+    ap.add_argument("--profile", action="store_true", help="where coilbot's training time goes, instead of the "
+                                                           "comparison")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     board = args.board or (11 if args.long else 4)
@@ -236,7 +239,8 @@ def main() -> None:
     for key, what in (("steps_per_s", "wall"), ("steps_per_cpu_s", "CPU")):
         print(f"{f'training steps per {what} s ({timed.total_steps:,})':34s}{ours_speed[key]:12.1f}{theirs_speed[key]:12.1f}"
               f"{ours_speed[key] / theirs_speed[key]:10.2f}x")
-    print(f"(median of {args.repeats} pair(s); load average {load0:.1f} before, {load1:.1f} after, {os.cpu_count()} cores)")
+    print(f"(median of {args.repeats} pair(s); load average {load0:.1f} before, {load1:.1f} after, {os.cpu_count()} "
+          f"cores)")
     if not args.speed_only:
         with tempfile.TemporaryDirectory() as tmp:
             ours = coilbot_run(cfg, tmp)

@@ -76,7 +76,8 @@ def main() -> None:
     print(f"  magpylib getFT, meshed cylinder 40x10x6   {peer_rate:12.4g} /s   max rel. error {rel(F_peer):.2e}")
     print(f"  coilbot magpylib side-wall quadrature     {quad_rate:12.4g} /s   max rel. error {rel(F_quad):.2e}")
     print(f"  coilbot table (cubic spline, compiled)    {tab_rate:12.4g} /s   max rel. error {rel(F_tab):.2e}")
-    print(f"  ratio table / getFT: {tab_rate / peer_rate:.4g}x   table / side-wall quadrature: {tab_rate / quad_rate:.4g}x")
+    print(f"  ratio table / getFT: {tab_rate / peer_rate:.4g}x   table / side-wall quadrature: "
+          f"{tab_rate / quad_rate:.4g}x")
 
     sim = Simulator(coil, robot)
     pat = pattern_for_move(coil, (11, 11), "NE")

@@ -112,7 +112,7 @@ def test_interior_moves_quick_check():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("start,action", INTERIOR)
+@pytest.mark.parametrize(("start", "action"), INTERIOR)
 def test_every_interior_move_meets_the_bar_over_1000_rollouts(start, action):
     rep = verify_move(BOARD, start, action, rollouts=1000, sim=SIM, seed=0)
     assert rep.success_rate >= 0.99
@@ -130,7 +130,7 @@ def test_interior_moves_quick_check_on_other_boards(name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name,start,action", OTHER_INTERIOR)
+@pytest.mark.parametrize(("name", "start", "action"), OTHER_INTERIOR)
 def test_every_interior_move_meets_the_bar_on_other_boards(name, start, action):
     arr, sim, params = _other(name)
     rep = verify_move(arr, start, action, rollouts=1000, sim=sim, seed=0, params=params)

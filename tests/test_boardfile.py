@@ -133,7 +133,7 @@ def load_board_map_text() -> str:
 BASE = "format = 1\n[coils]\nrows = 4\ncols = 6\n"
 
 
-@pytest.mark.parametrize("text, message", [
+@pytest.mark.parametrize(("text", "message"), [
     ("[coils]\nrows = 4\ncols = 6\n", r"format must be 1 .*got 'nothing'; start from `coilbot board init`"),
     ("format = 2\n[coils]\nrows = 4\ncols = 6\n", "format must be 1"),
     ("format = 1\n", r"needs a \[coils\] table with rows and cols"),

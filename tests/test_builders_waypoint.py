@@ -22,7 +22,7 @@ def row(mdp, state, action):
     return {mdp.states[k]: (float(pp), float(rr)) for k, pp, rr in zip(nxt, p, r)}
 
 
-@pytest.mark.parametrize("n, W", [(11, 265), (4, 41), (1, 5)])
+@pytest.mark.parametrize(("n", "W"), [(11, 265), (4, 41), (1, 5)])
 @pytest.mark.parametrize("case", ["deterministic", "stochastic"])
 def test_waypoint_states_in_paper_order_then_off(n, W, case):
     m = waypoint_mdp(n, case)

@@ -61,11 +61,12 @@ def test_mdp_file(tmp_path, capsys):
 def test_human_output_with_path(capsys):
     assert main(["learn", "--algo", "sarsa", "--board", "2", "--episodes", "300"]) == 0
     out = capsys.readouterr().out
-    assert "total steps" in out and "greedy path of seed 0 from state 10: 10 7 4\n" in out  # coil (2,2) -> corner -> coil (1,1)
+    # coil (2,2) -> corner -> coil (1,1)
+    assert "total steps" in out and "greedy path of seed 0 from state 10: 10 7 4\n" in out
 
 
 @pytest.mark.parametrize(
-    "argv, message",
+    ("argv", "message"),
     [
         (["--board", "4", "--env", "CliffWalking-v1"], "exactly one"),
         ([], "exactly one"),

@@ -123,7 +123,7 @@ GOOD = {"gamma": 0.9, "states": ["a", "b"], "actions": ["go"], "terminal": ["b"]
 
 
 @pytest.mark.parametrize(
-    "change, message",
+    ("change", "message"),
     [
         ("{not json", "not valid JSON"),
         ({"states": ["a"]}, "missing field(s) 'gamma', 'actions', 'transitions'"),
@@ -134,7 +134,8 @@ GOOD = {"gamma": 0.9, "states": ["a", "b"], "actions": ["go"], "terminal": ["b"]
         (dict(GOOD, gamma=-0.1), "'gamma' must be a number in [0, 1], got -0.1"),
         (dict(GOOD, gamma="0.9"), "'gamma' must be a number in [0, 1], got '0.9'"),
         (dict(GOOD, states=["a", "a"]), "duplicate state label 'a'"),
-        (dict(GOOD, transitions=[["a", "go", "b", "1", 1.0]]), "transition 0 probability must be a finite number, got '1'"),
+        (dict(GOOD, transitions=[["a", "go", "b", "1", 1.0]]), "transition 0 probability must be a finite number, got "
+                                                               "'1'"),
         (dict(GOOD, transitions=[["a", "go", "b", 1.0]]), "must be [s, a, s_next, probability, reward]"),
         (dict(GOOD, terminal=["q"]), "unknown terminal state label 'q'"),
         (dict(GOOD, policy={"a": "fly"}), "policy names unknown action 'fly'"),

@@ -95,7 +95,7 @@ def test_deprecated_spelling_and_bad_input_give_one_line(capsys):
     assert f"(note: run --size N is deprecated, write --board N {DEPRECATION})" in err
 
 
-@pytest.mark.parametrize("argv, words", [
+@pytest.mark.parametrize(("argv", "words"), [
     (["run", "--board", "virtual", "--port", "virtual"], "--board is the board size (coils per side), got 'virtual'"),
     (["run", "--board", "4", "--size", "5"], "--size 5 and --board 4 disagree"),
     (["run", "--board", "0"], "--board must be a positive number of coils per side, got 0"),
@@ -106,7 +106,7 @@ def test_conflicting_spellings_are_refused(capsys, argv, words):
     assert err.count("\n") == 1 and words in err
 
 
-@pytest.mark.parametrize("argv, words", [
+@pytest.mark.parametrize(("argv", "words"), [
     (["mdp", "physics", "--board", "4", "--out", "OUT/p.txt"], "--out must name a .json or .npz file, got"),
     (["simulate", "--board", "4", "--path", "29", "23", "--out", "OUT/m.mp4"], "--out must name a .gif file"),
     (["reproduce", "--out", "OUT/results.json"], "names a .json file, but the command writes a directory"),

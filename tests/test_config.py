@@ -28,7 +28,7 @@ def test_a_good_table_becomes_the_dataclass_with_json_types_converted():
 
 
 @pytest.mark.parametrize(
-    "table, words",
+    ("table", "words"),
     [
         ([1, 2], "example must be a table of keys, got list"),
         ({"rate": 0.1}, "example: missing key(s) 'size'"),

@@ -33,8 +33,8 @@ def _moves(a: int, b: int, lat: Lattice = LAT) -> int:
 def test_plant_through_the_board_matches_the_simulator_directly():
     # Currents that went host -> frames -> firmware twin -> PCA9685/SX1509 registers
     # -> VirtualBoard.currents() move the robot like the pattern's own currents.
-    from coilbot.hardware.board_map import default_board_map
     from coilbot.hardware.board import CoilBoard
+    from coilbot.hardware.board_map import default_board_map
     from coilbot.hardware.virtual_board import VirtualBoard, VirtualBoardServer
 
     arr = CoilArray(11)

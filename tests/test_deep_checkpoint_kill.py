@@ -3,7 +3,8 @@
 A training session runs in a forked child (torch is imported once, so a session starts in
 milliseconds) and is killed with SIGKILL at a random moment drawn from a seeded generator (a
 fraction of an uninterrupted run's time): in the middle of an episode, of an evaluation, of a
-checkpoint being written, of the pointer switch.  After every kill the run directory must hold exactly one current checkpoint whose
+checkpoint being written, of the pointer switch.  After every kill the run directory must hold exactly one current
+checkpoint whose
 files agree (weights = the train state's network, config.json, train_state.pt and both logs at
 the same step, one train.csv row per episode), and the live logs must never repeat a step.  The
 next session resumes from it.  After the last kill one session runs to the end.
@@ -11,7 +12,6 @@ next session resumes from it.  After the last kill one session runs to the end.
 
 from __future__ import annotations
 
-import dataclasses
 import multiprocessing
 import os
 import re

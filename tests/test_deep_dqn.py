@@ -7,20 +7,18 @@ import numpy as np
 import pytest
 import torch
 
+from coilbot.deep.checkpoint import resolve
 from coilbot.deep.dqn import (
-    DQNConfig,
     VARIANTS,
-    build_network,
+    DQNConfig,
     epsilon,
     evaluate_checkpoint,
     evaluate_policy,
-    greedy_actor,
     load_checkpoint,
     make_env,
     td_targets,
     train,
 )
-from coilbot.deep.checkpoint import resolve
 from coilbot.deep.networks import PaperCNN, QNetwork
 from coilbot.deep.replay import NStep, ReplayBuffer
 from coilbot.errors import BadInput

@@ -24,7 +24,7 @@ IDS = [
 ]
 
 
-@pytest.mark.parametrize("env_id,kwargs", IDS)
+@pytest.mark.parametrize(("env_id", "kwargs"), IDS)
 def test_env_checkers(env_id, kwargs):
     env = gym.make(env_id, render_mode="rgb_array", **kwargs)
     with warnings.catch_warnings():
@@ -45,7 +45,7 @@ def _rollout(env, seed, steps=60):
     return out
 
 
-@pytest.mark.parametrize("env_id,kwargs", IDS)
+@pytest.mark.parametrize(("env_id", "kwargs"), IDS)
 def test_deterministic_under_seed(env_id, kwargs):
     a = _rollout(gym.make(env_id, **kwargs).unwrapped, 3)
     b = _rollout(gym.make(env_id, **kwargs).unwrapped, 3)

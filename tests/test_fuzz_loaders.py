@@ -18,7 +18,8 @@ import shutil
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from coilbot.errors import BadInput
 from coilbot.mdp.io import policy_from_json, read_mdp

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from coilbot.errors import BadInput, HardwareError
+from coilbot.hardware import firmware_model
 from coilbot.hardware import protocol as P
 from coilbot.hardware.board import CoilBoard, CurrentLimitError
-from coilbot.hardware import firmware_model
 from coilbot.hardware.board_map import board_map_from_dict, default_board_map
 from coilbot.hardware.firmware_model import FirmwareCore
 from coilbot.hardware.protocol import Cmd
@@ -259,7 +259,7 @@ _CHILD = textwrap.dedent("""
 """)
 
 
-@pytest.mark.parametrize("mode, sig", [("with", signal.SIGTERM), ("with", signal.SIGINT), ("bare", signal.SIGTERM),
+@pytest.mark.parametrize(("mode", "sig"), [("with", signal.SIGTERM), ("with", signal.SIGINT), ("bare", signal.SIGTERM),
                                        ("with", signal.SIGHUP), ("bare", signal.SIGHUP), ("with", signal.SIGQUIT),
                                        ("bare", signal.SIGQUIT), ("atexit", None)])
 def test_every_exit_path_of_the_host_sends_all_off(mode, sig):
@@ -284,6 +284,7 @@ def test_every_exit_path_of_the_host_sends_all_off(mode, sig):
         # Off, and by the host's ALL_OFF (the watchdog never had to act).
         assert not np.any(vb.currents())
         assert not (vb.core.flags & P.STATUS_WATCHDOG_TRIPPED)
-    # SIGTERM, SIGHUP, SIGQUIT -> SystemExit(128 + signum); an unhandled KeyboardInterrupt makes Python die by SIGINT (-2).
+    # SIGTERM, SIGHUP, SIGQUIT -> SystemExit(128 + signum); an unhandled KeyboardInterrupt makes Python die by SIGINT
+    # (-2).
     expected = {signal.SIGINT: -signal.SIGINT, None: 0}.get(sig, 128 + (sig or 0))
     assert child.returncode == expected

@@ -44,7 +44,7 @@ def test_valid_small_map():
 
 
 @pytest.mark.parametrize(
-    "change, words",
+    ("change", "words"),
     [
         (lambda d: d["units"][0].update(pca9685=0x70), "All-Call"),
         (lambda d: d["units"][0].update(sx1509=0x3D), "SX1509 address"),
@@ -56,9 +56,11 @@ def test_valid_small_map():
         (lambda d: d.update(mux={"address": 0x70}), "0x71..0x77"),
         (lambda d: d.update(max_total_current=-1), "max_total_current"),
         # Limits above the hardware's ratings, and non-finite numbers.
-        (lambda d: d.update(max_coil_current=50), "max_coil_current = 50 A is over the 1.0 A per-coil rating of the DRV8838"),
+        (lambda d: d.update(max_coil_current=50), "max_coil_current = 50 A is over the 1.0 A per-coil rating of the "
+                                                  "DRV8838"),
         (lambda d: d.update(max_coil_current=1.01), "over the 1.0 A per-coil rating"),
-        (lambda d: d.update(max_total_current=60.5), "max_total_current = 60.5 A is over the 60.0 A rating of the supply"),
+        (lambda d: d.update(max_total_current=60.5), "max_total_current = 60.5 A is over the 60.0 A rating of the "
+                                                     "supply"),
         (lambda d: d.update(max_total_current=float("inf")), "max_total_current must be a positive finite number"),
         (lambda d: d.update(max_coil_current=float("nan")), "max_coil_current must be a positive finite number"),
         (lambda d: d.update(full_scale_current=float("inf")), "full_scale_current must be a positive finite number"),

@@ -61,7 +61,7 @@ def test_a_failing_board_exits_1_with_the_table_and_one_summary_line(virtual, ca
     assert json.loads(out)["passed"] is False and err.count("\n") == 1 and "first 'configure'" in err
 
 
-@pytest.mark.parametrize("args, words", [
+@pytest.mark.parametrize(("args", "words"), [
     (["--port", "PORT", "--map", "7x7"], "no shipped board map"),
     (["--port", "PORT", "--board", "7"], "shipped board maps exist for 8x8 and 11x11"),
     (["--port", "PORT", "--map", "11x11", "--board", "8"], "is a 11x11 board, but --board says 8"),
@@ -135,6 +135,8 @@ def test_hw_virtual_old_port_and_board_spellings(tmp_path):
     doc = json.loads(proc.stdout)
     assert doc["map"].startswith("coilbot 8x8") and doc["link"] == str(link) and doc["port"].startswith("socket://127.0.0.1:")
     assert proc.stderr.splitlines() == [
-        "coilbot: warning: hw virtual --port N is deprecated, write --listen N (the old spelling goes in the next release)",
-        "coilbot: warning: hw virtual --board MAP is deprecated, write --map MAP (the old spelling goes in the next release)",
+        "coilbot: warning: hw virtual --port N is deprecated, write --listen N (the old spelling goes in the next "
+        "release)",
+        "coilbot: warning: hw virtual --board MAP is deprecated, write --map MAP (the old spelling goes in the next "
+        "release)",
     ]

@@ -162,7 +162,8 @@ def test_killed_host_is_cut_off_by_the_watchdog(how, tmp_path):
         assert not np.any(vb.currents())
         assert vb.core.flags & P.STATUS_WATCHDOG_TRIPPED
         after_kill, after_last_frame = t_off - t_kill, t_off - srv.last_rx
-        print(f"watchdog ({how}): off {after_kill * 1000:.0f} ms after kill -9, {after_last_frame * 1000:.0f} ms after the last frame")
+        print(f"watchdog ({how}): off {after_kill * 1000:.0f} ms after kill -9, {after_last_frame * 1000:.0f} ms after "
+              f"the last frame")
         # The firmware rule: off 500 ms after the last valid frame (+ the 2 ms poll and
         # scheduling slack on a loaded CI machine).  The last heartbeat precedes the kill by
         # 0..150 ms, so the kill-to-off latency is 350..500 ms (+ slack).

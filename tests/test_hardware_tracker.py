@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 
 from coilbot.errors import BadInput, HardwareError
-from coilbot.hardware.camera import (CameraModel, OpenCVCamera, SimulatedCamera, distort_normalised,
-                                     undistort_normalised)
+from coilbot.hardware.camera import CameraModel, OpenCVCamera, SimulatedCamera, distort_normalised, undistort_normalised
 from coilbot.hardware.tracker import Tracker, calibrate_from_points
 from coilbot.layout import Lattice
 

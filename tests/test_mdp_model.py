@@ -54,7 +54,7 @@ def test_terminal_rows_get_self_loops_and_zero_reward():
 
 
 @pytest.mark.parametrize(
-    "kwargs, message",
+    ("kwargs", "message"),
     [
         (dict(p=[0.5, 0.4]), r"state 0, action 0 sum to 0.9"),
         (dict(p=[1.2, -0.2]), r"negative probability -0.2 for state 0, action 0"),

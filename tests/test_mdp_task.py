@@ -34,7 +34,7 @@ def test_points_are_stored_as_lattice_points_whatever_the_spec():
     np.testing.assert_array_equal(lat.points[[0, 10, 80]], [(0, 0), (1, 1), (8, 8)])
 
 
-@pytest.mark.parametrize("kwargs, message", [
+@pytest.mark.parametrize(("kwargs", "message"), [
     (dict(board=True), r"board size \(coils per side\) must be a positive integer, got True"),
     (dict(case="slippery"), "case must be one of 'deterministic', 'stochastic', got 'slippery'"),
     (dict(states="pixels"), "states must be one of 'waypoint', 'lattice'"),

@@ -4,7 +4,8 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 mdptoolbox = pytest.importorskip("mdptoolbox", reason="pymdptoolbox is a test-only peer (extra 'peers')")
 import mdptoolbox.example  # noqa: E402

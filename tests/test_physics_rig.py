@@ -30,7 +30,7 @@ def test_rig_file_round_trips_through_toml(tmp_path):
     assert as_rig(str(path)) == back.rig
 
 
-@pytest.mark.parametrize("doc, match", [
+@pytest.mark.parametrize(("doc", "match"), [
     ({"rig": {"gap": 0.4}}, "unknown key"),
     ({"rig": {"gap_mm": "thin"}}, "must be a number"),
     ({"rig": {}, "extra": {}}, "unknown table"),

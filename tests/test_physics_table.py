@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from coilbot.layout import CoilArray
-from coilbot.physics import fields, table as tb
+from coilbot.physics import fields
+from coilbot.physics import table as tb
 from coilbot.physics.robot import Robot
 
 SMALL = tb.TableSpec(step=0.4e-3, extent=1.6e-3, filaments=1, n_phi=16, n_z=2)

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from coilbot.mdp.model import TabularMDP
 from coilbot.planning import _compiled, _kernels, policy_evaluation, q_value_iteration, value_iteration

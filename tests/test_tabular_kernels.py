@@ -10,6 +10,7 @@ from coilbot.mdp.examples import grid_world_4x3
 from coilbot.tabular import (
     CONTROL,
     Schedule,
+    _kernels,
     inverse_step,
     inverse_visits,
     linear,
@@ -19,7 +20,6 @@ from coilbot.tabular import (
     sarsa,
     td0_prediction,
 )
-from coilbot.tabular import _kernels
 from coilbot.tabular.rng import CounterStream, stream_key, uniform_at
 
 

@@ -81,8 +81,8 @@ from coilbot.hardware.board_map import (
     generated_board_map,
     load_board_map,
 )
-from coilbot.layout import CoilArray, Lattice
 from coilbot.hardware.protocol import CHANNELS_PER_UNIT
+from coilbot.layout import CoilArray, Lattice
 from coilbot.physics.robot import (
     DEFAULT_GAP,
     GRADE_REMANENCE,

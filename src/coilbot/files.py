@@ -378,7 +378,8 @@ def read_npz(path: str | os.PathLike, what: str = "NPZ file") -> dict[str, np.nd
         try:
             with zipfile.ZipFile(fh) as zf:
                 members = zf.infolist()
-                limits.NPZ_BYTES.check(sum(m.file_size for m in members), f"{what} {path}: the uncompressed size of its members")
+                limits.NPZ_BYTES.check(sum(m.file_size for m in members), f"{what} {path}: the uncompressed size of "
+                                                                          f"its members")
                 declared = sum(_member_bytes(zf, m, f"{what} {path}, array {m.filename!r}") for m in members)
                 limits.NPZ_BYTES.check(declared, f"{what} {path}: the size its array headers declare")
             fh.seek(0)

@@ -461,7 +461,8 @@ SWEEP_FILES = {
     "sweep_cases_empty.toml": _LEARN.replace("[fixed]", "cases = []\n[fixed]"),
     "sweep_case_empty.toml": 'command = "learn"\nseeds = [0]\n[fixed]\nalgo = "sarsa"\n[[cases]]\n',
     "sweep_case_overlap.toml": _LEARN + "[[cases]]\nboard = 3\n",
-    "sweep_cases_twice.toml": 'command = "learn"\nseeds = [0]\n[fixed]\nalgo = "sarsa"\n[[cases]]\nboard = 2\n[[cases]]\nboard = 2\n',
+    "sweep_cases_twice.toml": 'command = "learn"\nseeds = [0]\n[fixed]\nalgo = "sarsa"\n[[cases]]\nboard = '
+                              '2\n[[cases]]\nboard = 2\n',
 }
 
 

@@ -1,7 +1,8 @@
 """Every bad input is one line on stderr and exit status 2, leaves nothing behind and changes nothing.
 
 The cases are the rows of :data:`bad_input_cases.TABLE` (several hundred, across every command
-and through the JSON, NPZ, checkpoint, run-directory, board-map, sweep-spec and sweep-report loaders).  Each runs in-process
+and through the JSON, NPZ, checkpoint, run-directory, board-map, sweep-spec and sweep-report loaders).  Each runs
+in-process
 through ``coilbot.cli.main(argv)`` in a fresh working directory holding the scratch targets of
 :data:`bad_input_cases.SCRATCH` (a FIFO, symlinks, a directory, regular files), and asserts:
 
@@ -30,10 +31,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 import bad_input_cases
 import bad_input_fixtures
+import pytest
+
 from coilbot.cli import main
 
 #: Seconds a case may take before it counts as a hang.
@@ -126,7 +127,7 @@ def _ids() -> list[str]:
     return [f"{g.split(':')[0].replace(' ', '-')}-{k:03d}" for k, (g, _, _, _) in enumerate(CASES)]
 
 
-@pytest.mark.parametrize("group, case_argv, pattern, env", CASES, ids=_ids())
+@pytest.mark.parametrize(("group", "case_argv", "pattern", "env"), CASES, ids=_ids())
 def test_bad_input(group, case_argv, pattern, env, fixture_dir, tmp_path, monkeypatch, capfd):
     work = tmp_path / "work"
     work.mkdir()

@@ -86,7 +86,7 @@ def test_learn_cli_runs_the_paper_reading(capsys):
     assert [r.total_steps for r in episodes] != obj["total_steps"]
 
 
-@pytest.mark.parametrize("argv, message", [
+@pytest.mark.parametrize(("argv", "message"), [
     (["--algo", "q-learning", "--board", "4", "--window", "3"], "--window applies to --algo paper-sarsa only"),
     (["--algo", "paper-sarsa", "--board", "4", "--actions", "3"], "--actions must be 4"),
     (["--algo", "sarsa", "--env", "CliffWalking-v1", "--actions", "4"], "--actions applies to --board only"),

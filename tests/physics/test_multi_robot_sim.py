@@ -11,7 +11,7 @@ from coilbot.layout import CoilArray
 from coilbot.physics.multi import OVERLAP_TOL, board_currents, free_drift, run_robots
 from coilbot.physics.pairs import PairTable, pair_forces, pair_table
 from coilbot.physics.robot import Robot
-from coilbot.physics.simulator import NO_NOISE, Noise, Simulator
+from coilbot.physics.simulator import Noise, Simulator
 
 BOARD = CoilArray(4)
 SIM = Simulator(BOARD)

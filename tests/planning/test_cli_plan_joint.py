@@ -78,7 +78,7 @@ def test_joint_plan_table(capsys):
     assert "2 robots on the 4x4 board (cbs, optimal for the sum)" in out and "robot 1" in out
 
 
-@pytest.mark.parametrize("args, message", [
+@pytest.mark.parametrize(("args", "message"), [
     (["--robot", "1:2", "--robot", "2:3", "--separation", "6"], "robots 0 and 1 are too close at the start"),
     (["--robot", "1:100", "--robot", "200:100", "--separation", "6"], "same goal 100"),
     (["--robot", "1:100", "--robot", "200:112", "--obstacle", "112", "--separation", "6"],

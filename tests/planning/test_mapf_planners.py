@@ -32,7 +32,7 @@ def _corridor_with_pocket():
     return grid_graph(2, 4, obstacles=[(1, 0), (1, 2), (1, 3)])
 
 
-@pytest.mark.parametrize("planner", ("exact", "cbs"))
+@pytest.mark.parametrize("planner", ["exact", "cbs"])
 def test_swap_in_a_corridor_uses_the_pocket(planner):
     # Hand count: robot 0 ducks into the pocket (0-1-5, wait for robot 1 to pass,
     # 5-1-2-3: cost 5) while robot 1 walks straight through (3-2-1-0: cost 3):

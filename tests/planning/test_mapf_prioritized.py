@@ -39,7 +39,7 @@ def test_sipp_equals_space_time_astar_on_reservation_tables(rule):
     assert compared >= 40
 
 
-@pytest.mark.parametrize("rule, robots", [(SeparationRule(board_graph(16), 6), 10),
+@pytest.mark.parametrize(("rule", "robots"), [(SeparationRule(board_graph(16), 6), 10),
                                           (ClassicRule(grid_graph(32, 32)), 32),
                                           (SeparationRule(board_graph(11), 6), 8)])
 def test_prioritized_plans_are_valid(rule, robots):

@@ -17,7 +17,7 @@ CLI = coilbot_group()
 LEARN = 'command = "learn"\nseeds = [0, 1]\n[fixed]\nalgo = "sarsa"\nboard = 4\nepisodes = 20\n'
 
 
-@pytest.mark.parametrize("text, needle", [
+@pytest.mark.parametrize(('text', 'needle'), [
     ('command = "fly"\nseeds = [0]\n', "'fly'"),                                     # unknown command
     ('command = "solve"\nseeds = [0]\n', "'solve' cannot be swept"),                   # a command, not sweepable
     ('seeds = [0]\n', "no `command`"),

@@ -21,7 +21,13 @@ The layer sits above :mod:`coilbot.physics` and below :mod:`coilbot.mdp`.
 
 from coilbot.actuation.estimate import MoveOutcomes, estimate_outcomes, move_outcome_counts, wilson_interval
 from coilbot.actuation.paths import (
-    REST_TIME, PathRun, path_actions, path_duration, rest_positions, simulate_path, simulate_pattern,
+    REST_TIME,
+    PathRun,
+    path_actions,
+    path_duration,
+    rest_positions,
+    simulate_path,
+    simulate_pattern,
 )
 from coilbot.actuation.patterns import (
     DEFAULT_PARAMS,

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from coilbot import _checks
 from coilbot.actuation.patterns import (
     DEFAULT_PARAMS,
     SUCCESS_RADIUS,
@@ -21,7 +22,6 @@ from coilbot.actuation.patterns import (
     batch_patterns,
     pattern_for_move,
 )
-from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.layout import STEPS, WAYPOINT_ACTIONS, Lattice
 from coilbot.physics.simulator import DEFAULT_DRAG, NOMINAL_NOISE, Noise, Rollout, Simulator

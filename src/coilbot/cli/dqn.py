@@ -171,33 +171,44 @@ def _record(mode: str, seeds: list, **extra) -> dict:
 @app.command("train-dqn")
 def train_dqn(
     ctx: typer.Context,
-    out: Path = typer.Option(..., "--out", help="Run directory (checkpoint, config.json, train.csv, eval.csv, run.json)."),
-    env: str = typer.Option("coilbot/Pixels-v0", "--env", help="Gymnasium id: coilbot/Pixels-v0, coilbot/Lattice-v0, coilbot/Waypoint-v0, ..."),
+    out: Path = typer.Option(..., "--out", help="Run directory (checkpoint, config.json, train.csv, eval.csv, "
+                                                "run.json)."),
+    env: str = typer.Option("coilbot/Pixels-v0", "--env", help="Gymnasium id: coilbot/Pixels-v0, coilbot/Lattice-v0, "
+                                                               "coilbot/Waypoint-v0, ..."),
     board: Optional[int] = typer.Option(None, "--board", help="Board size: coils per side (default 11)."),
     board_file: Optional[Path] = _options.board_file_option(),
     steps: int = typer.Option(300_000, "--steps", help="Environment steps of training (lecture: episodes = steps / 20)."),
     variant: str = typer.Option("coilbot", "--variant", help="lecture, paper, double, dueling, nstep or coilbot."),
     seed: int = typer.Option(0, "--seed"),
-    goal: Optional[str] = typer.Option(None, "--goal", help="Goal lattice point 'r,c' (waypoint: paper number) or 'random' (Pixels)."),
+    goal: Optional[str] = typer.Option(None, "--goal", help="Goal lattice point 'r,c' (waypoint: paper number) or "
+                                                            "'random' (Pixels)."),
     start: Optional[str] = typer.Option(None, "--start", help="Start 'r,c', paper number, or 'random'."),
     case: Optional[str] = typer.Option(None, "--case", help="deterministic or stochastic."),
-    stop_success: Optional[float] = typer.Option(None, "--stop-success", help="Stop once a greedy evaluation reaches this success rate."),
+    stop_success: Optional[float] = typer.Option(None, "--stop-success", help="Stop once a greedy evaluation reaches "
+                                                                              "this success rate."),
     eval_every: int = typer.Option(10_000, "--eval-every", help="Env steps between greedy evaluations."),
     target_update: int = typer.Option(1_000, "--target-update", help="Env steps between target-network syncs."),
-    train_freq: Optional[int] = typer.Option(None, "--train-freq", help="Env steps per gradient update (default 4; the shipped fixed-goal run used 8, the random-goal run 4)."),
+    train_freq: Optional[int] = typer.Option(None, "--train-freq", help="Env steps per gradient update (default 4; the "
+                                                                        "shipped fixed-goal run used 8, the random-goal run 4)."),
     augment: bool = typer.Option(False, "--augment", help="Board-symmetry augmentation of minibatches (Pixels-v0)."),
-    her: float = typer.Option(0.0, "--her", help="Fraction of each minibatch relabelled with hindsight goals (Pixels-v0, random goal)."),
-    double: Optional[bool] = typer.Option(None, "--double/--no-double", help="Double-DQN targets (default: the variant's)."),
+    her: float = typer.Option(0.0, "--her", help="Fraction of each minibatch relabelled with hindsight goals "
+                                                 "(Pixels-v0, random goal)."),
+    double: Optional[bool] = typer.Option(None, "--double/--no-double", help="Double-DQN targets (default: the "
+                                                                             "variant's)."),
     dueling: Optional[bool] = typer.Option(None, "--dueling/--no-dueling", help="Dueling head (default: the variant's)."),
-    n_step: Optional[int] = typer.Option(None, "--n-step", help="Return length before bootstrapping (default: the variant's)."),
+    n_step: Optional[int] = typer.Option(None, "--n-step", help="Return length before bootstrapping (default: the "
+                                                                "variant's)."),
     optimizer: Optional[str] = typer.Option(None, "--optimizer", help="adam or rmsprop (default: the variant's)."),
-    eps_steps: Optional[int] = typer.Option(None, "--eps-steps", help="Steps of the linear epsilon decay (default: a fifth of --steps, at most 30,000)."),
-    eval_episodes: Optional[int] = typer.Option(None, "--eval-episodes", help="Episodes of each greedy evaluation (default 100)."),
+    eps_steps: Optional[int] = typer.Option(None, "--eps-steps", help="Steps of the linear epsilon decay (default: a "
+                                                                      "fifth of --steps, at most 30,000)."),
+    eval_episodes: Optional[int] = typer.Option(None, "--eval-episodes", help="Episodes of each greedy evaluation "
+                                                                              "(default 100)."),
     lr: Optional[float] = typer.Option(None, "--lr", help="Learning rate (default 5e-4; paper variant 2.5e-4)."),
     gamma: Optional[float] = typer.Option(None, "--gamma", help="Discount of the learner (default 0.99)."),
     batch_size: Optional[int] = typer.Option(None, "--batch-size", help="Minibatch size (default 32)."),
     buffer_size: Optional[int] = typer.Option(None, "--buffer-size", help="Replay buffer transitions (default 30000)."),
-    resume: bool = typer.Option(False, "--resume", help="Continue the run in --out from its train_state.pt (its config, "
+    resume: bool = typer.Option(False, "--resume", help="Continue the run in --out from its train_state.pt (its "
+                                                        "config, "
                                 "with the options given here overriding fields, e.g. a larger --steps)."),
     checkpoint_every: Optional[int] = typer.Option(
         None, "--checkpoint-every", help="Env steps between checkpoints (default 50000; always one at the end)."),
@@ -289,8 +300,6 @@ def _train_lecture(out: Path, env_id: str, kw: dict, env, steps: int, seed: int)
 
 def load_actor(path: Path, doc: dict, render_mode: str | None = None):
     """``(act, env)`` of a run directory: its greedy policy (a batch of observations -> actions) and its env."""
-    import numpy as np
-
     from coilbot.envs import make_unwrapped
 
     if doc.get("kind") == "lecture":

@@ -144,13 +144,15 @@ def learn(
         None, "--board", help="Board size, coils per side: learn on the paper's waypoint MDP of that board."),
     board_file: Path = _options.board_file_option(),
     case: Case = typer.Option(Case.deterministic, "--case", help="Board transitions (with --board)."),
-    step_reward: float = typer.Option(None, "--step-reward", help="Reward per ordinary transition (with --board; default -5)."),
+    step_reward: float = typer.Option(None, "--step-reward", help="Reward per ordinary transition (with --board; "
+                                                                  "default -5)."),
     env: str = typer.Option(None, "--env", help="Gymnasium environment id with discrete spaces (e.g. CliffWalking-v1)."),
     mdp: str = typer.Option(None, "--mdp", help="MDP file (JSON or NPZ, as `coilbot solve` reads)."),
     episodes: int = typer.Option(500, "--episodes", help="Episodes per seed."),
     seeds: int = typer.Option(1, "--seeds", help="Number of seeds, run side by side: S, S+1, ..."),
     alpha: float = typer.Option(None, "--alpha", help="Constant step size (default 0.1; paper-sarsa: exp(-4e/E))."),
-    epsilon: float = typer.Option(None, "--epsilon", help="Constant exploration rate (default 0.1; paper-sarsa: exp(-3e/E))."),
+    epsilon: float = typer.Option(None, "--epsilon", help="Constant exploration rate (default 0.1; paper-sarsa: "
+                                                          "exp(-3e/E))."),
     seed: int = typer.Option(0, "--seed", help="First seed."),
     max_steps: int = typer.Option(None, "--max-steps", help="Step cap per episode (default 10000; mc-es 1000)."),
     actions: int = typer.Option(None, "--actions", help="With --board: 5 (NE, SE, SW, NW, STAY; default) or the "
@@ -158,7 +160,8 @@ def learn(
     window: int = typer.Option(None, "--window", help="paper-sarsa: policy-update window W (default 5)."),
     window_unit: WindowUnit = typer.Option(None, "--window-unit", help="paper-sarsa: what W counts (default "
                                            "episodes; the paper reading: steps)."),
-    as_json: bool = typer.Option(False, "--json", help="Print one JSON object: algo, episodes, total_steps, returns, policy, Q."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object: algo, episodes, total_steps, returns, "
+                                                       "policy, Q."),
 ) -> None:
     """Learn a policy with a tabular model-free method; board runs start at the centre of coil (N, N)."""
     limits.SEEDS.check(_checks.positive_int(seeds, "--seeds"), "--seeds")

@@ -92,7 +92,8 @@ def mdp_command(
         None, "--step-reward", help="Reward per ordinary move (default -5 waypoint, -0.01 lattice; paper case 2: -15)."
     ),
     gamma: float = typer.Option(0.9, "--gamma", help="Discount factor."),
-    rollouts: int = typer.Option(None, "--rollouts", help="Physics MDP: simulated rollouts per (state, action) (default 200)."),
+    rollouts: int = typer.Option(None, "--rollouts", help="Physics MDP: simulated rollouts per (state, action) "
+                                                          "(default 200)."),
     seed: int = typer.Option(None, "--seed", help="Physics MDP: random seed (default 0)."),
     obstacle: list[str] = typer.Option(
         None, "--obstacle", help="Blocked states: paper numbers (waypoint, physics) or 'r,c' (lattice): "

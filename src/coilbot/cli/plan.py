@@ -107,7 +107,8 @@ def plan(
         Cost.distance, "--cost",
         help="Running cost: 'distance' from the predicted state to the goal (the paper's, lattice units) or 'steps'.",
     ),
-    obstacle: list[int] = typer.Option(None, "--obstacle", help="Blocked states, paper numbering: --obstacle 100 101 ..."),
+    obstacle: list[int] = typer.Option(None, "--obstacle", help="Blocked states, paper numbering: --obstacle 100 101 "
+                                                                "..."),
     robot: list[str] = typer.Option(
         None, "--robot", help="START:GOAL of one robot (paper numbering); repeat for a joint plan of several robots.",
     ),

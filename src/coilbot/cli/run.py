@@ -15,7 +15,6 @@ from coilbot.errors import BadInput
 def load_policy(spec: str, lattice, goal: int):
     """``"dp"`` (value iteration to ``goal``), a DQN checkpoint directory, or a JSON file ``{state: action}``."""
     from coilbot.control.loop import dp_policy, policy_from_mapping
-
     from coilbot.files import read_json
 
     if spec == "dp":

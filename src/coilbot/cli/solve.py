@@ -41,9 +41,9 @@ def solve_file(
     epsilon: float | None = None,
 ) -> dict:
     """Solve an MDP file; return the JSON-ready result object of ``coilbot solve --json``."""
+    from coilbot import planning
     from coilbot.mdp.io import mdp_from_json, policy_from_json, read_json_file, read_mdp
     from coilbot.mdp.model import label_text
-    from coilbot import planning
 
     if path.suffix.lower() == ".npz":
         mdp, pi = read_mdp(path), None
@@ -112,7 +112,8 @@ def _print_table(result: dict) -> None:
 def solve(
     file: Path = typer.Argument(..., help="MDP file (.json as in the README, or .npz)."),
     method: Method = typer.Option(Method.value_iteration, "--method", help="Planning algorithm."),
-    sweep: Sweep = typer.Option(Sweep.sync, "--sweep", help="Synchronous or in-place (Gauss-Seidel) sweeps, for evaluate, value-iteration and q-iteration."),
+    sweep: Sweep = typer.Option(Sweep.sync, "--sweep", help="Synchronous or in-place (Gauss-Seidel) sweeps, for "
+                                                            "evaluate, value-iteration and q-iteration."),
     tol: float = typer.Option(1e-10, "--tol", help="Stop when a sweep changes no value by this much (Δ < θ)."),
     epsilon: float = typer.Option(
         None, "--epsilon",

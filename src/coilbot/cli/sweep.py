@@ -35,8 +35,10 @@ def sweep(
                                  help="Sweep spec (TOML file or shipped spec name), or `report`."),
     report_dir: Optional[Path] = typer.Argument(None, metavar="DIR", help="With `report`: the sweep's --out folder."),
     out: Optional[Path] = typer.Option(None, "--out", help="Sweep folder: trials/<id>/, results.csv, report.md."),
-    ray: Optional[str] = typer.Option(None, "--ray", help="Run through Ray Tune: 'auto' (the running cluster) or an address."),
-    max_parallel: Optional[int] = typer.Option(None, "--max-parallel", help="Trials at a time (default: cores / threads per trial)."),
+    ray: Optional[str] = typer.Option(None, "--ray", help="Run through Ray Tune: 'auto' (the running cluster) or an "
+                                                          "address."),
+    max_parallel: Optional[int] = typer.Option(None, "--max-parallel", help="Trials at a time (default: cores / "
+                                                                            "threads per trial)."),
     resume: bool = typer.Option(False, "--resume", help="Continue the sweep in --out: skip trials that succeeded."),
     as_json: bool = typer.Option(False, "--json", help='Print {"trials", "ok", "failed", "skipped", "tables", ...} (report: {"report", "figure"}).'),
 ) -> None:

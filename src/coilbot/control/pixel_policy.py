@@ -17,7 +17,6 @@ refused.  :func:`~coilbot.control.loop.run_loop` hands every frame to
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from coilbot.errors import BadInput

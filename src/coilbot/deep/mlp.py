@@ -157,7 +157,8 @@ class MLP:
 
     def __post_init__(self) -> None:
         if len(self.weights) != len(self.acts) or not self.weights:
-            raise BadInput(f"need one activation per layer, got {len(self.weights)} layers and {len(self.acts)} activations")
+            raise BadInput(f"need one activation per layer, got {len(self.weights)} layers and {len(self.acts)} "
+                           f"activations")
         self.weights = [np.array(W, dtype=float) for W in self.weights]
         for l in range(1, len(self.weights)):
             if self.weights[l].shape[1] != self.weights[l - 1].shape[0] + 1:

@@ -90,7 +90,8 @@ class TabularEnv(gym.Env):
         else:
             s0 = int(start)
             if not 0 <= s0 < mdp.n_states or mdp.terminal[s0]:
-                raise BadInput(f"start must be a non-terminal state index in 0..{mdp.n_states - 1} or 'random', got {start!r}")
+                raise BadInput(f"start must be a non-terminal state index in 0..{mdp.n_states - 1} or 'random', got "
+                               f"{start!r}")
             self._start = s0
         self._renderer = None
         self._window = HumanWindow(self.metadata["render_fps"]) if render_mode == "human" else None

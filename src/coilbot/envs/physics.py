@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-
-from dataclasses import dataclass
 
 from coilbot import _checks
 from coilbot.envs import board_info

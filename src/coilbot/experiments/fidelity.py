@@ -135,7 +135,8 @@ def verdict(row: Row, ours) -> tuple[str, str]:
         mean, sd = ours
         z = (float(row.paper) - mean) / sd if sd > 0 else np.inf
         ok = abs(z) <= SPREAD_SD
-        return ("match" if ok else "mismatch"), (f"paper's run {z:+.1f} sd from our mean" + ("" if ok else f"; {row.why}"))
+        return ("match" if ok else "mismatch"), (f"paper's run {z:+.1f} sd from our mean" + ("" if ok else f"; "
+                                                                                                           f"{row.why}"))
     if isinstance(rule, tuple) and rule[0] == "range":
         ok = rule[1] <= float(ours) <= rule[2]
     elif isinstance(rule, tuple) and rule[0] == "holds":
@@ -251,7 +252,8 @@ STOCH_WHY = ("the stochastic transition probabilities were in the paper's Figs. 
 ROWS: tuple[Row, ...] = (
     # -- II. system -------------------------------------------------------------------------------------
     Row("II", "coils per side", "11", "11×11 grid of spiral coils", _coils("n")),
-    Row("II", "coil size (mm)", "5.04", "Each coil measures 5.04 mm", _coils("coil_size", 1e3), reading="coil_size and pitch"),
+    Row("II", "coil size (mm)", "5.04", "Each coil measures 5.04 mm", _coils("coil_size", 1e3), reading="coil_size and "
+                                                                                                        "pitch"),
     Row("II", "turns per coil", "5", "have 5 turns each", _coils("turns"), reading="concentric square turns"),
     Row("II", "trace width (mm)", "0.36", "traces of each coil winding measures 0.36 mm", _coils("trace_width", 1e3)),
     Row("II.A", "coils a centre -> corner move needs", "nine", "all nine neighboring coils of the robot are needed",
@@ -362,7 +364,8 @@ ROWS: tuple[Row, ...] = (
         rule=("holds", "112*112")),
     Row("V.D", "DQN actions", "9", "9 discrete actions", const(lambda: len(_lattice_actions()))),
     Row("V.E", "network", "16 convolution filters of 8*8 size and stride 4",
-        "16 convolution filters of 8*8 size and stride 4", const(_conv_torso), rule=("holds", "16@8x8/4; 32@4x4/2; FC 256"),
+        "16 convolution filters of 8*8 size and stride 4", const(_conv_torso), rule=("holds", "16@8x8/4; 32@4x4/2; FC "
+                                                                                              "256"),
         reading="coilbot.deep.networks.PaperCNN"),
     Row("V.E", "optimiser", "RMSPropOptimizer", "RMSPropOptimizer", const(lambda: _dqn_variant("paper")["optimizer"]),
         rule=("holds", "rmsprop"), reading="the 'paper' DQN variant (coilbot's default is Adam)"),

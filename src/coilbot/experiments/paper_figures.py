@@ -42,7 +42,7 @@ import numpy as np
 from coilbot.actuation import DEFAULT_PARAMS, neighbourhood_pattern, pattern_for_move, verify_pattern
 from coilbot.experiments import md_table
 from coilbot.files import write_json, write_text
-from coilbot.layout import CoilArray, Lattice
+from coilbot.layout import CoilArray
 from coilbot.mdp import examples
 from coilbot.mdp.policy import greedy_path
 from coilbot.physics.simulator import NOMINAL_NOISE, Simulator
@@ -186,7 +186,8 @@ def plot_coil_states(n: int, path: Path) -> Path:
     fig, axes = plots.plt.subplots(len(moves), cols, figsize=(1.9 * cols, 2.0 * len(moves)), squeeze=False)
     for row, (name, pat) in zip(axes, moves):
         r, c = pat.start
-        i0 = (r + 1) // 2 - 1 if r % 2 else r // 2 - 1  # the window's top-left coil: 3x3 round a centre, 4x4 round a corner
+        # the window's top-left coil: 3x3 round a centre, 4x4 round a corner
+        i0 = (r + 1) // 2 - 1 if r % 2 else r // 2 - 1
         j0 = (c + 1) // 2 - 1 if c % 2 else c // 2 - 1
         for k, ax in enumerate(row):
             if k >= len(pat.durations):

@@ -162,10 +162,12 @@ def _actuation_markdown(rows: list[dict], rollouts: int) -> str:
     lines = [
         f"# Actuation patterns verified on the {BOARD}x{BOARD} board ({rollouts} noisy rollouts per move)",
         "",
-        "Nominal noise, independent per rollout: start offset 0.2 mm per axis, each coil's current 5 %, magnet moment 5 %.",
+        "Nominal noise, independent per rollout: start offset 0.2 mm per axis, each coil's current 5 %, magnet moment "
+        "5 %.",
         "Success: ends within 0.5 mm of the target. Reached: ends nearer the target than any other waypoint (the MDP's",
         "outcome). Lift: largest net vertical force F_z - weight over all rollouts (negative = pressed to the glass).",
-        "Tip: largest |tau_xy| / ((weight - F_z) radius), the disc tips about its rim above 1. Tip (gravity): the same with",
+        "Tip: largest |tau_xy| / ((weight - F_z) radius), the disc tips about its rim above 1. Tip (gravity): the same "
+        "with",
         "gravity alone as the restoring torque; 'gravity-flat scale' is the factor on every current (durations divided",
         "by it) at which that ratio stays below 1 along the same path; 'pressed scale' the factor below which the",
         "noise-free path never lifts. Every rollout starts where the start waypoint's hold leaves the robot (on the",
@@ -334,7 +336,8 @@ def mdp_summary(n: int, *, rollouts: int, seed: int = 0) -> dict:
 
 def _mdp_markdown(s: dict) -> str:
     lines = [
-        f"# Physics-estimated waypoint MDP ({s['board']}x{s['board']}, {s['rollouts_per_group']} rollouts per neighbourhood)",
+        f"# Physics-estimated waypoint MDP ({s['board']}x{s['board']}, {s['rollouts_per_group']} rollouts per "
+        f"neighbourhood)",
         "",
         f"{s['groups']} distinct neighbourhoods rolled out (translation symmetry; interior moves share one per action).",
         "p(target) is the fraction of rollouts ending nearest the intended waypoint; 95 % Wilson interval.",

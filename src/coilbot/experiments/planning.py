@@ -194,7 +194,8 @@ def _paths_markdown(rows: list[dict]) -> str:
         f"# Shortest path {START} -> {GOAL} on the {BOARD}x{BOARD} board (backward recursion, free final time)",
         "",
         f"Obstacles 'wall': states {', '.join(map(str, wall))} (coil corners of column c = 14, rows 0-16).",
-        "Distance cost: Euclidean distance from the predicted state to the goal, in lattice units (half a pitch, 2.52 mm).",
+        "Distance cost: Euclidean distance from the predicted state to the goal, in lattice units (half a pitch, 2.52 "
+        "mm).",
         "",
         md_table(
             ["obstacles", "cost", "moves", "cost value", "Dijkstra cost", "paper stop stage", "stages to fixed point",

@@ -237,7 +237,8 @@ class CoilBoard:
         """Handshake; checks the protocol revision."""
         info = P.parse_hello(self.request(Cmd.HELLO))
         if info.protocol != P.PROTOCOL_VERSION:
-            raise HardwareError(f"board on {self.port} speaks protocol {info.protocol}, coilbot speaks {P.PROTOCOL_VERSION}; reflash the firmware")
+            raise HardwareError(f"board on {self.port} speaks protocol {info.protocol}, coilbot speaks "
+                                f"{P.PROTOCOL_VERSION}; reflash the firmware")
         with self._lock:
             self._seq = (info.next_seq - 1) & 0xFF  # continue inside the firmware's window
         self.hello_info = info
@@ -373,7 +374,8 @@ class CoilBoard:
                 signal.signal(sig, handler)
             self._old_handlers = {}
         if error is not None:
-            raise HardwareError(f"could not switch the coils off on {self.port}: {error}; the firmware watchdog switches them off 0.5 s after the last frame")
+            raise HardwareError(f"could not switch the coils off on {self.port}: {error}; the firmware watchdog "
+                                f"switches them off 0.5 s after the last frame")
 
     def __enter__(self) -> CoilBoard:
         return self

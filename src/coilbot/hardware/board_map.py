@@ -51,8 +51,8 @@ from importlib import resources
 from pathlib import Path
 
 from coilbot import _checks
-from coilbot.errors import BadInput
 from coilbot.config import check_keys
+from coilbot.errors import BadInput
 from coilbot.files import read_text
 from coilbot.hardware.protocol import CHANNELS_PER_UNIT, MAX_DUTY, MAX_UNITS, NO_MUX
 
@@ -192,7 +192,8 @@ def _validate(m: BoardMap) -> None:
         raise BadInput(f"{where}: the firmware drives at most {MAX_UNITS} units, the map has {len(m.units)}")
     if m.mux_address is not None and (m.mux_address not in TCA9548A_ADDRESSES or m.mux_address == PCA9685_ALLCALL):
         # 0x70 is also the PCA9685 All-Call address the firmware writes to while initialising.
-        raise BadInput(f"{where}: TCA9548A address must be 0x71..0x77 (0x70 is the PCA9685 All-Call), got {m.mux_address!r}")
+        raise BadInput(f"{where}: TCA9548A address must be 0x71..0x77 (0x70 is the PCA9685 All-Call), got "
+                       f"{m.mux_address!r}")
     ids = [u.id for u in m.units]
     if not all(_checks.is_integer(i) and 0 <= i < MAX_UNITS for i in ids) or len(set(ids)) != len(ids):
         raise BadInput(f"{where}: unit ids must be distinct integers 0..{MAX_UNITS - 1}, got {ids}")
@@ -205,7 +206,8 @@ def _validate(m: BoardMap) -> None:
                 raise BadInput(f"{uw}: mux_channel given but the map has no [mux] section")
             _checks.integer(u.mux_channel, f"{uw}: mux_channel", minimum=0, maximum=7)
         if not isinstance(u.pca9685, int) or not 0x40 <= u.pca9685 <= 0x7F or u.pca9685 == PCA9685_ALLCALL:
-            raise BadInput(f"{uw}: PCA9685 address must be 0x40..0x7F except the All-Call address 0x70, got {u.pca9685!r}")
+            raise BadInput(f"{uw}: PCA9685 address must be 0x40..0x7F except the All-Call address 0x70, got "
+                           f"{u.pca9685!r}")
         if u.sx1509 not in SX1509_ADDRESSES:
             raise BadInput(f"{uw}: SX1509 address must be one of 0x3E, 0x3F, 0x70, 0x71, got {u.sx1509!r}")
         if not all(_checks.is_integer(p) for p in u.sx_pins) or sorted(u.sx_pins) != list(range(CHANNELS_PER_UNIT)):
@@ -221,10 +223,12 @@ def _validate(m: BoardMap) -> None:
             if rc in seen:
                 raise BadInput(f"{uw}, channel {ch}: coil {tuple(rc)} is already wired to unit {seen[rc]}")
             seen[rc] = u.id
-        segments.setdefault(u.mux_channel, []).extend([(u.pca9685, f"unit {u.id} PCA9685"), (u.sx1509, f"unit {u.id} SX1509")])
+        segments.setdefault(u.mux_channel, []).extend([(u.pca9685, f"unit {u.id} PCA9685"), (u.sx1509, f"unit {u.id} "
+                                                                                                       f"SX1509")])
     missing = [(r, c) for r in range(1, m.rows + 1) for c in range(1, m.cols + 1) if (r, c) not in seen]
     if missing:
-        raise BadInput(f"{where}: {len(missing)} coils are not wired, first {missing[0]}; every coil needs a unit channel")
+        raise BadInput(f"{where}: {len(missing)} coils are not wired, first {missing[0]}; every coil needs a unit "
+                       f"channel")
     root = segments.get(None, []) + ([(m.mux_address, "TCA9548A mux")] if m.mux_address is not None else [])
     # A channel's devices share the wire with the root bus while it is selected.
     checks = [("root bus", root)] + [(f"mux channel {ch}", devs + root) for ch, devs in segments.items() if ch is not None]
@@ -232,7 +236,8 @@ def _validate(m: BoardMap) -> None:
         addresses: dict[int, str] = {}
         for addr, name in on_wire:
             if addr in addresses:
-                raise BadInput(f"{where}: I2C address {_hex(addr)} used twice on the {seg} ({addresses[addr]} and {name})")
+                raise BadInput(f"{where}: I2C address {_hex(addr)} used twice on the {seg} ({addresses[addr]} and "
+                               f"{name})")
             addresses[addr] = name
 
 

@@ -48,8 +48,6 @@ def segment(frame: np.ndarray, hsv_range, *, open_px: int = 3, close_px: int = 5
 
 def blobs(mask: np.ndarray, *, min_area: int = 30) -> list[tuple[float, np.ndarray, tuple[int, int, int, int]]]:
     """Connected blobs of ``mask``: ``(area px, centroid (u, v), bbox (x, y, w, h))``, largest first."""
-    import cv2
-
     out = [(a, c, b) for a, c, b, _ in labelled_blobs(mask, min_area=min_area)]
     return out
 

@@ -41,10 +41,12 @@ _REQUIRED_NPZ = ("s", "a", "s_next", "p", "r", "gamma", "n_states", "n_actions")
 def mdp_from_json(obj, *, source: str = "MDP JSON") -> TabularMDP:
     """Build a TabularMDP from a parsed JSON object in the format above."""
     if not isinstance(obj, dict):
-        raise BadInput(f"{source}: expected a JSON object with fields {', '.join(_REQUIRED_JSON)}, got {type(obj).__name__}")
+        raise BadInput(f"{source}: expected a JSON object with fields {', '.join(_REQUIRED_JSON)}, got "
+                       f"{type(obj).__name__}")
     missing = [k for k in _REQUIRED_JSON if k not in obj]
     if missing:
-        raise BadInput(f"{source}: missing field(s) {', '.join(repr(m) for m in missing)}; see the MDP file format in the README")
+        raise BadInput(f"{source}: missing field(s) {', '.join(repr(m) for m in missing)}; see the MDP file format in "
+                       f"the README")
     gamma = _checks.in_range(obj["gamma"], f"{source}: 'gamma'", 0.0, 1.0)
     for key in ("states", "actions"):
         if not isinstance(obj[key], list) or not obj[key]:
@@ -113,7 +115,8 @@ def policy_from_json(obj, mdp: TabularMDP, *, source: str = "MDP JSON") -> np.nd
     sums = pi.sum(axis=1)
     bad = np.flatnonzero((np.abs(sums - 1) > 1e-9) & ~mdp.terminal)
     if bad.size:
-        raise BadInput(f"{source}: policy probabilities for state {mdp.states[bad[0]]!r} sum to {sums[bad[0]]:.12g}, expected 1")
+        raise BadInput(f"{source}: policy probabilities for state {mdp.states[bad[0]]!r} sum to {sums[bad[0]]:.12g}, "
+                       f"expected 1")
     return pi
 
 

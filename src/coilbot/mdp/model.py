@@ -399,7 +399,8 @@ class TabularMDP:
             for a in range(A):
                 for item in P[s][a]:
                     if len(item) != 4:
-                        raise BadInput(f"Gymnasium P[{s}][{a}] entries must be (p, s_next, reward, terminated), got {item!r}")
+                        raise BadInput(f"Gymnasium P[{s}][{a}] entries must be (p, s_next, reward, terminated), got "
+                                       f"{item!r}")
                     p, s2, r, done = item
                     key = (s, a, int(s2))
                     if key in rows:  # toy-text may list a next state twice

@@ -100,7 +100,8 @@ def as_policy_matrix(policy, mdp: TabularMDP | tuple[int, int]) -> np.ndarray:
 
 def _one_hot(pol: np.ndarray, S: int, A: int) -> np.ndarray:
     if pol.dtype.kind not in "iuf":
-        raise BadInput(f"a deterministic policy must give an action index in 0..{A - 1} per state, got dtype {pol.dtype}")
+        raise BadInput(f"a deterministic policy must give an action index in 0..{A - 1} per state, got dtype "
+                       f"{pol.dtype}")
     idx = pol.astype(np.int64)
     if np.any(idx != pol) or np.any((idx < 0) | (idx >= A)):
         raise BadInput(f"a deterministic policy must give an action index in 0..{A - 1} per state")

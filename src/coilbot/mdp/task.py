@@ -125,9 +125,11 @@ class BoardTask:
         put("obstacles", tuple(self._point(o, "obstacle") for o in self.obstacles))
         for what in ("goal", "start"):
             if getattr(self, what) in self.obstacles:
-                raise BadInput(f"{what} {self.label(getattr(self, what))} is also listed as an obstacle; remove one of them")
+                raise BadInput(f"{what} {self.label(getattr(self, what))} is also listed as an obstacle; remove one of "
+                               f"them")
         if self.start == self.goal != RANDOM:
-            raise BadInput(f"start and goal are the same point {self.label(self.goal)}; choose another start or 'random'")
+            raise BadInput(f"start and goal are the same point {self.label(self.goal)}; choose another start or "
+                           f"'random'")
 
     def _point(self, spec, what: str, *special: str):
         """Lattice point ``(r, c)`` of a point spec, checked to be a state of this task."""

@@ -186,7 +186,8 @@ def resolve(problem, *, gamma: float | None = None, start=None) -> Problem:
             raise BadInput(f"expected a TabularMDP, a Gymnasium id or a Gymnasium env, got {type(problem).__name__}")
         spaces = gymnasium.spaces
         if not isinstance(env.observation_space, spaces.Discrete) or not isinstance(env.action_space, spaces.Discrete):
-            raise BadInput(f"tabular learners need Discrete observation and action spaces, got {env.observation_space} and {env.action_space}")
+            raise BadInput(f"tabular learners need Discrete observation and action spaces, got {env.observation_space} "
+                           f"and {env.action_space}")
         g = 1.0 if gamma is None else gamma
         P = getattr(env.unwrapped, "P", None)
         init = getattr(env.unwrapped, "initial_state_distrib", None)
@@ -200,7 +201,8 @@ def resolve(problem, *, gamma: float | None = None, start=None) -> Problem:
         else:
             S, A = int(env.observation_space.n), int(env.action_space.n)
             if start is not None:
-                raise BadInput("this environment has no transition table P, so its own reset picks the start; drop start")
+                raise BadInput("this environment has no transition table P, so its own reset picks the start; drop "
+                               "start")
             # The env's reset decides the start; start_p is only a placeholder.
             return Problem(None, env, np.full(S, 1.0 / S), float(g), S, A, np.zeros(S, dtype=bool),
                            tuple(range(S)), tuple(range(A)))
@@ -222,7 +224,8 @@ def _start_p(start, mdp, S, init) -> np.ndarray:
     arr = np.asarray(start)
     if arr.ndim == 1 and arr.dtype.kind == "f":
         if arr.shape != (S,) or np.any(arr < 0) or not np.isclose(arr.sum(), 1.0):
-            raise BadInput(f"a start distribution must be {S} non-negative probabilities summing to 1, got shape {arr.shape}")
+            raise BadInput(f"a start distribution must be {S} non-negative probabilities summing to 1, got shape "
+                           f"{arr.shape}")
         return arr.astype(np.float64)
     k = mdp.state_index(start) if mdp is not None else int(start)
     if not 0 <= k < S:

@@ -25,7 +25,15 @@ from coilbot import _checks
 from coilbot.errors import BadInput
 from coilbot.mdp.model import sample_index
 from coilbot.tabular import _kernels as K
-from coilbot.tabular.common import DEFAULT_MAX_STEPS, check_engine, check_run, make_result, reference_world, resolve, seed_keys
+from coilbot.tabular.common import (
+    DEFAULT_MAX_STEPS,
+    check_engine,
+    check_run,
+    make_result,
+    reference_world,
+    resolve,
+    seed_keys,
+)
 from coilbot.tabular.rng import CounterStream
 from coilbot.tabular.schedules import (
     MODE_EPISODE,

@@ -169,7 +169,8 @@ class Graph:
         if isinstance(label, bool) or not isinstance(label, (int, np.integer)):
             raise BadInput(f"{what} must be an integer label of {self.name}, got {label!r}")
         if int(label) in self.obstacles:
-            raise BadInput(f"{what} {label} is an obstacle of {self.name}; remove it from the obstacles or choose another")
+            raise BadInput(f"{what} {label} is an obstacle of {self.name}; remove it from the obstacles or choose "
+                           f"another")
         try:
             return self._label_index[int(label)]
         except KeyError:

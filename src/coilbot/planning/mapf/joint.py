@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+
 import numpy as np
 
 from coilbot.planning.mapf.problem import InfeasiblePlan, JointPlan, Problem, check_objective, make_plan

@@ -92,7 +92,8 @@ class Problem:
         """
         graph = rule.graph
         if len(starts) != len(goals) or len(starts) == 0:
-            raise BadInput(f"need one goal per start and at least one robot, got {len(starts)} starts and {len(goals)} goals")
+            raise BadInput(f"need one goal per start and at least one robot, got {len(starts)} starts and {len(goals)} "
+                           f"goals")
         for i, g in enumerate(goals):
             if int(g) in graph.obstacles:
                 raise InfeasiblePlan(f"goal {g} of robot {i} is an obstacle: no plan can end there; "
