@@ -58,7 +58,8 @@ def sb3_run(cfg, eval_every: int, target: float) -> dict:
         def __init__(self, space: gym.spaces.Box):
             super().__init__(space, features_dim=256)
             C, H, W = space.shape
-            self.conv = nn.Sequential(nn.Conv2d(C, 16, 8, 4), nn.ReLU(), nn.Conv2d(16, 32, 4, 2), nn.ReLU(), nn.Flatten())
+            self.conv = nn.Sequential(nn.Conv2d(C, 16, 8, 4), nn.ReLU(), nn.Conv2d(16, 32, 4, 2), nn.ReLU(),
+                                      nn.Flatten())
             with torch.no_grad():
                 flat = self.conv(torch.zeros(1, C, H, W)).shape[1]
             self.fc = nn.Sequential(nn.Linear(flat, 256), nn.ReLU())
@@ -189,7 +190,8 @@ def profile(cfg) -> None:
         ("update: optimizer step", g("optimizer")),
     ]
     parts.append(("the rest: loop, logging, target syncs, setup", total - sum(t for _, t in parts)))
-    print(f"coilbot training, {res['steps']:,} steps in {total:.1f} CPU s ({res['steps'] / total:.0f} steps per CPU s):")
+    print(f"coilbot training, {res['steps']:,} steps in {total:.1f} CPU s ({res['steps'] / total:.0f} steps per CPU "
+          f"s):")
     for label, t in parts:
         print(f"  {label:48s}{t:8.2f} s {100 * t / total:5.1f} %")
 
@@ -223,7 +225,8 @@ def main() -> None:
         buffer_size=20_000 if not args.long else 30_000, train_freq=4, eval_every=eval_every,
         eval_episodes=100, stop_success=0.95, threads=args.threads,
     )
-    print(f"DQN on coilbot/Pixels-v0 {board}x{board} board, paper network, {steps} steps max, {args.threads} thread(s), "
+    print(f"DQN on coilbot/Pixels-v0 {board}x{board} board, paper network, {steps} steps max, {args.threads} "
+          f"thread(s), "
           f"train_freq {cfg.train_freq}, batch {cfg.batch_size}, {cfg.n_step}-step returns, stop at 95% greedy success")
     # Throughput: the same number of steps for both, no evaluations, no early stop.
     # eval_episodes=1: the one greedy evaluation train() runs at its last step is not training (SB3 runs none).
@@ -237,7 +240,8 @@ def main() -> None:
     load1 = os.getloadavg()[0]
     print(f"{'':34s}{'coilbot':>12s}{'SB3':>12s}{'ratio':>10s}")
     for key, what in (("steps_per_s", "wall"), ("steps_per_cpu_s", "CPU")):
-        print(f"{f'training steps per {what} s ({timed.total_steps:,})':34s}{ours_speed[key]:12.1f}{theirs_speed[key]:12.1f}"
+        label = f"training steps per {what} s ({timed.total_steps:,})"
+        print(f"{label:34s}{ours_speed[key]:12.1f}{theirs_speed[key]:12.1f}"
               f"{ours_speed[key] / theirs_speed[key]:10.2f}x")
     print(f"(median of {args.repeats} pair(s); load average {load0:.1f} before, {load1:.1f} after, {os.cpu_count()} "
           f"cores)")

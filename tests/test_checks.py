@@ -17,7 +17,8 @@ def _message(fn, *args, **kw) -> str:
 
 def test_integers_refuse_bools_and_floats_and_accept_numpy_ints():
     assert _message(_checks.positive_int, True, "max_steps") == "max_steps must be a positive integer, got True"
-    assert _message(_checks.positive_int, np.bool_(True), "max_steps").startswith("max_steps must be a positive integer")
+    assert _message(_checks.positive_int, np.bool_(True),
+                    "max_steps").startswith("max_steps must be a positive integer")
     assert _message(_checks.positive_int, 5.0, "episodes") == "episodes must be a positive integer, got 5.0"
     assert _message(_checks.positive_int, "5", "episodes") == "episodes must be a positive integer, got '5'"
     out = _checks.positive_int(np.int64(7), "episodes")
@@ -28,7 +29,8 @@ def test_integers_refuse_bools_and_floats_and_accept_numpy_ints():
 def test_integer_bounds_and_their_words():
     assert _message(_checks.positive_int, 0, "frame_stack") == "frame_stack must be a positive integer, got 0"
     assert _message(_checks.non_negative_int, -1, "horizon") == "horizon must be a non-negative integer, got -1"
-    assert _message(_checks.integer, 266, "goal", minimum=1, maximum=265) == "goal must be an integer in 1..265, got 266"
+    assert _message(_checks.integer, 266, "goal", minimum=1,
+                    maximum=265) == "goal must be an integer in 1..265, got 266"
     assert _message(_checks.integer, 2, "pixels", minimum=9) == "pixels must be an integer >= 9, got 2"
     assert _checks.integer(265, "goal", minimum=1, maximum=265) == 265
     msg = _message(_checks.positive_int, 0, "--episodes", fix="train for at least one episode")
@@ -49,16 +51,20 @@ def test_ranges_name_their_bounds():
     assert _checks.probability(1, "p") == 1.0 and _checks.probability(0.0, "p") == 0.0
     assert _message(_checks.probability, 1.1, "p") == "p must be a number in [0, 1], got 1.1"
     assert _message(_checks.probability, math.nan, "p") == "p must be a number in [0, 1], got nan"
-    assert _message(_checks.positive_float, 0.0, "drag", unit="N s/m") == "drag must be a positive finite number (N s/m), got 0.0"
-    assert _message(_checks.non_negative_float, -1e-3, "blur") == "blur must be a non-negative finite number, got -0.001"
+    assert _message(_checks.positive_float, 0.0, "drag",
+                    unit="N s/m") == "drag must be a positive finite number (N s/m), got 0.0"
+    assert _message(_checks.non_negative_float, -1e-3,
+                    "blur") == "blur must be a non-negative finite number, got -0.001"
     # One-sided ranges say "finite": inf is above every bound but still refused.
     assert _message(_checks.positive_float, math.inf, "current", unit="A") == (
         "current must be a positive finite number (A), got inf"
     )
     assert _message(_checks.in_range, -math.inf, "extent", 0.004) == "extent must be a finite number >= 0.004, got -inf"
-    assert _message(_checks.in_range, 0, "robot_size", 0, 4, lo_open=True) == "robot_size must be a number in (0, 4], got 0"
+    assert _message(_checks.in_range, 0, "robot_size", 0, 4,
+                    lo_open=True) == "robot_size must be a number in (0, 4], got 0"
     assert _checks.in_range(4, "robot_size", 0, 4, lo_open=True) == 4.0
-    assert _message(_checks.in_range, 1.0, "lighting", 0, 1, hi_open=True) == "lighting must be a number in [0, 1), got 1.0"
+    assert _message(_checks.in_range, 1.0, "lighting", 0, 1,
+                    hi_open=True) == "lighting must be a number in [0, 1), got 1.0"
 
 
 def test_choice_lists_the_options_and_never_takes_a_bool_for_an_int():

@@ -13,7 +13,8 @@ from coilbot.planning import value_iteration
 
 def test_waypoint_file_solves_to_builder_values(tmp_path, capsys):
     f = tmp_path / "w.json"
-    assert main(["mdp", "waypoint", "--board", "4", "--case", "stochastic", "--step-reward", "-15", "--out", str(f)]) == 0
+    assert main(["mdp", "waypoint", "--board", "4", "--case", "stochastic", "--step-reward", "-15", "--out",
+                 str(f)]) == 0
     assert "42 states" in capsys.readouterr().out
     assert main(["solve", str(f), "--method", "value-iteration", "--json"]) == 0
     res = json.loads(capsys.readouterr().out)

@@ -49,7 +49,8 @@ def test_an_existing_run_is_refused_unless_resume_or_overwrite(first_run, tmp_pa
     other.mkdir()
     (other / "keep.txt").write_text("mine")
     rc, cap = _train(capsys, other, "--overwrite")
-    assert rc == 2 and "has no 'checkpoint' or config.json; remove it yourself" in cap.err and (other / "keep.txt").exists()
+    assert rc == 2 and "has no 'checkpoint' or config.json; remove it yourself" in cap.err
+    assert (other / "keep.txt").exists()
     rc, cap = _train(capsys, tmp_path / "empty", "--resume")
     assert rc == 2 and "--resume needs a run in" in cap.err
 
@@ -69,7 +70,8 @@ def test_config_file_with_flags_overrides_exactly_those_fields(first_run, tmp_pa
     assert cfg["env_kwargs"] == {**base["env_kwargs"], "start": [3, 3]}
     # A variant given with --config re-applies that variant's fields over the file's.
     out = tmp_path / "c"
-    assert main(["train-dqn", "--config", str(resolve(first_run) / "config.json"), "--out", str(out), "--variant", "paper",
+    assert main(["train-dqn", "--config", str(resolve(first_run) / "config.json"), "--out", str(out),
+                 "--variant", "paper",
                  "--steps", "200", "--no-progress", "--json"]) == 0
     capsys.readouterr()
     cfg = json.loads((resolve(out) / "config.json").read_text())["config"]

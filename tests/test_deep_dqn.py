@@ -35,7 +35,8 @@ def test_nstep_returns_by_hand():
     assert out == [("o1", 1, 6.0, "o4", True, 0.125), ("o2", 2, 8.0, "o4", True, 0.25), ("o3", 3, 8.0, "o4", True, 0.5)]
     # Truncation flushes too but keeps bootstrapping (done False).
     ns.push("p0", 0, 1.0, "p1", False, False)
-    assert ns.push("p1", 0, 1.0, "p2", False, True) == [("p0", 0, 1.5, "p2", False, 0.25), ("p1", 0, 1.0, "p2", False, 0.5)]
+    assert ns.push("p1", 0, 1.0, "p2", False, True) == [("p0", 0, 1.5, "p2", False, 0.25),
+                                                        ("p1", 0, 1.0, "p2", False, 0.5)]
 
 
 def test_replay_ring_overwrites_oldest_and_keeps_dtype():

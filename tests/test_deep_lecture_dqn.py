@@ -27,7 +27,8 @@ def test_lecture_target_replaces_only_the_taken_action():
     y = np.array([0.2, 1.6, -0.3])
     y_hat = lecture_target(y, 1, r=-0.01, q_next=np.array([0.5, 0.9, 0.1]), gamma=0.9, terminal=False)
     assert np.allclose(y_hat, [0.2, -0.01 + 0.9 * 0.9, -0.3])
-    assert np.allclose(lecture_target(y, 2, r=1.0, q_next=np.array([5.0, 5.0, 5.0]), gamma=0.9, terminal=True), [0.2, 1.6, 1.0])
+    assert np.allclose(lecture_target(y, 2, r=1.0, q_next=np.array([5.0, 5.0, 5.0]), gamma=0.9, terminal=True),
+                       [0.2, 1.6, 1.0])
     assert np.array_equal(y, [0.2, 1.6, -0.3])
 
 

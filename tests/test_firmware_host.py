@@ -31,7 +31,8 @@ def build_dir(tmp_path_factory):
 
 
 def _make(target, build_dir, **env):
-    return subprocess.run(["make", "-C", str(FIRMWARE), target, f"BUILD={build_dir}", *(f"{k}={v}" for k, v in env.items())],
+    return subprocess.run(["make", "-C", str(FIRMWARE), target, f"BUILD={build_dir}",
+                           *(f"{k}={v}" for k, v in env.items())],
                           capture_output=True, text=True, timeout=240)
 
 

@@ -74,7 +74,8 @@ def test_limits_are_checked_before_anything_is_sent():
     dev, vb, t = _board(8)
     pattern = np.zeros((8, 8))
     pattern[2, 5] = -1.2
-    with pytest.raises(CurrentLimitError, match=r"coil \(3, 6\) asks -1.200 A, over the 1.0 A per-coil limit .* on scripted"):
+    with pytest.raises(CurrentLimitError,
+                       match=r"coil \(3, 6\) asks -1.200 A, over the 1.0 A per-coil limit .* on scripted"):
         dev.set_currents(pattern)
     with pytest.raises(CurrentLimitError, match="64.00 A in total, over the 60.0 A supply limit"):
         dev.set_currents(np.ones((8, 8)))
@@ -132,7 +133,8 @@ def test_firmware_refuses_what_a_host_skipping_its_checks_sends():
 
 def test_host_checks_duty_counts_after_rounding_like_the_firmware():
     bm = board_map_from_dict({"name": "tiny", "n": 2, "max_total_current": 0.0003,
-                              "units": [{"id": 0, "pca9685": 0x40, "sx1509": 0x3E, "coils": [[1, 1], [1, 2], [2, 1], [2, 2]]}]})
+                              "units": [{"id": 0, "pca9685": 0x40, "sx1509": 0x3E,
+                                         "coils": [[1, 1], [1, 2], [2, 1], [2, 2]]}]})
     assert bm.duty_limits == (4095, 1)  # 0.0003 A * 4095 = 1.23 -> 1 count in total
     dev, vb, t = _board(bm=bm)
     # 0.3 mA in amperes is within the limit, but each 0.15 mA coil rounds up to 1 count (0.61): 2 > 1.

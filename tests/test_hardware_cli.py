@@ -44,7 +44,8 @@ def test_check_passes_on_the_pty_and_over_tcp(virtual, capsys):
     assert "64 coils at 0.2 A" in out and out.strip().endswith("self-test passed")
     assert main(["hw", "check", "--port", url, "--map", "8x8", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert doc["passed"] and [s["step"] for s in doc["steps"]] == ["open", "hello", "configure", "each coil", "all off", "watchdog"]
+    assert doc["passed"] and [s["step"] for s in doc["steps"]] == ["open", "hello", "configure", "each coil",
+                                                                   "all off", "watchdog"]
 
 
 def test_a_failing_board_exits_1_with_the_table_and_one_summary_line(virtual, capsys):

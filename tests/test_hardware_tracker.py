@@ -63,7 +63,8 @@ def test_calibration_recovers_the_camera_pose(cam, tracker):
     # Homography maps board points to undistorted pixels.
     p = cal.H @ np.array([0.01, -0.02, 1.0])
     und = undistort_normalised(cam.model.project(np.array([0.01, -0.02, 0.0])), cam.model.K, cam.model.dist)
-    np.testing.assert_allclose(p[:2] / p[2], und * [cam.model.K[0, 0], cam.model.K[1, 1]] + cam.model.K[:2, 2], atol=0.05)
+    np.testing.assert_allclose(p[:2] / p[2], und * [cam.model.K[0, 0], cam.model.K[1, 1]] + cam.model.K[:2, 2],
+                               atol=0.05)
 
 
 @pytest.mark.slow
@@ -124,7 +125,8 @@ def test_missing_robot_uncalibrated_and_no_fiducials(cam, tracker):
 
 def test_four_clicked_corners_calibrate_too(cam):
     corners = np.array([[-HALF, HALF], [HALF, HALF], [HALF, -HALF], [-HALF, -HALF]])
-    clicked = cam.model.project(np.column_stack([corners, np.zeros(4)])) + [[0.2, -0.1], [-0.1, 0.2], [0.1, 0.1], [-0.2, 0.0]]
+    clicked = cam.model.project(np.column_stack([corners, np.zeros(4)])) + [[0.2, -0.1], [-0.1, 0.2], [0.1, 0.1],
+                                                                            [-0.2, 0.0]]
     cal = calibrate_from_points(clicked, corners, cam.model.K, cam.model.dist)
     trk = Tracker(LAT, cam.model.K, cam.model.dist)
     object.__setattr__(trk, "calibration", cal)

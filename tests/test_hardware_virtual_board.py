@@ -180,7 +180,8 @@ def test_twin_applies_a_pattern_at_both_limits_and_refuses_one_count_more_withou
     before = _registers(vb)
     # A frame with one coil over 2000: NAK, and its good entry is not staged either.
     over = [(c.unit, c.channel, 1, 10), (a.unit, a.channel, 1, 2001)]
-    assert _frame(vb, 12, Cmd.SET_COILS, P.pack_set_coils(over)) == P.Frame(12, P.NAK, bytes((Cmd.SET_COILS, P.Err.OVER_LIMIT)))
+    assert _frame(vb, 12, Cmd.SET_COILS, P.pack_set_coils(over)) == P.Frame(12, P.NAK,
+                                                                            bytes((Cmd.SET_COILS, P.Err.OVER_LIMIT)))
     assert vb.core.staged[c.unit][c.channel] == 0
     # Every coil within 2000 but 3001 in total: APPLY refused, the staged pattern dropped.
     assert _frame(vb, 13, Cmd.SET_COILS, P.pack_set_coils([(c.unit, c.channel, 1, 1)])).cmd == 0x83

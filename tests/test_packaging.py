@@ -24,7 +24,8 @@ SRC = Path(coilbot.__file__).resolve().parents[1]
 DATA = Path(__file__).resolve().parent / "data"
 
 #: Distribution that installs each optional module (pyproject names distributions).
-DISTRIBUTION_OF = {"torch": "torch", "safetensors": "safetensors", "cv2": "opencv-python-headless", "serial": "pyserial"}
+DISTRIBUTION_OF = {"torch": "torch", "safetensors": "safetensors", "cv2": "opencv-python-headless",
+                   "serial": "pyserial"}
 
 BLOCKER = '''
 import os, sys

@@ -121,8 +121,8 @@ def test_random_boards_match_dijkstra(n, data, cost):
     start = data.draw(st.integers(1, W), label="start")
     goal = data.draw(st.integers(1, W), label="goal")
     others = [k for k in range(1, W + 1) if k not in (start, goal)]
-    obstacles = data.draw(st.lists(st.sampled_from(others), unique=True, max_size=len(others)) if others else st.just([]),
-                          label="obstacles")
+    some = st.lists(st.sampled_from(others), unique=True, max_size=len(others)) if others else st.just([])
+    obstacles = data.draw(some, label="obstacles")
     graph = waypoint_graph(n, goal, cost=cost, obstacles=obstacles)
     ref_cost, ref_path = dijkstra(graph, start)
     if not math.isfinite(ref_cost):

@@ -21,7 +21,8 @@ def closed_form(k, step=-5.0, goal=500.0, gamma=0.9):
 def test_deterministic_values_are_the_closed_form_of_the_fewest_moves(n, data):
     W = Lattice(n).n_waypoints
     goal = data.draw(st.integers(1, W))
-    obstacles = data.draw(st.lists(st.sampled_from([k for k in range(1, W + 1) if k != goal]), unique=True, max_size=W // 3))
+    obstacles = data.draw(st.lists(st.sampled_from([k for k in range(1, W + 1) if k != goal]), unique=True,
+                                   max_size=W // 3))
     mdp = waypoint_mdp(n, goal=goal, obstacles=obstacles)
     res = value_iteration(mdp, theta=1e-12)
     steps, _, _ = backward_recursion(waypoint_graph(n, goal, cost="steps", obstacles=obstacles))

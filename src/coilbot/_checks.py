@@ -56,7 +56,8 @@ def _expected(noun: str, lo=None, hi=None, lo_open: bool = False, hi_open: bool 
     """The words for what a check expects: 'a positive integer', 'an integer in 1..9', 'a number in (0, 4]', ..."""
     article = "an integer" if noun == "integer" else "a number"
     if lo is not None and hi is not None:
-        span = f"{lo}..{hi}" if noun == "integer" else f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        span = f"{lo}..{hi}" if noun == "integer" else interval
         return f"{article} in {span}"
     if noun == "number":  # one bound or none: say that inf does not count
         article, noun = "a finite number", "finite number"
@@ -71,7 +72,8 @@ def _expected(noun: str, lo=None, hi=None, lo_open: bool = False, hi_open: bool 
 
 
 def _outside(x, lo, hi, lo_open: bool = False, hi_open: bool = False) -> bool:
-    return (lo is not None and (x <= lo if lo_open else x < lo)) or (hi is not None and (x >= hi if hi_open else x > hi))
+    below = lo is not None and (x <= lo if lo_open else x < lo)
+    return below or (hi is not None and (x >= hi if hi_open else x > hi))
 
 
 def integer(value, name: str, *, minimum: int | None = None, maximum: int | None = None, fix: str = "") -> int:

@@ -91,7 +91,8 @@ class Limit:
         limit = self.value()
         if value > limit:
             fix = self.fix()
-            raise BadInput(f"{name} is {value:,}, over the limit of {limit:,} {self.what}" + (f"; {fix}" if fix else ""))
+            raise BadInput(f"{name} is {value:,}, over the limit of {limit:,} {self.what}"
+                           + (f"; {fix}" if fix else ""))
         return value
 
 

@@ -453,11 +453,16 @@ SWEEP_FILES = {
     "sweep_grid_huge.toml": _LEARN + "[grid]\n" + "".join(
         f"{k} = [{', '.join(str(v / 1000) for v in range(1, 1000))}]\n" for k in ("alpha", "epsilon", "step-reward")),
     "sweep_grid_and_random.toml": _LEARN + "[grid]\nepisodes = [5]\n[random]\nseed = 0\nsamples = 2\n",
-    "sweep_random_huge.toml": _LEARN + "[random]\nseed = 0\nsamples = 1000000000000\n[random.space]\nalpha = {uniform = [0.1, 0.5]}\n",
-    "sweep_random_no_space.toml": _LEARN + "[random]\nseed = 0\nsamples = 2\n",
-    "sweep_random_bad_range.toml": _LEARN + "[random]\nseed = 0\nsamples = 2\n[random.space]\nalpha = {uniform = [0.5, 0.1]}\n",
-    "sweep_random_bad_kind.toml": _LEARN + "[random]\nseed = 0\nsamples = 2\n[random.space]\nalpha = {normal = [0.5, 0.1]}\n",
-    "sweep_random_int_kind.toml": _LEARN + "[random]\nseed = 0\nsamples = 2\n[random.space]\nepisodes = {uniform = [1.5, 9.5]}\n",
+    "sweep_random_huge.toml": _LEARN + "[random]\nseed = 0\n"
+                                   "samples = 1000000000000\n[random.space]\nalpha = {uniform = [0.1, 0.5]}\n",
+    "sweep_random_no_space.toml": _LEARN + "[random]\nseed = 0\n"
+                                   "samples = 2\n",
+    "sweep_random_bad_range.toml": _LEARN + "[random]\nseed = 0\n"
+                                   "samples = 2\n[random.space]\nalpha = {uniform = [0.5, 0.1]}\n",
+    "sweep_random_bad_kind.toml": _LEARN + "[random]\nseed = 0\n"
+                                   "samples = 2\n[random.space]\nalpha = {normal = [0.5, 0.1]}\n",
+    "sweep_random_int_kind.toml": _LEARN + "[random]\nseed = 0\n"
+                                   "samples = 2\n[random.space]\nepisodes = {uniform = [1.5, 9.5]}\n",
     "sweep_cases_empty.toml": _LEARN.replace("[fixed]", "cases = []\n[fixed]"),
     "sweep_case_empty.toml": 'command = "learn"\nseeds = [0]\n[fixed]\nalgo = "sarsa"\n[[cases]]\n',
     "sweep_case_overlap.toml": _LEARN + "[[cases]]\nboard = 3\n",

@@ -12,7 +12,8 @@ _RESULTS: dict[str, list[str]] = collections.defaultdict(list)
 
 
 def pytest_runtest_logreport(report):
-    if "test_bad_input[" not in report.nodeid or report.when != "call" and not (report.when == "setup" and report.failed):
+    setup_failed = report.when == "setup" and report.failed
+    if "test_bad_input[" not in report.nodeid or report.when != "call" and not setup_failed:
         return
     import bad_input_cases
 

@@ -164,7 +164,8 @@ def test_bad_input_in_a_separate_process(k, fixture_dir, tmp_path):
     src = Path(bad_input_fixtures.__file__).resolve().parents[2] / "src"
     proc = subprocess.run([sys.executable, "-m", "coilbot.cli", *argv], cwd=work, capture_output=True, text=True,
                           timeout=TIMEOUT_S * 3,
-                          env={**os.environ, **env, "PYTHONPATH": os.pathsep.join([str(src), os.environ.get("PYTHONPATH", "")])})
+                          env={**os.environ, **env,
+                               "PYTHONPATH": os.pathsep.join([str(src), os.environ.get("PYTHONPATH", "")])})
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
     assert __import__("re").search(pattern, proc.stderr) and "Traceback" not in proc.stderr
     assert snapshot(work, content=True) == before

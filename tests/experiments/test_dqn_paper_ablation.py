@@ -59,7 +59,8 @@ def test_the_shipped_ablation_spec_loads_as_train_dqn_trials():
 
     spec = load_spec(shipped_spec("dqn_ablation"), cli=coilbot_group())
     assert spec.command.name == "train-dqn" and len(spec.trials) == 7 * 3  # 7 settings, 3 seeds each
-    assert {t.params["steps"] for t in spec.trials} == {300_000} and {t.params["goal"] for t in spec.trials} == {"random"}
+    assert {t.params["steps"] for t in spec.trials} == {300_000}
+    assert {t.params["goal"] for t in spec.trials} == {"random"}
 
 
 def test_ablation_table_from_a_sweep_results_table(tmp_path):
@@ -67,7 +68,8 @@ def test_ablation_table_from_a_sweep_results_table(tmp_path):
     cols = ["trial_id", "seed", "status", "attempts", "param.augment", "param.her", "param.double",
             "metric.final_eval.success_rate", "metric.steps"]
     rows = [["a0", 0, "ok", 1, "true", "0.5", "", 0.9, 300000], ["a1", 1, "ok", 1, "true", "0.5", "", 1.0, 240000],
-            ["b0", 0, "ok", 1, "true", "0.5", "false", 0.5, 300000], ["b1", 1, "ok", 1, "true", "0.5", "false", 0.7, 300000],
+            ["b0", 0, "ok", 1, "true", "0.5", "false", 0.5, 300000],
+            ["b1", 1, "ok", 1, "true", "0.5", "false", 0.7, 300000],
             ["b2", 2, "failed", 1, "true", "0.5", "false", "", ""]]
     with open(tmp_path / "results.csv", "w", newline="") as fh:
         w = csv.writer(fh)

@@ -48,7 +48,8 @@ def test_staged_patterns_extend_pattern_for_move():
 
 
 def test_bad_neighbourhoods():
-    for start, action, kw in (((4, 4), "NE", {}), ((1, 5), "NE", {}), (CENTRE, "STAY", {}), (CENTRE, "NE", {"coils": 5}),
+    for start, action, kw in (((4, 4), "NE", {}), ((1, 5), "NE", {}), (CENTRE, "STAY", {}),
+                              (CENTRE, "NE", {"coils": 5}),
                               (CENTRE, "NE", {"push": 1.5})):
         with pytest.raises(BadInput):
             neighbourhood_pattern(ARR, start, action, **kw)

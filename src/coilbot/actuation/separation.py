@@ -506,7 +506,8 @@ def _table(order, rows, keys, move_rate, hold_rate, rollouts, key) -> Separation
         clash=col["clash"].astype(bool), mover_rate=col["mover_rate"], neighbour_rate=col["neighbour_rate"],
         mover_p99=col["mover_p99"], neighbour_p99=col["neighbour_p99"], contacts=col["contacts"].astype(np.int64),
         allowed=col["allowed"].astype(bool), mover_alone=np.array([move_rate[t] for t in move_types]),
-        hold_alone=np.array([hold_rate.get(h, np.nan) for h in hold_types]), rollouts=int(rollouts), radius=float(RADIUS),
+        hold_alone=np.array([hold_rate.get(h, np.nan) for h in hold_types]), rollouts=int(rollouts),
+        radius=float(RADIUS),
         key=key)
 
 

@@ -53,7 +53,8 @@ def _env_kwargs(env: str, board: Optional[int], goal: Optional[str], start: Opti
     if goal is not None:
         kw["goal"] = _point(goal, env, "--goal")
     if start is not None:
-        kw["start"] = "random" if start == "random" else int(start) if start.strip().isdigit() else _point(start, env, "--start")
+        numbered = start.strip().isdigit()
+        kw["start"] = "random" if start == "random" else int(start) if numbered else _point(start, env, "--start")
     return kw
 
 
@@ -177,7 +178,8 @@ def train_dqn(
                                                                "coilbot/Waypoint-v0, ..."),
     board: Optional[int] = typer.Option(None, "--board", help="Board size: coils per side (default 11)."),
     board_file: Optional[Path] = _options.board_file_option(),
-    steps: int = typer.Option(300_000, "--steps", help="Environment steps of training (lecture: episodes = steps / 20)."),
+    steps: int = typer.Option(300_000, "--steps",
+                              help="Environment steps of training (lecture: episodes = steps / 20)."),
     variant: str = typer.Option("coilbot", "--variant", help="lecture, paper, double, dueling, nstep or coilbot."),
     seed: int = typer.Option(0, "--seed"),
     goal: Optional[str] = typer.Option(None, "--goal", help="Goal lattice point 'r,c' (waypoint: paper number) or "
@@ -189,13 +191,15 @@ def train_dqn(
     eval_every: int = typer.Option(10_000, "--eval-every", help="Env steps between greedy evaluations."),
     target_update: int = typer.Option(1_000, "--target-update", help="Env steps between target-network syncs."),
     train_freq: Optional[int] = typer.Option(None, "--train-freq", help="Env steps per gradient update (default 4; the "
-                                                                        "shipped fixed-goal run used 8, the random-goal run 4)."),
+                                                                        "shipped fixed-goal run used 8, the "
+                                                                        "random-goal run 4)."),
     augment: bool = typer.Option(False, "--augment", help="Board-symmetry augmentation of minibatches (Pixels-v0)."),
     her: float = typer.Option(0.0, "--her", help="Fraction of each minibatch relabelled with hindsight goals "
                                                  "(Pixels-v0, random goal)."),
     double: Optional[bool] = typer.Option(None, "--double/--no-double", help="Double-DQN targets (default: the "
                                                                              "variant's)."),
-    dueling: Optional[bool] = typer.Option(None, "--dueling/--no-dueling", help="Dueling head (default: the variant's)."),
+    dueling: Optional[bool] = typer.Option(None, "--dueling/--no-dueling",
+                                           help="Dueling head (default: the variant's)."),
     n_step: Optional[int] = typer.Option(None, "--n-step", help="Return length before bootstrapping (default: the "
                                                                 "variant's)."),
     optimizer: Optional[str] = typer.Option(None, "--optimizer", help="adam or rmsprop (default: the variant's)."),
@@ -208,8 +212,7 @@ def train_dqn(
     batch_size: Optional[int] = typer.Option(None, "--batch-size", help="Minibatch size (default 32)."),
     buffer_size: Optional[int] = typer.Option(None, "--buffer-size", help="Replay buffer transitions (default 30000)."),
     resume: bool = typer.Option(False, "--resume", help="Continue the run in --out from its train_state.pt (its "
-                                                        "config, "
-                                "with the options given here overriding fields, e.g. a larger --steps)."),
+                                "config, with the options given here overriding fields, e.g. a larger --steps)."),
     checkpoint_every: Optional[int] = typer.Option(
         None, "--checkpoint-every", help="Env steps between checkpoints (default 50000; always one at the end)."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace the run already in --out (otherwise refused)."),

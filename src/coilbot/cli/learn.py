@@ -146,7 +146,8 @@ def learn(
     case: Case = typer.Option(Case.deterministic, "--case", help="Board transitions (with --board)."),
     step_reward: float = typer.Option(None, "--step-reward", help="Reward per ordinary transition (with --board; "
                                                                   "default -5)."),
-    env: str = typer.Option(None, "--env", help="Gymnasium environment id with discrete spaces (e.g. CliffWalking-v1)."),
+    env: str = typer.Option(None, "--env",
+                            help="Gymnasium environment id with discrete spaces (e.g. CliffWalking-v1)."),
     mdp: str = typer.Option(None, "--mdp", help="MDP file (JSON or NPZ, as `coilbot solve` reads)."),
     episodes: int = typer.Option(500, "--episodes", help="Episodes per seed."),
     seeds: int = typer.Option(1, "--seeds", help="Number of seeds, run side by side: S, S+1, ..."),

@@ -67,7 +67,8 @@ def build_mdp(
         _refuse_rollouts(kind, rollouts, seed, rig_file)
         return builders.waypoint_mdp(board.lattice, case or "deterministic", gamma=gamma, obstacles=obs, **kw)
     if case is not None:
-        raise BadInput("--case does not apply to the physics MDP: its transitions are estimated from simulated rollouts")
+        raise BadInput("--case does not apply to the physics MDP: its transitions are estimated from simulated "
+                       "rollouts")
     from coilbot.mdp.physics import physics_mdp
 
     return physics_mdp(

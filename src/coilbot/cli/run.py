@@ -186,7 +186,9 @@ def _connection(ctx: typer.Context, port: str, board: str | None, size: int | No
 @app.command()
 def run(
     ctx: typer.Context,
-    policy: str = typer.Option("dp", "--policy", help="'dp' (value iteration), a DQN checkpoint directory (train-dqn --out), or a JSON policy file ({state: action})."),
+    policy: str = typer.Option("dp", "--policy",
+                               help="'dp' (value iteration), a DQN checkpoint directory (train-dqn --out), or a JSON "
+                                    "policy file ({state: action})."),
     port: str = typer.Option("virtual", "--port", help=_options.PORT_HELP),
     camera: str = typer.Option("sim", "--camera", help="'sim', a camera index, or a video file / URL."),
     start: int = typer.Option(None, "--start", help="Start state (paper number; default the centre of coil (N, N))."),

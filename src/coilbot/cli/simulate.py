@@ -36,7 +36,8 @@ def frame_count(duration: float, *, fps: int, speed: float) -> int:
     frames = int(duration * fps / speed) + 2  # one every speed/fps seconds, and the end
     limit = limits.FRAMES.value()
     if frames > limit:
-        raise BadInput(f"--speed {speed:g} at --fps {fps} would render {frames:,} frames for {duration:.3g} s simulated, "
+        raise BadInput(f"--speed {speed:g} at --fps {fps} would render {frames:,} frames for {duration:.3g} s "
+                       f"simulated, "
                        f"over the limit of {limit:,}; raise --speed or lower --fps ({limits.FRAMES.fix()})")
     return frames
 
@@ -92,9 +93,11 @@ def render_gif(sim, run, out: Path, *, params=None, fps: int = 10, speed: float 
 def simulate(
     board: int = typer.Option(None, "--board", help=_options.BOARD_HELP),
     board_file: Path = _options.board_file_option(),
-    path: list[str] = typer.Option(None, "--path", help="States along the path, paper numbering: --path 138 149 160 ..."),
+    path: list[str] = typer.Option(None, "--path",
+                                   help="States along the path, paper numbering: --path 138 149 160 ..."),
     out: Path = typer.Option(..., "--out", help="Animated GIF to write."),
-    noise: str = typer.Option("nominal", "--noise", help="'nominal' (0.2 mm start, 5 % currents, 5 % moment) or 'none'."),
+    noise: str = typer.Option("nominal", "--noise",
+                              help="'nominal' (0.2 mm start, 5 % currents, 5 % moment) or 'none'."),
     seed: int = typer.Option(0, "--seed", help="Random seed of the noise."),
     fps: int = typer.Option(10, "--fps", help="Frames per second of the GIF."),
     speed: float = typer.Option(2.0, "--speed", help="Simulated seconds per second of animation."),

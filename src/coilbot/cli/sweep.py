@@ -40,7 +40,9 @@ def sweep(
     max_parallel: Optional[int] = typer.Option(None, "--max-parallel", help="Trials at a time (default: cores / "
                                                                             "threads per trial)."),
     resume: bool = typer.Option(False, "--resume", help="Continue the sweep in --out: skip trials that succeeded."),
-    as_json: bool = typer.Option(False, "--json", help='Print {"trials", "ok", "failed", "skipped", "tables", ...} (report: {"report", "figure"}).'),
+    as_json: bool = typer.Option(False, "--json",
+                                 help='Print {"trials", "ok", "failed", "skipped", "tables", ...} '
+                                      '(report: {"report", "figure"}).'),
 ) -> None:
     """Run a command over a grid or random search of its options and seeds, locally or on Ray.
 

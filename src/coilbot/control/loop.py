@@ -256,7 +256,7 @@ HARDWARE_PERIOD = 1.0
 
 
 def apply_frames(board, frames, wait: Callable[[float], None]) -> float:
-    """Drive ``(currents (rows, cols) A, duration s)`` frames: each one atomic board update, then wait; return the time."""
+    """Drive ``(currents (rows, cols) A, duration s)`` frames (each an atomic board update, then a wait); time spent."""
     spent = 0.0
     for currents, duration in frames:
         board.set_currents(currents)
@@ -382,7 +382,8 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
     finally:
         board.all_off()
         task.close()
-    err = None if last_xy is None else float(np.linalg.norm(last_xy - lattice.position(*lattice.waypoint_point(goal))) * 1e3)
+    goal_xy = lattice.position(*lattice.waypoint_point(goal))
+    err = None if last_xy is None else float(np.linalg.norm(last_xy - goal_xy) * 1e3)
     steps = max(len(path) - 1, 0)
     return LoopResult(reached=reason == "goal", steps=steps, path=path, final_error_mm=err, stop_reason=reason, log=log,
                       phases=phases, frames=frames)

@@ -27,7 +27,8 @@ from coilbot.deep.mlp import MLP
 from coilbot.errors import BadInput
 
 
-def lecture_target(y_nn: np.ndarray, a_j: int, r: float, q_next: np.ndarray, gamma: float, terminal: bool) -> np.ndarray:
+def lecture_target(y_nn: np.ndarray, a_j: int, r: float, q_next: np.ndarray, gamma: float,
+                   terminal: bool) -> np.ndarray:
     """Desired output ``y_hat``: ``y_nn`` with entry ``a_j`` replaced by ``r + gamma max q_next``."""
     y_hat = np.array(y_nn, dtype=float)
     y_hat[a_j] = r if terminal else r + gamma * float(np.max(q_next))

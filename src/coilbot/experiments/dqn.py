@@ -38,7 +38,8 @@ def checkpoint_dir(name: str) -> Path:
 def _read_csv(path: Path) -> dict[str, np.ndarray]:
     lines = path.read_text(encoding="utf-8").splitlines()
     header = lines[0].split(",")
-    data = np.array([[float(x) for x in ln.split(",")] for ln in lines[1:]]) if len(lines) > 1 else np.zeros((0, len(header)))
+    rows = [[float(x) for x in ln.split(",")] for ln in lines[1:]]
+    data = np.array(rows) if rows else np.zeros((0, len(header)))
     return {h: data[:, k] for k, h in enumerate(header)}
 
 
@@ -130,7 +131,8 @@ def plot_paper_curve(paper_run: Path, ours: Path, target: Path) -> Path:
     from coilbot import plots
 
     fig, axes = plots.plt.subplots(2, 2, figsize=(10, 5.5), sharey="row")
-    for col, (label, d) in enumerate((("paper's configuration", paper_run), ("coilbot (shipped fixed-goal run)", ours))):
+    runs = (("paper's configuration", paper_run), ("coilbot (shipped fixed-goal run)", ours))
+    for col, (label, d) in enumerate(runs):
         tr = _read_csv(d / "train.csv")
         ep = tr["episode"]
         for row, (key, what) in enumerate((("return", "reward per episode"), ("length", "steps per episode"))):
@@ -139,7 +141,8 @@ def plot_paper_curve(paper_run: Path, ours: Path, target: Path) -> Path:
             ax.plot(ep, _rolling(tr[key], 100), lw=1.2, label="100-episode mean")
             ax.set_ylabel(what)
             if row == 0:
-                ax.set_title(f"{label}: {len(ep):,} episodes, {int(tr['step'][-1]) if len(ep) else 0:,} steps", fontsize=9)
+                ax.set_title(f"{label}: {len(ep):,} episodes, {int(tr['step'][-1]) if len(ep) else 0:,} steps",
+                             fontsize=9)
             else:
                 ax.set_xlabel("episode")
             ax.legend(fontsize=7, loc="upper right")

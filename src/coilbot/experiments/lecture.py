@@ -106,7 +106,8 @@ def cliff_results() -> dict:
     """Value iteration on the lecture's cliff walking: values, greedy policy, value of the start."""
     mdp = examples.cliff_walking()
     vi = value_iteration(mdp, theta=1e-12)
-    return {"V": vi.V.tolist(), "policy": [mdp.actions[a] for a in vi.policy], "V_start": float(vi.V[examples.CLIFF_START])}
+    return {"V": vi.V.tolist(), "policy": [mdp.actions[a] for a in vi.policy],
+            "V_start": float(vi.V[examples.CLIFF_START])}
 
 
 def _markdown(robot: dict, g44: dict, g43: dict, cliff: dict) -> str:
@@ -209,5 +210,6 @@ def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
     """Write the lecture's tables and figures under ``out`` (takes about a second)."""
     robot, g44, g43, cliff = cleaning_robot_results(), grid_4x4_results(), grid_4x3_results(), cliff_results()
     results = {"cleaning_robot": robot, "grid_world_4x4": g44, "grid_world_4x3": g43, "cliff_walking": cliff}
-    paths = [write_json(out / "lecture.json", results), write_text(out / "lecture.md", _markdown(robot, g44, g43, cliff))]
+    paths = [write_json(out / "lecture.json", results),
+             write_text(out / "lecture.md", _markdown(robot, g44, g43, cliff))]
     return paths + _figures(out, g44, g43, cliff)

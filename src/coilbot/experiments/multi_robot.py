@@ -239,7 +239,8 @@ def _summary(rows) -> dict:
     med = (lambda key: float(np.median([r[key] for r in ok])) if ok else None)
     return {"instances": len(rows), "solved": len(ok), "valid": sum(r["valid"] for r in ok),
             "optimal": sum(r["optimal"] for r in ok), "median_makespan": med("makespan"),
-            "median_sum_of_costs": med("sum_of_costs"), "median_ms": float(np.median([r["seconds"] for r in rows]) * 1e3),
+            "median_sum_of_costs": med("sum_of_costs"),
+            "median_ms": float(np.median([r["seconds"] for r in rows]) * 1e3),
             "max_ms": float(max(r["seconds"] for r in rows) * 1e3), "rows": rows}
 
 
@@ -505,7 +506,8 @@ def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
           f"{doc['load_average']:.1f}: planning limits are wall-clock).", ""]
     md += _rule_md(kinds, reach, checks, pairs) + _comparison(sep, kinds, reach) + _planning_md(planning, loops)
     written = [write_json(out / "multi_robot.json", json.loads(json.dumps(doc, default=_plain))),
-               write_text(out / "multi_robot.md", "\n".join(md) + "\n"), _rule_figure(sep, out / "multi_robot_rule.png"),
+               write_text(out / "multi_robot.md", "\n".join(md) + "\n"),
+               _rule_figure(sep, out / "multi_robot_rule.png"),
                _run_figure(loops[4]["rows"][0], problems[4][0], lat, out / "multi_robot_run.png")]
     video = recorder.write_video(out / "multi_robot_run.avi")
     return written + ([video] if video is not None else [])

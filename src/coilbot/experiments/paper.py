@@ -403,7 +403,8 @@ def _totals_markdown(rows: dict) -> list[str]:
     L = list(LEARNERS)
     totals = []
     for row in rows.values():
-        cells = [f"{row['learners'][n]['total_steps_mean']:.0f} +- {row['learners'][n]['total_steps_sd']:.0f}" for n in L]
+        cells = [f"{row['learners'][n]['total_steps_mean']:.0f} +- "
+                 f"{row['learners'][n]['total_steps_sd']:.0f}" for n in L]
         totals.append([row["title"], row["paper_total_steps"] or "-", *cells])
     return ["## Total time steps over 500 episodes (mean +- sd over seeds)", "",
             md_table(["case", "paper (one run)", *L], totals, align="lr" + "r" * len(L)), ""]
@@ -631,5 +632,6 @@ def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
     ]
     for case in CASES:
         if case.figure is not None and case.key in rows:
-            written.append(plot_case_figure(case, rows[case.key], solved[case.key], out / f"paper_fig{case.figure}.png"))
+            written.append(plot_case_figure(case, rows[case.key], solved[case.key],
+                                            out / f"paper_fig{case.figure}.png"))
     return written

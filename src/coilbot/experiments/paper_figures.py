@@ -351,11 +351,13 @@ def _figures_markdown(curves: dict, sweep: dict) -> str:
              f"## Cliff walking (Figs. 5 and 7): eps = {CLIFF_EPSILON}", "",
              md_table(["learner", f"online mean return, episodes 101-{CLIFF_EPISODES} (alpha {CLIFF_ALPHA})",
                        "greedy path length (seed 0)"],
-                      [[k, f"{v['online_mean_after_100']:.1f}", len(v["seed0_greedy_path"]) - 1] for k, v in curves.items()]),
+                      [[k, f"{v['online_mean_after_100']:.1f}", len(v["seed0_greedy_path"]) - 1]
+                       for k, v in curves.items()]),
              "", "Mean return per episode against alpha (interim: first 100 episodes; asymptotic: "
              f"{sweep['long_episodes']} episodes):", ""]
     head = ["learner", "measure", *[f"{a:g}" for a in sweep["alphas"]]]
-    body = [[k, m, *[f"{x:.1f}" for x in v[m]]] for k, v in sweep["learners"].items() for m in ("interim", "asymptotic")]
+    body = [[k, m, *[f"{x:.1f}" for x in v[m]]]
+            for k, v in sweep["learners"].items() for m in ("interim", "asymptotic")]
     lines.append(md_table(head, body, align="ll" + "r" * len(sweep["alphas"])))
     return "\n".join(lines) + "\n"
 

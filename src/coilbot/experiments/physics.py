@@ -133,7 +133,8 @@ def gravity_safe_rows(sim: Simulator, *, rollouts: int, seed: int = 0) -> list[d
     for k, (kind, start, action) in enumerate(representative_moves(sim.coils)):
         if not kind.startswith("interior"):
             continue
-        rep = verify_move(sim.coils, start, action, rollouts=rollouts, seed=seed + k, sim=sim, params=GRAVITY_SAFE_PARAMS)
+        rep = verify_move(sim.coils, start, action, rollouts=rollouts, seed=seed + k, sim=sim,
+                          params=GRAVITY_SAFE_PARAMS)
         d = rep.as_dict()
         d["kind"] = kind
         rows.append(d)
@@ -181,13 +182,15 @@ def _actuation_markdown(rows: list[dict], rollouts: int) -> str:
         tq = f"{tq:.2f}" if isinstance(tq, float) else "lifted"
         table_rows.append([
             r["kind"], f"{r['start_state']} {tuple(r['start'])}", r["action"], r["target_state"],
-            f"{r['success_rate']:.3f}", f"{r['reached_rate']:.3f}", f"{r['lost_rate']:.3f}", f"{r['median_error'] * MM:.3f}",
+            f"{r['success_rate']:.3f}", f"{r['reached_rate']:.3f}", f"{r['lost_rate']:.3f}",
+            f"{r['median_error'] * MM:.3f}",
             f"{r['p99_error'] * MM:.3f}", f"{r['worst_lift'] * MM:.3f}", f"{r['lifted_rate']:.3f}", tq,
             f"{r['worst_gravity_torque_ratio']:.2f}", f"{r['gravity_flat_scale']:.2f}", f"{r['pressed_scale']:.2f}",
             f"{r['duration']:.2f}", "yes" if r["meets_bar"] else "no",
         ])
     lines.append(md_table(
-        ["kind", "start", "move", "target", "success", "reached", "lost", "median err (mm)", "p99 err (mm)", "lift (mN)",
+        ["kind", "start", "move", "target", "success", "reached", "lost", "median err (mm)", "p99 err (mm)",
+         "lift (mN)",
          "lifted", "tip", "tip (gravity)", "gravity-flat scale", "pressed scale", "duration (s)", "meets bar"],
         table_rows,
     ))
@@ -339,7 +342,8 @@ def _mdp_markdown(s: dict) -> str:
         f"# Physics-estimated waypoint MDP ({s['board']}x{s['board']}, {s['rollouts_per_group']} rollouts per "
         f"neighbourhood)",
         "",
-        f"{s['groups']} distinct neighbourhoods rolled out (translation symmetry; interior moves share one per action).",
+        f"{s['groups']} distinct neighbourhoods rolled out (translation symmetry; interior moves share one per "
+        f"action).",
         "p(target) is the fraction of rollouts ending nearest the intended waypoint; 95 % Wilson interval.",
         "",
         md_table(
@@ -379,7 +383,8 @@ def reproduce(out: Path, *, quick: bool, full: bool) -> list[Path]:
             "params": dict(DEFAULT_PARAMS.__dict__), "drag_N_s_per_m": sim.drag, "rows": rows,
             "gravity_safe": {"params": dict(GRAVITY_SAFE_PARAMS.__dict__), "rollouts": safe_rollouts, "rows": safe},
         }),
-        write_text(out / "physics_actuation.md", _actuation_markdown(rows, rollouts) + _gravity_markdown(safe, safe_rollouts)),
+        write_text(out / "physics_actuation.md",
+                   _actuation_markdown(rows, rollouts) + _gravity_markdown(safe, safe_rollouts)),
     ]
 
     run = simulate_path(sim, planned_path(), rollouts=50 if quick else 200, seed=0)

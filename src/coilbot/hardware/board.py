@@ -199,7 +199,8 @@ class CoilBoard:
                 if reply is None:
                     continue
                 if reply.cmd == P.NAK:
-                    code = Err(reply.payload[1]) if len(reply.payload) == 2 and reply.payload[1] in Err._value2member_map_ else None
+                    known = len(reply.payload) == 2 and reply.payload[1] in Err._value2member_map_
+                    code = Err(reply.payload[1]) if known else None
                     if code in P.LINK_ERRORS:
                         continue
                     name = code.name if code else f"code {reply.payload.hex()}"
@@ -228,7 +229,8 @@ class CoilBoard:
                     continue  # damaged reply: wait for the timeout and resend
                 if frame.seq == seq:
                     return frame
-                if frame.cmd == P.NAK and frame.seq == 0 and len(frame.payload) == 2 and frame.payload[1] in P.LINK_ERRORS:
+                if (frame.cmd == P.NAK and frame.seq == 0 and len(frame.payload) == 2
+                        and frame.payload[1] in P.LINK_ERRORS):
                     return frame  # the firmware saw our frame damaged: resend now
 
     # -- commands ---------------------------------------------------------------------
@@ -252,7 +254,8 @@ class CoilBoard:
             try:
                 self.request(Cmd.CONFIG_UNIT, P.pack_config_unit(u.id, mux, ch, pca, sx, pins))
             except HardwareError as exc:
-                raise HardwareError(f"{exc} while configuring unit {u.id} (PCA9685 {pca:#04x}, SX1509 {sx:#04x}); check its I2C wiring and address jumpers") from None
+                raise HardwareError(f"{exc} while configuring unit {u.id} (PCA9685 {pca:#04x}, SX1509 {sx:#04x}); "
+                                    f"check its I2C wiring and address jumpers") from None
 
     def _configure_limits(self) -> P.Limits | None:
         """Send LIMITS from the board map; None for firmware older than the command (host checks only)."""

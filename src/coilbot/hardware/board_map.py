@@ -223,15 +223,16 @@ def _validate(m: BoardMap) -> None:
             if rc in seen:
                 raise BadInput(f"{uw}, channel {ch}: coil {tuple(rc)} is already wired to unit {seen[rc]}")
             seen[rc] = u.id
-        segments.setdefault(u.mux_channel, []).extend([(u.pca9685, f"unit {u.id} PCA9685"), (u.sx1509, f"unit {u.id} "
-                                                                                                       f"SX1509")])
+        segments.setdefault(u.mux_channel, []).extend([(u.pca9685, f"unit {u.id} PCA9685"),
+                                                       (u.sx1509, f"unit {u.id} SX1509")])
     missing = [(r, c) for r in range(1, m.rows + 1) for c in range(1, m.cols + 1) if (r, c) not in seen]
     if missing:
         raise BadInput(f"{where}: {len(missing)} coils are not wired, first {missing[0]}; every coil needs a unit "
                        f"channel")
     root = segments.get(None, []) + ([(m.mux_address, "TCA9548A mux")] if m.mux_address is not None else [])
     # A channel's devices share the wire with the root bus while it is selected.
-    checks = [("root bus", root)] + [(f"mux channel {ch}", devs + root) for ch, devs in segments.items() if ch is not None]
+    checks = [("root bus", root)] + [(f"mux channel {ch}", devs + root)
+                                     for ch, devs in segments.items() if ch is not None]
     for seg, on_wire in checks:
         addresses: dict[int, str] = {}
         for addr, name in on_wire:
@@ -252,7 +253,8 @@ def _unit_from_toml(d: dict, where: str) -> Unit:
             mux_channel=d.get("mux_channel"),
         )
     except KeyError as exc:
-        raise BadInput(f"{where}: a [[units]] entry lacks the key {exc.args[0]!r} (needs id, pca9685, sx1509, coils)") from None
+        raise BadInput(f"{where}: a [[units]] entry lacks the key {exc.args[0]!r} (needs id, pca9685, sx1509, "
+                       f"coils)") from None
     except TypeError as exc:
         raise BadInput(f"{where}: malformed [[units]] entry ({exc})") from None
 

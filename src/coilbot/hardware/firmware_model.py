@@ -165,7 +165,8 @@ class FirmwareCore:
             self.flags = 0
             wd = P.WATCHDOG_MS
             next_seq = 0 if self.last_seq is None else (self.last_seq + 1) & 0xFF
-            return cmd | P.REPLY_BIT, bytes((P.PROTOCOL_VERSION, *FIRMWARE_VERSION, MAX_UNITS, wd & 0xFF, wd >> 8, next_seq))
+            return cmd | P.REPLY_BIT, bytes((P.PROTOCOL_VERSION, *FIRMWARE_VERSION, MAX_UNITS, wd & 0xFF, wd >> 8,
+                                             next_seq))
         if cmd == Cmd.HEARTBEAT:
             return ack if not payload else nak(Err.BAD_LENGTH)
         if cmd == Cmd.STATUS:

@@ -275,7 +275,8 @@ def unpack_set_coils(payload: bytes) -> list[tuple[int, int, int, int]]:
     return entries
 
 
-def pack_config_unit(unit: int, mux_address: int, mux_channel: int, pca_address: int, sx_address: int, sx_pins) -> bytes:
+def pack_config_unit(unit: int, mux_address: int, mux_channel: int, pca_address: int, sx_address: int,
+                     sx_pins) -> bytes:
     """Payload of CONFIG_UNIT (21 bytes).
 
     ``sx_pins[k]`` is the SX1509 pin that sets the direction of the coil on

@@ -42,7 +42,8 @@ def segment(frame: np.ndarray, hsv_range, *, open_px: int = 3, close_px: int = 5
     if open_px:
         mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_px, open_px)))
     if close_px:
-        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_px, close_px)))
+        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE,
+                                cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_px, close_px)))
     return mask
 
 
@@ -206,7 +207,8 @@ class Tracker:
         """
         found = labelled_blobs(segment(frame, self.fiducial_hsv), min_area=self.min_area)[:4]
         if len(found) < 4:
-            raise HardwareError(f"calibration needs the 4 fiducial dots, found {len(found)}; check lighting and framing")
+            raise HardwareError(f"calibration needs the 4 fiducial dots, found {len(found)}; check lighting and "
+                                f"framing")
         pts = np.array([refined_centroid(frame, self.fiducial_hsv, bbox, support=sup) for _, _, bbox, sup in found])
         # An empty board is the background for sub-pixel robot centroids; with the robot
         # already in view, fall back to a local background estimate.
@@ -234,7 +236,8 @@ class Tracker:
             uv = refined_centroid(frame, self.robot_hsv, bbox, support=support, background=self.background)
             xy = self.calibration.board_point(uv, self.robot_top)
             r, c = self.lattice.nearest_waypoint(xy)
-            out.append(Observation(pixel=uv, xy=xy, area_px=area, point=(r, c), state=self.lattice.waypoint_number(r, c)))
+            out.append(Observation(pixel=uv, xy=xy, area_px=area, point=(r, c),
+                                   state=self.lattice.waypoint_number(r, c)))
         return out
 
 
@@ -313,7 +316,8 @@ class MultiTracker:
             if areas[big] > MERGED_AREA * usual and len(found) < K:
                 near = np.argsort(np.linalg.norm(self.last - found[big].xy, axis=1))[:2]
                 raise TrackingLost(f"robots {int(min(near))} and {int(max(near))} merged into one blob at "
-                                   f"{self._mm(found[big].xy)}: identities cannot be kept; stopping with every coil off")
+                                   f"{self._mm(found[big].xy)}: identities cannot be kept; stopping with every coil "
+                                   f"off")
         if len(found) < K:
             k = int(np.flatnonzero(order < 0)[0])
             raise TrackingLost(f"robot {k} lost (last seen at {self._mm(self.last[k])}): {len(found)} blobs for "

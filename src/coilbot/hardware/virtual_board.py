@@ -162,7 +162,8 @@ class VirtualBoardServer:
             try:
                 os.symlink(path, link)
             except OSError as exc:
-                raise BadInput(f"--link {link}: cannot create the symlink ({exc.strerror}); choose another path") from None
+                raise BadInput(f"--link {link}: cannot create the symlink ({exc.strerror}); choose another "
+                               f"path") from None
             self._link = (link, path)
         self._spawn(self._pty_loop, master)
         return path

@@ -122,7 +122,8 @@ def cleaning_robot(
         Rewards for reaching state 5 and state 0.
     """
     if stochastic:
-        probs = [_checks.probability(x, n) for x, n in ((p_intended, "p_intended"), (p_stay, "p_stay"), (p_back, "p_back"))]
+        probs = [_checks.probability(x, n) for x, n in ((p_intended, "p_intended"), (p_stay, "p_stay"),
+                                                        (p_back, "p_back"))]
         if abs(sum(probs) - 1.0) > 1e-12:
             raise BadInput(f"p_intended + p_stay + p_back must be 1, got {sum(probs):.12g}; adjust one of them")
     else:

@@ -386,7 +386,8 @@ class TabularMDP:
         terminal (Gymnasium ends the episode there).
         """
         if not isinstance(P, dict) or not P:
-            raise BadInput("expected Gymnasium's env.unwrapped.P: a dict {state: {action: [(p, s_next, r, done), ...]}}")
+            raise BadInput("expected Gymnasium's env.unwrapped.P: a dict "
+                           "{state: {action: [(p, s_next, r, done), ...]}}")
         S = len(P)
         if sorted(P) != list(range(S)):
             raise BadInput(f"Gymnasium P must have states 0..{S - 1} as keys")

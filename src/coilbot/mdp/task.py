@@ -59,7 +59,8 @@ def check_slip(slip) -> tuple[float, float, float]:
     try:
         p_move, p_none, p_side = (float(x) for x in slip)
     except (TypeError, ValueError):
-        raise BadInput(f"slip must be three probabilities (intended, no motion, each neighbour), got {slip!r}") from None
+        raise BadInput(f"slip must be three probabilities (intended, no motion, each neighbour), got "
+                       f"{slip!r}") from None
     if min(p_move, p_none, p_side) < 0 or abs(p_move + p_none + 2 * p_side - 1.0) > 1e-9:
         raise BadInput(
             f"slip probabilities must be >= 0 with intended + none + 2*neighbour = 1, got {slip!r} "

@@ -190,7 +190,8 @@ def dipole_force_torque(moment_c: float, xyz) -> tuple[np.ndarray, np.ndarray]:
     r2 = np.sum(xyz**2, axis=1)
     r5, r7 = r2**2.5, r2**3.5
     k = mu_0 * moment_c / (4 * np.pi)
-    F = k * np.stack([3 * x / r5 - 15 * z**2 * x / r7, 3 * y / r5 - 15 * z**2 * y / r7, 9 * z / r5 - 15 * z**3 / r7], axis=1)
+    F = k * np.stack([3 * x / r5 - 15 * z**2 * x / r7, 3 * y / r5 - 15 * z**2 * y / r7, 9 * z / r5 - 15 * z**3 / r7],
+                     axis=1)
     Bx, By = k * 3 * x * z / r5, k * 3 * y * z / r5
     tau = np.stack([-By, Bx, np.zeros_like(x)], axis=1)
     return F, tau

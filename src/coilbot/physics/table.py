@@ -475,7 +475,8 @@ def save_table(table: CoilTable, path: str | os.PathLike) -> Path:
 _MEMO: dict[str, CoilTable] = {}
 
 
-def coil_table(coil: CoilArray, robot: Robot = Robot(), spec: TableSpec = TableSpec(), *, cache: bool = True) -> CoilTable:
+def coil_table(coil: CoilArray, robot: Robot = Robot(), spec: TableSpec = TableSpec(), *,
+               cache: bool = True) -> CoilTable:
     """The table for a geometry: from memory, the shipped data, the disk cache, or built and cached.
 
     Parameters

@@ -104,7 +104,8 @@ def policy_evaluation(
     _, ties = greedy_from_q(Q, mdp.terminal)
     evaluated = np.argmax(pi, axis=1)
     evaluated[mdp.terminal] = 0
-    return PlanningResult(f"policy-evaluation ({sweep})", V, Q, evaluated, ties, len(deltas), deltas, converged, history)
+    return PlanningResult(f"policy-evaluation ({sweep})", V, Q, evaluated, ties, len(deltas), deltas, converged,
+                          history)
 
 
 def evaluate_exact(mdp: TabularMDP, policy) -> PlanningResult:

@@ -186,8 +186,10 @@ class SweepGuard:
         if len(self.deltas) < self.limit:
             return True
         if not self.explicit:
-            raise BadInput(f"{self.method} did not converge within {self.limit:,} {'sweeps' if self.sweeps else 'rounds'} (the default limit; the last "
-                           f"sweep changed a value by {self.deltas[-1]:.3g}); pass max_iter (--max-iter N) to allow more, or "
+            raise BadInput(f"{self.method} did not converge within {self.limit:,} "
+                           f"{'sweeps' if self.sweeps else 'rounds'} (the default limit; the last "
+                           f"sweep changed a value by {self.deltas[-1]:.3g}); pass max_iter (--max-iter N) to allow "
+                           f"more, or "
                            f"{limits.SWEEPS.fix()}")
         return False
 

@@ -113,7 +113,7 @@ def _board_policy_quality(policy_labels: dict, params: dict) -> dict[str, float]
 
 
 def bench_metrics(doc: dict, params: dict) -> dict[str, float]:
-    """Metrics of one ``bench --json`` run: ``<task>.<controller>.<model>.<field>`` of every summary row, and ``wall_s``."""
+    """Metrics of one ``bench --json`` run: ``<task>.<controller>.<model>.<field>`` of every summary row; ``wall_s``."""
     out: dict[str, float] = {"wall_s": float(doc["wall_s"])}
     for row in doc["summary"]:
         key = f"{row['task']}.{row['controller']}.{row['model']}"

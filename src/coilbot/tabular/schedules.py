@@ -150,7 +150,8 @@ def as_schedule(value, what: str, *, allow_step: bool = True) -> Schedule:
         sched = constant(float(value))
     if not allow_step and sched.kind in STEP_KINDS:
         raise BadInput(f"{what} cannot use the step-dependent schedule {sched.kind!r}; use a per-episode kind")
-    vals = sched.per_episode(1) if sched.kind in STEP_KINDS else np.array([sched.start, sched.end if sched.kind == "linear" else sched.start])
+    ends = [sched.start, sched.end if sched.kind == "linear" else sched.start]
+    vals = sched.per_episode(1) if sched.kind in STEP_KINDS else np.array(ends)
     if np.any(vals < 0) or np.any(vals > 1):
         raise BadInput(f"{what} must stay within [0, 1], got schedule {sched.describe()}")
     return sched

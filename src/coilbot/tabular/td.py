@@ -47,7 +47,8 @@ from coilbot.tabular.schedules import (
     paper_epsilon,
 )
 
-METHODS = {"sarsa": K.SARSA, "q-learning": K.Q_LEARNING, "expected-sarsa": K.EXPECTED_SARSA, "paper-sarsa": K.PAPER_SARSA}
+METHODS = {"sarsa": K.SARSA, "q-learning": K.Q_LEARNING, "expected-sarsa": K.EXPECTED_SARSA,
+           "paper-sarsa": K.PAPER_SARSA}
 #: What the paper SARSA's policy-update window W counts.
 WINDOW_UNITS = ("episodes", "steps")
 

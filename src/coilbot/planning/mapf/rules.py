@@ -278,7 +278,8 @@ def _incompatible_pairs(rule, moves: Moves, node_pairs: np.ndarray) -> tuple[np.
         if many is not None:
             ok = np.asarray(many(moves.src[a], moves.dst[a], moves.src[b], moves.dst[b]), dtype=bool)
         else:
-            ok = np.array([rule.compatible((int(moves.src[p]), int(moves.dst[p])), (int(moves.src[q]), int(moves.dst[q])))
+            ok = np.array([rule.compatible((int(moves.src[p]), int(moves.dst[p])),
+                                           (int(moves.src[q]), int(moves.dst[q])))
                            for p, q in zip(a, b)], dtype=bool)
         out_a.append(a[~ok])
         out_b.append(b[~ok])
