@@ -92,7 +92,7 @@ def test_kill_9_at_random_moments_then_resume(tmp_path):
     ctx = multiprocessing.get_context("fork")
     out = tmp_path / "run"
     steps_seen, killed_at, stale_seen, best_seen = [], [], 0, [-1.0]
-    for k in range(KILLS):
+    for _ in range(KILLS):
         resume = checkpoint.current(out) is not None if out.is_dir() else False
         child = ctx.Process(target=_session, args=(str(out), resume))
         child.start()

@@ -15,7 +15,7 @@ def _greedy_path_lengths(env, policy, max_t=50):
     out = {}
     for s0 in np.flatnonzero(~env.mdp.terminal):
         s = int(s0)
-        for t in range(1, max_t + 1):
+        for t in range(1, max_t + 1):  # noqa: B007 - t is the step count read after the loop
             s = env.mdp.sample(s, int(policy[s]), 0.0)[0]
             if env.mdp.terminal[s]:
                 break

@@ -179,7 +179,7 @@ def test_symmetries_map_frames_and_dynamics_exactly():
             f1 = env._frame()
             b = apply_symmetry({"obs": f0[None], "next_obs": f1[None], "action": np.array([a])}, k, flip, perm)
             # The transformed state, goal and successor render to exactly the transformed frames.
-            def move(p):
+            def move(p, k=k, flip=flip):
                 if p == L * L:
                     return p
                 r, c = divmod(p, L)

@@ -87,7 +87,7 @@ def test_a_rectangular_south_up_board_from_its_simulator():
     env = gym.make("coilbot/Physics-v0", n=arr, sim=sim, noise=False).unwrapped
     obs, _ = env.reset(seed=0)  # the centre of coil (2, 4), lattice (3, 7): x = 1.5 p, y = -p / 2
     np.testing.assert_allclose(obs, np.r_[arr.lattice.position(3, 7), arr.lattice.position(1, 1)], atol=1e-7)  # m
-    for k in range(2):
+    for _ in range(2):
         obs, r, term, _, info = env.step(WAYPOINT_ACTIONS.index("NW"))
     assert np.linalg.norm(obs[:2] - arr.lattice.position(1, 5)) < 0.5e-3 and not term
     cur = gym.make("coilbot/Physics-v0", n=arr, sim=sim, actions="currents").unwrapped

@@ -12,7 +12,7 @@ from coilbot.files import atomic_path, write_json, write_npz, write_text
 
 def test_crash_leaves_no_file_and_no_temporary(tmp_path):
     target = tmp_path / "out.json"
-    with pytest.raises(RuntimeError):
+    with pytest.raises(RuntimeError):  # noqa: PT012 - the crash inside the write is what is tested
         with atomic_path(target) as tmp:
             tmp.write_text("half")
             raise RuntimeError("crash")
@@ -116,7 +116,7 @@ def test_atomic_writes_refuse_targets_that_are_not_regular_files(tmp_path):
 
 def test_a_target_that_turns_into_a_symlink_during_the_write_is_not_replaced(tmp_path):
     target = tmp_path / "out.txt"
-    with pytest.raises(BadInput, match="a symlink"):
+    with pytest.raises(BadInput, match="a symlink"):  # noqa: PT012 - the swap happens inside the write
         with atomic_path(target) as tmp:
             tmp.write_text("new")
             os.symlink(tmp_path / "elsewhere", target)
@@ -159,7 +159,7 @@ def test_stale_temporary_files_of_named_targets_are_removed(tmp_path):
 
 
 def test_staged_directory_appears_whole_or_not_at_all(tmp_path):
-    with pytest.raises(RuntimeError):
+    with pytest.raises(RuntimeError):  # noqa: PT012 - the kill inside the staging is what is tested
         with files.staged_dir(tmp_path / "ckpt") as d:
             (d / "a").write_text("1")
             raise RuntimeError("killed")

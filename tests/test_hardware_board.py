@@ -217,7 +217,7 @@ def test_context_manager_sends_all_off_on_exception():
     bm = default_board_map(8)
     vb = VirtualBoard(bm)
     t = ScriptedTransport(vb)
-    with pytest.raises(RuntimeError):
+    with pytest.raises(RuntimeError):  # noqa: PT012 - an exception inside the session is what is tested
         with CoilBoard(t, bm, keepalive=None, handle_signals=False) as dev:
             dev.hello()
             dev.configure()

@@ -126,7 +126,7 @@ def test_rectangular_maps_by_rows_and_cols():
         {"id": 0, "pca9685": 0x40, "sx1509": 0x3E, "coils": [[1, 1], [1, 2], [1, 3], [1, 4]]}]})
     assert (m.rows, m.cols) == (1, 4) and m.coil(1, 4).channel == 3
     with pytest.raises(BadInput, match=r"'r' is 1x4 \(rows x cols\), not square"):
-        m.n
+        _ = m.n
     with pytest.raises(BadInput, match=r"coil must be \[row, col\] with 1 <= row <= 1 and 1 <= col <= 4, got \[2, 1\]"):
         board_map_from_dict({"name": "r", "rows": 1, "cols": 4, "units": [
             {"id": 0, "pca9685": 0x40, "sx1509": 0x3E, "coils": [[1, 1], [2, 1]]}]})

@@ -139,7 +139,7 @@ def test_n_and_size_are_square_only_and_say_so():
         with pytest.raises(BadInput, match=r"square boards only, this board is 8x12 \(rows x cols\); use .rows"):
             getattr(lat, attr)
     with pytest.raises(BadInput, match="square boards only"):
-        CoilArray(8, 12).n
+        _ = CoilArray(8, 12).n
     # a square board keeps n and size, and Lattice(n) == Lattice(n, n)
     assert Lattice(11) == Lattice(11, 11) and Lattice(11).n == 11 and Lattice(11).size == 23
     assert CoilArray(5) == CoilArray(5, 5) and CoilArray(5).n == 5

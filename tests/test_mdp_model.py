@@ -33,9 +33,9 @@ def test_expected_reward_matrix_form():
 
 def test_arrays_are_read_only():
     m = two_state()
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="read-only"):
         m.rewards[0] = 1.0
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="read-only"):
         m.transitions.data[0] = 0.3
 
 

@@ -113,7 +113,7 @@ def test_cumprob_by_hand_and_read_only():
     # Row (a, R): 0.3 stay, 0.7 right; row (a, L): one entry; row (a, F): 0.5, 0.5.
     np.testing.assert_array_equal(m.cumprob[:5], [0.3, 1.0, 1.0, 0.5, 1.0])
     assert m.cumprob is m.cumprob  # cached
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="read-only"):
         m.cumprob[0] = 0.0
 
 

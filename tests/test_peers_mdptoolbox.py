@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-mdptoolbox = pytest.importorskip("mdptoolbox", reason="pymdptoolbox is a test-only peer (extra 'peers')")
+pytest.importorskip("mdptoolbox", reason="pymdptoolbox is a test-only peer (extra 'peers')")
 import mdptoolbox.example  # noqa: E402
 import mdptoolbox.mdp  # noqa: E402
 

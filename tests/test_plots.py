@@ -43,7 +43,7 @@ def test_save_is_atomic_and_closes_the_figure(tmp_path):
     # A failing save leaves the earlier file as it was and no temporary file behind.
     before = out.read_bytes()
     fig, _ = plots.plt.subplots()
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="dpi must be positive"):
         plots.save(fig, tmp_path / "board.png", dpi=-1)
     plots.plt.close(fig)
     assert out.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["board.png"]

@@ -69,7 +69,7 @@ def _clash(a, b) -> bool:
     try:
         lockstep(BOARD, [a, b])
     except BadInput as exc:
-        assert "cannot share a phase" in str(exc)
+        assert "cannot share a phase" in str(exc)  # noqa: PT017 - a helper that classifies, not a test of raising
         return True
     return False
 

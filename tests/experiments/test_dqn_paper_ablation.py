@@ -9,6 +9,7 @@ from coilbot.cli import main
 from coilbot.deep import checkpoint
 from coilbot.deep.dqn import DQNConfig, build_network, make_env, train
 from coilbot.deep.networks import PaperCNN
+from coilbot.errors import BadInput
 from coilbot.experiments import dqn as exp
 from coilbot.sweep import shipped_spec
 
@@ -36,7 +37,7 @@ def test_a_run_counted_in_episodes_stops_after_exactly_that_many(tmp_path):
     lengths = [int(r.split(",")[3]) for r in rows]
     assert res["steps"] == sum(lengths) <= 7 * 6  # stopped at the 7th episode's end, not at total_steps
     assert res["final_eval"]["episodes"] == 5  # the last greedy evaluation ran at the stop
-    with pytest.raises(Exception):
+    with pytest.raises(BadInput, match="total_episodes must be a positive integer, got 0"):
         DQNConfig(total_episodes=0)
 
 

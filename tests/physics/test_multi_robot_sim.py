@@ -173,7 +173,7 @@ def test_free_drift_with_the_magpylib_table_matches_the_integrated_law():
         sim = Simulator(BOARD, robot=Robot.preset(preset))
         m = sim.robot.moment
         table = pair_table(sim.robot.magnet)
-        t_hand = quad(lambda s: sim.drag / (2 * table.force(s, m, m)), 15e-3, 20e-3)[0]
+        t_hand = quad(lambda s, sim=sim, table=table, m=m: sim.drag / (2 * table.force(s, m, m)), 15e-3, 20e-3)[0]
         t, d = free_drift(sim, 15e-3, duration=1.2 * t_hand, record_every=1)
         assert np.interp(20e-3, d, t) == pytest.approx(t_hand, rel=1e-4)
         v0 = (d[1] - d[0]) / (t[1] - t[0])

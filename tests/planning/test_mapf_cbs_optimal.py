@@ -67,12 +67,12 @@ def test_cbs_equals_exact_joint_search(config, seed, grid_seed):
         try:
             exact = _checked(problem, exact_plan(problem, objective))
         except InfeasiblePlan as exc:
-            assert exc.reason == "no_plan"  # proved: then CBS must not find a plan either
+            assert exc.reason == "no_plan"  # noqa: PT017 - proved: then CBS must not find a plan either
             try:
                 cbs_plan(problem, objective, max_nodes=300)
             except InfeasiblePlan:
                 continue
-            raise AssertionError("CBS returned a plan where the exact search proved none exists")
+            raise AssertionError("CBS returned a plan where the exact search proved none exists") from exc
         cbs = _checked(problem, cbs_plan(problem, objective))
         assert cbs.optimal and exact.optimal
         assert _value(cbs, objective) == _value(exact, objective), (objective, problem.starts, problem.goals)

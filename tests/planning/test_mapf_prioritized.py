@@ -22,7 +22,7 @@ def test_sipp_equals_space_time_astar_on_reservation_tables(rule):
         search = Search(problem)
         fast = search.fastest
 
-        def both(robot, forbid):
+        def both(robot, forbid, fast=fast, search=search, problem=problem):
             nonlocal compared
             a, _ = fast(robot, forbid)
             b, _ = search.path(robot, forbid, np.full(forbid.shape[0] - 1, -1, dtype=np.int64))

@@ -31,7 +31,6 @@ def _reference_row(problem, n, u0, u1, a0, a1):
         return out
 
     dist = {}
-    V = g.n_nodes
     goals = tuple(map(int, problem.goals))
     for d0, p0 in outcomes(u0, a0):
         for d1, p1 in outcomes(u1, a1):

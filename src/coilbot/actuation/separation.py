@@ -559,6 +559,7 @@ class BoardSeparation:
 
     @cached_property
     def moves(self) -> BoardMoves:
+        """The board's waypoint moves under this table's pattern numbers."""
         return BoardMoves(CoilArray(self.n), self.params)
 
     @cached_property

@@ -113,8 +113,9 @@ def out_file(path: Path, suffixes: tuple[str, ...], option: str = "--out") -> Pa
 
 
 def out_dir(path: Path, option: str = "--out", files: tuple[str, ...] = ()) -> Path:
-    """``path`` if it can be the directory the command writes ``files`` into (:func:`coilbot.files.check_writable`);
-    BadInput before any work otherwise.
+    """``path`` if it can be the directory the command writes ``files`` into; BadInput before any work otherwise.
+
+    Writability is :func:`coilbot.files.check_writable`'s.
     """
     if path.suffix.lower() in FILE_SUFFIXES:
         raise BadInput(f"{option} {str(path)!r} names a {path.suffix} file, but the command writes a directory; "

@@ -23,10 +23,10 @@ def init(
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing --out."),
     as_json: bool = typer.Option(False, "--json", help="Print what was written as one JSON object (SI units)."),
 ) -> None:
-    """Write the paper's board file: 11x11 coils, N52 discs in oil, its limits and wiring; edit it for your PCB.
+    r"""Write the paper's board file: 11x11 coils, N52 discs in oil, its limits and wiring; edit it for your PCB.
 
     With --rows/--cols the same coils, magnet and oil on another grid, without wiring (a virtual rig
-    generates one; a real board needs a \\[map]).
+    generates one; a real board needs a \[map]).
     """
     import dataclasses
 

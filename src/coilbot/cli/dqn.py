@@ -293,7 +293,7 @@ def _train_lecture(out: Path, env_id: str, kw: dict, env, steps: int, seed: int)
     scale = 1 / 500 if env_id == "coilbot/Waypoint-v0" else 1.0
     episodes = max(1, steps // 20)
     res = train_lecture_dqn(env, episodes=episodes, hidden=(16,), eta=0.2, reward_scale=scale, seed=seed)
-    write_npz(out / "lecture.npz", **{f"W{l + 1}": W for l, W in enumerate(res.net.weights)})
+    write_npz(out / "lecture.npz", **{f"W{k + 1}": W for k, W in enumerate(res.net.weights)})
     write_json(out / "config.json", {"kind": "lecture", "env_id": env_id, "env_kwargs": kw,
                                      "acts": [list(a) for a in res.net.acts], "episodes": episodes, "seed": seed})
     write_json(out / "run.json", {"sessions": [_record("new", [seed], episodes=episodes, variant="lecture",
@@ -325,7 +325,7 @@ def _lecture_actor(path: Path, doc: dict, render_mode: str | None):
 
     where = f"lecture checkpoint {path}"
     arrays = read_npz(path / "lecture.npz", "lecture checkpoint weights")
-    names = [f"W{l + 1}" for l in range(len(arrays))]
+    names = [f"W{k + 1}" for k in range(len(arrays))]
     if sorted(arrays) != sorted(names) or any(arrays[k].ndim != 2 or arrays[k].dtype.kind != "f" for k in names):
         raise BadInput(f"{where}: lecture.npz must hold float matrices W1..Wn, got {sorted(arrays)[:5]}")
     acts, env_id, env_kwargs = doc.get("acts"), doc.get("env_id"), doc.get("env_kwargs")

@@ -83,7 +83,7 @@ def closed_loop(*, policy: str, port: str, camera: str, start: int | None, goal:
     lat = spec.lattice
     start = lat.waypoint_number(*paper_start(lat)) if start is None else start
     goal = lat.waypoint_number(*paper_goal(lat)) if goal is None else goal
-    for name, s in (("--start", start), ("--goal", goal)):
+    for s in (start, goal):
         lat.waypoint_point(s)  # BadInput when out of range
     pol = load_policy(policy, lat, goal)
     simulated = camera == "sim"

@@ -48,7 +48,7 @@ def check_moves(lat, states: list[int]) -> list[tuple[int, int]]:
 
     points = [lat.waypoint_point(s) for s in states]
     board = f"--board {lat.rows}" if lat.rows == lat.cols else "--board-file FILE"
-    for (a, p), (b, q) in zip(zip(states, points), zip(states[1:], points[1:])):
+    for (a, p), (b, _) in zip(zip(states, points), zip(states[1:], points[1:])):
         reach = {}
         for name in WAYPOINT_ACTIONS:
             t = lat.step(*p, name)

@@ -273,6 +273,7 @@ class CameraPixelsEnv(PixelsEnv):
         self._side_rng = np.random.default_rng([camera_seed, 1 << 20])
 
     def reset(self, *, seed=None, options=None):
+        """Gymnasium ``reset``: a new camera look for the episode (drawn from ``np_random``), then the task's."""
         gym.Env.reset(self, seed=seed)  # seed np_random first: the look of the episode is drawn from it
         self._look = self._draw_look(self.np_random)
         return super().reset(seed=None, options=options)

@@ -93,6 +93,7 @@ class JointLoopResult:
     log: list
 
     def as_json(self) -> dict:
+        """The result as a JSON object (``run --robot ... --json``)."""
         peak = max((e.total_current_a for e in self.log), default=0.0)
         return {"reached": self.reached, "steps": self.steps, "paths": self.paths,
                 "final_error_mm": self.final_error_mm, "min_separation_mm": self.min_separation_mm,

@@ -82,6 +82,7 @@ class CheckpointPolicy:
         return view.mark_goal(img, self.env.point_of(self.goal))
 
     def __call__(self, state: int) -> str:
+        """The network's greedy action for the last observed frame (``state`` is the tracked waypoint)."""
         import torch
 
         obs = self.observation(state)

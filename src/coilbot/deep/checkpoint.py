@@ -108,7 +108,7 @@ def clean(run_dir: str | os.PathLike, names: tuple[str, ...] = ()) -> list[Path]
                    and not p.is_symlink())
     older = [(s, p) for s, p in ckpts if cur_step is not None and s < cur_step]
     keep = {p for _, p in older[-(KEEP - 1):]} if KEEP > 1 else set()
-    for s, p in ckpts:
+    for _, p in ckpts:
         if cur is not None and p == cur:
             continue
         if p in keep:

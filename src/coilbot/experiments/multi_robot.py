@@ -236,7 +236,9 @@ def planning_stats(rule, problems, *, time_limit: float = 10.0) -> dict:
 
 def _summary(rows) -> dict:
     ok = [r for r in rows if r["solved"]]
-    med = (lambda key: float(np.median([r[key] for r in ok])) if ok else None)
+    def med(key):
+        return float(np.median([r[key] for r in ok])) if ok else None
+
     return {"instances": len(rows), "solved": len(ok), "valid": sum(r["valid"] for r in ok),
             "optimal": sum(r["optimal"] for r in ok), "median_makespan": med("makespan"),
             "median_sum_of_costs": med("sum_of_costs"),

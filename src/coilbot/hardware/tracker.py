@@ -303,6 +303,7 @@ class MultiTracker:
 
     @property
     def n_robots(self) -> int:
+        """The number of robots tracked."""
         return len(self.last)
 
     def _mm(self, xy) -> str:

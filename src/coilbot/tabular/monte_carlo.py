@@ -194,9 +194,10 @@ def mc_control_reference(model, method: str, Q: np.ndarray, *, epsilon: np.ndarr
         def choose(s, t):
             if method == "mc-es":
                 return int(policy[s])
-            a = epsilon_greedy(Q[s], eps, rng.uniform(), rng.uniform())
+            # choose() runs within this episode only: eps and behaviour_p are this episode's
+            a = epsilon_greedy(Q[s], eps, rng.uniform(), rng.uniform())  # noqa: B023
             if method == "mc-off-policy":
-                behaviour_p.append(epsilon_greedy_probs(Q[s], eps)[a])
+                behaviour_p.append(epsilon_greedy_probs(Q[s], eps)[a])  # noqa: B023
             return a
 
         if method == "mc-es":  # every (s, a) may start an episode

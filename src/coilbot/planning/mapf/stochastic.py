@@ -228,7 +228,6 @@ def decoupled_policy(problem: Problem, n: int, *, slip=PAPER_SLIP, step_reward: 
     Returns the joint action index per joint state.
     """
     graph = problem.graph
-    V = graph.n_nodes
     per_robot = []
     stay = WAYPOINT_ACTIONS.index("STAY")
     for i in range(2):
