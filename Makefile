@@ -49,7 +49,9 @@ browser-tools:
 		echo "lab browser tests need: $(BROWSER_DEBS) (apt-get install as root), or set COILBOT_SKIP_BROWSER=1"; \
 	fi
 
+# ruff (configured in pyproject.toml) first: a lint finding fails the run before the suite starts.
 test: $(STAMP) firmware-tools browser-tools
+	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)
