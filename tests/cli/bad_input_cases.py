@@ -69,13 +69,10 @@ solve:json | solve {F}/terminal_string.json | 'terminal' must be a list
 solve:json | solve {F}/terminal_unknown.json | unknown terminal state label 'Z'
 solve:json | solve {F}/deep_field.json | nested too deeply
 solve:json | solve {F}/deep_doc.json | nested too deeply
-solve:json | solve {F}/too_many_pairs.json | states x actions \(4,000 x 4,000\) is 16,000,000, over the limit of
-10,000,000
+solve:json | solve {F}/too_many_pairs.json | states x actions \(4,000 x 4,000\) is 16,000,000, over the limit of 10,000,000
 solve:json | solve {F}/good.json | over the limit of 100 bytes; set COILBOT_MAX_JSON_BYTES | COILBOT_MAX_JSON_BYTES=100
-solve:json | solve {F}/good.json | COILBOT_MAX_JSON_BYTES must be a positive integer, got 'lots' |
-COILBOT_MAX_JSON_BYTES=lots
-solve:json | solve {F}/good.json | COILBOT_MAX_JSON_BYTES must be a positive integer, got '-5' |
-COILBOT_MAX_JSON_BYTES=-5
+solve:json | solve {F}/good.json | COILBOT_MAX_JSON_BYTES must be a positive integer, got 'lots' | COILBOT_MAX_JSON_BYTES=lots
+solve:json | solve {F}/good.json | COILBOT_MAX_JSON_BYTES must be a positive integer, got '-5' | COILBOT_MAX_JSON_BYTES=-5
 solve:json | solve {F}/policy_list.json --method evaluate | 'policy' must map state labels
 solve:json | solve {F}/policy_unknown_state.json --method evaluate | policy names unknown state 'zz'
 solve:json | solve {F}/policy_unknown_action.json --method evaluate | policy names unknown action 'fly'
@@ -103,8 +100,7 @@ solve | solve {F}/no_terminal_reachable.json | gamma = 1 but no choice of action
 solve | solve {F}/slow.json | value iteration did not converge within 5 sweeps | COILBOT_MAX_SWEEPS=5
 solve | solve {F}/slow.json --method q-iteration | Q iteration did not converge within 5 sweeps | COILBOT_MAX_SWEEPS=5
 solve | solve {F}/slow.json --method modified-policy-iteration | did not converge within 5 sweeps | COILBOT_MAX_SWEEPS=5
-solve | solve {F}/pi_two_rounds.json --method policy-iteration | policy iteration did not converge within 1 rounds |
-COILBOT_MAX_SWEEPS=1
+solve | solve {F}/pi_two_rounds.json --method policy-iteration | policy iteration did not converge within 1 rounds | COILBOT_MAX_SWEEPS=1
 solve | solve {F}/good.json --tol 0 | threshold theta must be a positive finite number, got 0.0
 solve | solve {F}/good.json --tol -1 | threshold theta must be a positive finite number
 solve | solve {F}/good.json --tol nan | threshold theta must be a positive finite number, got nan
@@ -153,8 +149,7 @@ solve:npz | solve {F}/terminal_out_of_range.npz | terminal state index 9 is outs
 solve:npz | solve {F}/header_bomb.npz | size its array headers declare is 4,000,000,\d+, over the limit
 solve:npz | solve {F}/object_member.npz | holds Python objects, which would need pickle
 solve:npz | solve {F}/text_member.npz | not a readable NPZ file
-solve:npz | solve {F}/zeros.npz | uncompressed size of its members is 8,000,128, over the limit of 1,000,000 |
-COILBOT_MAX_NPZ_BYTES=1000000
+solve:npz | solve {F}/zeros.npz | uncompressed size of its members is 8,000,128, over the limit of 1,000,000 | COILBOT_MAX_NPZ_BYTES=1000000
 solve:npz | solve {F}/good.npz | its size is [\d,]+, over the limit of 10 bytes | COILBOT_MAX_NPZ_BYTES=10
 solve:npz | solve {F}/missing.npz | no such file
 solve:npz | solve {F}/fifo.npz | is a FIFO, not a regular file
@@ -185,8 +180,7 @@ mdp | mdp lattice --board 2 --step-reward -inf --out x.json | step_reward must b
 mdp | mdp waypoint --board 2 --obstacle 9999 --out x.json | obstacle must be an integer in 1..13, got 9999
 mdp | mdp waypoint --board 2 --obstacle abc --out x.json | waypoint obstacles are paper state numbers, got 'abc'
 mdp | mdp lattice --board 2 --obstacle 1 --out x.json | obstacle must be a lattice point 'r,c' or \(r, c\), got '1'
-mdp | mdp lattice --board 2 --obstacle 1,2,3 --out x.json | obstacle must be a lattice point 'r,c' or \(r, c\), got
-'1,2,3'
+mdp | mdp lattice --board 2 --obstacle 1,2,3 --out x.json | obstacle must be a lattice point 'r,c' or \(r, c\), got '1,2,3'
 mdp | mdp lattice --board 2 --obstacle 99,99 --out x.json | obstacle \(99, 99\) is off the 5x5 lattice
 mdp | mdp physics --board 2 --case stochastic --out x.json | --case does not apply to the physics MDP
 mdp | mdp waypoint --board 2 --rollouts 3 --out x.json | --rollouts and --seed apply to the physics MDP only
@@ -215,14 +209,10 @@ plan | plan --board 4 --robot a:b | --robot takes START:GOAL
 plan | plan --board 4 --robot 1:2:3 | --robot takes START:GOAL
 plan | plan --board 4 --robot 1:41 --start 1 | give robots either with --start/--goal
 plan | plan --board 4 --separation 2 --robot 1:41 --robot 0:40 | start of robot 1 0 is not a node
-plan | plan --board 4 --robot 1:41 --robot 5:37 --separation nan | separation must be a finite number of lattice units
->= 0, got nan
-plan | plan --board 4 --robot 1:41 --robot 5:37 --separation -1 | separation must be a finite number of lattice units >=
-0, got -1.0
-plan | plan --board 4 --robot 1:41 --robot 5:37 --time-limit nan | --time-limit must be a positive finite number \(s\),
-got nan
-plan | plan --board 4 --robot 1:41 --robot 5:37 --time-limit 0 | --time-limit must be a positive finite number \(s\),
-got 0.0
+plan | plan --board 4 --robot 1:41 --robot 5:37 --separation nan | separation must be a finite number of lattice units >= 0, got nan
+plan | plan --board 4 --robot 1:41 --robot 5:37 --separation -1 | separation must be a finite number of lattice units >= 0, got -1.0
+plan | plan --board 4 --robot 1:41 --robot 5:37 --time-limit nan | --time-limit must be a positive finite number \(s\), got nan
+plan | plan --board 4 --robot 1:41 --robot 5:37 --time-limit 0 | --time-limit must be a positive finite number \(s\), got 0.0
 plan | plan --objective fastest | Invalid value for '--objective'
 plan | plan --planner magic | Invalid value for '--planner'
 # -- learn -----------------------------------------------------------------------------------------------------------
@@ -235,10 +225,8 @@ learn | learn --algo sarsa --board 0 | --board must be a positive integer, got 0
 learn | learn --algo sarsa --board 1000000 | --board is 1,000,000, over the limit of 64
 learn | learn --algo sarsa --board 2 --episodes 0 | --episodes must be a positive integer, got 0
 learn | learn --algo sarsa --board 2 --episodes -1 | --episodes must be a positive integer, got -1
-learn | learn --algo sarsa --board 2 --episodes 100000000000 | --episodes is 100,000,000,000, over the limit of
-10,000,000
-learn | learn --algo sarsa --board 2 --episodes 11 | --episodes is 11, over the limit of 10 episodes |
-COILBOT_MAX_EPISODES=10
+learn | learn --algo sarsa --board 2 --episodes 100000000000 | --episodes is 100,000,000,000, over the limit of 10,000,000
+learn | learn --algo sarsa --board 2 --episodes 11 | --episodes is 11, over the limit of 10 episodes | COILBOT_MAX_EPISODES=10
 learn | learn --algo sarsa --board 2 --seeds 0 | --seeds must be a positive integer, got 0
 learn | learn --algo sarsa --board 2 --seeds 100000000 | --seeds is 100,000,000, over the limit of 10,000
 learn | learn --algo sarsa --board 2 --seed -1 | --seed must be a non-negative integer, got -1
@@ -263,16 +251,14 @@ learn:json | learn --algo sarsa --mdp {F}/fifo.json | is a FIFO
 learn:json | learn --algo sarsa --mdp {F}/state_collide.json | have the same text '1'
 learn:json | learn --algo sarsa --mdp {F}/label_digits.json | has 400 digits
 learn:json | learn --algo sarsa --mdp {F}/deep_doc.json | nested too deeply
-learn:json | learn --algo q-learning --mdp {F}/huge_rewards.json --episodes 5 --max-steps 5 | learned Q holds NaN or
-infinite values
+learn:json | learn --algo q-learning --mdp {F}/huge_rewards.json --episodes 5 --max-steps 5 | learned Q holds NaN or infinite values
 learn:npz | learn --algo sarsa --mdp {F}/header_bomb.npz | over the limit
 learn:npz | learn --algo sarsa --mdp {F}/gamma_pair.npz | must be a single number
 # -- simulate --------------------------------------------------------------------------------------------------------
 simulate | simulate --out x.gif | --path needs at least two states
 simulate | simulate --path 138 --out x.gif | --path needs at least two states, got \[138\]
 simulate | simulate --path 138 a --out x.gif | --path states must be integers .*, got 'a'
-simulate | simulate --path 138 1 --out x.gif | --path 138 -> 1 is not one diagonal move; from 138 one move reaches 126
-\(NW\), 127 \(NE\), 149 \(SW\), 150 \(SE\)
+simulate | simulate --path 138 1 --out x.gif | --path 138 -> 1 is not one diagonal move; from 138 one move reaches 126 \(NW\), 127 \(NE\), 149 \(SW\), 150 \(SE\)
 simulate | simulate --path 138 0 --out x.gif | waypoint state must be an integer in 1..265, got 0
 simulate | simulate --path 138 99999 --out x.gif | waypoint state must be an integer in 1..265, got 99999
 simulate | simulate --path 138 149 --bogus --out x.gif | No such option: --bogus
@@ -288,8 +274,7 @@ simulate | simulate --path 138 149 --speed -2 --out x.gif | --speed must be a po
 simulate | simulate --path 138 149 --speed nan --out x.gif | --speed must be a positive finite number, got nan
 simulate | simulate --path 138 149 --speed 0.001 --out x.gif | would render 11,\d\d\d frames .* over the limit of 5,000
 simulate | simulate --path 138 149 --fps 1000000 --out x.gif | would render 570,\d\d\d frames
-simulate | simulate --path 138 149 --out x.gif | over the limit of 3; raise --speed or lower --fps |
-COILBOT_MAX_FRAMES=3
+simulate | simulate --path 138 149 --out x.gif | over the limit of 3; raise --speed or lower --fps | COILBOT_MAX_FRAMES=3
 simulate | simulate --path 138 149 --fps 0 --out x.gif | --fps must be a positive integer, got 0
 simulate | simulate --path 138 149 --fps -5 --out x.gif | --fps must be a positive integer, got -5
 simulate | simulate --path 138 149 --noise loud --out x.gif | --noise must be one of 'nominal', 'none', got 'loud'
@@ -347,8 +332,7 @@ train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_lr_text/config.json | lr mu
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_threads | threads is 100,000, over the limit of 64 threads
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_negative_steps | total_steps must be a positive integer, got -5
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_double_text | double must be true or false, got 'yes'
-train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_unknown_key | unknown key 'learning_rate'; did you mean
-'learning_starts'\?
+train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_unknown_key | unknown key 'learning_rate'; did you mean 'learning_starts'\?
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_config_digits | has 400 digits
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_no_config_key | has 'meta' but no 'config'
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_config_not_object | 'config' and 'meta' must be JSON objects
@@ -360,35 +344,22 @@ train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_env_kwarg | unexpected keyw
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_env_board | over the limit of 64 coils per side
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_env_board_text | must be a positive integer, got 'two'
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_config_dir | no config.json|is a directory
-train-dqn:run | train-dqn --out r --config {F}/run_pointer_garbage | checkpoint pointer .* must hold a name like
-'ckpt-000050000'
+train-dqn:run | train-dqn --out r --config {F}/run_pointer_garbage | checkpoint pointer .* must hold a name like 'ckpt-000050000'
 train-dqn:run | train-dqn --out r --config {F}/run_pointer_missing_dir | names ckpt-000999999, which is not a directory
 # -- train-dqn --resume: the run / train-state loader (the run directory is a scratch copy) ---------------------------
-train-dqn:run | train-dqn --resume --out COPY:run_pointer_garbage --env coilbot/Lattice-v0 --board 2 --steps 90 | must
-hold a name like 'ckpt-000050000'
-train-dqn:run | train-dqn --resume --out COPY:run_pointer_missing_dir --env coilbot/Lattice-v0 --board 2 --steps 90 |
-which is not a directory
+train-dqn:run | train-dqn --resume --out COPY:run_pointer_garbage --env coilbot/Lattice-v0 --board 2 --steps 90 | must hold a name like 'ckpt-000050000'
+train-dqn:run | train-dqn --resume --out COPY:run_pointer_missing_dir --env coilbot/Lattice-v0 --board 2 --steps 90 | which is not a directory
 train-dqn:run | train-dqn --resume --out COPY:run_pointer_fifo --env coilbot/Lattice-v0 --board 2 --steps 90 | is a FIFO
-train-dqn:run | train-dqn --resume --out COPY:run_state_garbage --env coilbot/Lattice-v0 --board 2 --steps 90 | is not a
-readable train state
-train-dqn:run | train-dqn --resume --out COPY:run_state_truncated --env coilbot/Lattice-v0 --board 2 --steps 90 | is not
-a readable train state
-train-dqn:run | train-dqn --resume --out COPY:run_state_missing --env coilbot/Lattice-v0 --board 2 --steps 90 | --resume
-needs .*train_state.pt
-train-dqn:run | train-dqn --resume --out COPY:run_state_foreign --env coilbot/Lattice-v0 --board 2 --steps 90 | is not a
-train state: it needs the keys
-train-dqn:run | train-dqn --resume --out COPY:run_state_other_net --env coilbot/Lattice-v0 --board 2 --steps 90 | does
-not fit this run's networks
-train-dqn:run | train-dqn --resume --out COPY:run_state_rng --env coilbot/Lattice-v0 --board 2 --steps 90 | does not fit
-this run's networks
-train-dqn:run | train-dqn --resume --out COPY:run_state_step_text --env coilbot/Lattice-v0 --board 2 --steps 90 | step
-must be a non-negative integer, got 'sixty'
-train-dqn:run | train-dqn --resume --out COPY:run_inconsistent --env coilbot/Lattice-v0 --board 2 --steps 90 | is
-inconsistent: config.json is at step 60, train_state.pt at step 30
-train-dqn:run | train-dqn --resume --out COPY:run_log_garbage --env coilbot/Lattice-v0 --board 2 --steps 90 | training
-log .* must start with the header
-train-dqn:run | train-dqn --resume --out COPY:run_log_number --env coilbot/Lattice-v0 --board 2 --steps 90 | training
-log .*line 2: expected 6 numbers, got '30,2,zero
+train-dqn:run | train-dqn --resume --out COPY:run_state_garbage --env coilbot/Lattice-v0 --board 2 --steps 90 | is not a readable train state
+train-dqn:run | train-dqn --resume --out COPY:run_state_truncated --env coilbot/Lattice-v0 --board 2 --steps 90 | is not a readable train state
+train-dqn:run | train-dqn --resume --out COPY:run_state_missing --env coilbot/Lattice-v0 --board 2 --steps 90 | --resume needs .*train_state.pt
+train-dqn:run | train-dqn --resume --out COPY:run_state_foreign --env coilbot/Lattice-v0 --board 2 --steps 90 | is not a train state: it needs the keys
+train-dqn:run | train-dqn --resume --out COPY:run_state_other_net --env coilbot/Lattice-v0 --board 2 --steps 90 | does not fit this run's networks
+train-dqn:run | train-dqn --resume --out COPY:run_state_rng --env coilbot/Lattice-v0 --board 2 --steps 90 | does not fit this run's networks
+train-dqn:run | train-dqn --resume --out COPY:run_state_step_text --env coilbot/Lattice-v0 --board 2 --steps 90 | step must be a non-negative integer, got 'sixty'
+train-dqn:run | train-dqn --resume --out COPY:run_inconsistent --env coilbot/Lattice-v0 --board 2 --steps 90 | is inconsistent: config.json is at step 60, train_state.pt at step 30
+train-dqn:run | train-dqn --resume --out COPY:run_log_garbage --env coilbot/Lattice-v0 --board 2 --steps 90 | training log .* must start with the header
+train-dqn:run | train-dqn --resume --out COPY:run_log_number --env coilbot/Lattice-v0 --board 2 --steps 90 | training log .*line 2: expected 6 numbers, got '30,2,zero
 # -- evaluate: the checkpoint loader ---------------------------------------------------------------------------------
 evaluate:ckpt | evaluate {F}/missing_dir | no such checkpoint directory
 evaluate:ckpt | evaluate adir | no config.json
@@ -409,8 +380,7 @@ evaluate:ckpt | evaluate {F}/ckpt_config_dir | no config.json
 evaluate:ckpt | evaluate {F}/ckpt_no_config_key --episodes 1 | has 'meta' but no 'config'
 evaluate:ckpt | evaluate {F}/ckpt_config_not_object --episodes 1 | must be JSON objects
 evaluate:ckpt | evaluate {F}/ckpt_meta_list --episodes 1 | must be JSON objects
-evaluate:ckpt | evaluate {F}/ckpt_unknown_key --episodes 1 | unknown key 'learning_rate'; did you mean
-'learning_starts'\?
+evaluate:ckpt | evaluate {F}/ckpt_unknown_key --episodes 1 | unknown key 'learning_rate'; did you mean 'learning_starts'\?
 evaluate:ckpt | evaluate {F}/ckpt_other_env --episodes 1 | does not match the network its config.json describes
 evaluate:ckpt | evaluate {F}/ckpt_pendulum --episodes 1 | DQN needs an env with discrete actions
 evaluate:ckpt | evaluate {F}/ckpt_unknown_env --episodes 1 | cannot make env 'NoSuchEnv-v3'
@@ -418,8 +388,7 @@ evaluate:ckpt | evaluate {F}/ckpt_env_kwarg --episodes 1 | unexpected keyword ar
 evaluate:ckpt | evaluate {F}/ckpt_env_board --episodes 1 | over the limit of 64 coils per side
 evaluate:ckpt | evaluate {F}/ckpt_env_board_text --episodes 1 | got 'two'
 evaluate:ckpt | evaluate {F}/ckpt_env_kwargs_list --episodes 1 | env_kwargs must be a table, got \[1\]
-evaluate:ckpt | evaluate {F}/ckpt_hidden_shape --episodes 1 | does not match the network its config.json describes:
-.*size mismatch
+evaluate:ckpt | evaluate {F}/ckpt_hidden_shape --episodes 1 | does not match the network its config.json describes: .*size mismatch
 evaluate:ckpt | evaluate {F}/ckpt_hidden_layers --episodes 1 | does not match the network its config.json describes
 evaluate:ckpt | evaluate {F}/ckpt_dueling --episodes 1 | does not match the network its config.json describes
 evaluate:ckpt | evaluate {F}/ckpt_lr_nan --episodes 1 | lr \(learning rate\) must be a number in \(0, 1\], got nan
@@ -447,8 +416,7 @@ run:map | run --board 5 --map {F}/good.toml | --map .*good.toml is for a 2x2 boa
 run | run --start 0 | must be an integer in 1..265, got 0
 run | run --goal 99999 | must be an integer in 1..265, got 99999
 run | run --seed -1 | --seed must be a non-negative integer, got -1
-run | run --policy missing.json | --policy must be 'dp', a DQN checkpoint directory or a JSON policy file, got
-'missing.json'
+run | run --policy missing.json | --policy must be 'dp', a DQN checkpoint directory or a JSON policy file, got 'missing.json'
 run | run --policy adir | adir is not a DQN checkpoint \(expected config.json and model.safetensors in it\)
 run | run --policy fifo | is a FIFO, not a regular file
 run | run --policy {F}/not_json.json | not valid JSON
@@ -457,10 +425,8 @@ run | run --policy {F}/run_policy_deep.json | nested too deeply
 run | run --policy {F}/run_policy_digits.json | has 400 digits
 run | run --policy {F}/run_policy_list.json | must hold \{state: action\}
 run | run --policy {F}/run_policy_unknown_states.json | the policy names none of the waypoint states 1..265
-run | run --policy {F}/run_policy_bad_action.json | policy action for state 1 must be one of 'NE', 'SE', 'SW', 'NW',
-'STAY', got 'UP'
-run | run --policy {F}/run_policy_probs_text.json | policy probability of 'NE' in state 1 must be a number in \[0, 1\],
-got 'most'
+run | run --policy {F}/run_policy_bad_action.json | policy action for state 1 must be one of 'NE', 'SE', 'SW', 'NW', 'STAY', got 'UP'
+run | run --policy {F}/run_policy_probs_text.json | policy probability of 'NE' in state 1 must be a number in \[0, 1\], got 'most'
 run | run --policy {F}/run_policy_probs_empty.json | the policy gives no action probabilities for state 1
 run | run --log fifo | --log fifo exists and is a FIFO, not a directory
 run | run --log afile | --log afile exists and is a regular file, not a directory
@@ -481,8 +447,7 @@ run:map | run --map {F}/latin1.toml | not UTF-8
 run:map | run --map {F}/fifo.toml | is a FIFO
 run:map | run --map {F}/missing.toml | no such file
 run:map | run --map 9x9 | no shipped board map '9x9'
-# -- hw check
-------------------------------------------------------------------------------------------------------------
+# -- hw check ------------------------------------------------------------------------------------------------------------
 hw check | hw check --port missing-tty | cannot open serial port missing-tty
 hw check | hw check --port afile | cannot open serial port afile
 hw check | hw check --port fifo | cannot open serial port fifo
@@ -502,10 +467,8 @@ hw check:map | hw check --port afile --map {F}/latin1.toml | not UTF-8
 hw check:map | hw check --port afile --map {F}/coil_limit_50A.toml | max_coil_current = 50.0 A is over the 1.0 A
 hw check:map | hw check --port afile --map {F}/fifo.toml | is a FIFO
 hw check:map | hw check --port afile --map 12x12 | no shipped board map '12x12'
-# -- hw virtual
-------------------------------------------------------------------------------------------------------------
-hw virtual | hw virtual --port 70000 --duration 0.01 | --listen must be an integer in 0..65535, got 70000.*hw virtual
---port N is deprecated
+# -- hw virtual ------------------------------------------------------------------------------------------------------------
+hw virtual | hw virtual --port 70000 --duration 0.01 | --listen must be an integer in 0..65535, got 70000.*hw virtual --port N is deprecated
 hw virtual | hw virtual --port -1 --duration 0.01 | --listen must be an integer in 0..65535, got -1
 hw virtual | hw virtual --port http --duration 0.01 | Invalid value for '--port'
 hw virtual | hw virtual --duration 0 | --duration must be a positive finite number \(s\), got 0.0
@@ -523,8 +486,7 @@ hw virtual | hw virtual --link afile/tty --duration 0.01 | afile is not a direct
 hw virtual | hw virtual --link /proc/coilbot-tty --duration 0.01 | cannot create files in /proc
 hw virtual:map | hw virtual --map {F}/latin1.toml --duration 0.01 | board map file .*latin1.toml is not UTF-8 text
 hw virtual:map | hw virtual --map {F}/not_toml.toml --duration 0.01 | is not valid TOML
-hw virtual:map | hw virtual --map {F}/n_huge.toml --duration 0.01 | a 30000x30000 board needs 900,000,000 coils, but the
-firmware drives at most 8 units
+hw virtual:map | hw virtual --map {F}/n_huge.toml --duration 0.01 | a 30000x30000 board needs 900,000,000 coils, but the firmware drives at most 8 units
 hw virtual:map | hw virtual --map {F}/n_digits.toml --duration 0.01 | needs .* coils, but the firmware drives at most
 hw virtual:map | hw virtual --map {F}/n_zero.toml --duration 0.01 | rows must be a positive integer, got 0
 hw virtual:map | hw virtual --map {F}/n_string.toml --duration 0.01 | rows must be a positive integer, got '2'
@@ -533,45 +495,35 @@ hw virtual:map | hw virtual --map {F}/no_n.toml --duration 0.01 | needs 'n' \(co
 hw virtual:map | hw virtual --map {F}/no_units.toml --duration 0.01 | missing key\(s\) 'units'
 hw virtual:map | hw virtual --map {F}/units_empty.toml --duration 0.01 | no \[\[units\]\]; add one per control unit
 hw virtual:map | hw virtual --map {F}/unit_no_id.toml --duration 0.01 | lacks the key 'id'
-hw virtual:map | hw virtual --map {F}/unit_id_list.toml --duration 0.01 | unit ids must be distinct integers 0..7, got
-\[\[1\]\]
-hw virtual:map | hw virtual --map {F}/unit_id_big.toml --duration 0.01 | unit ids must be distinct integers 0..7, got
-\[99\]
+hw virtual:map | hw virtual --map {F}/unit_id_list.toml --duration 0.01 | unit ids must be distinct integers 0..7, got \[\[1\]\]
+hw virtual:map | hw virtual --map {F}/unit_id_big.toml --duration 0.01 | unit ids must be distinct integers 0..7, got \[99\]
 hw virtual:map | hw virtual --map {F}/pca_range.toml --duration 0.01 | PCA9685 address must be 0x40..0x7F
 hw virtual:map | hw virtual --map {F}/pca_allcall.toml --duration 0.01 | except the All-Call address 0x70
 hw virtual:map | hw virtual --map {F}/pca_string.toml --duration 0.01 | PCA9685 address must be 0x40..0x7F .*got '0x40'
 hw virtual:map | hw virtual --map {F}/sx_address.toml --duration 0.01 | SX1509 address must be one of
 hw virtual:map | hw virtual --map {F}/sx_pins_short.toml --duration 0.01 | sx_pins must list each SX1509 pin 0..15 once
 hw virtual:map | hw virtual --map {F}/sx_pins_text.toml --duration 0.01 | sx_pins must list each SX1509 pin 0..15 once
-hw virtual:map | hw virtual --map {F}/coil_range.toml --duration 0.01 | coil must be \[row, col\] with 1 <= row, col <=
-2, got \[2, 3\]
+hw virtual:map | hw virtual --map {F}/coil_range.toml --duration 0.01 | coil must be \[row, col\] with 1 <= row, col <= 2, got \[2, 3\]
 hw virtual:map | hw virtual --map {F}/coil_twice.toml --duration 0.01 | coil \(1, 1\) is already wired
 hw virtual:map | hw virtual --map {F}/coil_missing.toml --duration 0.01 | 1 coils are not wired, first \(2, 2\)
 hw virtual:map | hw virtual --map {F}/coil_shape.toml --duration 0.01 | coil must be \[row, col\]
 hw virtual:map | hw virtual --map {F}/coil_text.toml --duration 0.01 | a unit drives 1..16 coils, got 3|coil must be
 hw virtual:map | hw virtual --map {F}/coils_17.toml --duration 0.01 | a unit drives 1..16 coils, got 25
-hw virtual:map | hw virtual --map {F}/coil_limit_50A.toml --duration 0.01 | max_coil_current = 50.0 A is over the 1.0 A
-per-coil rating
-hw virtual:map | hw virtual --map {F}/total_limit_inf.toml --duration 0.01 | max_total_current must be a positive finite
-number \(A\), got inf
-hw virtual:map | hw virtual --map {F}/total_limit_nan.toml --duration 0.01 | max_total_current must be a positive finite
-number \(A\), got nan
-hw virtual:map | hw virtual --map {F}/full_scale_negative.toml --duration 0.01 | full_scale_current must be a positive
-finite number
-hw virtual:map | hw virtual --map {F}/full_scale_text.toml --duration 0.01 | full_scale_current must be a positive
-finite number .*got '1'
+hw virtual:map | hw virtual --map {F}/coil_limit_50A.toml --duration 0.01 | max_coil_current = 50.0 A is over the 1.0 A per-coil rating
+hw virtual:map | hw virtual --map {F}/total_limit_inf.toml --duration 0.01 | max_total_current must be a positive finite number \(A\), got inf
+hw virtual:map | hw virtual --map {F}/total_limit_nan.toml --duration 0.01 | max_total_current must be a positive finite number \(A\), got nan
+hw virtual:map | hw virtual --map {F}/full_scale_negative.toml --duration 0.01 | full_scale_current must be a positive finite number
+hw virtual:map | hw virtual --map {F}/full_scale_text.toml --duration 0.01 | full_scale_current must be a positive finite number .*got '1'
 hw virtual:map | hw virtual --map {F}/unknown_key.toml --duration 0.01 | unknown key 'colour'
 hw virtual:map | hw virtual --map {F}/mux_no_address.toml --duration 0.01 | \[mux\] needs an 'address'
 hw virtual:map | hw virtual --map {F}/mux_address.toml --duration 0.01 | TCA9548A address must be 0x71..0x77
-hw virtual:map | hw virtual --map {F}/mux_channel_no_mux.toml --duration 0.01 | mux_channel given but the map has no
-\[mux\] section
+hw virtual:map | hw virtual --map {F}/mux_channel_no_mux.toml --duration 0.01 | mux_channel given but the map has no \[mux\] section
 hw virtual:map | hw virtual --map {F}/units_9.toml --duration 0.01 | the firmware drives at most 8 units, the map has 9
 hw virtual:map | hw virtual --map {F}/missing.toml --duration 0.01 | no such file
 hw virtual:map | hw virtual --map {F}/adir.toml --duration 0.01 | is a directory, not a regular file
 hw virtual:map | hw virtual --map {F}/fifo.toml --duration 0.01 | is a FIFO, not a regular file
 hw virtual:map | hw virtual --map 13x13 --duration 0.01 | no shipped board map '13x13'
-# -- reproduce
-------------------------------------------------------------------------------------------------------------
+# -- reproduce ------------------------------------------------------------------------------------------------------------
 reproduce | reproduce --only nosuch | unknown reproduce step\(s\) nosuch
 reproduce | reproduce --only lecture --only nosuch | unknown reproduce step\(s\) nosuch
 reproduce | reproduce --only lecture --out afile | --out afile exists and is a regular file, not a directory
@@ -579,8 +531,7 @@ reproduce | reproduce --only lecture --out fifo | --out fifo exists and is a FIF
 reproduce | reproduce --only lecture --out afile/results | afile is not a directory
 reproduce | reproduce --only lecture --out /proc/coilbot-results | cannot create files in /proc
 reproduce | reproduce --quick --bogus | No such option: --bogus
-# -- sweep
-------------------------------------------------------------------------------------------------------------------
+# -- sweep ------------------------------------------------------------------------------------------------------------------
 sweep | sweep {F}/good.toml | needs --out DIR
 sweep | sweep {F}/sweep_latin1.toml --out s | not UTF-8
 sweep | sweep {F}/fifo.toml --out s | is a FIFO
@@ -593,8 +544,7 @@ sweep:spec | sweep {F}/sweep_not_toml.toml --out s | is not valid TOML
 sweep:spec | sweep {F}/sweep_duplicate_key.toml --out s | duplicate key
 sweep:spec | sweep {F}/sweep_no_command.toml --out s | no `command`
 sweep:spec | sweep {F}/sweep_command_number.toml --out s | command: expected a string, got 3
-sweep:spec | sweep {F}/sweep_command_unknown.toml --out s | command = 'frobnicate' cannot be swept; choose one of learn,
-train-dqn, evaluate
+sweep:spec | sweep {F}/sweep_command_unknown.toml --out s | command = 'frobnicate' cannot be swept; choose one of learn, train-dqn, evaluate
 sweep:spec | sweep {F}/sweep_command_hw.toml --out s | cannot be swept
 sweep:spec | sweep {F}/sweep_unknown_key.toml --out s | unknown key 'colour'
 sweep:spec | sweep {F}/sweep_no_seeds.toml --out s | no `seeds`
@@ -608,20 +558,16 @@ sweep:spec | sweep {F}/sweep_timeout.toml --out s | timeout: expected seconds pe
 sweep:spec | sweep {F}/sweep_launcher.toml --out s | launcher: expected a list of non-empty strings
 sweep:spec | sweep {F}/sweep_unknown_option.toml --out s | has no option --colour
 sweep:spec | sweep {F}/sweep_owned_option.toml --out s | the sweep sets --seed
-sweep:spec | sweep {F}/sweep_option_type.toml --out s | \[fixed\] episodes: expected an integer \(the type of
---episodes\), got 'many'
-sweep:spec | sweep {F}/sweep_refused_trial.toml --out s | \[fixed\] case: expected one of 'deterministic', 'stochastic'
-\(the type of --case\), got 'wobbly'
+sweep:spec | sweep {F}/sweep_option_type.toml --out s | \[fixed\] episodes: expected an integer \(the type of --episodes\), got 'many'
+sweep:spec | sweep {F}/sweep_refused_trial.toml --out s | \[fixed\] case: expected one of 'deterministic', 'stochastic' \(the type of --case\), got 'wobbly'
 sweep:spec | sweep {F}/sweep_grid_empty.toml --out s | \[grid\] is empty
 sweep:spec | sweep {F}/sweep_grid_not_list.toml --out s | expected a list of values to try, got 5
 sweep:spec | sweep {F}/sweep_grid_empty_list.toml --out s | the list of values is empty
 sweep:spec | sweep {F}/sweep_grid_twice.toml --out s | the value 5 is listed twice
 sweep:spec | sweep {F}/sweep_grid_overlap.toml --out s | duplicate key 'board'
-sweep:spec | sweep {F}/sweep_grid_huge.toml --out s | \[grid\] settings is 997,002,999, over the limit of 100,000
-trials; set COILBOT_MAX_TRIALS
+sweep:spec | sweep {F}/sweep_grid_huge.toml --out s | \[grid\] settings is 997,002,999, over the limit of 100,000 trials; set COILBOT_MAX_TRIALS
 sweep:spec | sweep {F}/sweep_grid_and_random.toml --out s | give \[grid\] or \[random\], not both
-sweep:spec | sweep {F}/sweep_random_huge.toml --out s | \[random\] samples is 1,000,000,000,000, over the limit of
-100,000 trials
+sweep:spec | sweep {F}/sweep_random_huge.toml --out s | \[random\] samples is 1,000,000,000,000, over the limit of 100,000 trials
 sweep:spec | sweep {F}/sweep_random_no_space.toml --out s | \[random.space\] is missing or empty
 sweep:spec | sweep {F}/sweep_random_bad_range.toml --out s | needs \[lo, hi\] with lo < hi
 sweep:spec | sweep {F}/sweep_random_bad_kind.toml --out s | expected one of \{uniform
@@ -640,37 +586,28 @@ sweep | sweep paper_sarsa_seeds --out s --ray auto | --ray needs Ray Tune|cannot
 sweep | sweep {F}/good.toml report --out s | unexpected argument
 sweep | sweep report afile | afile holds no results.csv
 sweep | sweep report missing | missing holds no results.csv
-sweep | sweep paper_sarsa_seeds --out s | cases x settings x seeds is 100, over the limit of 50 trials |
-COILBOT_MAX_TRIALS=50
+sweep | sweep paper_sarsa_seeds --out s | cases x settings x seeds is 100, over the limit of 50 trials | COILBOT_MAX_TRIALS=50
 sweep:report | sweep report {F}/sweep_report_header_only | results.csv has no trials \(or is not a sweep results table\)
 sweep:report | sweep report {F}/sweep_report_binary | sweep results table .*results.csv is not UTF-8 text
 sweep:report | sweep report {F}/sweep_report_no_status | results.csv has no trials
 sweep:report | sweep report {F}/sweep_report_fifo | sweep_report_fifo holds no results.csv
-sweep:report | sweep report {F}/sweep_report_big | sweep results table .* over the limit of 100 bytes |
-COILBOT_MAX_TEXT_BYTES=100
+sweep:report | sweep report {F}/sweep_report_big | sweep results table .* over the limit of 100 bytes | COILBOT_MAX_TEXT_BYTES=100
 # -- train-dqn: --overwrite, --resume and --config with options overriding fields, the learner options -------------
-train-dqn | train-dqn --out COPY:run_good | --out run already holds files \(a run\?\); add --resume to continue it,
---overwrite
+train-dqn | train-dqn --out COPY:run_good | --out run already holds files \(a run\?\); add --resume to continue it, --overwrite
 train-dqn | train-dqn --out COPY:run_good --resume --overwrite | give --resume .* or --overwrite .*, not both
-train-dqn | train-dqn --out {F} --overwrite | --overwrite replaces a coilbot run, but .* has no 'checkpoint' or
-config.json
-train-dqn | train-dqn --out COPY:run_good --overwrite --env coilbot/Lattice-v0 --board 2 --lr nan | lr \(learning rate\)
-must be a number in \(0, 1\], got nan
+train-dqn | train-dqn --out {F} --overwrite | --overwrite replaces a coilbot run, but .* has no 'checkpoint' or config.json
+train-dqn | train-dqn --out COPY:run_good --overwrite --env coilbot/Lattice-v0 --board 2 --lr nan | lr \(learning rate\) must be a number in \(0, 1\], got nan
 train-dqn | train-dqn --out COPY:run_good --overwrite --env NoSuchEnv-v1 | cannot make env 'NoSuchEnv-v1'
-train-dqn | train-dqn --out COPY:run_good --overwrite --env coilbot/Lattice-v0 --board 1000000 | --board is 1,000,000,
-over the limit of 64
-train-dqn | train-dqn --out COPY:run_good --overwrite --variant lecture --env coilbot/Pixels-v0 | the lecture DQN needs
-a tabular env
-train-dqn | train-dqn --out COPY:run_good --overwrite --variant lecture --env coilbot/Lattice-v0 --steps 0 | --steps
-must be a positive integer
+train-dqn | train-dqn --out COPY:run_good --overwrite --env coilbot/Lattice-v0 --board 1000000 | --board is 1,000,000, over the limit of 64
+train-dqn | train-dqn --out COPY:run_good --overwrite --variant lecture --env coilbot/Pixels-v0 | the lecture DQN needs a tabular env
+train-dqn | train-dqn --out COPY:run_good --overwrite --variant lecture --env coilbot/Lattice-v0 --steps 0 | --steps must be a positive integer
 train-dqn | train-dqn --out COPY:run_good --overwrite --variant rainbow | unknown DQN variant 'rainbow'
 train-dqn | train-dqn --out COPY:run_good --resume --variant lecture | the lecture DQN cannot be resumed
 train-dqn | train-dqn --out COPY:run_good --resume --variant rainbow | unknown DQN variant 'rainbow'
 train-dqn | train-dqn --out COPY:run_good --resume --lr nan | lr \(learning rate\) must be a number in \(0, 1\], got nan
 train-dqn | train-dqn --out COPY:run_good --resume --board 0 | --board must be a positive integer, got 0
 train-dqn | train-dqn --out COPY:run_good --resume --goal a,b | --goal must be 2 comma-separated integers
-train-dqn | train-dqn --out COPY:run_good --resume --env Pendulum-v1 | cannot make env 'Pendulum-v1' with \{"n": 2\}:
-TypeError: .*unexpected keyword argument 'n'
+train-dqn | train-dqn --out COPY:run_good --resume --env Pendulum-v1 | cannot make env 'Pendulum-v1' with \{"n": 2\}: TypeError: .*unexpected keyword argument 'n'
 train-dqn | train-dqn --out r --lr 0 | lr \(learning rate\) must be a number in \(0, 1\], got 0.0
 train-dqn | train-dqn --out r --lr 2 | lr \(learning rate\) must be a number in \(0, 1\], got 2.0
 train-dqn | train-dqn --out r --lr inf | lr \(learning rate\) must be a number in \(0, 1\], got inf
@@ -680,15 +617,12 @@ train-dqn | train-dqn --out r --gamma -0.1 | gamma \(discount\) must be a number
 train-dqn | train-dqn --out r --batch-size 0 | batch_size must be a positive integer, got 0
 train-dqn | train-dqn --out r --batch-size -4 | batch_size must be a positive integer, got -4
 train-dqn | train-dqn --out r --buffer-size 0 | buffer_size must be a positive integer, got 0
-train-dqn | train-dqn --out r --buffer-size 1000000000000 | buffer_size must be a positive integer <= 1,000,000,000, got
-1000000000000
+train-dqn | train-dqn --out r --buffer-size 1000000000000 | buffer_size must be a positive integer <= 1,000,000,000, got 1000000000000
 train-dqn | train-dqn --out r --batch-size many | Invalid value for '--batch-size'
 train-dqn | train-dqn --out r.json | --out 'r.json' names a .json file, but the command writes a directory
 train-dqn | train-dqn --out r --tensorboard --steps 0 | tensorboard|--steps must be a positive integer
-train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_lecture_no_npz | is a lecture-DQN run; it cannot be resumed or
-reused with --config
-train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_good --lr nan | lr \(learning rate\) must be a number in \(0, 1\],
-got nan
+train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_lecture_no_npz | is a lecture-DQN run; it cannot be resumed or reused with --config
+train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_good --lr nan | lr \(learning rate\) must be a number in \(0, 1\], got nan
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_good --board 1000000 | --board is 1,000,000, over the limit of 64
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_good --variant rainbow | unknown DQN variant 'rainbow'
 train-dqn:ckpt | train-dqn --out r --config {F}/ckpt_good --env NoSuchEnv-v2 | cannot make env 'NoSuchEnv-v2'
@@ -703,8 +637,7 @@ evaluate | evaluate {F}/ckpt_good --video missing/v.gif | directory missing does
 evaluate | evaluate {F}/ckpt_good --video afile/v.gif | afile is not a directory
 evaluate | evaluate {F}/ckpt_good --video /proc/coilbot-v.gif | cannot create files in /proc
 evaluate | evaluate {F}/ckpt_good --video v.gif --video-episodes 0 | --video-episodes must be a positive integer, got 0
-evaluate | evaluate {F}/ckpt_good --video v.gif --video-episodes -2 | --video-episodes must be a positive integer, got
--2
+evaluate | evaluate {F}/ckpt_good --video v.gif --video-episodes -2 | --video-episodes must be a positive integer, got -2
 evaluate | evaluate {F}/ckpt_lecture_no_npz --video v.gif | lecture.npz: no such file
 evaluate | evaluate {F}/ckpt_model_garbage --video v.gif | is not a readable safetensors file
 # -- solve --epsilon -----------------------------------------------------------------------------------------------
@@ -712,11 +645,9 @@ solve | solve {F}/good.json --epsilon nan | epsilon must be a positive finite nu
 solve | solve {F}/good.json --epsilon 0 | epsilon must be a positive finite number, got 0.0
 solve | solve {F}/good.json --epsilon -1 | epsilon must be a positive finite number, got -1.0
 solve | solve {F}/good.json --epsilon inf | epsilon must be a positive finite number, got inf
-solve | solve {F}/good.json --epsilon 0.01 --method policy-iteration | --epsilon \(the span stopping rule\) is for
-value-iteration, q-iteration and modified-policy-iteration, not policy-iteration
+solve | solve {F}/good.json --epsilon 0.01 --method policy-iteration | --epsilon \(the span stopping rule\) is for value-iteration, q-iteration and modified-policy-iteration, not policy-iteration
 # -- plan --robot S:G ----------------------------------------------------------------------------------------------
-plan | plan --board 4 --separation 2 --robot 1:41 --robot 1:37 | robots 0 and 1 are too close at the start: states 1 and
-1
+plan | plan --board 4 --separation 2 --robot 1:41 --robot 1:37 | robots 0 and 1 are too close at the start: states 1 and 1
 plan | plan --board 4 --separation 2 --robot 1:41 --robot 5:41 | robots 0 and 1 have the same goal 41
 plan | plan --board 4 --separation 2 --robot 1:41 --robot 5:37 --obstacle 41 | goal 41 of robot 0 is an obstacle
 plan | plan --board 4 --robot 1:99999 | goal must be an integer in 1..41, got 99999
@@ -731,11 +662,9 @@ hw virtual | hw virtual --listen x --duration 0.01 | Invalid value for '--listen
 hw virtual | hw virtual --board 2 --map 8x8 --duration 0.01 | --map 8x8 is a 8x8 board, but --board says 2
 hw virtual | hw virtual --board 0 --duration 0.01 | --board must be a positive number of coils per side, got 0
 hw virtual | hw virtual --board 5 --duration 0.01 | shipped board maps exist for 8x8 and 11x11
-hw virtual | hw virtual --board 1000000 --duration 0.01 | shipped board maps exist for 8x8 and 11x11 boards, got
-n=1000000
+hw virtual | hw virtual --board 1000000 --duration 0.01 | shipped board maps exist for 8x8 and 11x11 boards, got n=1000000
 hw virtual | hw virtual --board {F}/good.toml --map 8x8 --duration 0.01 | --board is the board size .* beside --map 8x8
-hw virtual:map | hw virtual --board {F}/n_zero.toml --duration 0.01 | rows must be a positive integer, got 0 .*hw
-virtual --board MAP is deprecated
+hw virtual:map | hw virtual --board {F}/n_zero.toml --duration 0.01 | rows must be a positive integer, got 0 .*hw virtual --board MAP is deprecated
 # -- hw check --board N beside --map (and the 0.1 spelling, noted) -------------------------------------------------
 hw check | hw check --port afile --board 2 --map 8x8 | is a 8x8 board, but --board says 2
 hw check | hw check --port afile --board 0 | --board must be a positive number of coils per side, got 0
@@ -766,8 +695,7 @@ mdp | mdp waypoint --board 2 --out x.gif | --out must name a .json or .npz file,
 # -- simulate --out suffix, a small board's states -----------------------------------------------------------------
 simulate | simulate --path 138 149 --out x.GIF.png | --out must name a .gif file
 simulate | simulate --board 2 --path 1 99 --out x.gif | waypoint state must be an integer in 1..13, got 99
-# -- the CLI itself
---------------------------------------------------------------------------------------------------------
+# -- the CLI itself --------------------------------------------------------------------------------------------------------
 cli | frobnicate | No such command 'frobnicate'
 cli | solve --frobnicate {F}/good.json | No such option: --frobnicate
 cli | hw frobnicate | No such command 'frobnicate'

@@ -10,7 +10,7 @@ from coilbot.cli import main
 from coilbot.mdp.io import read_mdp, write_mdp
 from coilbot.mdp.model import TabularMDP
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 S_B_41 = DATA / "sutton_barto_4_1.json"
 PUTERMAN = DATA / "puterman_two_state.json"
 

@@ -22,7 +22,7 @@ from coilbot.hardware.firmware_model import FirmwareCore
 from coilbot.hardware.protocol import Cmd
 from coilbot.hardware.virtual_board import build_bus
 
-FIRMWARE = Path(__file__).resolve().parents[1] / "firmware"
+FIRMWARE = Path(__file__).resolve().parents[2] / "firmware"
 
 
 @pytest.fixture(scope="module")
