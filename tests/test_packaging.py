@@ -25,7 +25,7 @@ DATA = Path(__file__).resolve().parent / "data"
 
 #: Distribution that installs each optional module (pyproject names distributions).
 DISTRIBUTION_OF = {"torch": "torch", "safetensors": "safetensors", "cv2": "opencv-python-headless",
-                   "serial": "pyserial"}
+                   "serial": "pyserial", "fastapi": "fastapi", "uvicorn": "uvicorn", "websockets": "websockets"}
 
 BLOCKER = '''
 import os, sys
@@ -130,7 +130,7 @@ def test_extras_table_matches_pyproject():
         dist = DISTRIBUTION_OF[module]
         assert dist in _requirement_names(extras[extra]), (module, extra)
         assert dist not in core, f"{dist} must be optional"
-    assert set(extras["all"]) == {"coilbot[deep,hardware]"}
+    assert set(extras["all"]) == {"coilbot[deep,hardware,lab]"}
     # a range in pyproject, the exact pin in the Makefile, installed with `all` in one pip command
     torch_req = next(r for r in extras["deep"] if r.startswith("torch"))
     assert "==" not in torch_req and "<3" in torch_req

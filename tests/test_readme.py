@@ -39,7 +39,7 @@ SHORTER = {
         ("--steps 300000", "--steps 150")],
     "coilbot train-dqn --config src/coilbot/data/checkpoints/pixels11_random/config.json --out runs/random": [
         ("--out runs/random", "--out runs/random --steps 150")],
-    "coilbot train-dqn --config runs/random/config.json --lr 3e-4 --steps 100000 --out runs/lr3e-4": [
+    "coilbot train-dqn --config runs/random --lr 3e-4 --steps 100000 --out runs/lr3e-4": [
         ("--steps 100000", "--steps 150")],
     "coilbot train-dqn --out runs/dqn --steps 400000 --resume": [("--steps 400000", "--steps 200")],
     "coilbot evaluate src/coilbot/data/checkpoints/pixels11_fixed --episodes 500 --json": [

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from coilbot.cli import main
+from coilbot.deep import checkpoint
 from coilbot.deep.dqn import DQNConfig
 from coilbot.deep.shared_dqn import evaluate_shared_checkpoint, load_shared, train_shared
 from coilbot.errors import BadInput
@@ -26,9 +27,10 @@ def _cfg(**kw):
 def test_run_writes_a_loadable_checkpoint_and_is_deterministic(tmp_path):
     a = train_shared(_cfg(), tmp_path / "a")
     b = train_shared(_cfg(), tmp_path / "b")
+    ckpt_a, ckpt_b = checkpoint.resolve(tmp_path / "a"), checkpoint.resolve(tmp_path / "b")  # the current checkpoint
     for name in ("model.safetensors", "config.json", "train.csv", "eval.csv", "train_state.pt"):
-        assert (tmp_path / "a" / name).is_file()
-    assert (tmp_path / "a" / "model.safetensors").read_bytes() == (tmp_path / "b" / "model.safetensors").read_bytes()
+        assert (ckpt_a / name).is_file()
+    assert (ckpt_a / "model.safetensors").read_bytes() == (ckpt_b / "model.safetensors").read_bytes()
     assert a["steps"] == 60 and a["episodes"] == b["episodes"]
     cfg, q, env = load_shared(tmp_path / "a")
     assert cfg.env_id == "pixels" and env.possible_agents == ["robot_0", "robot_1"]

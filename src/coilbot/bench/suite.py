@@ -97,9 +97,10 @@ def _dqn_policy(problem: Problem):
 
     if importlib.util.find_spec("torch") is None:
         raise BadInput("the dqn controller needs torch: pip install 'coilbot[deep]'")
+    from coilbot.deep import checkpoint
     from coilbot.deep.shared_dqn import greedy_actions, load_shared
 
-    path = dqn_checkpoint()
+    path = checkpoint.resolve(dqn_checkpoint())
     if not (path / "model.safetensors").is_file():
         raise BadInput(f"no shipped shared-DQN checkpoint at {path}")
     _, q, env = load_shared(path)

@@ -110,7 +110,8 @@ def mdp_command(
     from coilbot.mdp.io import write_mdp
 
     _options.out_file(out, (".json", ".npz"))
-    limits.board_size(board)
+    if board is not None:
+        limits.board_size(board)
     mdp = build_mdp(
         kind.value, _options.resolve_board(board, board_file), case=None if case is None else case.value,
         step_reward=step_reward, gamma=gamma,

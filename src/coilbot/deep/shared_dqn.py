@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -180,7 +179,9 @@ def load_shared(path) -> tuple[DQNConfig, object, object]:
     """Config, network (eval mode) and a fresh env of a shared-DQN checkpoint directory."""
     from safetensors.torch import load_file
 
-    path = Path(path)
+    from coilbot.deep import checkpoint
+
+    path = checkpoint.resolve(path)  # a run directory's current checkpoint, or a flat one
     cfg_file, model_file = path / "config.json", path / "model.safetensors"
     if not cfg_file.is_file() or not model_file.is_file():
         raise BadInput(f"{path} is not a DQN checkpoint (expected config.json and model.safetensors in it)")
