@@ -34,6 +34,7 @@ error stays exactly one line on stderr.
 
 from __future__ import annotations
 
+from enum import Enum
 from pathlib import Path
 
 import typer
@@ -55,6 +56,33 @@ MULTI_VALUE = ("--path", "--obstacle")
 FILE_SUFFIXES = (".json", ".npz", ".csv", ".md", ".gif", ".mp4", ".avi", ".png", ".toml", ".pt", ".safetensors")
 
 _notes: list[str] = []
+
+
+def choices(name: str, doc: str, *values: str) -> type[Enum]:
+    """The ``str`` Enum typer needs for an option of fixed values, in one line instead of a class.
+
+    Parameters
+    ----------
+    name : str
+        Name of the Enum class (shown in its reprs).
+    doc : str
+        Its docstring: what the option chooses.
+    *values : str
+        The values the option accepts, in the order the help lists them.
+
+    Returns
+    -------
+    type[Enum]
+        A ``(str, Enum)`` class whose members are named after the values, ``-`` written ``_``
+        (``choices("Sweep", "...", "in-place").in_place.value == "in-place"``).
+    """
+    enum = Enum(name, [(value.replace("-", "_"), value) for value in values], type=str)
+    enum.__doc__ = doc
+    return enum
+
+
+#: ``--case`` of every command that builds the paper's waypoint MDP.
+CASE = choices("Case", "The paper's deterministic or stochastic move model.", "deterministic", "stochastic")
 
 
 def deprecated(old: str, new: str) -> None:

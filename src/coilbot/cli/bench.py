@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from enum import Enum
 from pathlib import Path
 
 import typer
@@ -11,23 +10,12 @@ import typer
 from coilbot import _checks
 from coilbot.cli import _options, app
 
+Controller = _options.choices(
+    "Controller", "The controllers ``--controller`` may name (:data:`coilbot.bench.CONTROLLERS`).",
+    "exact", "cbs", "prioritized", "iql", "jal", "dqn",
+)
 
-class Controller(str, Enum):
-    """The controllers ``--controller`` may name (:data:`coilbot.bench.CONTROLLERS`)."""
-
-    exact = "exact"
-    cbs = "cbs"
-    prioritized = "prioritized"
-    iql = "iql"
-    jal = "jal"
-    dqn = "dqn"
-
-
-class Model(str, Enum):
-    """The models ``--model`` may name (:data:`coilbot.bench.MODELS`)."""
-
-    waypoint = "waypoint"
-    sim = "sim"
+Model = _options.choices("Model", "The models ``--model`` may name (:data:`coilbot.bench.MODELS`).", "waypoint", "sim")
 
 
 @app.command()

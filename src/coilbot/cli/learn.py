@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from enum import Enum
 from pathlib import Path
 
 import typer
@@ -12,31 +11,12 @@ from coilbot import _checks, limits
 from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
-
-class Algo(str, Enum):
-    """The learners ``coilbot learn --algo`` offers."""
-
-    sarsa = "sarsa"
-    paper_sarsa = "paper-sarsa"
-    q_learning = "q-learning"
-    expected_sarsa = "expected-sarsa"
-    mc_es = "mc-es"
-    mc_soft = "mc-soft"
-    mc_off_policy = "mc-off-policy"
-
-
-class Case(str, Enum):
-    """Which waypoint MDP the learner runs on: the paper's deterministic or stochastic case."""
-
-    deterministic = "deterministic"
-    stochastic = "stochastic"
-
-
-class WindowUnit(str, Enum):
-    """What the paper-SARSA refresh window ``W`` counts."""
-
-    episodes = "episodes"
-    steps = "steps"
+Algo = _options.choices(
+    "Algo", "The learners ``coilbot learn --algo`` offers.",
+    "sarsa", "paper-sarsa", "q-learning", "expected-sarsa", "mc-es", "mc-soft", "mc-off-policy",
+)
+Case = _options.CASE
+WindowUnit = _options.choices("WindowUnit", "What the paper-SARSA refresh window ``W`` counts.", "episodes", "steps")
 
 
 #: Runs with more episodes than this (over all seeds) report progress, seed chunk by seed chunk.

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from enum import Enum
 from pathlib import Path
 
 import typer
@@ -11,20 +10,8 @@ from coilbot import limits
 from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
-
-class Kind(str, Enum):
-    """The MDP builders of ``coilbot mdp``."""
-
-    waypoint = "waypoint"
-    lattice = "lattice"
-    physics = "physics"
-
-
-class Case(str, Enum):
-    """The paper's deterministic or stochastic move model."""
-
-    deterministic = "deterministic"
-    stochastic = "stochastic"
+Kind = _options.choices("Kind", "The MDP builders of ``coilbot mdp``.", "waypoint", "lattice", "physics")
+Case = _options.CASE
 
 
 def build_mdp(

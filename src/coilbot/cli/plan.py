@@ -11,7 +11,6 @@ fixed separation of ``K`` lattice units (2.52 mm each on the paper's board).
 from __future__ import annotations
 
 import json
-from enum import Enum
 from pathlib import Path
 
 import typer
@@ -20,28 +19,18 @@ from coilbot import _checks, limits
 from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
-
-class Cost(str, Enum):
-    """Edge costs of ``coilbot plan``: one per move, or the centre-to-centre distance."""
-
-    steps = "steps"
-    distance = "distance"
-
-
-class Objective(str, Enum):
-    """What a multi-robot plan minimises: the sum of the robots' costs, or the last arrival."""
-
-    sum = "sum"
-    makespan = "makespan"
-
-
-class Planner(str, Enum):
-    """The multi-robot planners; ``auto`` picks exact, CBS or prioritized by problem size."""
-
-    auto = "auto"
-    exact = "exact"
-    cbs = "cbs"
-    prioritized = "prioritized"
+Cost = _options.choices(
+    "Cost", "Edge costs of ``coilbot plan``: one per move, or the centre-to-centre distance.",
+    "steps", "distance",
+)
+Objective = _options.choices(
+    "Objective", "What a multi-robot plan minimises: the sum of the robots' costs, or the last arrival.",
+    "sum", "makespan",
+)
+Planner = _options.choices(
+    "Planner", "The multi-robot planners; ``auto`` picks exact, CBS or prioritized by problem size.",
+    "auto", "exact", "cbs", "prioritized",
+)
 
 
 def parse_robot(spec: str) -> tuple[int, int]:

@@ -3,30 +3,18 @@
 from __future__ import annotations
 
 import json
-from enum import Enum
 from pathlib import Path
 
 import typer
 
-from coilbot.cli import app
+from coilbot.cli import _options, app
 from coilbot.errors import BadInput
 
-
-class Method(str, Enum):
-    """The dynamic-programming methods of ``coilbot solve``."""
-
-    evaluate = "evaluate"
-    policy_iteration = "policy-iteration"
-    value_iteration = "value-iteration"
-    q_iteration = "q-iteration"
-    modified_policy_iteration = "modified-policy-iteration"
-
-
-class Sweep(str, Enum):
-    """Synchronous (Jacobi) or in-place (Gauss-Seidel) sweeps."""
-
-    sync = "sync"
-    in_place = "in-place"
+Method = _options.choices(
+    "Method", "The dynamic-programming methods of ``coilbot solve``.",
+    "evaluate", "policy-iteration", "value-iteration", "q-iteration", "modified-policy-iteration",
+)
+Sweep = _options.choices("Sweep", "Synchronous (Jacobi) or in-place (Gauss-Seidel) sweeps.", "sync", "in-place")
 
 
 def solve_file(
