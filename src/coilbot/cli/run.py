@@ -238,32 +238,34 @@ def run(
                                 board_map=board_map, max_steps=max_steps, seed=seed, intrinsics=intrinsics,
                                 log_dir=log_dir, rig=None if rig is None else load_rig_file(rig).rig,
                                 frame_interval=frame_interval)
-    if as_json:
-        typer.echo(json.dumps(result.as_json(), allow_nan=False))
-    else:
-        err = "n/a" if result.final_error_mm is None else f"{result.final_error_mm:.3f} mm"
-        typer.echo(f"{'reached' if result.reached else 'stopped: ' + result.stop_reason} after {result.steps} moves, "
-                   f"final error {err}")
-        typer.echo("path: " + " ".join(map(str, result.path)))
-        for p in paths:
-            typer.echo(f"wrote {p}")
-    if not result.reached:
-        raise typer.Exit(code=1)
+    _report(result, paths, as_json, result.reached, [
+        f"{'reached' if result.reached else 'stopped: ' + result.stop_reason} after {result.steps} moves, "
+        f"final error {_mm(result.final_error_mm, 3)}",
+        "path: " + " ".join(map(str, result.path)),
+    ])
 
 
 def _run_joint(robots, port, camera, size, board_map, max_steps, seed, log_dir, as_json) -> None:
     result, paths = joint_closed_loop(robots, port=port, camera=camera, size=size, board_map=board_map,
                                       max_steps=max_steps, seed=seed, log_dir=log_dir)
+    _report(result, paths, as_json, all(result.reached), [
+        f"{sum(result.reached)}/{len(robots)} robots reached their goals in {result.steps} phases "
+        f"({result.stop_reason}); closest approach {_mm(result.min_separation_mm, 2)}, contacts {result.contacts}",
+        *(f"robot {i}: {' '.join(map(str, p))}  (final error {_mm(e, 3)})"
+          for i, (p, e) in enumerate(zip(result.paths, result.final_error_mm))),
+    ])
+
+
+def _mm(value: float | None, digits: int) -> str:
+    return "n/a" if value is None else f"{value:.{digits}f} mm"
+
+
+def _report(result, paths, as_json: bool, reached: bool, lines: list[str]) -> None:
+    """Print a closed-loop result: its JSON, or ``lines`` then the files written; exit status 1 unless ``reached``."""
     if as_json:
         typer.echo(json.dumps(result.as_json(), allow_nan=False))
     else:
-        sep = "n/a" if result.min_separation_mm is None else f"{result.min_separation_mm:.2f} mm"
-        typer.echo(f"{sum(result.reached)}/{len(robots)} robots reached their goals in {result.steps} phases "
-                   f"({result.stop_reason}); closest approach {sep}, contacts {result.contacts}")
-        for i, (p, e) in enumerate(zip(result.paths, result.final_error_mm)):
-            err = "n/a" if e is None else f"{e:.3f} mm"
-            typer.echo(f"robot {i}: {' '.join(map(str, p))}  (final error {err})")
-        for p in paths:
-            typer.echo(f"wrote {p}")
-    if not all(result.reached):
+        for line in [*lines, *(f"wrote {p}" for p in paths)]:
+            typer.echo(line)
+    if not reached:
         raise typer.Exit(code=1)
