@@ -134,6 +134,24 @@ def non_negative_float(value, name: str, unit: str = "", fix: str = "") -> float
     return in_range(value, name, 0.0, unit=unit, fix=fix)
 
 
+def fields(obj, names: Sequence[str], check, what: str) -> None:
+    """Check fields of a dataclass in ``__post_init__``: ``check(obj.NAME, f"{what} NAME")`` for each name.
+
+    Parameters
+    ----------
+    obj : object
+        The instance (its fields are read, never written).
+    names : sequence of str
+        The field names, checked in this order (the first bad one raises).
+    check : callable
+        A check of this module taking ``(value, name)``, e.g. :func:`positive_float`.
+    what : str
+        What ``obj`` is, the start of each field's name in the message (``"rig"`` -> ``"rig gap"``).
+    """
+    for name in names:
+        check(getattr(obj, name), f"{what} {name}")
+
+
 def probability(value, name: str, fix: str = "") -> float:
     """A number in [0, 1]."""
     return in_range(value, name, 0.0, 1.0, fix=fix)

@@ -105,10 +105,9 @@ class Rig:
     tracking_sigma: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("gap", "drag", "moment_scale", "current_scale"):
-            _checks.positive_float(getattr(self, name), f"rig {name}")
-        for name in ("kinetic_friction", "static_friction", "latency", "tracking_sigma"):
-            _checks.non_negative_float(getattr(self, name), f"rig {name}")
+        _checks.fields(self, ("gap", "drag", "moment_scale", "current_scale"), _checks.positive_float, "rig")
+        _checks.fields(self, ("kinetic_friction", "static_friction", "latency", "tracking_sigma"),
+                       _checks.non_negative_float, "rig")
         if self.static_friction < self.kinetic_friction:
             raise BadInput(f"rig static_friction {self.static_friction!r} is below kinetic_friction "
                            f"{self.kinetic_friction!r}; static friction is at least the kinetic one")

@@ -56,8 +56,7 @@ class DiscMagnet:
     grade: str = ""
 
     def __post_init__(self) -> None:
-        for name in ("diameter", "thickness", "remanence", "density"):
-            _checks.positive_float(getattr(self, name), f"magnet {name}")
+        _checks.fields(self, ("diameter", "thickness", "remanence", "density"), _checks.positive_float, "magnet")
 
     @property
     def radius(self) -> float:

@@ -55,8 +55,7 @@ class Schedule:
 
     def __post_init__(self) -> None:
         _checks.choice(self.kind, "schedule kind", EPISODE_KINDS + STEP_KINDS)
-        for name in ("start", "end", "rate", "floor", "fraction"):
-            _checks.finite_float(getattr(self, name), f"schedule {name}")
+        _checks.fields(self, ("start", "end", "rate", "floor", "fraction"), _checks.finite_float, "schedule")
         if self.kind == "linear" and not self.fraction > 0:
             raise BadInput(f"a linear schedule needs fraction > 0, got {self.fraction!r}")
 
