@@ -256,7 +256,7 @@ HARDWARE_PERIOD = 1.0
 
 
 def apply_frames(board, frames, wait: Callable[[float], None]) -> float:
-    """Drive ``(currents (rows, cols) A, duration s)`` frames: each one atomic board update, then wait; return the time."""
+    """Drive ``(currents (rows, cols) A, duration s)`` frames, each one atomic board update then a wait; the time, s."""
     spent = 0.0
     for currents, duration in frames:
         board.set_currents(currents)
@@ -321,28 +321,7 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
 
     params = DEFAULT_PARAMS if params is None else params
     plain_wait, now = timer(wait, clock)
-    observe = getattr(policy, "observe", None)
-    phases: list = []
-    frames: list = []
-    note = {"step": 0, "grid": None}
-
-    def waited(seconds: float) -> None:
-        # log the phase (calibration data); track frames every frame_interval within it
-        phases.append((note["step"], now(), seconds, note["grid"]))
-        left = seconds
-        while left > 1e-12:
-            w = min(frame_interval or seconds, left)
-            plain_wait(w)
-            left -= w
-            if frame_interval and left > 1e-12:
-                seen = tracker.locate(camera.read())
-                frames.append((note["step"], now(), None if seen is None else seen.xy))
-
-    def noted(phase_list):
-        for grid, duration in phase_list:
-            note["grid"] = grid
-            yield grid, duration
-
+    moves = _MoveRecorder(plain_wait, now, camera, tracker, frame_interval)
     log: list[StepLog] = []
     path: list[int] = []
     reason, last_xy = "max steps", None
@@ -350,42 +329,123 @@ def run_loop(board, camera, tracker, lattice: Lattice, policy: Callable[[int], s
     try:
         for step in range(max_steps + 1):
             task.update(step, note="" if not path else f"state {path[-1]}")
-            frame = camera.read()
-            ob = tracker.locate(frame)
-            true_xy = truth() if truth is not None else None
-            tx, ty = (None, None) if true_xy is None else (float(true_xy[0] * 1e3), float(true_xy[1] * 1e3))
-            if observe is not None and ob is not None:
-                observe(frame, tracker)
-            action = None if ob is None or ob.state == goal else policy(ob.state)
-            seen = (None, None, None) if ob is None else (ob.state, float(ob.xy[0] * 1e3), float(ob.xy[1] * 1e3))
-            log.append(StepLog(step, now(), *seen, action, tx, ty))
+            # -- observe: frame -> tracked state -> action ---------------------
+            frame, ob, entry = observe_step(step, camera, tracker, policy, goal, now, truth)
+            log.append(entry)
             if on_frame:
-                on_frame(frame, log[-1])
+                on_frame(frame, entry)
             if ob is None:
                 reason = "robot lost"
                 break
             last_xy = ob.xy
-            frames.append((step, now(), ob.xy))
+            moves.frames.append((step, now(), ob.xy))
             path.append(ob.state)
             if ob.state == goal or step == max_steps:
                 reason = "goal" if ob.state == goal else reason
                 break
+            # -- act: the move's coil pattern ----------------------------------
             try:
-                pattern = pattern_for_move(lattice, ob.point, action, params=params, polarity=polarity)
+                pattern = pattern_for_move(lattice, ob.point, entry.action, params=params, polarity=polarity)
             except BadInput:
-                reason = f"no coil pattern for {action} from state {ob.state}"
+                reason = f"no coil pattern for {entry.action} from state {ob.state}"
                 break
-            note["step"] = step
-            spent = apply_frames(board, noted(pattern_currents(pattern, lattice)), waited)
-            if period > spent:
-                waited(period - spent)
+            # -- apply: drive its phases, then hold out the period -------------
+            moves.move(board, step, pattern_currents(pattern, lattice), period)
     finally:
         board.all_off()
         task.close()
-    err = None if last_xy is None else float(np.linalg.norm(last_xy - lattice.position(*lattice.waypoint_point(goal))) * 1e3)
+    return _loop_result(lattice, goal, reason, path, last_xy, log, moves)
+
+
+def _loop_result(lattice: Lattice, goal: int, reason: str, path: list[int], last_xy, log: list[StepLog],
+                 moves: "_MoveRecorder") -> LoopResult:
+    # the outcome; the final error is the last tracked position's distance to the goal waypoint, mm
+    goal_xy = lattice.position(*lattice.waypoint_point(goal))
+    err = None if last_xy is None else float(np.linalg.norm(last_xy - goal_xy) * 1e3)
     steps = max(len(path) - 1, 0)
     return LoopResult(reached=reason == "goal", steps=steps, path=path, final_error_mm=err, stop_reason=reason, log=log,
-                      phases=phases, frames=frames)
+                      phases=moves.phases, frames=moves.frames)
+
+
+def observe_step(step: int, camera, tracker, policy: Callable[[int], str], goal: int, now: Callable[[], float],
+                 truth: Callable[[], object] | None = None):
+    """One observation of the closed loop: read a frame, track the robot, ask the policy.
+
+    Parameters
+    ----------
+    step : int
+        Loop step number, for the log.
+    camera, tracker
+        As :func:`run_loop`'s.
+    policy : callable
+        As :func:`run_loop`'s (shown the frame first when it has ``observe``).
+    goal : int
+        Paper state number; no action is asked for there.
+    now : callable
+        Time for the log, s.
+    truth : callable, optional
+        True robot position (m) for the log.
+
+    Returns
+    -------
+    frame : ndarray
+        The camera frame.
+    ob : tracked observation or None
+        The tracker's answer (None: robot not seen).
+    entry : StepLog
+        The step as logged (its ``action`` None when not seen or at the goal).
+    """
+    frame = camera.read()
+    ob = tracker.locate(frame)
+    true_xy = truth() if truth is not None else None
+    tx, ty = (None, None) if true_xy is None else (float(true_xy[0] * 1e3), float(true_xy[1] * 1e3))
+    observe = getattr(policy, "observe", None)
+    if observe is not None and ob is not None:
+        observe(frame, tracker)
+    action = None if ob is None or ob.state == goal else policy(ob.state)
+    seen = (None, None, None) if ob is None else (ob.state, float(ob.xy[0] * 1e3), float(ob.xy[1] * 1e3))
+    return frame, ob, StepLog(step, now(), *seen, action, tx, ty)
+
+
+class _MoveRecorder:
+    """The closed loop's moves: drives each pattern's phases and logs them (calibration data).
+
+    Every phase goes into ``phases`` as ``(step, time s, duration s, currents)``;
+    with a ``frame_interval`` the robot is also tracked every that many seconds
+    within a phase, into ``frames`` as ``(step, time s, xy m or None)``.
+    """
+
+    def __init__(self, wait: Callable[[float], None], now: Callable[[], float], camera, tracker,
+                 frame_interval: float | None):
+        self.wait_plain, self.now, self.camera, self.tracker = wait, now, camera, tracker
+        self.frame_interval = frame_interval
+        self.phases: list = []
+        self.frames: list = []
+        self.step, self.grid = 0, None
+
+    def wait(self, seconds: float) -> None:
+        """Wait ``seconds`` with the current phase's currents on, logging the phase and any mid-move frames."""
+        self.phases.append((self.step, self.now(), seconds, self.grid))
+        left = seconds
+        while left > 1e-12:
+            w = min(self.frame_interval or seconds, left)
+            self.wait_plain(w)
+            left -= w
+            if self.frame_interval and left > 1e-12:
+                seen = self.tracker.locate(self.camera.read())
+                self.frames.append((self.step, self.now(), None if seen is None else seen.xy))
+
+    def _noted(self, phase_list):
+        for grid, duration in phase_list:
+            self.grid = grid
+            yield grid, duration
+
+    def move(self, board, step: int, phase_list, period: float) -> None:
+        """Drive ``(currents (rows, cols) A, duration s)`` phases on ``board``, then wait out ``period`` s."""
+        self.step = step
+        spent = apply_frames(board, self._noted(phase_list), self.wait)
+        if period > spent:
+            self.wait(period - spent)
 
 
 class VirtualRig:

@@ -58,7 +58,7 @@ from scipy.constants import mu_0
 
 from coilbot.errors import BadInput, CoilbotError
 from coilbot.physics.pairs import DIPOLE_PAIR, PairTable, pair_ratio_scalar, pair_table
-from coilbot.physics.simulator import NO_NOISE, Noise, Simulator
+from coilbot.physics.simulator import NO_NOISE, Noise, RunExtremes, Simulator
 from coilbot.physics.table import add_coil_spline_rowwise, add_far_coil_dipoles
 
 #: Steps per compiled call (bounds the diffusion noise drawn ahead: 256 x N x K x 2 doubles).
@@ -79,7 +79,7 @@ MAX_SUBSTEPS = 1024
 
 
 @dataclass(frozen=True)
-class MultiRollout:
+class MultiRollout(RunExtremes):
     """Result of :func:`run_robots`: ``N`` rollouts of ``K`` robots.
 
     Attributes
@@ -108,12 +108,6 @@ class MultiRollout:
         Times of ``path``, s.
     """
 
-    final: np.ndarray
-    start: np.ndarray
-    max_lift: np.ndarray
-    max_torque_ratio: np.ndarray
-    max_gravity_torque_ratio: np.ndarray
-    lost: np.ndarray
     moment: np.ndarray
     polarity: np.ndarray
     contact_count: np.ndarray

@@ -130,7 +130,24 @@ NO_NOISE = Noise()
 
 
 @dataclass(frozen=True)
-class Rollout:
+class RunExtremes:
+    """What every simulated run reports per robot: where it ended, and how near it came to tipping or leaving.
+
+    The common fields of :class:`Rollout` (shapes ``(R, ...)``) and
+    :class:`coilbot.physics.multi.MultiRollout` (shapes ``(N, K, ...)``);
+    see those for the shapes and units.
+    """
+
+    final: np.ndarray
+    start: np.ndarray
+    max_lift: np.ndarray
+    max_torque_ratio: np.ndarray
+    max_gravity_torque_ratio: np.ndarray
+    lost: np.ndarray
+
+
+@dataclass(frozen=True)
+class Rollout(RunExtremes):
     """Result of :meth:`Simulator.run` for ``R`` robots.
 
     Attributes
@@ -158,12 +175,6 @@ class Rollout:
         Times of ``path``, s.
     """
 
-    final: np.ndarray
-    start: np.ndarray
-    max_lift: np.ndarray
-    max_torque_ratio: np.ndarray
-    max_gravity_torque_ratio: np.ndarray
-    lost: np.ndarray
     moment: np.ndarray | None = None
     path: np.ndarray | None = None
     times: np.ndarray | None = None
@@ -336,6 +347,26 @@ class Simulator:
         Rollout
         """
         rng = _checks.rng(seed)
+        start, coil_xy, currents, durations = self._check_inputs(start, coil_xy, currents, durations, rollouts)
+        R, J = start.shape[0], coil_xy.shape[-2]
+        # Noise draws in a fixed order so that a seed reproduces every rollout.
+        pos = start + noise.start_sigma * rng.standard_normal((R, 2))
+        cur_factor = 1 + noise.current_sigma * rng.standard_normal((R, J))
+        moment_drawn = self.robot.moment * (1 + noise.moment_sigma * rng.standard_normal(R))
+        moment = moment_drawn if moment is None else np.broadcast_to(np.asarray(moment, dtype=float), (R,))
+        if current_factor is not None:
+            cur_factor = np.broadcast_to(np.asarray(current_factor, dtype=float), (R, J))
+        cur_factor = cur_factor * self.current_scale
+        gap_offset, mu_k, mu_s = self._draw_rig(noise, rng, R, gap_offset)
+
+        run = _Run(self, pos, coil_xy, moment, gap_offset, mu_k, mu_s, noise.diffusion, rng, record_every)
+        for k in range(durations.size):
+            cur = (currents[k][None, :] if currents.ndim == 2 else currents[k]) * cur_factor
+            run.phase(cur, int(round(durations[k] / self.dt)))
+        return run.rollout()
+
+    def _check_inputs(self, start, coil_xy, currents, durations, rollouts):
+        # run()'s arrays as floats of their documented shapes; BadInput for any other
         start = np.asarray(start, dtype=float)
         if start.ndim == 1:
             start = np.broadcast_to(start, (rollouts or 1, 2))
@@ -360,75 +391,7 @@ class Simulator:
             raise BadInput(
                 f"coil currents must be within +-{self.coils.max_current} A, got up to {np.abs(currents).max():.3g} A"
             )
-        # Noise draws in a fixed order so that a seed reproduces every rollout.
-        pos = start + noise.start_sigma * rng.standard_normal((R, 2))
-        start_pos = pos.copy()
-        cur_factor = 1 + noise.current_sigma * rng.standard_normal((R, J))
-        moment_drawn = self.robot.moment * (1 + noise.moment_sigma * rng.standard_normal(R))
-        moment = moment_drawn if moment is None else np.broadcast_to(np.asarray(moment, dtype=float), (R,))
-        if current_factor is not None:
-            cur_factor = np.broadcast_to(np.asarray(current_factor, dtype=float), (R, J))
-        cur_factor = cur_factor * self.current_scale
-        gap_offset, mu_k, mu_s = self._draw_rig(noise, rng, R, gap_offset)
-
-        W = self.robot.weight
-        T0 = self.robot.restoring_torque
-        max_lift = np.full(R, -np.inf)
-        max_ratio = np.zeros(R)
-        max_gratio = np.zeros(R)
-        edge = self.coils.half_extent  # (x, y)
-        stray, beyond = edge + self.coils.pitch / 2, edge + self.coils.pitch / 4
-        lost = np.zeros(R, dtype=bool)
-        moving = np.zeros(R, dtype=bool)  # every run starts at rest
-        path, times, t = [], [], 0.0
-        step_no = 0
-
-        def observe(p, cur):
-            F, tau = self.force_torque(p, coil_xy, cur, moment, gap_offset)
-            np.maximum(max_lift, F[:, 2] - W, out=max_lift)
-            tq = np.linalg.norm(tau, axis=1)
-            normal = W - F[:, 2]
-            with np.errstate(divide="ignore"):
-                ratio = np.where(normal > 0, tq / (np.maximum(normal, 1e-300) * self.robot.magnet.radius), np.inf)
-            np.maximum(max_ratio, ratio, out=max_ratio)
-            np.maximum(max_gratio, tq / T0, out=max_gratio)
-            return F
-
-        for k in range(durations.size):
-            cur = (currents[k][None, :] if currents.ndim == 2 else currents[k]) * cur_factor
-            n_steps = int(round(durations[k] / self.dt))
-            F = observe(pos, cur)
-            for _ in range(n_steps):
-                if record_every and step_no % record_every == 0:
-                    path.append(pos.copy())
-                    times.append(t)
-                v1, sliding = self._velocity(F, mu_k, mu_s, moving)
-                trial = pos + self.dt * v1
-                F2 = observe(trial, cur)
-                v2, moving = self._velocity(F2, mu_k, mu_s, sliding)
-                pos = pos + 0.5 * self.dt * (v1 + v2)
-                if noise.diffusion > 0:
-                    pos = pos + noise.diffusion * np.sqrt(self.dt) * rng.standard_normal((R, 2))
-                lost |= np.any(np.abs(pos) > stray, axis=1)
-                F = observe(pos, cur)
-                t += self.dt
-                step_no += 1
-        lost |= np.any(np.abs(pos) > beyond, axis=1)
-        if record_every:
-            path.append(pos.copy())
-            times.append(t)
-        return Rollout(
-            final=pos,
-            start=start_pos,
-            max_lift=max_lift,
-            max_torque_ratio=max_ratio,
-            max_gravity_torque_ratio=max_gratio,
-            lost=lost,
-            moment=np.asarray(moment),
-            path=np.array(path) if record_every else None,
-            times=np.array(times) if record_every else None,
-        )
-
+        return start, coil_xy, currents, durations
 
     def _draw_rig(self, noise: Noise, rng: np.random.Generator, R: int, gap_offset):
         # per-robot gap offset (or None), kinetic and static friction; drawn only when the noise asks
@@ -451,6 +414,83 @@ class Simulator:
             mu_s = np.maximum(rng.uniform(*noise.static_friction, R), mu_k)
         return gap_offset, mu_k, mu_s
 
+
+
+class _Run:
+    """One :meth:`Simulator.run` in progress: the robots' state, the extremes so far and the recorded path.
+
+    ``phase`` integrates one phase of constant currents (Heun steps), ``rollout`` assembles the result.
+    """
+
+    def __init__(self, sim: Simulator, pos, coil_xy, moment, gap_offset, mu_k, mu_s, diffusion: float,
+                 rng: np.random.Generator, record_every: int | None):
+        R = pos.shape[0]
+        self.sim, self.coil_xy, self.moment, self.gap_offset = sim, coil_xy, moment, gap_offset
+        self.mu_k, self.mu_s, self.diffusion, self.rng, self.record_every = mu_k, mu_s, diffusion, rng, record_every
+        self.pos, self.start = pos, pos.copy()
+        self.max_lift = np.full(R, -np.inf)
+        self.max_ratio = np.zeros(R)
+        self.max_gratio = np.zeros(R)
+        edge = sim.coils.half_extent  # (x, y)
+        self.stray, self.beyond = edge + sim.coils.pitch / 2, edge + sim.coils.pitch / 4
+        self.lost = np.zeros(R, dtype=bool)
+        self.moving = np.zeros(R, dtype=bool)  # every run starts at rest
+        self.path, self.times, self.t = [], [], 0.0
+        self.step_no = 0
+
+    def force(self, p: np.ndarray, cur: np.ndarray) -> np.ndarray:
+        """Force (R, 3) on robots at ``p`` under currents ``cur``; updates the lift and tipping extremes."""
+        sim = self.sim
+        W = sim.robot.weight
+        F, tau = sim.force_torque(p, self.coil_xy, cur, self.moment, self.gap_offset)
+        np.maximum(self.max_lift, F[:, 2] - W, out=self.max_lift)
+        tq = np.linalg.norm(tau, axis=1)
+        normal = W - F[:, 2]
+        with np.errstate(divide="ignore"):
+            ratio = np.where(normal > 0, tq / (np.maximum(normal, 1e-300) * sim.robot.magnet.radius), np.inf)
+        np.maximum(self.max_ratio, ratio, out=self.max_ratio)
+        np.maximum(self.max_gratio, tq / sim.robot.restoring_torque, out=self.max_gratio)
+        return F
+
+    def phase(self, cur: np.ndarray, n_steps: int) -> None:
+        """``n_steps`` Heun steps under currents ``cur`` (R, J), A."""
+        sim, dt, pos = self.sim, self.sim.dt, self.pos
+        F = self.force(pos, cur)
+        for _ in range(n_steps):
+            if self.record_every and self.step_no % self.record_every == 0:
+                self.path.append(pos.copy())
+                self.times.append(self.t)
+            v1, sliding = sim._velocity(F, self.mu_k, self.mu_s, self.moving)
+            trial = pos + dt * v1
+            F2 = self.force(trial, cur)
+            v2, self.moving = sim._velocity(F2, self.mu_k, self.mu_s, sliding)
+            pos = pos + 0.5 * dt * (v1 + v2)
+            if self.diffusion > 0:
+                pos = pos + self.diffusion * np.sqrt(dt) * self.rng.standard_normal(pos.shape)
+            self.lost |= np.any(np.abs(pos) > self.stray, axis=1)
+            F = self.force(pos, cur)
+            self.t += dt
+            self.step_no += 1
+        self.pos = pos
+
+    def rollout(self) -> Rollout:
+        """The run's :class:`Rollout` (the end-of-run loss rule applied, the last position recorded)."""
+        pos = self.pos
+        self.lost |= np.any(np.abs(pos) > self.beyond, axis=1)
+        if self.record_every:
+            self.path.append(pos.copy())
+            self.times.append(self.t)
+        return Rollout(
+            final=pos,
+            start=self.start,
+            max_lift=self.max_lift,
+            max_torque_ratio=self.max_ratio,
+            max_gravity_torque_ratio=self.max_gratio,
+            lost=self.lost,
+            moment=np.asarray(self.moment),
+            path=np.array(self.path) if self.record_every else None,
+            times=np.array(self.times) if self.record_every else None,
+        )
 
 def potential_map(sim: Simulator, xs, ys, coil_xy, currents) -> np.ndarray:
     """Magnetic potential energy of the nominal magnet over a grid, J (zero at ``(xs[0], ys[0])``).
