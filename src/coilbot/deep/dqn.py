@@ -55,6 +55,7 @@ import dataclasses
 import json
 import time
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -904,6 +905,54 @@ def _start_run(out: Path, learner: Learner, rng: np.random.Generator, resume: bo
     return counters
 
 
+def evaluate_and_checkpoint(log: RunLog, learner: Learner, rng: np.random.Generator, step: int, episode: int,
+                            last_eval: dict | None, evaluate, *, due: bool = False) -> tuple[dict | None, float, bool]:
+    """The evaluate / checkpoint step that ends each step of a training loop (:func:`train`'s, the shared DQN's).
+
+    Every ``eval_every`` steps, at ``total_steps`` and when ``due``: a greedy
+    evaluation, logged (and kept in ``best/`` when best) by ``log``; one that
+    reaches ``stop_success`` ends training before the checkpoint.  Every
+    ``checkpoint_every`` steps: a checkpoint.
+
+    Parameters
+    ----------
+    log : RunLog
+        The session's log (its ``cfg`` gives the schedule).
+    learner : Learner
+    rng : numpy.random.Generator
+        The training generator (its state goes into the checkpoint).
+    step, episode : int
+        Counters after this step.
+    last_eval : dict or None
+        The latest evaluation so far.
+    evaluate : callable
+        ``evaluate(seed=...) -> dict`` with ``success_rate``: greedy roll-outs of ``learner.q``.
+    due : bool
+        Evaluate now whatever the step (the last episode has ended).
+
+    Returns
+    -------
+    last_eval : dict or None
+        The latest evaluation, this step's if there was one.
+    seconds : float
+        Wall time of this step's evaluation, s (0 without one).
+    at_target : bool
+        Whether this step's evaluation reached ``stop_success`` (training ends).
+    """
+    cfg = log.cfg
+    seconds = 0.0
+    if step % cfg.eval_every == 0 or step == cfg.total_steps or due:
+        te = time.perf_counter()
+        last_eval = evaluate(seed=1_000_000 + step)
+        seconds = time.perf_counter() - te
+        log.evaluation(step, episode, last_eval, learner.q)
+        if cfg.stop_success is not None and last_eval["success_rate"] >= cfg.stop_success:
+            return last_eval, seconds, True
+    if step % cfg.checkpoint_every == 0:
+        log.checkpoint(learner, rng, step, episode, last_eval)
+    return last_eval, seconds, False
+
+
 def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True, record: dict | None = None,
           tensorboard: bool = False) -> dict:
     """Train a DQN; write checkpoints and logs under ``out`` (see :class:`RunLog`).
@@ -939,6 +988,7 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True, r
     start_step, last_eval, first_at_target, eval_s = step, None, None, 0.0
     obs, info = env.reset(seed=cfg.seed + episode)
     ep = _Episode([_hidden_state(env)])
+    evaluate = partial(evaluate_greedy, learner.q, eval_env, cfg.eval_episodes)
     with RunLog(out, cfg, resume=resume, step=step, wall_s=wall0, progress=progress,
                 best_success=counters["best_success"], record=record, tensorboard=tensorboard) as log:
         episodes_done = False
@@ -970,16 +1020,12 @@ def train(cfg: DQNConfig, out, *, resume: bool = False, progress: bool = True, r
             if step % cfg.target_update == 0:
                 learner.sync_target()
             # -- evaluate / checkpoint ----------------------------------------
-            if step % cfg.eval_every == 0 or step == cfg.total_steps or episodes_done:
-                te = time.perf_counter()
-                last_eval = evaluate_greedy(learner.q, eval_env, cfg.eval_episodes, seed=1_000_000 + step)
-                eval_s += time.perf_counter() - te
-                log.evaluation(step, episode, last_eval, learner.q)
-                if cfg.stop_success is not None and last_eval["success_rate"] >= cfg.stop_success:
-                    first_at_target = step
-                    break
-            if step % cfg.checkpoint_every == 0:
-                log.checkpoint(learner, rng, step, episode, last_eval)
+            last_eval, spent, at_target = evaluate_and_checkpoint(log, learner, rng, step, episode, last_eval,
+                                                                  evaluate, due=episodes_done)
+            eval_s += spent
+            if at_target:
+                first_at_target = step
+                break
             log.progress(step)
         log.checkpoint(learner, rng, step, episode, last_eval)
         elapsed = log.elapsed_s()

@@ -23,11 +23,21 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
-from coilbot.deep.dqn import DQNConfig, Learner, RunLog, _Episode, build_network, epsilon, update_step
+from coilbot.deep.dqn import (
+    DQNConfig,
+    Learner,
+    RunLog,
+    _Episode,
+    build_network,
+    epsilon,
+    evaluate_and_checkpoint,
+    update_step,
+)
 from coilbot.deep.replay import NStep, ReplayBuffer
 from coilbot.errors import BadInput
 
@@ -132,6 +142,7 @@ def train_shared(cfg: DQNConfig, out, *, progress: bool = False, record: dict | 
     step, episode, last_eval, first_at_target = 0, 0, None, None
     obs, _ = env.reset(seed=cfg.seed)
     ep = _Episode([0])
+    evaluate = partial(evaluate_shared, learner.q, eval_env, cfg.eval_episodes)
     with RunLog(out, cfg, resume=False, step=0, wall_s=0.0, progress=progress, record=record,
                 tensorboard=tensorboard) as log:
         while step < cfg.total_steps:
@@ -161,14 +172,10 @@ def train_shared(cfg: DQNConfig, out, *, progress: bool = False, record: dict | 
             if step % cfg.target_update == 0:
                 learner.sync_target()
             # -- evaluate / checkpoint --------------------------------------------
-            if step % cfg.eval_every == 0 or step == cfg.total_steps:
-                last_eval = evaluate_shared(learner.q, eval_env, cfg.eval_episodes, seed=1_000_000 + step)
-                log.evaluation(step, episode, last_eval, learner.q)
-                if cfg.stop_success is not None and last_eval["success_rate"] >= cfg.stop_success:
-                    first_at_target = step
-                    break
-            if step % cfg.checkpoint_every == 0:
-                log.checkpoint(learner, rng, step, episode, last_eval)
+            last_eval, _, at_target = evaluate_and_checkpoint(log, learner, rng, step, episode, last_eval, evaluate)
+            if at_target:
+                first_at_target = step
+                break
             log.progress(step)
         log.checkpoint(learner, rng, step, episode, last_eval)
         wall = log.wall_s()
