@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from coilbot.cli import main
+from coilbot.deep import checkpoint
 from coilbot.deep.dqn import DQNConfig
 from coilbot.deep.shared_dqn import evaluate_shared_checkpoint, load_shared, train_shared
 from coilbot.errors import BadInput
@@ -26,15 +27,16 @@ def _cfg(**kw):
 def test_run_writes_a_loadable_checkpoint_and_is_deterministic(tmp_path):
     a = train_shared(_cfg(), tmp_path / "a")
     b = train_shared(_cfg(), tmp_path / "b")
+    saved_a, saved_b = checkpoint.resolve(tmp_path / "a"), checkpoint.resolve(tmp_path / "b")
     for name in ("model.safetensors", "config.json", "train.csv", "eval.csv", "train_state.pt"):
-        assert (tmp_path / "a" / name).is_file()
-    assert (tmp_path / "a" / "model.safetensors").read_bytes() == (tmp_path / "b" / "model.safetensors").read_bytes()
+        assert (saved_a / name).is_file()
+    assert (saved_a / "model.safetensors").read_bytes() == (saved_b / "model.safetensors").read_bytes()
     assert a["steps"] == 60 and a["episodes"] == b["episodes"]
     cfg, q, env = load_shared(tmp_path / "a")
     assert cfg.env_id == "pixels" and env.possible_agents == ["robot_0", "robot_1"]
     ev = evaluate_shared_checkpoint(tmp_path / "a", episodes=3, seed=5)
     assert ev["episodes"] == 3 and 0.0 <= ev["success_rate"] <= 1.0
-    assert json.loads((tmp_path / "a" / "config.json").read_text())["config"]["env_kwargs"]["pixels"] == 36
+    assert json.loads((saved_a / "config.json").read_text())["config"]["env_kwargs"]["pixels"] == 36
 
 
 def test_cli_evaluates_a_shared_checkpoint(tmp_path, capsys):

@@ -24,10 +24,10 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from functools import partial
-from pathlib import Path
 
 import numpy as np
 
+from coilbot.deep import checkpoint
 from coilbot.deep.dqn import (
     DQNConfig,
     Learner,
@@ -184,10 +184,10 @@ def train_shared(cfg: DQNConfig, out, *, progress: bool = False, record: dict | 
 
 
 def load_shared(path) -> tuple[DQNConfig, object, object]:
-    """Config, network (eval mode) and a fresh env of a shared-DQN checkpoint directory."""
+    """Config, network (eval mode) and a fresh env of a shared-DQN checkpoint (see :mod:`coilbot.deep.checkpoint`)."""
     from safetensors.torch import load_file
 
-    path = Path(path)
+    path = checkpoint.resolve(path)
     cfg_file, model_file = path / "config.json", path / "model.safetensors"
     if not cfg_file.is_file() or not model_file.is_file():
         raise BadInput(f"{path} is not a DQN checkpoint (expected config.json and model.safetensors in it)")
