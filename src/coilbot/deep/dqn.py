@@ -251,9 +251,8 @@ def make_env(cfg: DQNConfig):
     import gymnasium as gym
     from gymnasium import spaces
 
-    from coilbot.envs import make_unwrapped
-
     from coilbot.deep.networks import observation_kind
+    from coilbot.envs import make_unwrapped
 
     try:
         env = make_unwrapped(cfg.env_id, **cfg.env_kwargs)
@@ -649,7 +648,8 @@ class Replay:
         her = None
         if cfg.her > 0:
             if not (hasattr(env, "frame_of") and hasattr(env, "outcome")) or getattr(env, "frame_stack", 1) != 1:
-                raise BadInput(f"her > 0 needs a goal env with frame_of/outcome and frame_stack=1 (coilbot/Pixels-v0), got {cfg.env_id}")
+                raise BadInput("her > 0 needs a goal env with frame_of/outcome and frame_stack=1 (coilbot/Pixels-v0), "
+                               f"got {cfg.env_id}")
             her = HindsightEpisodes(cfg.buffer_size)
         return cls(buffer, NStep(cfg.n_step, cfg.gamma), her, symmetries, cfg.batch_size,
                    int(round(cfg.her * cfg.batch_size)), cfg.gamma)
