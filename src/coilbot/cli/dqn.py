@@ -235,14 +235,7 @@ def train_dqn(
     values = {**ctx.params, "board": _board_size(env, board, board_file)}
     clear = check_run_dir(out, resume=resume, overwrite=overwrite)
     if variant == "lecture" and config is None:
-        if resume:
-            raise BadInput("the lecture DQN cannot be resumed; train it again with --overwrite")
-        kw = {"start": "random", **_env_kwargs(env, values["board"], goal, start, case)}
-        lecture_env = _lecture_env(env, kw, "--env")
-        _checks.positive_int(steps, "--steps")
-        _checks.seed(seed, "--seed")
-        _clear(out, clear)
-        summary = _train_lecture(out, env, kw, lecture_env, steps, seed)
+        summary = _lecture_run(out, env, values["board"], goal, start, case, steps, seed, resume=resume, clear=clear)
     else:
         from coilbot.deep.dqn import make_env
 
@@ -254,6 +247,18 @@ def train_dqn(
         record = _record(mode, [cfg.seed], total_steps=cfg.total_steps, variant=cfg.variant, env_id=cfg.env_id)
         summary = _train_config(cfg, out, resume=resume, progress=progress, record=record, tensorboard=tensorboard)
     typer.echo(json.dumps(summary) if as_json else "\n".join(f"{k}: {v}" for k, v in summary.items()))
+
+
+def _lecture_run(out: Path, env: str, board, goal, start, case, steps: int, seed: int, *, resume: bool, clear) -> dict:
+    """Train the lecture's NumPy DQN into ``out`` once its options are checked (``clear``: what --overwrite removes)."""
+    if resume:
+        raise BadInput("the lecture DQN cannot be resumed; train it again with --overwrite")
+    kw = {"start": "random", **_env_kwargs(env, board, goal, start, case)}
+    lecture_env = _lecture_env(env, kw, "--env")
+    _checks.positive_int(steps, "--steps")
+    _checks.seed(seed, "--seed")
+    _clear(out, clear)
+    return _train_lecture(out, env, kw, lecture_env, steps, seed)
 
 
 def _train_config(cfg, out: Path, **kw) -> dict:
