@@ -12,6 +12,7 @@ walkthrough (:func:`test_walkthrough.run_script`).
 
 from __future__ import annotations
 
+import json
 import re
 import shlex
 import subprocess
@@ -143,7 +144,8 @@ def test_readme_tour_runs(tmp_path, monkeypatch, capsys):
                 continue
             out = _run_cli(run, capsys)
             if cmd.startswith("coilbot run "):
-                assert '"reached": true' in out
+                reached = json.loads(out)["reached"]  # one robot: true; several: one flag each
+                assert reached is True or (isinstance(reached, list) and all(reached)), out
     finally:
         if server is not None:
             server.terminate()

@@ -183,8 +183,8 @@ mdp | mdp lattice --board 2 --obstacle 1 --out x.json | obstacle must be a latti
 mdp | mdp lattice --board 2 --obstacle 1,2,3 --out x.json | obstacle must be a lattice point 'r,c' or \(r, c\), got '1,2,3'
 mdp | mdp lattice --board 2 --obstacle 99,99 --out x.json | obstacle \(99, 99\) is off the 5x5 lattice
 mdp | mdp physics --board 2 --case stochastic --out x.json | --case does not apply to the physics MDP
-mdp | mdp waypoint --board 2 --rollouts 3 --out x.json | --rollouts and --seed apply to the physics MDP only
-mdp | mdp lattice --board 2 --seed 3 --out x.json | --rollouts and --seed apply to the physics MDP only
+mdp | mdp waypoint --board 2 --rollouts 3 --out x.json | --rollouts, --seed and --rig apply to the physics MDP only
+mdp | mdp lattice --board 2 --seed 3 --out x.json | --rollouts, --seed and --rig apply to the physics MDP only
 mdp | mdp physics --board 2 --rollouts 0 --out x.json | rollouts must be a positive integer, got 0
 mdp | mdp physics --board 2 --rollouts -1 --out x.json | rollouts must be a positive integer, got -1
 mdp | mdp physics --board 2 --rollouts 1000000000 --out x.json | rollouts is 1,000,000,000, over the limit of 100,000
@@ -700,6 +700,10 @@ cli | frobnicate | No such command 'frobnicate'
 cli | solve --frobnicate {F}/good.json | No such option: --frobnicate
 cli | hw frobnicate | No such command 'frobnicate'
 # -- bench, board, lab ------------------------------------------------------------------------------------------------
+calibrate | calibrate nosuch --out r.toml | log nosuch: no phases.csv; give directories written by `coilbot run --log DIR`
+calibrate | calibrate adir --out r.toml | log adir: no phases.csv
+calibrate | calibrate adir --out r.json | --out must name a .toml file, got 'r.json'; change the suffix
+calibrate | calibrate adir --out r.toml --board 0 | board size \(coils per side\) must be a positive integer, got 0
 bench | bench nosuch | unknown bench task\(s\) nosuch; choose from swap-2-4x4
 bench | bench --seed -1 | --seed must be a non-negative integer, got -1
 bench | bench --out real.json | --out 'real.json' names a .json file, but the command writes a directory

@@ -48,9 +48,10 @@ def dqn_results(out: Path, *, full: bool) -> list[Path]:
     import importlib.util
 
     from coilbot.bench.suite import DQN_CHECKPOINT, dqn_checkpoint
+    from coilbot.deep import checkpoint
     from coilbot.experiments.dqn import plot_curves
 
-    d = dqn_checkpoint()
+    d = checkpoint.resolve(dqn_checkpoint())  # a run directory's current checkpoint, or a flat one
     if not (d / "model.safetensors").is_file() or importlib.util.find_spec("torch") is None:
         return []
     from coilbot.deep.shared_dqn import evaluate_shared_checkpoint
