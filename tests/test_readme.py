@@ -24,6 +24,7 @@ import pytest
 from test_walkthrough import run_script
 
 from coilbot.cli import main
+from coilbot.deep.checkpoint import resolve
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
@@ -152,8 +153,9 @@ def test_readme_tour_runs(tmp_path, monkeypatch, capsys):
             server.wait(timeout=30)
     # what the lines wrote is there: the policy `run --policy` reads, the GIF, the board file, the sweep report
     assert '"policy"' in (tmp_path / "policy.json").read_text(encoding="utf-8")
-    for name in ("move.gif", "board.toml", "eval.gif", "runs/paper/report.md", "runs/dqn/config.json"):
+    for name in ("move.gif", "board.toml", "eval.gif", "runs/paper/report.md"):
         assert (tmp_path / name).stat().st_size > 0, name
+    assert (resolve(tmp_path / "runs" / "dqn") / "config.json").stat().st_size > 0  # the run's current checkpoint
 
 
 def test_readme_tour_solve_policy_feeds_run(tmp_path, monkeypatch, capsys):

@@ -241,7 +241,10 @@ def test_keepalive_holds_coils_past_the_watchdog():
 
 
 _CHILD = textwrap.dedent("""
-    import sys, time
+    import signal, sys, time
+    # Python's own SIGINT handler, as a program started from a terminal has: a background job (`make test &`)
+    # inherits SIGINT ignored, and the child would then never see the Ctrl-C this test sends.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     from coilbot.hardware.board import CoilBoard
     from coilbot.hardware.board_map import default_board_map
     mode = sys.argv[2]
