@@ -4,7 +4,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 import coilbot
 from coilbot.cli import main
@@ -50,7 +49,5 @@ def test_cli_runs_the_shipped_camera_checkpoint_on_the_virtual_rig(capsys):
 
 
 def test_a_lattice_checkpoint_is_refused_with_the_fix(capsys):
-    if not (CHECKPOINTS / "pixels11_fixed" / "model.safetensors").is_file():
-        pytest.skip("the shipped lattice checkpoint is not installed")
     assert main(["run", "--policy", str(CHECKPOINTS / "pixels11_fixed"), "--json"]) == 2
     assert "not on the waypoint moves" in capsys.readouterr().err

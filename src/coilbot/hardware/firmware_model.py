@@ -100,12 +100,14 @@ class FirmwareCore:
                     self.rx.append(byte)
         return bytes(out)
 
-    def tick(self, now_ms: int) -> None:
-        """Run the watchdog: no valid frame for WATCHDOG_MS -> every coil off."""
+    def tick(self, now_ms: int) -> bool:
+        """Run the watchdog: no valid frame for WATCHDOG_MS -> every coil off; whether it switched them off now."""
         self.now_ms = now_ms & 0xFFFFFFFF
         if self.energised() and ((self.now_ms - self.last_valid_ms) & 0xFFFFFFFF) >= P.WATCHDOG_MS:
             self._all_off()
             self.flags |= P.STATUS_WATCHDOG_TRIPPED
+            return True
+        return False
 
     # -- state ---------------------------------------------------------------
 

@@ -97,11 +97,9 @@ class VirtualBoard:
     def tick(self, now_ms: int | None = None) -> None:
         """Advance the firmware clock (watchdog); default: the clock, read under the lock."""
         with self._lock:
-            was_on = self.core.energised()
-            self.core.tick(_clock_ms() if now_ms is None else now_ms)
             # A tick changes the currents only when the watchdog switches them off; reading every chip's registers
             # on each 5 ms tick otherwise cost the lab about a tenth of a core.
-            if was_on and not self.core.energised():
+            if self.core.tick(_clock_ms() if now_ms is None else now_ms):
                 self._changed()
 
 
